@@ -1,0 +1,11 @@
+# amloc_add_module(NAME <module> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Creates target amloc_<module> with alias amloc::<module>.
+function(amloc_add_module)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  set(target amloc_${ARG_NAME})
+  add_library(${target} STATIC ${ARG_SOURCES})
+  add_library(amloc::${ARG_NAME} ALIAS ${target})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR}/lib)
+  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  amloc_target_warnings(${target})
+endfunction()

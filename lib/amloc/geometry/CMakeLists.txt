@@ -1,0 +1,3 @@
+amloc_add_module(NAME geometry
+  SOURCES camera.cc rigid3.cc triangulation.cc
+  PUBLIC_DEPS amloc::core)

@@ -1,0 +1,59 @@
+#include "cli_util.h"
+
+#include <iostream>
+
+#include "amloc/core/atomic_file.h"
+#include "amloc/core/error.h"
+#include "amloc/core/logging.h"
+
+namespace amloc::cli {
+
+void PrintJson(const nlohmann::json& j) {
+  std::cout << j.dump(2) << std::endl;
+}
+
+void WriteJsonFile(const std::string& path, const nlohmann::json& j) {
+  WriteFileAtomically(path, j.dump(2) + "\n");
+}
+
+Map LoadMap(const std::string& path, MapFormat* detected) {
+  MapFormat format;
+  Map map = ReadMap(path, &format);
+  LOG(INFO) << "read " << MapFormatName(format) << " map " << path << ": "
+            << map.keyframes().size() << " keyframes, " << map.points().size()
+            << " points";
+  if (detected) *detected = format;
+  return map;
+}
+
+void SaveMap(const Map& map, const std::string& path,
+             const std::optional<std::string>& format_name) {
+  const MapFormat format = OutputMapFormat(path, format_name);
+  WriteMap(map, path, format);
+  LOG(INFO) << "wrote " << MapFormatName(format) << " map " << path;
+}
+
+std::vector<PoseRecord> PosesFromOptions(const std::string& pose_text,
+                                         const std::string& poses_file) {
+  if (!pose_text.empty() && !poses_file.empty()) {
+    throw InputError("--pose/--poses", "", "", "give either --pose or --poses, not both");
+  }
+  if (!pose_text.empty()) return {PoseRecord{0, ParsePoseString(pose_text, "--pose")}};
+  if (!poses_file.empty()) return ReadPosesCsv(poses_file);
+  throw InputError("--pose/--poses", "", "", "give --pose tx,ty,tz,qw,qx,qy,qz or --poses FILE");
+}
+
+nlohmann::json PoseToJson(const Rigid3d& p) {
+  return {p.translation.x(), p.translation.y(), p.translation.z(),
+          p.rotation.w(),    p.rotation.x(),    p.rotation.y(), p.rotation.z()};
+}
+
+void AddPoseOptions(CLI::App* sub, std::string* pose_text, std::string* poses_file) {
+  sub->add_option("--pose", *pose_text,
+                  "Query pose world_from_cam: tx,ty,tz,qw,qx,qy,qz (camera centre, "
+                  "camera-to-world rotation)");
+  sub->add_option("--poses", *poses_file,
+                  "CSV of query poses with header id,tx,ty,tz,qw,qx,qy,qz (world_from_cam)");
+}
+
+}  // namespace amloc::cli

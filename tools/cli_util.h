@@ -1,0 +1,41 @@
+// Helpers shared by the CLI commands (thin glue; no algorithms here).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "amloc/map/map.h"
+#include "amloc/map/map_io.h"
+#include "amloc/map/pose_io.h"
+
+namespace amloc::cli {
+
+// Prints one JSON document on stdout (indented, trailing newline).
+void PrintJson(const nlohmann::json& j);
+// Writes JSON atomically to a file.
+void WriteJsonFile(const std::string& path, const nlohmann::json& j);
+
+// Reads a map in any format, logging what was detected.
+Map LoadMap(const std::string& path, MapFormat* detected = nullptr);
+// Writes a map, choosing the format as `amloc map convert` does: an explicit
+// --format wins, else the native extension writes a snapshot and a path
+// without an extension writes a COLMAP text folder.
+void SaveMap(const Map& map, const std::string& path,
+             const std::optional<std::string>& format_name);
+
+// Poses from exactly one of --pose (id 0) or --poses FILE (CSV). Throws
+// InputError if neither or both are given.
+std::vector<PoseRecord> PosesFromOptions(const std::string& pose_text,
+                                         const std::string& poses_file);
+
+// [tx, ty, tz, qw, qx, qy, qz] of a world_from_cam pose.
+nlohmann::json PoseToJson(const Rigid3d& world_from_cam);
+
+// Adds the standard `--pose` / `--poses` options to a subcommand.
+void AddPoseOptions(CLI::App* sub, std::string* pose_text, std::string* poses_file);
+
+}  // namespace amloc::cli
