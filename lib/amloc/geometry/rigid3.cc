@@ -29,7 +29,7 @@ Rigid3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
   Eigen::Vector3d z = target - eye;
   THROW_CHECK_GT(z.norm(), 0.0);
   z.normalize();
-  Eigen::Vector3d x = z.cross(-world_up.normalized());
+  Eigen::Vector3d x = (-world_up.normalized()).cross(z);
   THROW_CHECK_MSG(x.norm() > 1e-9, "viewing direction parallel to up");
   x.normalize();
   const Eigen::Vector3d y = z.cross(x);
