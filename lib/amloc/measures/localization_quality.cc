@@ -1,0 +1,446 @@
+#include "amloc/measures/localization_quality.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "amloc/core/check.h"
+#include "amloc/core/error.h"
+#include "amloc/core/logging.h"
+#include "amloc/measures/frustum_index.h"
+#include "amloc/measures/point_quality.h"
+
+namespace amloc {
+
+namespace {
+
+bool IsPowerOfTwo(int v) { return v >= 1 && (v & (v - 1)) == 0; }
+
+int Log2(int v) {
+  int l = 0;
+  while ((1 << l) < v) ++l;
+  return l;
+}
+
+// Weights w(x, y) = d(x, y) / d_max(x) of Eq. (9) on an n x n grid, row-major
+// n^2 x n^2 (row x). For n = 1 the table is [0] and unused.
+std::vector<double> RelativeWeights(int n) {
+  const int m = n * n;
+  std::vector<double> w(static_cast<size_t>(m) * m, 0.0);
+  for (int x = 0; x < m; ++x) {
+    const double xi = x % n, xj = x / n;
+    double dmax = 0.0;
+    for (int y = 0; y < m; ++y) {
+      const double di = (y % n) - xi, dj = (y / n) - xj;
+      const double d = std::sqrt(di * di + dj * dj);
+      w[static_cast<size_t>(x) * m + y] = d;
+      dmax = std::max(dmax, d);
+    }
+    for (int y = 0; y < m; ++y) {
+      double& v = w[static_cast<size_t>(x) * m + y];
+      v = dmax > 0 ? v / dmax : 0.0;
+    }
+  }
+  return w;
+}
+
+// Mean of s_r (Eq. 9) with a precomputed weight table.
+double MeanRelativeScoreWithTable(const double* values, int n, const std::vector<double>& w) {
+  if (n == 1) return values[0];
+  const int m = n * n;
+  double sum = 0.0;
+  for (int x = 0; x < m; ++x) {
+    const double qx = values[x];
+    if (qx == 0.0) continue;
+    const double* wx = w.data() + static_cast<size_t>(x) * m;
+    double best = 0.0;
+    for (int y = 0; y < m; ++y) best = std::max(best, values[y] * wx[y]);
+    sum += qx * best;
+  }
+  return sum / m;
+}
+
+// Level-l cell values of the robust pyramid from the level-0 q_b.
+void PyramidCells(const double* q_b, int bins, int level, int excluded, double* cells) {
+  const int n = bins >> level, c = 1 << level;
+  for (int cj = 0; cj < n; ++cj) {
+    for (int ci = 0; ci < n; ++ci) {
+      double v = 0.0;
+      for (int j = cj * c; j < cj * c + c; ++j) {
+        for (int i = ci * c; i < ci * c + c; ++i) {
+          const int ring = std::min(std::min(i, j), std::min(bins - 1 - i, bins - 1 - j));
+          if (ring < excluded) continue;
+          v = std::max(v, q_b[j * bins + i]);
+        }
+      }
+      cells[cj * n + ci] = v;
+    }
+  }
+}
+
+}  // namespace
+
+void QualityOptions::Check() const {
+  const std::string src = "quality options";
+  if (alpha_cap && !(std::isfinite(*alpha_cap) && *alpha_cap >= 0)) {
+    throw InputError(src, "", "alpha_cap", "must be a finite number >= 0");
+  }
+  if (n_g < 1) throw InputError(src, "", "n_g", "must be >= 1");
+  recognition.Check(src);
+  if (!IsPowerOfTwo(bins)) throw InputError(src, "", "bins", "must be a power of two >= 1");
+  if (static_cast<int>(excluded_rings.size()) != Log2(bins) + 1) {
+    throw InputError(src, "", "excluded_rings",
+                     "needs log2(bins) + 1 = " + std::to_string(Log2(bins) + 1) + " entries");
+  }
+  for (int r : excluded_rings) {
+    if (r < 0) throw InputError(src, "", "excluded_rings", "entries must be >= 0");
+  }
+  if (s0_max && !(std::isfinite(*s0_max) && *s0_max >= 0)) {
+    throw InputError(src, "", "s0_max", "must be a finite number >= 0");
+  }
+  if (leaf_size < 1) throw InputError(src, "", "leaf_size", "must be >= 1");
+}
+
+double MeanRelativeScore(const std::vector<double>& values, int n) {
+  THROW_CHECK_GE(n, 1);
+  THROW_CHECK_EQ(values.size(), static_cast<size_t>(n) * n);
+  return MeanRelativeScoreWithTable(values.data(), n, n == 1 ? std::vector<double>{}
+                                                             : RelativeWeights(n));
+}
+
+std::vector<double> PyramidLevels(const std::vector<double>& q_b, int bins,
+                                  const std::vector<int>& excluded_rings) {
+  THROW_CHECK(IsPowerOfTwo(bins));
+  THROW_CHECK_EQ(q_b.size(), static_cast<size_t>(bins) * bins);
+  THROW_CHECK_EQ(static_cast<int>(excluded_rings.size()), Log2(bins) + 1);
+  std::vector<double> levels;
+  std::vector<double> cells(q_b.size());
+  for (int l = 0; l <= Log2(bins); ++l) {
+    const int n = bins >> l;
+    PyramidCells(q_b.data(), bins, l, excluded_rings[l], cells.data());
+    levels.push_back(MeanRelativeScore(std::vector<double>(cells.begin(), cells.begin() + n * n), n));
+  }
+  return levels;
+}
+
+struct LocalizationQuality::Impl {
+  QualityOptions options;
+  Camera camera;
+  internal::PinholeFrustumCamera fcam;
+  double alpha_cap = 0.0;
+  double s0_max = 0.0;
+  int num_levels = 0;
+  std::vector<std::vector<double>> weights;  // per level
+
+  // In map order.
+  std::vector<point3D_t> ids;
+  std::vector<double> qf_map;
+
+  // Structure of arrays in index order.
+  std::vector<double> px, py, pz, qf;
+  // Candidates (source keyframes) of point i: [cand_begin[i], cand_begin[i+1]).
+  std::vector<uint32_t> cand_begin;
+  std::vector<double> nx, ny, nz;    // patch normal
+  std::vector<double> b0, b1, b2, b3;  // Eq. (6) breakpoints times ||X - c_k||
+  std::vector<double> inv_rise, inv_fall;  // 1 / (b1 - b0), 1 / (b3 - b2)
+  internal::FrustumIndex index;
+
+  template <bool kMulti, bool kCosPower>
+  void Accumulate(const Rigid3d& cam_from_world, uint32_t begin, uint32_t end, double* scores,
+                  size_t* visible) const;
+  void Scores(const Rigid3d& cam_from_world, double* scores, size_t* visible) const;
+  QualityResult Finish(const std::vector<double>& scores, size_t visible, bool with_bins) const;
+};
+
+template <bool kMulti, bool kCosPower>
+void LocalizationQuality::Impl::Accumulate(const Rigid3d& cam_from_world, uint32_t begin,
+                                           uint32_t end, double* scores,
+                                           size_t* visible) const {
+  const Eigen::Matrix3d R = cam_from_world.rotation.toRotationMatrix();
+  const Eigen::Vector3d t = cam_from_world.translation;
+  const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();
+  const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2);
+  const double r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2);
+  const double r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
+  const double t0 = t.x(), t1 = t.y(), t2 = t.z();
+  const double cx = c.x(), cy = c.y(), cz = c.z();
+  const double fx = fcam.fx, fy = fcam.fy, ppx = fcam.cx, ppy = fcam.cy;
+  const double W = fcam.width, H = fcam.height;
+  const int B = options.bins;
+  const double exponent = options.recognition.AngleExponent();
+  size_t vis = 0;
+  for (uint32_t i = begin; i < end; ++i) {
+    const double X = px[i], Y = py[i], Z = pz[i];
+    const double z = r20 * X + r21 * Y + r22 * Z + t2;
+    if (!(z > 0)) continue;
+    const double x = r00 * X + r01 * Y + r02 * Z + t0;
+    const double y = r10 * X + r11 * Y + r12 * Z + t1;
+    const double u = fx * (x / z) + ppx;
+    const double v = fy * (y / z) + ppy;
+    if (!(u >= 0 && u < W && v >= 0 && v < H)) continue;
+    ++vis;
+    const int bi = std::min(static_cast<int>(B * u / W), B - 1);
+    const int bj = std::min(static_cast<int>(B * v / H), B - 1);
+    // Query ray and distance (Eq. 5, 6).
+    const double dx = cx - X, dy = cy - Y, dz = cz - Z;
+    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+    double pf = 0.0;
+    const uint32_t k_begin = kMulti ? cand_begin[i] : i;
+    const uint32_t k_end = kMulti ? cand_begin[i + 1] : i + 1;
+    for (uint32_t k = k_begin; k < k_end; ++k) {
+      const double cos_alpha = (nx[k] * dx + ny[k] * dy + nz[k] * dz) / dist;
+      if (!(cos_alpha > 0)) continue;  // p_alpha = 0 for alpha >= pi/2
+      const double pa = kCosPower ? std::pow(cos_alpha, exponent) : cos_alpha;
+      double ps;
+      if (dist <= b0[k] || dist >= b3[k]) {
+        ps = 0.0;
+      } else if (dist < b1[k]) {
+        ps = (dist - b0[k]) * inv_rise[k];
+      } else if (dist <= b2[k]) {
+        ps = 1.0;
+      } else {
+        ps = (b3[k] - dist) * inv_fall[k];
+      }
+      pf = std::max(pf, pa * ps);
+    }
+    scores[bj * B + bi] += pf * qf[i];  // Eq. (7)
+  }
+  *visible += vis;
+}
+
+void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* scores,
+                                       size_t* visible) const {
+  const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
+  const bool pow = options.recognition.angle_model == RecognitionModel::AngleModel::kCosPower;
+  auto run = [&](uint32_t b, uint32_t e) {
+    if (multi) {
+      pow ? Accumulate<true, true>(cam_from_world, b, e, scores, visible)
+          : Accumulate<true, false>(cam_from_world, b, e, scores, visible);
+    } else {
+      pow ? Accumulate<false, true>(cam_from_world, b, e, scores, visible)
+          : Accumulate<false, false>(cam_from_world, b, e, scores, visible);
+    }
+  };
+  if (!options.use_spatial_index) {
+    run(0, static_cast<uint32_t>(px.size()));
+    return;
+  }
+  std::vector<std::pair<uint32_t, uint32_t>> ranges;
+  index.Query(cam_from_world, fcam, &ranges);
+  for (const auto& [b, e] : ranges) run(b, e);
+}
+
+QualityResult LocalizationQuality::Impl::Finish(const std::vector<double>& scores,
+                                                size_t visible, bool with_bins) const {
+  const int B = options.bins;
+  QualityResult r;
+  r.visible_points = visible;
+  // Eq. (8).
+  std::vector<double> q_b(scores.size(), 0.0);
+  if (s0_max > 0) {
+    for (size_t b = 0; b < scores.size(); ++b) q_b[b] = std::min(scores[b] / s0_max, 1.0);
+  }
+  std::vector<double> cells(q_b.size());
+  double sum = 0.0;
+  for (int l = 0; l < num_levels; ++l) {
+    PyramidCells(q_b.data(), B, l, options.excluded_rings[l], cells.data());
+    const double q_l = MeanRelativeScoreWithTable(cells.data(), B >> l, weights[l]);  // Eq. (9)
+    r.levels.push_back(q_l);
+    sum += q_l;
+  }
+  r.quality = sum / num_levels;
+  if (with_bins) {
+    r.q_b = std::move(q_b);
+    r.bin_scores = scores;
+  }
+  return r;
+}
+
+LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  options.Check();
+  Impl& im = *impl_;
+  im.options = options;
+  if (map.points().empty()) throw InputError("map", "", "points", "the map has no points");
+  if (map.keyframes().empty()) {
+    throw InputError("map", "", "keyframes", "the map has no keyframes");
+  }
+  if (map.cameras().empty()) throw InputError("map", "", "cameras", "the map has no cameras");
+  const camera_t cam_id =
+      options.camera_id == kInvalidCameraId ? map.cameras().begin()->first : options.camera_id;
+  if (!map.HasCamera(cam_id)) {
+    throw InputError("quality options", "", "camera_id",
+                     "camera " + std::to_string(cam_id) + " does not exist in the map");
+  }
+  im.camera = map.camera(cam_id);
+  im.fcam = {im.camera.FocalX(), im.camera.FocalY(), im.camera.PrincipalX(),
+             im.camera.PrincipalY(), static_cast<double>(im.camera.width),
+             static_cast<double>(im.camera.height)};
+  im.num_levels = Log2(options.bins) + 1;
+  for (int l = 0; l < im.num_levels; ++l) im.weights.push_back(RelativeWeights(options.bins >> l));
+
+  // Per point: alpha_max, |K_f|, candidates.
+  const size_t n = map.points().size();
+  std::vector<double> alpha_max(n);
+  std::vector<int> num_kf(n);
+  std::vector<Eigen::Vector3d> positions(n);
+  struct Candidate {
+    keyframe_t kf;
+    int level;
+  };
+  std::vector<std::vector<Candidate>> candidates(n);
+  size_t i = 0;
+  for (const auto& [id, p] : map.points()) {
+    im.ids.push_back(id);
+    positions[i] = p.xyz;
+    alpha_max[i] = MaxTriangulationAngle(map, p);
+    num_kf[i] = NumObservingKeyframes(p);
+    // Distinct keyframes, each with the level of its smallest feature index.
+    std::vector<std::pair<keyframe_t, feature_t>> obs;
+    for (const TrackElement& e : p.track) obs.emplace_back(e.keyframe_id, e.feature_idx);
+    std::sort(obs.begin(), obs.end());
+    for (size_t k = 0; k < obs.size(); ++k) {
+      if (k > 0 && obs[k].first == obs[k - 1].first) continue;
+      const Keyframe& kf = map.keyframe(obs[k].first);
+      candidates[i].push_back({obs[k].first, kf.features.at(obs[k].second).level});
+    }
+    if (options.source_keyframe == SourceKeyframeRule::kSmallestId && candidates[i].size() > 1) {
+      candidates[i].erase(candidates[i].begin() + 1, candidates[i].end());
+    }
+    ++i;
+  }
+  im.alpha_cap = options.alpha_cap ? *options.alpha_cap : UpperQuartile(alpha_max);
+  im.qf_map.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    im.qf_map[k] = PointQuality(alpha_max[k], num_kf[k], im.alpha_cap, options.n_g);
+  }
+
+  // Spatial index and structure-of-arrays layout.
+  if (options.use_spatial_index) {
+    im.index.Build(positions, options.leaf_size);
+  } else {
+    im.index = internal::FrustumIndex();
+  }
+  std::vector<uint32_t> order(n);
+  if (options.use_spatial_index) {
+    order = im.index.order();
+  } else {
+    for (size_t k = 0; k < n; ++k) order[k] = static_cast<uint32_t>(k);
+  }
+  const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
+  im.px.resize(n);
+  im.py.resize(n);
+  im.pz.resize(n);
+  im.qf.resize(n);
+  im.cand_begin.assign(1, 0);
+  auto push_candidate = [&](const Eigen::Vector3d& X, const Candidate* c) {
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+    std::array<double, 4> S = {0, 0, 0, 0};
+    double dk = 0.0;
+    if (c) {
+      const Keyframe& kf = map.keyframe(c->kf);
+      const Eigen::Vector3d ck = kf.Centre();
+      dk = (X - ck).norm();
+      if (options.normal == NormalRule::kToSourceCentre) {
+        if (dk > 0) normal = (ck - X) / dk;
+      } else {
+        normal = -(kf.cam_from_world.rotation.inverse() * Eigen::Vector3d::UnitZ());
+      }
+      S = options.recognition.Breakpoints(c->level);
+    }
+    im.nx.push_back(normal.x());
+    im.ny.push_back(normal.y());
+    im.nz.push_back(normal.z());
+    // No candidate (empty track) or dk = 0: all breakpoints 0, p_s = 0.
+    im.b0.push_back(S[0] * dk);
+    im.b1.push_back(S[1] * dk);
+    im.b2.push_back(S[2] * dk);
+    im.b3.push_back(S[3] * dk);
+    im.inv_rise.push_back(dk > 0 ? 1.0 / ((S[1] - S[0]) * dk) : 0.0);
+    im.inv_fall.push_back(dk > 0 ? 1.0 / ((S[3] - S[2]) * dk) : 0.0);
+  };
+  for (size_t k = 0; k < n; ++k) {
+    const uint32_t src = order[k];
+    const Eigen::Vector3d& X = positions[src];
+    im.px[k] = X.x();
+    im.py[k] = X.y();
+    im.pz[k] = X.z();
+    im.qf[k] = im.qf_map[src];
+    if (multi) {
+      for (const Candidate& c : candidates[src]) push_candidate(X, &c);
+      im.cand_begin.push_back(static_cast<uint32_t>(im.nx.size()));
+    } else {
+      push_candidate(X, candidates[src].empty() ? nullptr : &candidates[src][0]);
+    }
+  }
+  if (options.s0_max) {
+    im.s0_max = *options.s0_max;
+  } else {
+    SetReference(map.keyframes().rbegin()->second.cam_from_world);
+  }
+  LOG(INFO) << "localization quality: " << n << " points, alpha_cap " << im.alpha_cap
+            << " rad, s0_max " << im.s0_max;
+}
+
+LocalizationQuality::~LocalizationQuality() = default;
+LocalizationQuality::LocalizationQuality(LocalizationQuality&&) noexcept = default;
+LocalizationQuality& LocalizationQuality::operator=(LocalizationQuality&&) noexcept = default;
+
+double LocalizationQuality::SetReference(const Rigid3d& cam_from_world) {
+  const std::vector<double> scores = BinScores(cam_from_world);
+  impl_->s0_max = *std::max_element(scores.begin(), scores.end());
+  return impl_->s0_max;
+}
+
+void LocalizationQuality::SetS0Max(double s0_max) {
+  if (!(std::isfinite(s0_max) && s0_max >= 0)) {
+    throw InputError("s0_max", "", "s0_max", "must be a finite number >= 0");
+  }
+  impl_->s0_max = s0_max;
+}
+
+double LocalizationQuality::s0_max() const { return impl_->s0_max; }
+double LocalizationQuality::alpha_cap() const { return impl_->alpha_cap; }
+const Camera& LocalizationQuality::camera() const { return impl_->camera; }
+const QualityOptions& LocalizationQuality::options() const { return impl_->options; }
+size_t LocalizationQuality::num_points() const { return impl_->ids.size(); }
+double LocalizationQuality::PointQualityOf(size_t i) const { return impl_->qf_map.at(i); }
+point3D_t LocalizationQuality::PointIdOf(size_t i) const { return impl_->ids.at(i); }
+
+std::vector<double> LocalizationQuality::BinScores(const Rigid3d& cam_from_world,
+                                                   size_t* visible_points) const {
+  const int B = impl_->options.bins;
+  std::vector<double> scores(static_cast<size_t>(B) * B, 0.0);
+  size_t visible = 0;
+  impl_->Scores(cam_from_world, scores.data(), &visible);
+  if (visible_points) *visible_points = visible;
+  return scores;
+}
+
+QualityResult LocalizationQuality::Evaluate(const Rigid3d& cam_from_world,
+                                            bool with_bins) const {
+  size_t visible = 0;
+  const std::vector<double> scores = BinScores(cam_from_world, &visible);
+  return impl_->Finish(scores, visible, with_bins);
+}
+
+std::vector<QualityResult> LocalizationQuality::EvaluateMany(
+    const std::vector<Rigid3d>& cams_from_world, int num_threads, bool with_bins) const {
+  std::vector<QualityResult> results(cams_from_world.size());
+  tbb::task_arena arena(num_threads > 0 ? num_threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, cams_from_world.size(), 4),
+                      [&](const tbb::blocked_range<size_t>& r) {
+                        for (size_t k = r.begin(); k < r.end(); ++k) {
+                          results[k] = Evaluate(cams_from_world[k], with_bins);
+                        }
+                      });
+  });
+  return results;
+}
+
+}  // namespace amloc
