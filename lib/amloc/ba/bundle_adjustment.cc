@@ -1,0 +1,615 @@
+#include "amloc/ba/bundle_adjustment.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <Eigen/Geometry>
+#include <ceres/ceres.h>
+
+#include "amloc/ba/gauge_manifold.h"
+#include "amloc/ba/reprojection.h"
+#include "amloc/core/check.h"
+#include "amloc/core/error.h"
+#include "amloc/core/logging.h"
+#include "amloc/core/timer.h"
+
+namespace amloc {
+
+std::string BaLossName(BaLoss loss) {
+  switch (loss) {
+    case BaLoss::kTrivial: return "trivial";
+    case BaLoss::kHuber: return "huber";
+    case BaLoss::kCauchy: return "cauchy";
+  }
+  return "unknown";
+}
+
+std::string BaLinearSolverName(BaLinearSolver solver) {
+  switch (solver) {
+    case BaLinearSolver::kSparseSchur: return "SPARSE_SCHUR";
+    case BaLinearSolver::kDenseSchur: return "DENSE_SCHUR";
+    case BaLinearSolver::kIterativeSchur: return "ITERATIVE_SCHUR";
+  }
+  return "unknown";
+}
+
+std::string BaGaugeName(BaGauge gauge) {
+  switch (gauge) {
+    case BaGauge::kFirstAndBaseline: return "first-and-baseline";
+    case BaGauge::kFixTwoKeyframes: return "two-keyframes";
+    case BaGauge::kNone: return "none";
+  }
+  return "unknown";
+}
+
+std::string BaCovarianceName(BaCovariance covariance) {
+  switch (covariance) {
+    case BaCovariance::kNone: return "none";
+    case BaCovariance::kPoints: return "points";
+    case BaCovariance::kPoses: return "poses";
+    case BaCovariance::kAll: return "all";
+  }
+  return "unknown";
+}
+
+std::string CovarianceStatusName(CovarianceStatus status) {
+  switch (status) {
+    case CovarianceStatus::kNotRequested: return "not_requested";
+    case CovarianceStatus::kOk: return "ok";
+    case CovarianceStatus::kRankDeficient: return "rank_deficient";
+    case CovarianceStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+std::optional<BaLinearSolver> BaLinearSolverFromName(const std::string& name) {
+  std::string n = name;
+  std::transform(n.begin(), n.end(), n.begin(),
+                 [](unsigned char c) { return c == '-' ? '_' : std::toupper(c); });
+  for (auto s : {BaLinearSolver::kSparseSchur, BaLinearSolver::kDenseSchur,
+                 BaLinearSolver::kIterativeSchur}) {
+    if (BaLinearSolverName(s) == n) return s;
+  }
+  return std::nullopt;
+}
+
+std::optional<BaGauge> BaGaugeFromName(const std::string& name) {
+  for (auto g : {BaGauge::kFirstAndBaseline, BaGauge::kFixTwoKeyframes, BaGauge::kNone}) {
+    if (BaGaugeName(g) == name) return g;
+  }
+  return std::nullopt;
+}
+
+std::optional<BaCovariance> BaCovarianceFromName(const std::string& name) {
+  for (auto c : {BaCovariance::kNone, BaCovariance::kPoints, BaCovariance::kPoses,
+                 BaCovariance::kAll}) {
+    if (BaCovarianceName(c) == name) return c;
+  }
+  return std::nullopt;
+}
+
+std::string BundleAdjustmentOptions::Check() const {
+  if (!(loss_scale_px > 0) || !std::isfinite(loss_scale_px))
+    return "loss_scale_px must be a positive number";
+  if (max_iterations < 0) return "max_iterations must be >= 0";
+  if (num_threads < 1) return "num_threads must be >= 1";
+  if (!(function_tolerance >= 0) || !(gradient_tolerance >= 0) || !(parameter_tolerance >= 0))
+    return "tolerances must be >= 0";
+  if (!std::isfinite(outlier_threshold_px)) return "outlier_threshold_px must be finite";
+  return "";
+}
+
+BundleAdjustmentConfig BundleAdjustmentConfig::Global(const Map& map) {
+  BundleAdjustmentConfig c;
+  for (const auto& [id, kf] : map.keyframes()) c.variable_keyframes.insert(id);
+  for (const auto& [id, p] : map.points()) c.variable_points.insert(id);
+  return c;
+}
+
+BundleAdjustmentConfig BundleAdjustmentConfig::LocalWindow(const Map& map, int window) {
+  if (window <= 0 || window >= static_cast<int>(map.keyframes().size())) return Global(map);
+  BundleAdjustmentConfig c;
+  auto it = map.keyframes().rbegin();
+  for (int i = 0; i < window; ++i, ++it) c.variable_keyframes.insert(it->first);
+  for (keyframe_t id : c.variable_keyframes) {
+    for (const Feature& f : map.keyframe(id).features) {
+      if (f.IsMapped()) c.variable_points.insert(f.point3D_id);
+    }
+  }
+  // Other observing keyframes enter as constants automatically (BundleAdjust).
+  return c;
+}
+
+std::string BundleAdjustmentSummary::BriefReport() const {
+  std::ostringstream s;
+  s << "BA " << (success ? "ok" : "failed") << ": cost " << initial_cost << " -> " << final_cost
+    << ", RMSE " << initial_rmse_px << " -> " << final_rmse_px << " px, " << iterations
+    << " iterations, " << termination << ", " << num_variable_keyframes << "+"
+    << num_constant_keyframes << " keyframes (variable+constant), " << num_variable_points
+    << " points, " << num_residual_blocks << " observations";
+  if (observations_removed > 0 || points_dropped > 0) {
+    s << ", removed " << observations_removed << " outlier observations and " << points_dropped
+      << " points";
+  }
+  if (covariance_status != CovarianceStatus::kNotRequested)
+    s << ", covariance " << CovarianceStatusName(covariance_status);
+  s << ", " << time_s << " s";
+  return s.str();
+}
+
+void SumSquaredReprojectionErrors(const Map& map, double* sum, int* count) {
+  *sum = 0;
+  *count = 0;
+  for (const auto& [id, p] : map.points()) {
+    for (const TrackElement& e : p.track) {
+      const auto err = map.ReprojectionError(p, e);
+      if (err) {
+        *sum += *err * *err;
+        ++*count;
+      }
+    }
+  }
+}
+
+namespace {
+
+using Pose7 = std::array<double, 7>;
+
+Pose7 ToPose7(const Rigid3d& t) {
+  const Eigen::Quaterniond q = t.rotation.normalized();
+  return {q.x(), q.y(), q.z(), q.w(), t.translation.x(), t.translation.y(), t.translation.z()};
+}
+
+Rigid3d FromPose7(const Pose7& p) {
+  return Rigid3d(Eigen::Quaterniond(p[3], p[0], p[1], p[2]).normalized(),
+                 Eigen::Vector3d(p[4], p[5], p[6]));
+}
+
+struct Observation {
+  keyframe_t keyframe_id;
+  point3D_t point_id;
+  TrackElement element;
+  Eigen::Vector2d xy;
+};
+
+// Parameter copies of one solve and the Ceres problem built on them.
+class BaProblem {
+ public:
+  BaProblem(const BundleAdjustmentOptions& options, const BundleAdjustmentConfig& config,
+            const Map& map, BundleAdjustmentSummary* summary)
+      : options_(options), map_(map) {
+    Build(config, summary);
+  }
+
+  int NumObservations() const { return static_cast<int>(observations_.size()); }
+
+  double Rmse() const {
+    double sum = 0;
+    int n = 0;
+    for (const Observation& o : observations_) {
+      const Camera& cam = map_.camera(map_.keyframe(o.keyframe_id).camera_id);
+      double r[2];
+      if (EvaluateReprojection(cam.model, poses_.at(o.keyframe_id).data(),
+                               points_.at(o.point_id).data(), intrinsics_.at(cam.id).data(),
+                               o.xy, r)) {
+        sum += r[0] * r[0] + r[1] * r[1];
+        ++n;
+      }
+    }
+    return n > 0 ? std::sqrt(sum / n) : 0.0;
+  }
+
+  ceres::Solver::Summary Solve() {
+    ceres::Solver::Options so;
+    so.minimizer_type = ceres::TRUST_REGION;
+    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    switch (options_.linear_solver) {
+      case BaLinearSolver::kSparseSchur: so.linear_solver_type = ceres::SPARSE_SCHUR; break;
+      case BaLinearSolver::kDenseSchur: so.linear_solver_type = ceres::DENSE_SCHUR; break;
+      case BaLinearSolver::kIterativeSchur:
+        so.linear_solver_type = ceres::ITERATIVE_SCHUR;
+        so.preconditioner_type = ceres::SCHUR_JACOBI;
+        break;
+    }
+    so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    so.max_num_iterations = options_.max_iterations;
+    so.num_threads = options_.num_threads;
+    so.function_tolerance = options_.function_tolerance;
+    so.gradient_tolerance = options_.gradient_tolerance;
+    so.parameter_tolerance = options_.parameter_tolerance;
+    so.logging_type = options_.log_progress ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    // Schur ordering: points first (eliminated), then poses and intrinsics.
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (auto& [id, p] : points_) ordering->AddElementToGroup(p.data(), 0);
+    for (auto& [id, p] : poses_) ordering->AddElementToGroup(p.data(), 1);
+    for (auto& [id, c] : intrinsics_) ordering->AddElementToGroup(c.data(), 1);
+    so.linear_solver_ordering = ordering;
+    ceres::Solver::Summary s;
+    ceres::Solve(so, problem_.get(), &s);
+    return s;
+  }
+
+  // Computes the requested covariances into `point_cov` / `pose_cov`.
+  CovarianceStatus Covariance(BaCovariance which, std::string* message,
+                              std::map<point3D_t, Eigen::Matrix3d>* point_cov,
+                              std::map<keyframe_t, Matrix6d>* pose_cov) {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    co.num_threads = options_.num_threads;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> blocks;
+    const bool want_points = which == BaCovariance::kPoints || which == BaCovariance::kAll;
+    const bool want_poses = which == BaCovariance::kPoses || which == BaCovariance::kAll;
+    if (want_points) {
+      for (point3D_t id : variable_points_) blocks.emplace_back(points_[id].data(), points_[id].data());
+    }
+    if (want_poses) {
+      for (keyframe_t id : variable_keyframes_) blocks.emplace_back(poses_[id].data(), poses_[id].data());
+    }
+    if (blocks.empty()) {
+      *message = "no variable blocks";
+      return CovarianceStatus::kOk;
+    }
+    if (!covariance.Compute(blocks, problem_.get())) {
+      *message =
+          "ceres::Covariance::Compute (SPARSE_QR, SuiteSparse) failed: the Jacobian is rank "
+          "deficient (is the gauge fixed? are all points seen from two views with parallax?)";
+      return CovarianceStatus::kRankDeficient;
+    }
+    if (want_points) {
+      for (point3D_t id : variable_points_) {
+        Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c;
+        if (!covariance.GetCovarianceBlock(points_[id].data(), points_[id].data(), c.data())) {
+          *message = "GetCovarianceBlock failed for point " + std::to_string(id);
+          return CovarianceStatus::kFailed;
+        }
+        (*point_cov)[id] = c;
+      }
+    }
+    if (want_poses) {
+      // Ceres' quaternion tangent is half the rotation vector: scale to rad.
+      const Eigen::Matrix<double, 6, 1> s = (Eigen::Matrix<double, 6, 1>() << 2, 2, 2, 1, 1, 1).finished();
+      for (keyframe_t id : variable_keyframes_) {
+        Matrix6d c6;
+        double* x = poses_[id].data();
+        if (gauge_manifold_ && id == gauge_second_) {
+          Eigen::Matrix<double, 5, 5, Eigen::RowMajor> c5;
+          if (!covariance.GetCovarianceBlockInTangentSpace(x, x, c5.data())) {
+            *message = "GetCovarianceBlockInTangentSpace failed for keyframe " + std::to_string(id);
+            return CovarianceStatus::kFailed;
+          }
+          const Eigen::Matrix<double, 6, 5> P = gauge_manifold_->TangentToPoseTangent(x);
+          c6 = P * c5 * P.transpose();
+        } else {
+          Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
+          if (!covariance.GetCovarianceBlockInTangentSpace(x, x, c.data())) {
+            *message = "GetCovarianceBlockInTangentSpace failed for keyframe " + std::to_string(id);
+            return CovarianceStatus::kFailed;
+          }
+          c6 = c;
+        }
+        (*pose_cov)[id] = s.asDiagonal() * c6 * s.asDiagonal();
+      }
+    }
+    return CovarianceStatus::kOk;
+  }
+
+  // Writes the parameter copies back into `map`.
+  void WriteBack(Map* map) const {
+    for (keyframe_t id : variable_keyframes_) {
+      map->keyframe(id).cam_from_world = FromPose7(poses_.at(id));
+    }
+    for (point3D_t id : variable_points_) map->point(id).xyz = points_.at(id);
+    for (camera_t id : variable_cameras_) map->camera(id).params = intrinsics_.at(id);
+  }
+
+  const std::vector<Observation>& observations() const { return observations_; }
+  const std::set<keyframe_t>& variable_keyframes() const { return variable_keyframes_; }
+  const std::set<point3D_t>& variable_points() const { return variable_points_; }
+  const std::set<keyframe_t>& gauge_fixed() const { return gauge_fixed_; }
+
+ private:
+  void Build(const BundleAdjustmentConfig& config, BundleAdjustmentSummary* summary) {
+    for (keyframe_t id : config.variable_keyframes) THROW_CHECK_MSG(map_.HasKeyframe(id), "keyframe " << id);
+    for (keyframe_t id : config.constant_keyframes) THROW_CHECK_MSG(map_.HasKeyframe(id), "keyframe " << id);
+    for (point3D_t id : config.variable_points) THROW_CHECK_MSG(map_.HasPoint(id), "point " << id);
+    for (point3D_t id : config.constant_points) THROW_CHECK_MSG(map_.HasPoint(id), "point " << id);
+
+    auto keyframe_varies = [&](keyframe_t id) {
+      return config.variable_keyframes.count(id) > 0 && config.constant_keyframes.count(id) == 0;
+    };
+    // Gather observations.
+    auto add_point_observations = [&](point3D_t pid, bool point_varies) {
+      const Point3D& p = map_.point(pid);
+      for (const TrackElement& e : p.track) {
+        const bool kf_varies = keyframe_varies(e.keyframe_id);
+        if (!point_varies && !kf_varies) continue;
+        const Keyframe& kf = map_.keyframe(e.keyframe_id);
+        if ((kf.cam_from_world * p.xyz).z() < kBaMinDepth) {
+          ++summary->observations_skipped;
+          continue;
+        }
+        observations_.push_back({e.keyframe_id, pid, e, kf.features.at(e.feature_idx).xy});
+      }
+    };
+    for (point3D_t pid : config.variable_points) {
+      if (config.constant_points.count(pid)) continue;
+      add_point_observations(pid, true);
+    }
+    for (point3D_t pid : config.constant_points) add_point_observations(pid, false);
+
+    // Parameter copies.
+    for (const Observation& o : observations_) {
+      if (!poses_.count(o.keyframe_id)) {
+        const Keyframe& kf = map_.keyframe(o.keyframe_id);
+        poses_[o.keyframe_id] = ToPose7(kf.cam_from_world);
+        if (keyframe_varies(o.keyframe_id)) variable_keyframes_.insert(o.keyframe_id);
+        if (!intrinsics_.count(kf.camera_id))
+          intrinsics_[kf.camera_id] = map_.camera(kf.camera_id).params;
+      }
+      if (!points_.count(o.point_id)) {
+        points_[o.point_id] = map_.point(o.point_id).xyz;
+        if (!config.constant_points.count(o.point_id)) variable_points_.insert(o.point_id);
+      }
+    }
+
+    // Gauge, on the two lowest-id keyframes of the map.
+    keyframe_t first = kInvalidKeyframeId, second = kInvalidKeyframeId;
+    {
+      auto it = map_.keyframes().begin();
+      if (it != map_.keyframes().end()) first = (it++)->first;
+      if (it != map_.keyframes().end()) second = it->first;
+    }
+    auto fix = [&](keyframe_t id) {
+      if (variable_keyframes_.erase(id)) gauge_fixed_.insert(id);
+    };
+    if (options_.gauge == BaGauge::kFixTwoKeyframes) {
+      fix(first);
+      fix(second);
+    } else if (options_.gauge == BaGauge::kFirstAndBaseline) {
+      const bool first_in_problem = poses_.count(first) > 0;
+      fix(first);
+      if (first_in_problem && variable_keyframes_.count(second)) {
+        const Eigen::Vector3d c0 = map_.keyframe(first).Centre();
+        const Eigen::Vector3d c1 = map_.keyframe(second).Centre();
+        if ((c1 - c0).norm() > 0) {
+          gauge_manifold_ = std::make_unique<BaselineGaugeManifold>(c0);
+          gauge_second_ = second;
+        } else {
+          fix(second);  // degenerate zero baseline: hold it
+        }
+      }
+    }
+
+    // Variable cameras: used by a variable keyframe, refinement requested.
+    const bool refine =
+        options_.refine_focal || options_.refine_distortion || options_.refine_principal_point;
+    for (keyframe_t id : variable_keyframes_) {
+      const camera_t cid = map_.keyframe(id).camera_id;
+      if (!refine || variable_cameras_.count(cid)) continue;
+      const CameraModelId model = map_.camera(cid).model;
+      std::vector<int> varying;
+      auto add = [&](const std::vector<int>& v) { varying.insert(varying.end(), v.begin(), v.end()); };
+      if (options_.refine_focal) add(FocalParamIndices(model));
+      if (options_.refine_distortion) add(DistortionParamIndices(model));
+      if (options_.refine_principal_point) add(PrincipalPointParamIndices(model));
+      if (varying.empty()) continue;
+      variable_cameras_.insert(cid);
+      camera_varying_[cid] = varying;
+    }
+
+    // The Ceres problem.
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_ = std::make_unique<ceres::Problem>(po);
+    switch (options_.loss) {
+      case BaLoss::kTrivial: break;
+      case BaLoss::kHuber: loss_ = std::make_unique<ceres::HuberLoss>(options_.loss_scale_px); break;
+      case BaLoss::kCauchy: loss_ = std::make_unique<ceres::CauchyLoss>(options_.loss_scale_px); break;
+    }
+    pose_manifold_ = CreatePoseManifold();
+    for (const Observation& o : observations_) {
+      const camera_t cid = map_.keyframe(o.keyframe_id).camera_id;
+      problem_->AddResidualBlock(
+          CreateReprojectionCost(map_.camera(cid).model, o.xy, options_.analytic_jacobians).release(),
+          loss_.get(), poses_[o.keyframe_id].data(), points_[o.point_id].data(),
+          intrinsics_[cid].data());
+    }
+    for (auto& [id, p] : poses_) {
+      if (!variable_keyframes_.count(id)) {
+        problem_->SetParameterBlockConstant(p.data());
+      } else if (gauge_manifold_ && id == gauge_second_) {
+        problem_->SetManifold(p.data(), gauge_manifold_.get());
+      } else {
+        problem_->SetManifold(p.data(), pose_manifold_.get());
+      }
+    }
+    for (auto& [id, p] : points_) {
+      if (!variable_points_.count(id)) problem_->SetParameterBlockConstant(p.data());
+    }
+    for (auto& [cid, params] : intrinsics_) {
+      if (!variable_cameras_.count(cid)) {
+        problem_->SetParameterBlockConstant(params.data());
+        continue;
+      }
+      std::vector<int> constant;
+      const std::vector<int>& varying = camera_varying_[cid];
+      for (int i = 0; i < static_cast<int>(params.size()); ++i) {
+        if (std::find(varying.begin(), varying.end(), i) == varying.end()) constant.push_back(i);
+      }
+      if (!constant.empty()) {
+        subset_manifolds_.push_back(
+            std::make_unique<ceres::SubsetManifold>(static_cast<int>(params.size()), constant));
+        problem_->SetManifold(params.data(), subset_manifolds_.back().get());
+      }
+    }
+
+    summary->num_variable_keyframes = static_cast<int>(variable_keyframes_.size());
+    summary->num_constant_keyframes = static_cast<int>(poses_.size() - variable_keyframes_.size());
+    summary->num_variable_points = static_cast<int>(variable_points_.size());
+    summary->num_constant_points = static_cast<int>(points_.size() - variable_points_.size());
+    summary->num_variable_cameras = static_cast<int>(variable_cameras_.size());
+  }
+
+  const BundleAdjustmentOptions& options_;
+  const Map& map_;
+  std::vector<Observation> observations_;
+  std::map<keyframe_t, Pose7> poses_;
+  std::map<point3D_t, Eigen::Vector3d> points_;
+  std::map<camera_t, std::vector<double>> intrinsics_;
+  std::set<keyframe_t> variable_keyframes_, gauge_fixed_;
+  std::set<point3D_t> variable_points_;
+  std::set<camera_t> variable_cameras_;
+  std::map<camera_t, std::vector<int>> camera_varying_;
+  keyframe_t gauge_second_ = kInvalidKeyframeId;
+  std::unique_ptr<ceres::LossFunction> loss_;
+  std::unique_ptr<ceres::Manifold> pose_manifold_;
+  std::unique_ptr<BaselineGaugeManifold> gauge_manifold_;
+  std::vector<std::unique_ptr<ceres::Manifold>> subset_manifolds_;
+  std::unique_ptr<ceres::Problem> problem_;
+};
+
+// One pass: build, optionally solve (and write back on success), optionally
+// compute covariances. Fills `s` (accumulating iterations and times).
+bool RunPass(const BundleAdjustmentOptions& options, const BundleAdjustmentConfig& config,
+             bool solve, bool first_pass, Map* map, BundleAdjustmentSummary* s,
+             std::vector<Observation>* observations, std::set<point3D_t>* variable_points) {
+  Timer setup;
+  BundleAdjustmentSummary local;
+  BaProblem problem(options, config, *map, &local);
+  s->setup_time_s += setup.ElapsedSeconds();
+  if (first_pass) {
+    s->num_variable_keyframes = local.num_variable_keyframes;
+    s->num_constant_keyframes = local.num_constant_keyframes;
+    s->num_variable_points = local.num_variable_points;
+    s->num_constant_points = local.num_constant_points;
+    s->num_variable_cameras = local.num_variable_cameras;
+    s->observations_skipped = local.observations_skipped;
+  }
+  if (problem.NumObservations() == 0) {
+    s->termination = "NOT_RUN";
+    s->message = "no observations to optimise";
+    return false;
+  }
+  const double rmse_before = problem.Rmse();
+  if (first_pass) s->initial_rmse_px = rmse_before;
+  if (solve) {
+    const ceres::Solver::Summary cs = problem.Solve();
+    if (first_pass) {
+      s->initial_cost = cs.initial_cost;
+      s->num_residual_blocks = cs.num_residual_blocks;
+      s->num_residuals = cs.num_residuals;
+      s->num_parameter_blocks = cs.num_parameter_blocks_reduced;
+      s->num_parameters = cs.num_parameters_reduced;
+      s->num_effective_parameters = cs.num_effective_parameters_reduced;
+      s->linear_solver = ceres::LinearSolverTypeToString(cs.linear_solver_type_used);
+      s->sparse_library =
+          ceres::SparseLinearAlgebraLibraryTypeToString(cs.sparse_linear_algebra_library_type);
+    }
+    s->final_cost = cs.final_cost;
+    s->iterations += cs.num_successful_steps + cs.num_unsuccessful_steps;
+    s->termination = ceres::TerminationTypeToString(cs.termination_type);
+    s->message = cs.message;
+    s->preprocessor_time_s += cs.preprocessor_time_in_seconds;
+    s->minimizer_time_s += cs.minimizer_time_in_seconds;
+    s->postprocessor_time_s += cs.postprocessor_time_in_seconds;
+    s->residual_evaluation_time_s += cs.residual_evaluation_time_in_seconds;
+    s->jacobian_evaluation_time_s += cs.jacobian_evaluation_time_in_seconds;
+    s->linear_solver_time_s += cs.linear_solver_time_in_seconds;
+    if (!cs.IsSolutionUsable() || !std::isfinite(cs.final_cost)) {
+      LOG(WARNING) << "BA solve failed (" << s->termination << "): " << cs.message
+                   << "; the map is left untouched";
+      return false;
+    }
+    problem.WriteBack(map);
+    s->final_rmse_px = problem.Rmse();
+  } else {
+    s->final_rmse_px = rmse_before;
+  }
+
+  // Covariances of what varied; stale ones of moved entities are cleared.
+  for (keyframe_t id : problem.variable_keyframes()) map->keyframe(id).pose_covariance.reset();
+  for (point3D_t id : problem.variable_points()) map->point(id).covariance.reset();
+  if (options.covariance != BaCovariance::kNone && !(first_pass && options.outlier_threshold_px > 0)) {
+    Timer t;
+    std::map<point3D_t, Eigen::Matrix3d> point_cov;
+    std::map<keyframe_t, Matrix6d> pose_cov;
+    s->covariance_status = problem.Covariance(options.covariance, &s->covariance_message,
+                                              &point_cov, &pose_cov);
+    s->covariance_time_s += t.ElapsedSeconds();
+    if (s->covariance_status == CovarianceStatus::kOk) {
+      for (const auto& [id, c] : point_cov) map->point(id).covariance = c;
+      for (const auto& [id, c] : pose_cov) map->keyframe(id).pose_covariance = c;
+      if (options.covariance != BaCovariance::kPoints) {
+        // Gauge-fixed keyframes are exactly known in this gauge.
+        for (keyframe_t id : problem.gauge_fixed()) map->keyframe(id).pose_covariance = Matrix6d::Zero();
+      }
+      s->num_point_covariances = static_cast<int>(point_cov.size());
+      s->num_pose_covariances = static_cast<int>(pose_cov.size());
+    } else {
+      LOG(WARNING) << "covariance: " << s->covariance_message;
+    }
+  }
+  *observations = problem.observations();
+  *variable_points = problem.variable_points();
+  return true;
+}
+
+}  // namespace
+
+BundleAdjustmentSummary BundleAdjust(const BundleAdjustmentOptions& options,
+                                     const BundleAdjustmentConfig& config, Map* map) {
+  THROW_CHECK(map != nullptr);
+  const std::string problem = options.Check();
+  if (!problem.empty()) throw InputError("ba options", "", "", problem);
+  Timer total;
+  BundleAdjustmentSummary s;
+  s.gauge = BaGaugeName(options.gauge);
+  s.num_threads = options.num_threads;
+  s.linear_solver = BaLinearSolverName(options.linear_solver);
+  s.sparse_library = "SUITE_SPARSE";
+  std::vector<Observation> observations;
+  std::set<point3D_t> variable_points;
+  s.success = RunPass(options, config, /*solve=*/true, /*first_pass=*/true, map, &s,
+                      &observations, &variable_points);
+  if (s.success && options.outlier_threshold_px > 0) {
+    // Remove observations of variable points above the threshold.
+    for (const Observation& o : observations) {
+      if (!variable_points.count(o.point_id)) continue;
+      const auto err = map->ReprojectionError(map->point(o.point_id), o.element);
+      if (!err || *err > options.outlier_threshold_px) {
+        map->DeleteObservation(o.element);
+        ++s.observations_removed;
+      }
+    }
+    BundleAdjustmentConfig next = config;
+    for (point3D_t id : variable_points) {
+      if (map->point(id).track.size() < 2) {
+        map->DeletePoint(id);
+        next.variable_points.erase(id);
+        next.constant_points.erase(id);
+        ++s.points_dropped;
+      }
+    }
+    LOG(INFO) << "BA outliers: removed " << s.observations_removed << " observations (> "
+              << options.outlier_threshold_px << " px), dropped " << s.points_dropped
+              << " points";
+    const bool resolve = s.observations_removed > 0 && options.resolve_after_outlier_removal;
+    s.success = RunPass(options, next, resolve, /*first_pass=*/false, map, &s, &observations,
+                        &variable_points);
+    if (!resolve) s.success = true;  // the first solve's result stands
+  }
+  if (s.success) map->UpdateReprojectionErrors();
+  s.time_s = total.ElapsedSeconds();
+  LOG(INFO) << s.BriefReport();
+  return s;
+}
+
+}  // namespace amloc
