@@ -1,0 +1,4 @@
+amloc_add_module(NAME occupancy
+  SOURCES gravity_frame.cc occupancy_map.cc
+  PUBLIC_DEPS amloc::map
+  PRIVATE_DEPS amloc::octomap)

@@ -1,0 +1,386 @@
+#include "amloc/occupancy/occupancy_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <octomap/OcTree.h>
+#include <octomap/octomap.h>
+
+#include "amloc/core/atomic_file.h"
+#include "amloc/core/check.h"
+#include "amloc/core/error.h"
+#include "amloc/core/logging.h"
+
+namespace amloc {
+
+namespace {
+
+constexpr int kKeyOffset = 32768;  // OctoMap's tree_max_val for depth 16
+
+double Logit(double p) { return std::log(p / (1.0 - p)); }
+
+// Squared distance from p to the axis-aligned box [lo, lo + size]^3.
+double SquaredDistanceToCell(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, double size) {
+  double d2 = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    const double hi = lo[a] + size;
+    const double d = p[a] < lo[a] ? lo[a] - p[a] : (p[a] > hi ? p[a] - hi : 0.0);
+    d2 += d * d;
+  }
+  return d2;
+}
+
+// P_coll(p) = max occupancy over the cells whose box intersects B(p, r);
+// `cell` maps an index to its probability. Stops early at the maximum
+// possible value `cap` (clamp_max).
+template <typename CellFn>
+double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cell) {
+  // Cell index as OctoMap's coordToKey computes it: floor(x * (1 / res)).
+  const double factor = 1.0 / res;
+  const Eigen::Vector3d lo_p = p.array() - r, hi_p = p.array() + r;
+  Eigen::Vector3i lo, hi, centre_cell;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = static_cast<int>(std::floor(lo_p[a] * factor));
+    hi[a] = static_cast<int>(std::floor(hi_p[a] * factor));
+    centre_cell[a] = static_cast<int>(std::floor(p[a] * factor));
+  }
+  double best = cell(centre_cell);
+  const double r2 = r * r;
+  for (int i = lo.x(); i <= hi.x(); ++i) {
+    for (int j = lo.y(); j <= hi.y(); ++j) {
+      for (int k = lo.z(); k <= hi.z(); ++k) {
+        const Eigen::Vector3d cell_lo(i * res, j * res, k * res);
+        if (SquaredDistanceToCell(p, cell_lo, res) > r2) continue;
+        best = std::max(best, cell(Eigen::Vector3i(i, j, k)));
+      }
+    }
+  }
+  return best;
+}
+
+template <typename PointFn>
+double SegmentMax(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double res,
+                  const PointFn& at) {
+  const double len = (b - a).norm();
+  const int n = std::max(1, static_cast<int>(std::ceil(len / (0.5 * res))));
+  double best = 0.0;
+  for (int i = 0; i <= n; ++i) {
+    best = std::max(best, at(a + (double(i) / n) * (b - a)));
+  }
+  return best;
+}
+
+}  // namespace
+
+std::string OccupancyOptions::Check() const {
+  std::ostringstream s;
+  if (!(resolution > 0.0)) s << "resolution must be > 0; ";
+  if (!(vehicle_radius >= 0.0)) s << "vehicle_radius must be >= 0; ";
+  if (!(prob_hit > 0.5 && prob_hit < 1.0)) s << "prob_hit must be in (0.5, 1); ";
+  if (!(prob_miss > 0.0 && prob_miss < 0.5)) s << "prob_miss must be in (0, 0.5); ";
+  if (!(clamp_min > 0.0 && clamp_min < 0.5)) s << "clamp_min must be in (0, 0.5); ";
+  if (!(clamp_max > 0.5 && clamp_max < 1.0)) s << "clamp_max must be in (0.5, 1); ";
+  if (!(occupancy_threshold > 0.0 && occupancy_threshold < 1.0))
+    s << "occupancy_threshold must be in (0, 1); ";
+  if (!(initial_free_size.minCoeff() >= 0.0)) s << "initial_free_size must be >= 0; ";
+  if (!(initial_free_probability > 0.0 && initial_free_probability < 0.5))
+    s << "initial_free_probability must be in (0, 0.5); ";
+  return s.str();
+}
+
+struct OccupancyMap::Impl {
+  explicit Impl(double res) : tree(res) {}
+  octomap::OcTree tree;
+
+  bool Key(const Eigen::Vector3d& p, octomap::OcTreeKey* key) const {
+    return tree.coordToKeyChecked(p.x(), p.y(), p.z(), *key);
+  }
+  double Prob(const octomap::OcTreeKey& key) const {
+    const octomap::OcTreeNode* node = tree.search(key);
+    return node ? node->getOccupancy() : 0.5;
+  }
+  double ProbIndex(const Eigen::Vector3i& idx) const {
+    const Eigen::Vector3i k = idx.array() + kKeyOffset;
+    if ((k.array() < 0).any() || (k.array() >= 2 * kKeyOffset).any()) return 0.5;
+    return Prob(octomap::OcTreeKey(k.x(), k.y(), k.z()));
+  }
+};
+
+OccupancyMap::OccupancyMap(const OccupancyOptions& options) : options_(options) {
+  const std::string problems = options.Check();
+  THROW_CHECK_MSG(problems.empty(), problems);
+  impl_ = std::make_unique<Impl>(options.resolution);
+  auto& t = impl_->tree;
+  t.setProbHit(options.prob_hit);
+  t.setProbMiss(options.prob_miss);
+  t.setClampingThresMin(options.clamp_min);
+  t.setClampingThresMax(options.clamp_max);
+  t.setOccupancyThres(options.occupancy_threshold);
+}
+
+OccupancyMap::~OccupancyMap() = default;
+OccupancyMap::OccupancyMap(OccupancyMap&&) noexcept = default;
+OccupancyMap& OccupancyMap::operator=(OccupancyMap&&) noexcept = default;
+
+OccupancyMap OccupancyMap::FromMap(const Map& map, const OccupancyOptions& options,
+                                   const std::optional<Rigid3d>& start_world_from_cam) {
+  OccupancyMap occ(options);
+  if (options.initial_free_space) {
+    std::optional<Rigid3d> start = start_world_from_cam;
+    if (!start && !map.keyframes().empty()) {
+      start = map.keyframes().begin()->second.cam_from_world.Inverse();
+    }
+    if (start) {
+      occ.CarveFreeCuboid(*start, GravityFrame(map.metadata().up), options.initial_free_size);
+    }
+  }
+  occ.InsertKeyframes(map);
+  return occ;
+}
+
+size_t OccupancyMap::CarveFreeCuboid(const Rigid3d& start_world_from_cam,
+                                     const GravityFrame& gravity, const Eigen::Vector3d& size) {
+  const double yaw = gravity.YawOf(start_world_from_cam);
+  // Box axes in world: forward, left, up.
+  Eigen::Matrix3d axes;
+  axes.col(0) = gravity.ToWorld(Eigen::Vector3d(std::cos(yaw), std::sin(yaw), 0));
+  axes.col(1) = gravity.ToWorld(Eigen::Vector3d(-std::sin(yaw), std::cos(yaw), 0));
+  axes.col(2) = gravity.up();
+  const Eigen::Vector3d c = start_world_from_cam.translation;
+  const Eigen::Vector3d half = 0.5 * size;
+  // World AABB of the oriented box.
+  const Eigen::Vector3d extent = axes.cwiseAbs() * half;
+  const Eigen::Vector3i lo = CellIndex(c - extent), hi = CellIndex(c + extent);
+  const float value = static_cast<float>(Logit(options_.initial_free_probability));
+  size_t n = 0;
+  for (int i = lo.x(); i <= hi.x(); ++i) {
+    for (int j = lo.y(); j <= hi.y(); ++j) {
+      for (int k = lo.z(); k <= hi.z(); ++k) {
+        const Eigen::Vector3i idx(i, j, k);
+        const Eigen::Vector3d local = axes.transpose() * (CellCentre(idx) - c);
+        if ((local.cwiseAbs().array() > half.array()).any()) continue;
+        const Eigen::Vector3i key = idx.array() + kKeyOffset;
+        impl_->tree.setNodeValue(octomap::OcTreeKey(key.x(), key.y(), key.z()), value, true);
+        ++n;
+      }
+    }
+  }
+  impl_->tree.updateInnerOccupancy();
+  return n;
+}
+
+void OccupancyMap::InsertScan(const Eigen::Vector3d& origin,
+                              const std::vector<Eigen::Vector3d>& ends) {
+  octomap::Pointcloud cloud;
+  cloud.reserve(ends.size());
+  for (const auto& e : ends) cloud.push_back(float(e.x()), float(e.y()), float(e.z()));
+  impl_->tree.insertPointCloud(cloud, octomap::point3d(origin.x(), origin.y(), origin.z()),
+                               options_.max_range, /*lazy_eval=*/false, /*discretize=*/false);
+  num_rays_ += ends.size();
+}
+
+void OccupancyMap::InsertRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+  impl_->tree.insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()),
+                        octomap::point3d(end.x(), end.y(), end.z()), options_.max_range);
+  ++num_rays_;
+}
+
+void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
+  const Keyframe& kf = map.keyframe(keyframe_id);
+  std::vector<Eigen::Vector3d> ends;
+  for (const Feature& f : kf.features) {
+    if (!f.IsMapped() || !map.HasPoint(f.point3D_id)) continue;
+    ends.push_back(map.point(f.point3D_id).xyz);
+  }
+  if (!ends.empty()) InsertScan(kf.Centre(), ends);
+  inserted_keyframes_.insert(keyframe_id);
+}
+
+size_t OccupancyMap::InsertKeyframes(const Map& map) {
+  size_t n = 0;
+  for (const auto& [id, kf] : map.keyframes()) {
+    if (HasKeyframe(id)) continue;
+    InsertKeyframe(map, id);
+    ++n;
+  }
+  VLOG(1) << "occupancy: inserted " << n << " keyframes";
+  return n;
+}
+
+Eigen::Vector3i OccupancyMap::CellIndex(const Eigen::Vector3d& p) const {
+  const auto& t = impl_->tree;
+  return Eigen::Vector3i(int(t.coordToKey(p.x())) - kKeyOffset,
+                         int(t.coordToKey(p.y())) - kKeyOffset,
+                         int(t.coordToKey(p.z())) - kKeyOffset);
+}
+
+Eigen::Vector3d OccupancyMap::CellCentre(const Eigen::Vector3i& index) const {
+  return (index.cast<double>().array() + 0.5) * options_.resolution;
+}
+
+double OccupancyMap::CellOccupancy(const Eigen::Vector3i& index) const {
+  return impl_->ProbIndex(index);
+}
+
+double OccupancyMap::Occupancy(const Eigen::Vector3d& point) const {
+  octomap::OcTreeKey key;
+  if (!impl_->Key(point, &key)) return 0.5;
+  return impl_->Prob(key);
+}
+
+bool OccupancyMap::IsKnown(const Eigen::Vector3d& point) const {
+  octomap::OcTreeKey key;
+  return impl_->Key(point, &key) && impl_->tree.search(key) != nullptr;
+}
+
+bool OccupancyMap::IsOccupied(const Eigen::Vector3d& point) const {
+  return IsKnown(point) && Occupancy(point) > options_.occupancy_threshold;
+}
+
+double OccupancyMap::CollisionProbability(const Eigen::Vector3d& position,
+                                          std::optional<double> radius) const {
+  const double r = radius.value_or(options_.vehicle_radius);
+  const double res = options_.resolution;
+  return BallMax(position, r, res, [this](const Eigen::Vector3i& i) { return impl_->ProbIndex(i); });
+}
+
+double OccupancyMap::TrajectoryCollisionProbability(const Eigen::Vector3d& a,
+                                                    const Eigen::Vector3d& b,
+                                                    std::optional<double> radius) const {
+  return SegmentMax(a, b, options_.resolution,
+                    [&](const Eigen::Vector3d& p) { return CollisionProbability(p, radius); });
+}
+
+OccupancyStats OccupancyMap::Stats() const {
+  const auto& t = impl_->tree;
+  OccupancyStats s;
+  s.resolution = t.getResolution();
+  s.num_nodes = t.size();
+  s.num_leaves = t.getNumLeafNodes();
+  for (auto it = t.begin_leafs(), end = t.end_leafs(); it != end; ++it) {
+    const double side = it.getSize();
+    if (t.isNodeOccupied(*it)) {
+      ++s.num_occupied_leaves;
+      s.occupied_volume += side * side * side;
+    } else {
+      ++s.num_free_leaves;
+      s.free_volume += side * side * side;
+    }
+  }
+  s.memory_bytes = t.memoryUsage();
+  if (t.size() > 0) {
+    double x0, y0, z0, x1, y1, z1;
+    t.getMetricMin(x0, y0, z0);
+    t.getMetricMax(x1, y1, z1);
+    s.bbox_min = Eigen::Vector3d(x0, y0, z0);
+    s.bbox_max = Eigen::Vector3d(x1, y1, z1);
+  }
+  s.num_keyframes_inserted = inserted_keyframes_.size();
+  s.num_rays_inserted = num_rays_;
+  return s;
+}
+
+void OccupancyMap::WriteBinary(std::ostream& out) const {
+  if (!impl_->tree.writeBinaryConst(out)) {
+    throw InputError("octomap", "", "", "writing the binary tree failed");
+  }
+}
+
+void OccupancyMap::WriteBinary(const std::string& path) const {
+  AtomicFileWriter writer(path);
+  WriteBinary(writer.stream());
+  writer.Commit();
+}
+
+OccupancyMap OccupancyMap::ReadBinary(std::istream& in, const std::string& source,
+                                      OccupancyOptions options) {
+  std::string line;
+  // Peek at the header for the resolution; readBinary parses it again.
+  const std::streampos start = in.tellg();
+  double res = 0.0;
+  while (std::getline(in, line)) {
+    if (line.rfind("res ", 0) == 0) {
+      std::istringstream ls(line.substr(4));
+      ls >> res;
+      break;
+    }
+    if (line == "data") break;
+  }
+  if (!(res > 0.0) || !std::isfinite(res)) {
+    throw InputError(source, "header", "res", "not an OctoMap binary (.bt) file");
+  }
+  in.clear();
+  in.seekg(start);
+  options.resolution = res;
+  OccupancyMap occ(options);
+  if (!occ.impl_->tree.readBinary(in)) {
+    throw InputError(source, "", "", "malformed OctoMap binary (.bt) data");
+  }
+  return occ;
+}
+
+OccupancyMap OccupancyMap::ReadBinary(const std::string& path, OccupancyOptions options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "", "cannot open OctoMap file");
+  return ReadBinary(in, path, options);
+}
+
+// --- CollisionField
+
+CollisionField::CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo,
+                               const Eigen::Vector3d& hi)
+    : map_(&map) {
+  const double margin = map.options().vehicle_radius + map.options().resolution;
+  min_index_ = map.CellIndex(lo.array() - margin);
+  const Eigen::Vector3i max_index = map.CellIndex(hi.array() + margin);
+  dims_ = (max_index - min_index_).array() + 1;
+  THROW_CHECK((dims_.array() > 0).all());
+  cells_.assign(size_t(dims_.x()) * dims_.y() * dims_.z(), 0.5f);
+  const auto& tree = map.impl_->tree;
+  const double res = map.options().resolution;
+  // Fill from the leaves in the box (pruned leaves cover several cells).
+  const Eigen::Vector3i kmin = min_index_.array() + kKeyOffset;
+  const Eigen::Vector3i kmax = max_index.array() + kKeyOffset;
+  octomap::OcTreeKey bmin(kmin.x(), kmin.y(), kmin.z()), bmax(kmax.x(), kmax.y(), kmax.z());
+  for (auto it = tree.begin_leafs_bbx(bmin, bmax), end = tree.end_leafs_bbx(); it != end; ++it) {
+    const float p = static_cast<float>(it->getOccupancy());
+    const int cells_per_side = std::max(1, int(std::lround(it.getSize() / res)));
+    const octomap::OcTreeKey k = it.getIndexKey();  // the leaf's lowest-corner key
+    for (int i = 0; i < cells_per_side; ++i) {
+      for (int j = 0; j < cells_per_side; ++j) {
+        for (int l = 0; l < cells_per_side; ++l) {
+          const Eigen::Vector3i idx =
+              Eigen::Vector3i(int(k[0]) + i, int(k[1]) + j, int(k[2]) + l).array() - kKeyOffset -
+              min_index_.array();
+          if ((idx.array() < 0).any() || (idx.array() >= dims_.array()).any()) continue;
+          cells_[(size_t(idx.x()) * dims_.y() + idx.y()) * dims_.z() + idx.z()] = p;
+        }
+      }
+    }
+  }
+}
+
+double CollisionField::CellOccupancy(const Eigen::Vector3i& index) const {
+  const Eigen::Vector3i idx = index - min_index_;
+  if ((idx.array() < 0).any() || (idx.array() >= dims_.array()).any()) {
+    return map_->CellOccupancy(index);
+  }
+  return cells_[(size_t(idx.x()) * dims_.y() + idx.y()) * dims_.z() + idx.z()];
+}
+
+double CollisionField::CollisionProbability(const Eigen::Vector3d& position,
+                                            std::optional<double> radius) const {
+  const double r = radius.value_or(map_->options().vehicle_radius);
+  return BallMax(position, r, map_->options().resolution,
+                 [this](const Eigen::Vector3i& i) { return CellOccupancy(i); });
+}
+
+double CollisionField::TrajectoryCollisionProbability(const Eigen::Vector3d& a,
+                                                      const Eigen::Vector3d& b,
+                                                      std::optional<double> radius) const {
+  return SegmentMax(a, b, map_->options().resolution,
+                    [&](const Eigen::Vector3d& p) { return CollisionProbability(p, radius); });
+}
+
+}  // namespace amloc

@@ -1,0 +1,198 @@
+// Occupancy of free space for planning (paper Sec. V-A), on OctoMap 1.9.
+//
+// Construction from a map snapshot: for every keyframe k, one ray from the
+// keyframe centre c_k to every map point X it observes. OctoMap's ray
+// insertion (OcTree::insertPointCloud with the keyframe's points as one scan)
+// updates every cell a ray traverses with a miss (log-odds += logit(p_miss))
+// and the cell holding X with a hit (log-odds += logit(p_hit)); within one
+// scan a cell that is both hit and traversed counts as hit only. Log-odds are
+// clamped to [logit(clamp_min), logit(clamp_max)]. A cell is
+//   unknown   if no ray ever touched it (probability = the prior 0.5),
+//   occupied  if its probability > occupancy_threshold (0.5),
+//   free      otherwise.
+// Keyframes are integrated incrementally (InsertKeyframes only adds the
+// keyframes not yet inserted), so a growing map updates the tree without a
+// rebuild.
+//
+// Initial free space (the paper: 1.2 x 1.6 x 2 m around the starting
+// position): every cell whose centre lies inside a cuboid centred on the start
+// camera centre, with axes (forward, left, up) = the start pose's horizontal
+// heading, its left and the map's up direction (GravityFrame), is set to
+// `initial_free_probability`.
+//
+// Collision probability of a vehicle position p (a sphere of radius r, the
+// vehicle radius, default 0.3 m):
+//   P_coll(p) = max { P_occ(cell) : cell box intersects the ball B(p, r) },
+// i.e. over the cells whose closest point to p is within r (the cell holding
+// p always counts), unknown cells counting as the prior 0.5. Of a straight
+// trajectory a -> b: the maximum over samples p_i = a + (i / n)(b - a),
+// i = 0..n, n = ceil(|b - a| / (resolution / 2)), so the spacing is at most
+// half the resolution.
+//
+// OctoMap itself stays behind a pimpl: this header has no OctoMap includes.
+#pragma once
+
+#include <cstdint>
+#include <istream>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "amloc/geometry/rigid3.h"
+#include "amloc/map/map.h"
+#include "amloc/occupancy/gravity_frame.h"
+
+namespace amloc {
+
+struct OccupancyOptions {
+  // Edge length of the finest cells (m).
+  double resolution = 0.1;
+  // Radius of the ball that models the vehicle (m), for collision queries.
+  double vehicle_radius = 0.3;
+  // Rays longer than this are truncated (only free space is carved up to
+  // max_range, no hit is recorded); <= 0 means no limit.
+  double max_range = -1.0;
+  // Hit and miss probabilities of the inverse sensor model (OctoMap's
+  // defaults).
+  double prob_hit = 0.7;
+  double prob_miss = 0.4;
+  // Clamping of the cell probabilities (OctoMap's defaults).
+  double clamp_min = 0.1192;
+  double clamp_max = 0.971;
+  // Probability above which a cell is occupied.
+  double occupancy_threshold = 0.5;
+  // Whether to carve the initial free cuboid around the start pose.
+  bool initial_free_space = true;
+  // Size of the initial free cuboid (m): forward, sideways, vertical.
+  Eigen::Vector3d initial_free_size = Eigen::Vector3d(1.2, 1.6, 2.0);
+  // Probability assigned to the initial free cells (OctoMap's clamp_min by
+  // default: confidently free).
+  double initial_free_probability = 0.1192;
+
+  // Human-readable problems ("" if fine).
+  std::string Check() const;
+};
+
+struct OccupancyStats {
+  double resolution = 0.0;
+  size_t num_nodes = 0;       // all nodes of the tree
+  size_t num_leaves = 0;      // leaves (after pruning)
+  size_t num_occupied_leaves = 0;
+  size_t num_free_leaves = 0;
+  double occupied_volume = 0.0;  // m^3
+  double free_volume = 0.0;      // m^3
+  size_t memory_bytes = 0;
+  Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero();
+  size_t num_keyframes_inserted = 0;
+  size_t num_rays_inserted = 0;
+};
+
+class OccupancyMap {
+ public:
+  explicit OccupancyMap(const OccupancyOptions& options = OccupancyOptions());
+  ~OccupancyMap();
+  OccupancyMap(OccupancyMap&&) noexcept;
+  OccupancyMap& operator=(OccupancyMap&&) noexcept;
+  OccupancyMap(const OccupancyMap&) = delete;
+  OccupancyMap& operator=(const OccupancyMap&) = delete;
+
+  // Builds from a snapshot: the initial free cuboid around `start_world_from_cam`
+  // (if options.initial_free_space; default: the pose of the keyframe with the
+  // smallest id) with the map's up direction, then every keyframe's rays.
+  static OccupancyMap FromMap(const Map& map, const OccupancyOptions& options,
+                              const std::optional<Rigid3d>& start_world_from_cam = std::nullopt);
+
+  const OccupancyOptions& options() const { return options_; }
+
+  // Sets the cells inside the cuboid (see header) to initial_free_probability.
+  // Returns the number of cells set.
+  size_t CarveFreeCuboid(const Rigid3d& start_world_from_cam, const GravityFrame& gravity,
+                         const Eigen::Vector3d& size);
+
+  // Inserts the keyframes of `map` that have not been inserted yet (by id);
+  // returns how many were inserted. Keyframes without observed points count
+  // as inserted (they carve nothing).
+  size_t InsertKeyframes(const Map& map);
+  // Inserts one keyframe's rays (again, if it was inserted before).
+  void InsertKeyframe(const Map& map, keyframe_t keyframe_id);
+  // One scan: rays from `origin` to each end point (OctoMap insertPointCloud).
+  void InsertScan(const Eigen::Vector3d& origin, const std::vector<Eigen::Vector3d>& ends);
+  // One ray (OctoMap insertRay semantics: free cells along it, hit at the end).
+  void InsertRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end);
+  bool HasKeyframe(keyframe_t id) const { return inserted_keyframes_.count(id) > 0; }
+
+  // Occupancy probability of the cell holding `point` (0.5 if unknown or
+  // outside the tree's range).
+  double Occupancy(const Eigen::Vector3d& point) const;
+  // Whether the cell holding `point` is known and occupied (> threshold).
+  bool IsOccupied(const Eigen::Vector3d& point) const;
+  // Whether the cell was ever observed.
+  bool IsKnown(const Eigen::Vector3d& point) const;
+  // P_coll(p) with radius `radius` (default: options.vehicle_radius).
+  double CollisionProbability(const Eigen::Vector3d& position,
+                              std::optional<double> radius = std::nullopt) const;
+  // Max of P_coll over the samples of the straight segment a -> b.
+  double TrajectoryCollisionProbability(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                        std::optional<double> radius = std::nullopt) const;
+
+  OccupancyStats Stats() const;
+
+  // OctoMap's binary format (.bt, viewable in octovis): only the maximum-
+  // likelihood state of each cell is kept, so after reading, occupied cells
+  // have probability clamp_max and free cells clamp_min of the file's tree.
+  void WriteBinary(std::ostream& out) const;
+  void WriteBinary(const std::string& path) const;  // atomic
+  // Reads a .bt tree; its resolution replaces options.resolution. Throws
+  // InputError naming `source` on a malformed stream.
+  static OccupancyMap ReadBinary(std::istream& in, const std::string& source,
+                                 OccupancyOptions options = OccupancyOptions());
+  static OccupancyMap ReadBinary(const std::string& path,
+                                 OccupancyOptions options = OccupancyOptions());
+
+  // Integer cell index of a point: floor(p / resolution), per axis (the
+  // OctoMap key minus its offset 2^15).
+  Eigen::Vector3i CellIndex(const Eigen::Vector3d& point) const;
+  // Centre of a cell: (index + 0.5) * resolution.
+  Eigen::Vector3d CellCentre(const Eigen::Vector3i& index) const;
+  // Occupancy probability of a cell by index (0.5 if unknown).
+  double CellOccupancy(const Eigen::Vector3i& index) const;
+
+ private:
+  friend class CollisionField;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  OccupancyOptions options_;
+  std::set<keyframe_t> inserted_keyframes_;
+  size_t num_rays_ = 0;
+};
+
+// A dense copy of the cell probabilities inside an axis-aligned box of cells,
+// for fast repeated collision queries (the planner's thousands of candidates).
+// Queries give exactly OccupancyMap's answers: inside the box they read the
+// copy; cells outside it are looked up in the tree.
+class CollisionField {
+ public:
+  // Copies the cells covering [lo - margin, hi + margin] with margin =
+  // vehicle_radius + resolution. `map` must outlive the field.
+  CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+
+  double CellOccupancy(const Eigen::Vector3i& index) const;
+  double CollisionProbability(const Eigen::Vector3d& position,
+                              std::optional<double> radius = std::nullopt) const;
+  double TrajectoryCollisionProbability(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                        std::optional<double> radius = std::nullopt) const;
+  size_t NumCells() const { return cells_.size(); }
+
+ private:
+  const OccupancyMap* map_;
+  Eigen::Vector3i min_index_, dims_;
+  std::vector<float> cells_;
+};
+
+}  // namespace amloc

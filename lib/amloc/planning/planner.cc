@@ -1,0 +1,788 @@
+#include "amloc/planning/planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include <nlopt.h>
+
+#include "amloc/core/check.h"
+#include "amloc/core/error.h"
+#include "amloc/core/logging.h"
+#include "amloc/core/timer.h"
+
+namespace amloc {
+
+namespace {
+
+// Slack for the float log-odds of OctoMap in "C <= c_max" (see header).
+constexpr double kSafetySlack = 1e-6;
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s << std::setprecision(4) << v;
+  return s.str();
+}
+
+}  // namespace
+
+std::string PlanModeName(PlanMode mode) {
+  switch (mode) {
+    case PlanMode::kAuto: return "auto";
+    case PlanMode::kGoalStriving: return "goal";
+    case PlanMode::kExploration: return "explore";
+    case PlanMode::kImprovement: return "improve";
+    case PlanMode::kAvoidance: return "avoid";
+  }
+  return "?";
+}
+
+std::optional<PlanMode> PlanModeFromName(const std::string& name) {
+  for (PlanMode m : {PlanMode::kAuto, PlanMode::kGoalStriving, PlanMode::kExploration,
+                     PlanMode::kImprovement, PlanMode::kAvoidance}) {
+    if (PlanModeName(m) == name) return m;
+  }
+  return std::nullopt;
+}
+
+std::string RefineAlgorithmName(RefineAlgorithm a) {
+  switch (a) {
+    case RefineAlgorithm::kNone: return "none";
+    case RefineAlgorithm::kCobyla: return "cobyla";
+    case RefineAlgorithm::kBobyqa: return "bobyqa";
+    case RefineAlgorithm::kNelderMead: return "neldermead";
+    case RefineAlgorithm::kSbplx: return "sbplx";
+  }
+  return "?";
+}
+
+std::optional<RefineAlgorithm> RefineAlgorithmFromName(const std::string& name) {
+  for (RefineAlgorithm a : {RefineAlgorithm::kNone, RefineAlgorithm::kCobyla,
+                            RefineAlgorithm::kBobyqa, RefineAlgorithm::kNelderMead,
+                            RefineAlgorithm::kSbplx}) {
+    if (RefineAlgorithmName(a) == name) return a;
+  }
+  return std::nullopt;
+}
+
+std::string PlanStatusName(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::kOk: return "ok";
+    case PlanStatus::kGoalReached: return "goal_reached";
+    case PlanStatus::kNoSafePose: return "no_safe_pose";
+  }
+  return "?";
+}
+
+std::string PlannerOptions::Check() const {
+  std::ostringstream s;
+  s << grid.Check();
+  auto prob = [&s](double v, const char* name) {
+    if (!(v >= 0.0 && v <= 1.0)) s << name << " must be in [0, 1]; ";
+  };
+  prob(min_quality, "min_quality");
+  prob(max_collision, "max_collision");
+  prob(avoidance_collision, "avoidance_collision");
+  prob(improvement_quality, "improvement_quality");
+  if (!(goal_tolerance >= 0.0)) s << "goal_tolerance must be >= 0; ";
+  if (!(min_progress >= 0.0)) s << "min_progress must be >= 0; ";
+  if (!(quality_sample_spacing > 0.0)) s << "quality_sample_spacing must be > 0; ";
+  if (!(quality_sample_yaw > 0.0)) s << "quality_sample_yaw must be > 0; ";
+  if (max_trajectory_checks < 1) s << "max_trajectory_checks must be >= 1; ";
+  if (!(exploration_path_spacing > 0.0)) s << "exploration_path_spacing must be > 0; ";
+  if (refine_max_evaluations < 1) s << "refine_max_evaluations must be >= 1; ";
+  if (!(refine_xtol > 0.0)) s << "refine_xtol must be > 0; ";
+  if (!(refine_penalty > 0.0)) s << "refine_penalty must be > 0; ";
+  if (top_k < 0) s << "top_k must be >= 0; ";
+  return s.str();
+}
+
+// Everything one planning cycle computes.
+struct Planner::Cycle {
+  VehicleState s0;
+  Rigid3d current;
+  Eigen::Vector3d goal_world;
+  VehicleState goal_state;
+  std::unique_ptr<CollisionField> field;
+  // Grid.
+  bool grid_scored = false;
+  std::vector<VehicleState> grid;
+  std::vector<double> collision, quality, distance;
+  // Exploration mask.
+  std::vector<uint8_t> mask;
+  PlanResult result;
+
+  double GoalDistance(const Eigen::Vector3d& centre_world) const {
+    return (centre_world - goal_world).norm();
+  }
+};
+
+Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
+                 const OccupancyMap& occupancy, const PlannerOptions& options)
+    : options_(options),
+      gravity_(map.metadata().up),
+      evaluator_(&evaluator),
+      occupancy_(&occupancy) {
+  const std::string problems = options.Check();
+  if (!problems.empty()) throw InputError("planner options", "", "", problems);
+  if (map.keyframes().empty()) {
+    throw InputError("map", "", "keyframes", "the map has no keyframes: nothing to plan on");
+  }
+  for (const auto& [id, kf] : map.keyframes()) {
+    keyframes_.emplace_back(id, kf.cam_from_world.Inverse());
+  }
+}
+
+PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
+                         const Rigid3d& goal_world_from_cam, PlanMode mode) const {
+  Timer total;
+  Cycle c;
+  c.current = current_world_from_cam;
+  c.s0 = StateOf(gravity_, current_world_from_cam);
+  c.goal_world = goal_world_from_cam.translation;
+  c.goal_state = StateOf(gravity_, goal_world_from_cam);
+  PlanResult& r = c.result;
+
+  if (occupancy_->IsOccupied(current_world_from_cam.translation)) {
+    throw InputError("--pose", "", "position",
+                     "the current pose lies in occupied space (cell occupancy " +
+                         Fmt(occupancy_->Occupancy(current_world_from_cam.translation)) + ")");
+  }
+  if (occupancy_->IsOccupied(c.goal_world)) {
+    throw InputError("--goal", "", "position",
+                     "the goal lies inside an obstacle (cell occupancy " +
+                         Fmt(occupancy_->Occupancy(c.goal_world)) + ")");
+  }
+
+  // Collision field over the grid's box (world AABB of the gravity box).
+  {
+    Timer t;
+    const double range = options_.grid.range_xyz;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max());
+    Eigen::Vector3d hi = -lo;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d offset((corner & 1) ? range : -range, (corner & 2) ? range : -range,
+                                   (corner & 4) ? range : -range);
+      const Eigen::Vector3d w = gravity_.ToWorld(c.s0.head<3>() + offset);
+      lo = lo.cwiseMin(w);
+      hi = hi.cwiseMax(w);
+    }
+    c.field = std::make_unique<CollisionField>(*occupancy_, lo, hi);
+    r.current_collision = c.field->CollisionProbability(current_world_from_cam.translation);
+    r.timings.collision_ms += t.ElapsedMs();
+  }
+  {
+    Timer t;
+    r.current_quality = evaluator_->Quality(current_world_from_cam.Inverse());
+    r.timings.quality_ms += t.ElapsedMs();
+  }
+  r.current_goal_distance = c.GoalDistance(current_world_from_cam.translation);
+
+  auto finish = [&]() -> PlanResult {
+    if (r.status == PlanStatus::kOk && r.likelihood == 0.0 && r.mode != PlanMode::kExploration) {
+      Timer t;
+      r.likelihood = evaluator_->Likelihood(r.world_from_cam.Inverse(), nullptr);
+      r.timings.likelihood_ms += t.ElapsedMs();
+    }
+    r.timings.total_ms = total.ElapsedMs();
+    return std::move(c.result);
+  };
+
+  const bool reached = r.current_goal_distance <= options_.goal_tolerance;
+  if (reached && (mode == PlanMode::kAuto || mode == PlanMode::kGoalStriving)) {
+    r.status = PlanStatus::kGoalReached;
+    r.mode = PlanMode::kGoalStriving;
+    r.reason = "the goal is reached (distance " + Fmt(r.current_goal_distance) + " m <= " +
+               Fmt(options_.goal_tolerance) + " m)";
+    r.world_from_cam = current_world_from_cam;
+    r.state = c.s0;
+    r.quality = r.current_quality;
+    r.collision = r.current_collision;
+    r.goal_distance = r.current_goal_distance;
+    return finish();
+  }
+
+  switch (mode) {
+    case PlanMode::kAvoidance: Avoidance(c); return finish();
+    case PlanMode::kImprovement: Improvement(c); return finish();
+    case PlanMode::kGoalStriving: GoalStriving(c); return finish();
+    case PlanMode::kExploration: Exploration(c); return finish();
+    case PlanMode::kAuto: break;
+  }
+  // Fig. 6 hierarchy.
+  if (r.current_collision > options_.max_collision + kSafetySlack) {
+    Avoidance(c);
+    r.reason = "current collision probability " + Fmt(r.current_collision) + " > " +
+               Fmt(options_.max_collision) + "; " + r.reason;
+    return finish();
+  }
+  if (r.current_quality < options_.min_quality) {
+    Improvement(c);
+    r.reason = "current localization quality " + Fmt(r.current_quality) + " < " +
+               Fmt(options_.min_quality) + "; " + r.reason;
+    return finish();
+  }
+  if (GoalStriving(c)) return finish();
+  const std::string why = r.reason;
+  std::vector<PlanCandidate> rejected = std::move(r.rejected);
+  r.rejected.clear();
+  r.top.clear();
+  Exploration(c);
+  r.reason = why + "; " + r.reason;
+  if (options_.record_rejections) {
+    rejected.insert(rejected.end(), r.rejected.begin(), r.rejected.end());
+    r.rejected = std::move(rejected);
+  }
+  return finish();
+}
+
+void Planner::ScoreGrid(Cycle& c) const {
+  if (c.grid_scored) return;
+  c.grid_scored = true;
+  PlanResult& r = c.result;
+  c.grid = CandidateGrid(c.s0, options_.grid);
+  const size_t n = c.grid.size();
+  const size_t num_yaws = size_t(options_.grid.NumYaws());
+  c.collision.assign(n, 1.0);
+  c.quality.assign(n, -1.0);
+  c.distance.assign(n, 0.0);
+  {
+    Timer t;
+    // Collision depends on the position only: once per position.
+    for (size_t i = 0; i < n; i += num_yaws) {
+      const Eigen::Vector3d w = gravity_.ToWorld(c.grid[i].head<3>());
+      const double p = c.field->CollisionProbability(w);
+      const double d = c.GoalDistance(w);
+      for (size_t k = i; k < i + num_yaws; ++k) {
+        c.collision[k] = p;
+        c.distance[k] = d;
+      }
+    }
+    r.timings.collision_ms += t.ElapsedMs();
+  }
+  {
+    Timer t;
+    // Quality for the collision-safe candidates only.
+    std::vector<size_t> safe;
+    std::vector<Rigid3d> cams;
+    for (size_t i = 0; i < n; ++i) {
+      if (c.collision[i] > options_.max_collision + kSafetySlack) continue;
+      safe.push_back(i);
+      cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
+    }
+    const std::vector<double> q = evaluator_->QualityMany(cams, options_.num_threads);
+    for (size_t k = 0; k < safe.size(); ++k) c.quality[safe[k]] = q[k];
+    r.timings.quality_ms += t.ElapsedMs();
+  }
+  r.candidates_evaluated += n;
+}
+
+std::string Planner::CheckTrajectory(Cycle& c, const VehicleState& to) const {
+  if (!options_.check_trajectory) return "";
+  Timer t;
+  PlanResult& r = c.result;
+  ++r.trajectories_checked;
+  std::string failure;
+  // Collision, spacing <= resolution / 2 (positions only).
+  const double res = occupancy_->options().resolution;
+  const auto coll = SampleTrajectory(c.s0, to, 0.5 * res, 2 * M_PI);
+  for (size_t i = 1; i < coll.size() && failure.empty(); ++i) {
+    const double p = c.field->CollisionProbability(gravity_.ToWorld(coll[i].head<3>()));
+    if (p > options_.max_collision + kSafetySlack) {
+      failure = "trajectory collision " + Fmt(p) + " > " + Fmt(options_.max_collision) +
+                " at t = " + Fmt(double(i) / (coll.size() - 1));
+    }
+  }
+  if (failure.empty()) {
+    const auto qs = SampleTrajectory(c.s0, to, options_.quality_sample_spacing,
+                                     options_.quality_sample_yaw);
+    std::vector<Rigid3d> cams;
+    for (size_t i = 1; i + 1 < qs.size(); ++i) cams.push_back(PoseOf(gravity_, qs[i]).Inverse());
+    const std::vector<double> q = evaluator_->QualityMany(cams, options_.num_threads);
+    for (size_t i = 0; i < q.size(); ++i) {
+      if (q[i] < options_.min_quality) {
+        failure = "trajectory quality " + Fmt(q[i]) + " < " + Fmt(options_.min_quality) +
+                  " at t = " + Fmt(double(i + 1) / (qs.size() - 1));
+        break;
+      }
+    }
+  }
+  r.timings.trajectory_ms += t.ElapsedMs();
+  return failure;
+}
+
+namespace {
+
+PlanCandidate GridCandidate(const GravityFrame& g, const std::vector<VehicleState>& grid,
+                            const std::vector<double>& collision,
+                            const std::vector<double>& quality,
+                            const std::vector<double>& distance, size_t i) {
+  PlanCandidate p;
+  p.state = grid[i];
+  p.world_from_cam = PoseOf(g, grid[i]);
+  p.collision = collision[i];
+  p.quality = quality[i];
+  p.goal_distance = distance[i];
+  return p;
+}
+
+void Adopt(PlanResult& r, const PlanCandidate& p, PlanMode mode) {
+  r.status = PlanStatus::kOk;
+  r.mode = mode;
+  r.world_from_cam = p.world_from_cam;
+  r.state = p.state;
+  r.quality = p.quality;
+  r.collision = p.collision;
+  r.goal_distance = p.goal_distance;
+  r.likelihood = std::max(0.0, p.likelihood);
+}
+
+}  // namespace
+
+bool Planner::GoalStriving(Cycle& c) const {
+  ScoreGrid(c);
+  PlanResult& r = c.result;
+  r.mode = PlanMode::kGoalStriving;
+  const double c_max = options_.max_collision + kSafetySlack;
+  const double d_needed = r.current_goal_distance - options_.min_progress;
+  std::vector<size_t> ranked;
+  for (size_t i = 0; i < c.grid.size(); ++i) {
+    std::string why;
+    if (c.collision[i] > c_max) {
+      why = "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision);
+    } else if (c.quality[i] < options_.min_quality) {
+      why = "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality);
+    } else if (!(c.distance[i] < d_needed)) {
+      why = "no progress: goal distance " + Fmt(c.distance[i]) + " m >= " +
+            Fmt(r.current_goal_distance) + " m - " + Fmt(options_.min_progress);
+    }
+    if (why.empty()) {
+      ranked.push_back(i);
+    } else if (options_.record_rejections) {
+      auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+      p.rejection = why;
+      r.rejected.push_back(std::move(p));
+    }
+  }
+  std::stable_sort(ranked.begin(), ranked.end(), [&](size_t a, size_t b) {
+    if (c.distance[a] != c.distance[b]) return c.distance[a] < c.distance[b];
+    return c.quality[a] > c.quality[b];
+  });
+  std::optional<size_t> chosen;
+  size_t checks = 0;
+  for (size_t k = 0; k < ranked.size(); ++k) {
+    const size_t i = ranked[k];
+    std::string why;
+    if (!chosen) {
+      if (checks >= size_t(options_.max_trajectory_checks)) {
+        why = "not checked: max_trajectory_checks reached";
+      } else {
+        ++checks;
+        why = CheckTrajectory(c, c.grid[i]);
+        if (why.empty()) chosen = i;
+      }
+    } else {
+      why = "ranked below the chosen candidate";
+    }
+    auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+    if (!(chosen && *chosen == i)) p.rejection = why;
+    if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
+    if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
+  }
+  if (!chosen) {
+    r.status = PlanStatus::kNoSafePose;
+    r.reason = ranked.empty() ? "goal striving: no safe candidate reduces the goal distance"
+                              : "goal striving: every safe candidate's trajectory failed";
+    return false;
+  }
+  auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, *chosen);
+  Adopt(r, p, PlanMode::kGoalStriving);
+  r.reason = "goal striving: goal distance " + Fmt(r.current_goal_distance) + " -> " +
+             Fmt(p.goal_distance) + " m";
+  Refine(c, /*exploration=*/false);
+  for (auto& t : r.top) {
+    Timer tl;
+    t.likelihood = evaluator_->Likelihood(t.world_from_cam.Inverse(), nullptr);
+    r.timings.likelihood_ms += tl.ElapsedMs();
+  }
+  return true;
+}
+
+bool Planner::Exploration(Cycle& c) const {
+  ScoreGrid(c);
+  PlanResult& r = c.result;
+  r.mode = PlanMode::kExploration;
+  const double c_max = options_.max_collision + kSafetySlack;
+  // The mask: potential points seen from the low-quality poses of the path.
+  {
+    Timer t;
+    const auto path = SampleTrajectory(c.s0, c.goal_state, options_.exploration_path_spacing,
+                                       options_.grid.step_yaw);
+    std::vector<Rigid3d> cams;
+    for (const auto& s : path) cams.push_back(PoseOf(gravity_, s).Inverse());
+    const std::vector<double> q = evaluator_->QualityMany(cams, options_.num_threads);
+    r.timings.quality_ms += t.ElapsedMs();
+    Timer tl;
+    std::vector<size_t> low;
+    for (size_t i = 0; i < q.size(); ++i) {
+      if (q[i] < options_.min_quality) low.push_back(i);
+    }
+    if (low.empty()) {
+      low.resize(q.size());
+      std::iota(low.begin(), low.end(), 0);
+    }
+    c.mask.assign(evaluator_->NumPotentialPoints(), 0);
+    for (size_t i : low) {
+      for (uint32_t j : evaluator_->VisiblePotentialPoints(cams[i])) c.mask[j] = 1;
+    }
+    r.mask_size = size_t(std::count(c.mask.begin(), c.mask.end(), uint8_t(1)));
+    r.timings.likelihood_ms += tl.ElapsedMs();
+  }
+  std::vector<size_t> ranked;
+  std::vector<double> likelihood(c.grid.size(), -1.0);
+  {
+    std::vector<Rigid3d> cams;
+    for (size_t i = 0; i < c.grid.size(); ++i) {
+      std::string why;
+      if (c.collision[i] > c_max) {
+        why = "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision);
+      } else if (c.quality[i] < options_.min_quality) {
+        why = "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality);
+      }
+      if (why.empty()) {
+        ranked.push_back(i);
+        cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
+      } else if (options_.record_rejections) {
+        auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+        p.rejection = why;
+        r.rejected.push_back(std::move(p));
+      }
+    }
+    Timer t;
+    const auto l = evaluator_->LikelihoodMany(cams, &c.mask, options_.num_threads);
+    for (size_t k = 0; k < ranked.size(); ++k) likelihood[ranked[k]] = l[k];
+    r.timings.likelihood_ms += t.ElapsedMs();
+  }
+  std::stable_sort(ranked.begin(), ranked.end(), [&](size_t a, size_t b) {
+    if (likelihood[a] != likelihood[b]) return likelihood[a] > likelihood[b];
+    return c.distance[a] < c.distance[b];
+  });
+  std::optional<size_t> chosen;
+  size_t checks = 0;
+  for (size_t i : ranked) {
+    std::string why;
+    if (!chosen) {
+      if (checks >= size_t(options_.max_trajectory_checks)) {
+        why = "not checked: max_trajectory_checks reached";
+      } else {
+        ++checks;
+        why = CheckTrajectory(c, c.grid[i]);
+        if (why.empty()) chosen = i;
+      }
+    } else {
+      why = "ranked below the chosen candidate";
+    }
+    auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+    p.likelihood = likelihood[i];
+    if (!(chosen && *chosen == i)) p.rejection = why;
+    if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
+    if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
+  }
+  if (!chosen) {
+    r.status = PlanStatus::kNoSafePose;
+    r.reason = ranked.empty() ? "exploration: no candidate is safe (quality and collision)"
+                              : "exploration: every safe candidate's trajectory failed";
+    return false;
+  }
+  auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, *chosen);
+  p.likelihood = likelihood[*chosen];
+  Adopt(r, p, PlanMode::kExploration);
+  r.reason = "exploration: masked likelihood " + Fmt(p.likelihood) + " over " +
+             std::to_string(r.mask_size) + " potential points";
+  Refine(c, /*exploration=*/true);
+  return true;
+}
+
+namespace {
+
+// Keyframe indices sorted by centre distance to `p` (ties: id order).
+std::vector<size_t> ByDistance(const std::vector<std::pair<keyframe_t, Rigid3d>>& kfs,
+                               const Eigen::Vector3d& p) {
+  std::vector<size_t> order(kfs.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return (kfs[a].second.translation - p).norm() < (kfs[b].second.translation - p).norm();
+  });
+  return order;
+}
+
+}  // namespace
+
+bool Planner::Avoidance(Cycle& c) const {
+  PlanResult& r = c.result;
+  r.mode = PlanMode::kAvoidance;
+  const double res = occupancy_->options().resolution;
+  std::optional<PlanCandidate> chosen;
+  for (size_t k : ByDistance(keyframes_, c.current.translation)) {
+    PlanCandidate p;
+    p.keyframe_id = keyframes_[k].first;
+    p.world_from_cam = keyframes_[k].second;
+    p.state = StateOf(gravity_, p.world_from_cam);
+    Timer t;
+    p.collision = c.field->CollisionProbability(p.world_from_cam.translation);
+    r.timings.collision_ms += t.ElapsedMs();
+    p.goal_distance = c.GoalDistance(p.world_from_cam.translation);
+    ++r.candidates_evaluated;
+    if (chosen) {
+      p.rejection = "farther than the chosen keyframe";
+    } else if (!(p.collision < options_.avoidance_collision)) {
+      p.rejection = "collision " + Fmt(p.collision) + " >= " + Fmt(options_.avoidance_collision);
+    } else if (options_.check_trajectory) {
+      Timer tt;
+      ++r.trajectories_checked;
+      const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
+      for (size_t i = 1; i < samples.size(); ++i) {
+        const Eigen::Vector3d w = gravity_.ToWorld(samples[i].head<3>());
+        if (occupancy_->IsOccupied(w)) {
+          p.rejection = "trajectory crosses an occupied cell at t = " +
+                        Fmt(double(i) / (samples.size() - 1));
+          break;
+        }
+      }
+      r.timings.trajectory_ms += tt.ElapsedMs();
+    }
+    if (!chosen && p.rejection.empty()) {
+      Timer tq;
+      p.quality = evaluator_->Quality(p.world_from_cam.Inverse());
+      r.timings.quality_ms += tq.ElapsedMs();
+      chosen = p;
+    }
+    if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
+    if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
+  }
+  if (!chosen) {
+    r.status = PlanStatus::kNoSafePose;
+    r.reason = "collision avoidance: no keyframe pose with collision < " +
+               Fmt(options_.avoidance_collision) + " is reachable";
+    return false;
+  }
+  Adopt(r, *chosen, PlanMode::kAvoidance);
+  r.reason = "collision avoidance: back to keyframe " + std::to_string(chosen->keyframe_id);
+  return true;
+}
+
+bool Planner::Improvement(Cycle& c) const {
+  PlanResult& r = c.result;
+  r.mode = PlanMode::kImprovement;
+  const double res = occupancy_->options().resolution;
+  std::optional<PlanCandidate> chosen;
+  for (size_t k : ByDistance(keyframes_, c.current.translation)) {
+    PlanCandidate p;
+    p.keyframe_id = keyframes_[k].first;
+    p.world_from_cam = keyframes_[k].second;
+    p.state = StateOf(gravity_, p.world_from_cam);
+    p.goal_distance = c.GoalDistance(p.world_from_cam.translation);
+    ++r.candidates_evaluated;
+    if (chosen) {
+      p.rejection = "farther than the chosen keyframe";
+    } else {
+      Timer t;
+      p.collision = c.field->CollisionProbability(p.world_from_cam.translation);
+      r.timings.collision_ms += t.ElapsedMs();
+      Timer tq;
+      p.quality = evaluator_->Quality(p.world_from_cam.Inverse());
+      r.timings.quality_ms += tq.ElapsedMs();
+      if (!(p.quality > options_.improvement_quality)) {
+        p.rejection = "quality " + Fmt(p.quality) + " <= " + Fmt(options_.improvement_quality);
+      } else if (!(p.collision < options_.max_collision)) {
+        p.rejection = "collision " + Fmt(p.collision) + " >= " + Fmt(options_.max_collision);
+      } else if (options_.check_trajectory) {
+        Timer tt;
+        ++r.trajectories_checked;
+        const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
+        for (size_t i = 1; i < samples.size(); ++i) {
+          const double pc =
+              c.field->CollisionProbability(gravity_.ToWorld(samples[i].head<3>()));
+          if (pc > options_.max_collision + kSafetySlack) {
+            p.rejection = "trajectory collision " + Fmt(pc) + " > " +
+                          Fmt(options_.max_collision) + " at t = " +
+                          Fmt(double(i) / (samples.size() - 1));
+            break;
+          }
+        }
+        r.timings.trajectory_ms += tt.ElapsedMs();
+      }
+      if (p.rejection.empty()) chosen = p;
+    }
+    if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
+    if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
+  }
+  if (!chosen) {
+    r.status = PlanStatus::kNoSafePose;
+    r.reason = "localization improvement: no keyframe pose reaches quality > " +
+               Fmt(options_.improvement_quality) + " safely";
+    return false;
+  }
+  Adopt(r, *chosen, PlanMode::kImprovement);
+  r.reason = "localization improvement: back to keyframe " + std::to_string(chosen->keyframe_id);
+  return true;
+}
+
+// --- Refinement with NLopt.
+
+namespace {
+
+struct RefineProblem {
+  const Planner* planner;
+  const PlanningEvaluator* evaluator;
+  const CollisionField* field;
+  const GravityFrame* gravity;
+  const std::vector<uint8_t>* mask;  // exploration: masked likelihood
+  Eigen::Vector3d goal_world;
+  bool exploration;
+  double min_quality, max_collision, penalty;
+  bool use_penalty;
+  int evaluations = 0;
+  // One-entry cache: COBYLA asks for f, g_1 and g_2 at the same x.
+  VehicleState cached_x = VehicleState::Constant(std::numeric_limits<double>::quiet_NaN());
+  double cached_f = 0, cached_q = 0, cached_c = 0, cached_l = 0;
+  // Best feasible state evaluated.
+  std::optional<VehicleState> best;
+  double best_f = std::numeric_limits<double>::infinity();
+  double best_q = 0, best_c = 0, best_l = 0;
+
+  void Eval(const double* x) {
+    const VehicleState s(x[0], x[1], x[2], x[3]);
+    if (s == cached_x) return;
+    ++evaluations;
+    cached_x = s;
+    const Rigid3d pose = PoseOf(*gravity, s);
+    cached_c = field->CollisionProbability(pose.translation);
+    cached_q = evaluator->Quality(pose.Inverse());
+    if (exploration) {
+      cached_l = evaluator->Likelihood(pose.Inverse(), mask);
+      cached_f = -cached_l;
+    } else {
+      cached_f = (pose.translation - goal_world).norm();
+    }
+    if (cached_q >= min_quality && cached_c <= max_collision + kSafetySlack && cached_f < best_f) {
+      best = s;
+      best_f = cached_f;
+      best_q = cached_q;
+      best_c = cached_c;
+      best_l = cached_l;
+    }
+  }
+};
+
+double RefineObjective(unsigned n, const double* x, double* grad, void* data) {
+  (void)n;
+  (void)grad;  // derivative-free algorithms only
+  auto* p = static_cast<RefineProblem*>(data);
+  p->Eval(x);
+  if (!p->use_penalty) return p->cached_f;
+  const double g1 = std::max(0.0, p->min_quality - p->cached_q);
+  const double g2 = std::max(0.0, p->cached_c - p->max_collision);
+  return p->cached_f + p->penalty * (g1 + g2);
+}
+
+double QualityConstraint(unsigned, const double* x, double*, void* data) {
+  auto* p = static_cast<RefineProblem*>(data);
+  p->Eval(x);
+  return p->min_quality - p->cached_q;
+}
+
+double CollisionConstraint(unsigned, const double* x, double*, void* data) {
+  auto* p = static_cast<RefineProblem*>(data);
+  p->Eval(x);
+  return p->cached_c - p->max_collision;
+}
+
+}  // namespace
+
+void Planner::Refine(Cycle& c, bool exploration) const {
+  if (options_.refine == RefineAlgorithm::kNone) return;
+  PlanResult& r = c.result;
+  Timer t;
+  nlopt_algorithm algo = NLOPT_LN_COBYLA;
+  switch (options_.refine) {
+    case RefineAlgorithm::kCobyla: algo = NLOPT_LN_COBYLA; break;
+    case RefineAlgorithm::kBobyqa: algo = NLOPT_LN_BOBYQA; break;
+    case RefineAlgorithm::kNelderMead: algo = NLOPT_LN_NELDERMEAD; break;
+    case RefineAlgorithm::kSbplx: algo = NLOPT_LN_SBPLX; break;
+    case RefineAlgorithm::kNone: return;
+  }
+  // Unwrapped yaw relative to the current yaw, so the box is contiguous.
+  VehicleState start = r.state;
+  start[3] = c.s0[3] + WrapAngle(r.state[3] - c.s0[3]);
+  const auto& g = options_.grid;
+  double lb[4], ub[4], x[4], step[4];
+  for (int a = 0; a < 4; ++a) {
+    const double s = a < 3 ? g.step_xyz : g.step_yaw;
+    const double range = a < 3 ? g.range_xyz : g.range_yaw;
+    lb[a] = std::max(start[a] - s, c.s0[a] - range);
+    ub[a] = std::min(start[a] + s, c.s0[a] + range);
+    x[a] = start[a];
+    step[a] = 0.5 * s;
+  }
+  RefineProblem prob;
+  prob.planner = this;
+  prob.evaluator = evaluator_;
+  prob.field = c.field.get();
+  prob.gravity = &gravity_;
+  prob.mask = exploration ? &c.mask : nullptr;
+  prob.goal_world = c.goal_world;
+  prob.exploration = exploration;
+  prob.min_quality = options_.min_quality;
+  prob.max_collision = options_.max_collision;
+  prob.penalty = options_.refine_penalty;
+  prob.use_penalty = options_.refine != RefineAlgorithm::kCobyla;
+  // The grid optimum is feasible: it seeds the best-so-far.
+  prob.Eval(x);
+  const double grid_f = prob.cached_f;
+
+  nlopt_opt opt = nlopt_create(algo, 4);
+  THROW_CHECK(opt != nullptr);
+  nlopt_set_lower_bounds(opt, lb);
+  nlopt_set_upper_bounds(opt, ub);
+  nlopt_set_min_objective(opt, RefineObjective, &prob);
+  if (!prob.use_penalty) {
+    nlopt_add_inequality_constraint(opt, QualityConstraint, &prob, 0.0);
+    nlopt_add_inequality_constraint(opt, CollisionConstraint, &prob, 0.0);
+  }
+  nlopt_set_maxeval(opt, options_.refine_max_evaluations);
+  nlopt_set_xtol_abs1(opt, options_.refine_xtol);
+  nlopt_set_initial_step(opt, step);
+  double f_opt = 0.0;
+  const nlopt_result code = nlopt_optimize(opt, x, &f_opt);
+  nlopt_destroy(opt);
+  VLOG(1) << "refine " << RefineAlgorithmName(options_.refine) << ": nlopt code " << int(code)
+          << ", " << prob.evaluations << " evaluations";
+  r.refine_evaluations = prob.evaluations;
+  r.timings.refine_ms += t.ElapsedMs();
+  if (!prob.best || !(prob.best_f < grid_f)) return;
+  VehicleState best = *prob.best;
+  best[3] = WrapAngle(best[3]);
+  const double best_f = prob.best_f;
+  const double best_q = prob.best_q, best_c = prob.best_c, best_l = prob.best_l;
+  const std::string failure = CheckTrajectory(c, best);
+  if (!failure.empty()) {
+    VLOG(1) << "refined state rejected: " << failure;
+    return;
+  }
+  r.refined_gain = grid_f - best_f;
+  r.state = best;
+  r.world_from_cam = PoseOf(gravity_, best);
+  r.quality = best_q;
+  r.collision = best_c;
+  r.goal_distance = c.GoalDistance(r.world_from_cam.translation);
+  if (exploration) r.likelihood = best_l;
+  r.reason += "; refined (" + RefineAlgorithmName(options_.refine) + ") gain " +
+              Fmt(r.refined_gain);
+}
+
+}  // namespace amloc

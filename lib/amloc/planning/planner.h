@@ -1,0 +1,210 @@
+// The planner of the paper (Mostegel, Wendel & Bischof, ICRA 2014, Sec. V and
+// Fig. 6) on a map snapshot: given the current pose and a goal, choose where
+// the vehicle should go next, in one of four modes.
+//
+// Notation: s = (x, y, z, psi) a vehicle state in the gravity frame
+// (candidates.h), Q(s) the localization quality, L(s) the point generation
+// likelihood, C(s) the collision probability of the position (occupancy_map.h),
+// d(s) = || p(s) - p_goal || the Euclidean distance of the camera centre to
+// the goal's centre (m; the goal's orientation does not count). Thresholds
+// (PlannerOptions, the paper's values): q_min = 0.35, c_max = 0.4,
+// c_avoid = 0.3, q_improve = 0.4. Safety comparisons "C <= c_max" allow
+// 1e-6 for OctoMap's float log-odds (a cell seen free once has P = p_miss =
+// 0.4 exactly in real numbers).
+//
+// Mode hierarchy (Fig. 6), in kAuto:
+//   1. collision avoidance  if C(s_0) > c_max: the keyframe pose closest to
+//      the current centre with C < c_avoid whose straight centre line crosses
+//      no occupied cell (cell occupancy > occupancy threshold);
+//   2. localization improvement  if Q(s_0) < q_min: the keyframe pose closest
+//      to the current centre with Q > q_improve and C < c_max whose straight
+//      trajectory keeps C <= c_max at every sample;
+//   3. goal striving: among the grid candidates with Q >= q_min and
+//      C <= c_max, the one minimising d, provided d < d(s_0) - min_progress;
+//   4. strategic exploration, when goal striving has no such candidate (or its
+//      trajectories all fail): among the same safe candidates, the one
+//      maximising the masked likelihood L_M(s), where M is the set of
+//      potential points visible from the poses sampled on the straight path
+//      s_0 -> goal (spacing exploration_path_spacing, yaw interpolated) at
+//      which Q < q_min (if no sample falls below q_min: from all samples).
+//   If |p_0 - p_goal| <= goal_tolerance the goal is reached: mode goal
+//   striving, the pose is the current pose, nothing is evaluated.
+// Ties are broken by the secondary key (goal striving: higher Q; exploration:
+// smaller d) and then by grid order, so results are deterministic.
+//
+// Trajectory check (goal striving and exploration): the straight trajectory
+// s_0 -> s (candidates.h) sampled at spacing <= resolution / 2 keeps
+// C <= c_max, and sampled at quality_sample_spacing / quality_sample_yaw keeps
+// Q >= q_min (the start sample excluded: it is where the vehicle is). If the
+// best candidate fails, the next in rank order is tried, and so on.
+//
+// Refinement (goal striving and exploration, optional): starting from the
+// chosen grid candidate s*, NLopt minimises the mode's objective
+// (d(s), or -L_M(s)) over s in the box s* +- (step_xyz, step_xyz, step_xyz,
+// step_yaw) clipped to the grid's range, subject to g_1 = q_min - Q(s) <= 0,
+// g_2 = C(s) - c_max <= 0. COBYLA takes g_1, g_2 as NLopt inequality
+// constraints; BOBYQA, Nelder-Mead and Sbplx minimise
+// f(s) + penalty * (max(0, g_1) + max(0, g_2)). The result is the best
+// feasible state evaluated (never worse than s*, feasible by construction);
+// it must also pass the trajectory check, else s* is kept.
+// refined_gain = d(s*) - d(s_ref) (m) or L_M(s_ref) - L_M(s*) (>= 0).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "amloc/map/map.h"
+#include "amloc/occupancy/occupancy_map.h"
+#include "amloc/planning/candidates.h"
+#include "amloc/planning/evaluator.h"
+
+namespace amloc {
+
+enum class PlanMode { kAuto, kGoalStriving, kExploration, kImprovement, kAvoidance };
+// "auto", "goal", "explore", "improve", "avoid".
+std::string PlanModeName(PlanMode mode);
+std::optional<PlanMode> PlanModeFromName(const std::string& name);
+
+enum class RefineAlgorithm { kNone, kCobyla, kBobyqa, kNelderMead, kSbplx };
+// "none", "cobyla", "bobyqa", "neldermead", "sbplx".
+std::string RefineAlgorithmName(RefineAlgorithm algorithm);
+std::optional<RefineAlgorithm> RefineAlgorithmFromName(const std::string& name);
+
+struct PlannerOptions {
+  // The candidate grid (paper: 0.3 m steps up to 1.2 m, 0.2 rad up to 0.6 rad).
+  CandidateGridOptions grid;
+  // q_min: least localization quality of goal striving / exploration
+  // candidates and of their trajectory samples (paper: 0.35).
+  double min_quality = 0.35;
+  // c_max: largest collision probability of a candidate and its trajectory;
+  // above it at the current pose, collision avoidance starts (paper: 0.4).
+  double max_collision = 0.4;
+  // c_avoid: a collision avoidance target keyframe must have C below this
+  // (paper: 0.3).
+  double avoidance_collision = 0.3;
+  // q_improve: a localization improvement target keyframe must have Q above
+  // this (paper: 0.4).
+  double improvement_quality = 0.4;
+  // Goal reached when the centre is within this distance of the goal (m).
+  double goal_tolerance = 0.1;
+  // Goal striving needs d(s) < d(s_0) - min_progress (m).
+  double min_progress = 1e-3;
+  // Quality samples along trajectories: position (m) and yaw (rad) spacing.
+  double quality_sample_spacing = 0.15;
+  double quality_sample_yaw = 0.1;
+  // Whether to check trajectories at all (false: only the end state).
+  bool check_trajectory = true;
+  // At most this many trajectories are checked per mode before giving up.
+  int max_trajectory_checks = 500;
+  // Spacing (m) of the poses on the straight path to the goal that select the
+  // exploration mask.
+  double exploration_path_spacing = 0.3;
+  // Refinement beyond the grid.
+  RefineAlgorithm refine = RefineAlgorithm::kNone;
+  // Objective evaluations of the refinement (each costs one Q and one C, plus
+  // one L in exploration).
+  int refine_max_evaluations = 100;
+  // Absolute tolerance on the state (m and rad) for NLopt's stopping rule.
+  double refine_xtol = 1e-3;
+  // Penalty weight of the penalty formulation (objective units per unit of
+  // constraint violation).
+  double refine_penalty = 100.0;
+  // Threads for the batch evaluations (<= 0: all cores).
+  int num_threads = 0;
+  // Candidates listed in PlanResult::top.
+  int top_k = 5;
+  // Whether to record every rejected candidate with its reason.
+  bool record_rejections = false;
+
+  std::string Check() const;
+};
+
+enum class PlanStatus {
+  kOk,           // a pose was chosen
+  kGoalReached,  // the current pose is within goal_tolerance of the goal
+  kNoSafePose,   // no candidate satisfies the mode's conditions
+};
+std::string PlanStatusName(PlanStatus status);
+
+struct PlanCandidate {
+  VehicleState state = VehicleState::Zero();
+  Rigid3d world_from_cam;
+  // Source keyframe for keyframe candidates (avoidance, improvement).
+  keyframe_t keyframe_id = kInvalidKeyframeId;
+  double quality = -1.0;     // -1 when not evaluated
+  double likelihood = -1.0;  // -1 when not evaluated
+  double collision = -1.0;
+  double goal_distance = -1.0;
+  // Why it was rejected ("" if not rejected).
+  std::string rejection;
+};
+
+struct PlanTimings {
+  double collision_ms = 0.0;
+  double quality_ms = 0.0;
+  double likelihood_ms = 0.0;
+  double trajectory_ms = 0.0;
+  double refine_ms = 0.0;
+  double total_ms = 0.0;
+};
+
+struct PlanResult {
+  PlanStatus status = PlanStatus::kNoSafePose;
+  PlanMode mode = PlanMode::kAuto;  // the mode that produced the result
+  std::string reason;               // why this mode / why no pose
+  // The chosen pose (world_from_cam) and its scores (likelihood: masked in
+  // exploration, all potential points otherwise).
+  Rigid3d world_from_cam;
+  VehicleState state = VehicleState::Zero();
+  double quality = 0.0, likelihood = 0.0, collision = 0.0, goal_distance = 0.0;
+  // Gain of the refinement over the chosen grid candidate (>= 0).
+  double refined_gain = 0.0;
+  int refine_evaluations = 0;
+  // Scores of the current pose.
+  double current_quality = 0.0, current_collision = 0.0, current_goal_distance = 0.0;
+  size_t candidates_evaluated = 0;
+  size_t trajectories_checked = 0;
+  size_t mask_size = 0;  // potential points in the exploration mask
+  PlanTimings timings;
+  // The best candidates in rank order (at most top_k), passing or not.
+  std::vector<PlanCandidate> top;
+  // Every rejected candidate (only with record_rejections).
+  std::vector<PlanCandidate> rejected;
+};
+
+class Planner {
+ public:
+  // Copies the keyframe poses and the up direction of `map`; keeps references
+  // to `evaluator` and `occupancy`, which must outlive the planner. Throws
+  // InputError on a map without keyframes.
+  Planner(const Map& map, const PlanningEvaluator& evaluator, const OccupancyMap& occupancy,
+          const PlannerOptions& options = PlannerOptions());
+
+  // One planning cycle. Throws InputError("--pose", ...) if the current centre
+  // lies in an occupied cell and InputError("--goal", ...) if the goal does.
+  PlanResult Plan(const Rigid3d& current_world_from_cam, const Rigid3d& goal_world_from_cam,
+                  PlanMode mode = PlanMode::kAuto) const;
+
+  const GravityFrame& gravity() const { return gravity_; }
+  const PlannerOptions& options() const { return options_; }
+
+ private:
+  struct Cycle;
+  bool GoalStriving(Cycle& c) const;
+  bool Exploration(Cycle& c) const;
+  bool Improvement(Cycle& c) const;
+  bool Avoidance(Cycle& c) const;
+  void ScoreGrid(Cycle& c) const;
+  std::string CheckTrajectory(Cycle& c, const VehicleState& to) const;
+  void Refine(Cycle& c, bool exploration) const;
+
+  PlannerOptions options_;
+  GravityFrame gravity_;
+  const PlanningEvaluator* evaluator_;
+  const OccupancyMap* occupancy_;
+  std::vector<std::pair<keyframe_t, Rigid3d>> keyframes_;  // world_from_cam
+};
+
+}  // namespace amloc
