@@ -15,7 +15,9 @@
 #include <istream>
 #include <optional>
 #include <ostream>
+#include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "amloc/map/map.h"
 
@@ -55,6 +57,9 @@ void WriteNativeMap(const Map& map, std::ostream& out);
 Map ReadNativeMap(std::istream& in, const std::string& source);
 void WriteNativeMap(const Map& map, const std::string& path);  // atomic
 Map ReadNativeMap(const std::string& path);
+// The native snapshot's payload checksum (docs/snapshot-format.md); exposed
+// for tests and the fuzz harness, which re-seal mutated payloads.
+uint64_t NativeChecksum(const char* data, size_t size);
 
 // --- COLMAP (colmap_io.cc). Keyframe ids are COLMAP image ids, cameras keep
 // their ids, point ids are POINT3D_IDs. Directory writers are atomic.
@@ -62,6 +67,17 @@ Map ReadColmapText(const std::string& dir);
 void WriteColmapText(const Map& map, const std::string& dir);
 Map ReadColmapBinary(const std::string& dir);
 void WriteColmapBinary(const Map& map, const std::string& dir);
+// In-memory forms of the above (the file functions call these; tests and the
+// fuzz harnesses use them directly). `dir` names the model in error messages
+// ("<dir>/images.txt: line 7: field 'QW': ...") and in metadata.source.
+Map ParseColmapText(std::string_view cameras_txt, std::string_view images_txt,
+                    std::string_view points3D_txt, const std::string& dir);
+void FormatColmapText(const Map& map, std::string* cameras_txt, std::string* images_txt,
+                      std::string* points3D_txt);
+Map ParseColmapBinary(const std::string& cameras_bin, const std::string& images_bin,
+                      const std::string& points3D_bin, const std::string& dir);
+void FormatColmapBinary(const Map& map, std::string* cameras_bin, std::string* images_bin,
+                        std::string* points3D_bin);
 
 // --- BAL (bal_io.cc).
 Map ReadBal(std::istream& in, const std::string& source);

@@ -57,13 +57,13 @@
 
 namespace amloc {
 
-namespace native_internal {
-
+namespace {
 inline constexpr char kMagic[8] = {'A', 'M', 'L', 'O', 'C', 'M', 'A', 'P'};
 inline constexpr uint32_t kVersion = 1;
 inline constexpr size_t kHeaderSize = 32;
 inline constexpr size_t kFeatureRecordSize = 26;
 inline constexpr size_t kTrackElementSize = 8;
+}  // namespace
 
 // Checksum of the payload: a word-wise FNV-1a-64 variant with an xorshift,
 //   h_0 = 0xcbf29ce484222325
@@ -88,11 +88,7 @@ uint64_t NativeChecksum(const char* data, size_t size) {
   return h;
 }
 
-}  // namespace native_internal
-
 namespace {
-
-using namespace native_internal;
 
 // ---------------------------------------------------------------- writing
 
