@@ -1,0 +1,4 @@
+amloc_add_module(NAME criteria
+  SOURCES fisher.cc motion_only.cc trials.cc
+  PUBLIC_DEPS amloc::measures
+  PRIVATE_DEPS Ceres::ceres amloc::opencv TBB::tbb yaml-cpp nlohmann_json::nlohmann_json)
