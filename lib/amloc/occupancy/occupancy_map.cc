@@ -336,7 +336,7 @@ CollisionField::CollisionField(const OccupancyMap& map, const Eigen::Vector3d& l
   const Eigen::Vector3i max_index = map.CellIndex(hi.array() + margin);
   dims_ = (max_index - min_index_).array() + 1;
   THROW_CHECK((dims_.array() > 0).all());
-  cells_.assign(size_t(dims_.x()) * dims_.y() * dims_.z(), 0.5f);
+  cells_.assign(size_t(dims_.x()) * dims_.y() * dims_.z(), 0.5);
   const auto& tree = map.impl_->tree;
   const double res = map.options().resolution;
   // Fill from the leaves in the box (pruned leaves cover several cells).
@@ -344,7 +344,7 @@ CollisionField::CollisionField(const OccupancyMap& map, const Eigen::Vector3d& l
   const Eigen::Vector3i kmax = max_index.array() + kKeyOffset;
   octomap::OcTreeKey bmin(kmin.x(), kmin.y(), kmin.z()), bmax(kmax.x(), kmax.y(), kmax.z());
   for (auto it = tree.begin_leafs_bbx(bmin, bmax), end = tree.end_leafs_bbx(); it != end; ++it) {
-    const float p = static_cast<float>(it->getOccupancy());
+    const double p = it->getOccupancy();
     const int cells_per_side = std::max(1, int(std::lround(it.getSize() / res)));
     const octomap::OcTreeKey k = it.getIndexKey();  // the leaf's lowest-corner key
     for (int i = 0; i < cells_per_side; ++i) {

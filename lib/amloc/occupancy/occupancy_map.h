@@ -192,7 +192,7 @@ class CollisionField {
  private:
   const OccupancyMap* map_;
   Eigen::Vector3i min_index_, dims_;
-  std::vector<float> cells_;
+  std::vector<double> cells_;
 };
 
 }  // namespace amloc

@@ -1,0 +1,249 @@
+#include "amloc/occupancy/occupancy_map.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "amloc/core/error.h"
+#include "amloc/core/rng.h"
+#include "amloc/map/synthetic.h"
+#include "common/test_util.h"
+
+namespace amloc {
+namespace {
+
+// Log-odds sensor model, independently of OctoMap.
+double Logit(double p) { return std::log(p / (1 - p)); }
+double Prob(double l) { return 1.0 / (1.0 + std::exp(-l)); }
+
+// Cell centres at 0.05 + 0.1 k for resolution 0.1.
+Eigen::Vector3d C(int i, int j, int k) { return Eigen::Vector3d(i, j, k) * 0.1 + Eigen::Vector3d::Constant(0.05); }
+
+TEST(GravityFrame, ZUpIsIdentityAndMatchesTheSyntheticCamera) {
+  GravityFrame g;
+  EXPECT_MATRIX_NEAR(g.world_from_gravity(), Eigen::Matrix3d::Identity(), 1e-12);
+  const Rigid3d pose = g.HorizontalPose(Eigen::Vector3d(1, 2, 3), 0.0);
+  const Eigen::Matrix3d r = pose.rotation.toRotationMatrix();
+  // cam z = +x, cam x = -y, cam y = -z (synthetic.h's yaw-0 camera).
+  EXPECT_MATRIX_NEAR(r.col(2), Eigen::Vector3d(1, 0, 0), 1e-12);
+  EXPECT_MATRIX_NEAR(r.col(0), Eigen::Vector3d(0, -1, 0), 1e-12);
+  EXPECT_MATRIX_NEAR(r.col(1), Eigen::Vector3d(0, 0, -1), 1e-12);
+  EXPECT_MATRIX_NEAR(pose.translation, Eigen::Vector3d(1, 2, 3), 0.0);
+}
+
+TEST(GravityFrame, YawRoundTripsForATiltedUp) {
+  const Eigen::Vector3d up = Eigen::Vector3d(0.1, -1.0, 0.3).normalized();
+  GravityFrame g(up);
+  const Eigen::Matrix3d w = g.world_from_gravity();
+  EXPECT_MATRIX_NEAR((w.transpose() * w).eval(), Eigen::Matrix3d::Identity(), 1e-12);
+  EXPECT_NEAR(w.determinant(), 1.0, 1e-12);
+  EXPECT_MATRIX_NEAR(w.col(2), up, 1e-12);
+  for (double yaw : {-3.0, -1.0, 0.0, 0.4, 2.5, M_PI}) {
+    const Rigid3d pose = g.HorizontalPose(Eigen::Vector3d::Zero(), yaw);
+    EXPECT_NEAR(WrapAngle(g.YawOf(pose) - yaw), 0.0, 1e-12);
+    // The optical axis is horizontal and the image's down is -up.
+    const Eigen::Matrix3d r = pose.rotation.toRotationMatrix();
+    EXPECT_NEAR(r.col(2).dot(up), 0.0, 1e-12);
+    EXPECT_MATRIX_NEAR(r.col(1), (-up).eval(), 1e-12);
+  }
+}
+
+TEST(WrapAngle, WrapsIntoHalfOpenInterval) {
+  EXPECT_NEAR(WrapAngle(3 * M_PI / 2), -M_PI / 2, 1e-12);
+  EXPECT_NEAR(WrapAngle(-M_PI), M_PI, 1e-12);
+  EXPECT_NEAR(WrapAngle(7.0), 7.0 - 2 * M_PI, 1e-12);
+}
+
+TEST(OccupancyMap, RayCarvesFreeCellsAndEndsInAnOccupiedCell) {
+  OccupancyMap occ;
+  occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  const double miss = Prob(Logit(0.4)), hit = Prob(Logit(0.7));
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_NEAR(occ.Occupancy(C(i, 0, 0)), miss, 1e-6) << "cell " << i;
+    EXPECT_FALSE(occ.IsOccupied(C(i, 0, 0)));
+    EXPECT_TRUE(occ.IsKnown(C(i, 0, 0)));
+  }
+  EXPECT_NEAR(occ.Occupancy(C(10, 0, 0)), hit, 1e-6);
+  EXPECT_TRUE(occ.IsOccupied(C(10, 0, 0)));
+  // Unknown: the prior 0.5, neither free nor occupied.
+  EXPECT_EQ(occ.Occupancy(C(0, 5, 0)), 0.5);
+  EXPECT_FALSE(occ.IsKnown(C(0, 5, 0)));
+  EXPECT_FALSE(occ.IsOccupied(C(0, 5, 0)));
+  EXPECT_EQ(occ.Occupancy(C(11, 0, 0)), 0.5);  // behind the end point
+
+  // A second ray to the same end: two hits, log-odds add up.
+  occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  EXPECT_NEAR(occ.Occupancy(C(10, 0, 0)), Prob(2 * Logit(0.7)), 1e-6);
+  // Many hits clamp at clamp_max.
+  for (int n = 0; n < 20; ++n) occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  EXPECT_NEAR(occ.Occupancy(C(10, 0, 0)), 0.971, 1e-4);
+  EXPECT_NEAR(occ.Occupancy(C(3, 0, 0)), 0.1192, 1e-4);
+  EXPECT_EQ(occ.Stats().num_rays_inserted, 22u);
+}
+
+TEST(OccupancyMap, ScanOfOneKeyframeLikeOctomapRays) {
+  OccupancyMap occ;
+  occ.InsertScan(C(0, 0, 0), {C(5, 0, 0), C(0, 5, 0), C(0, 0, 5)});
+  EXPECT_TRUE(occ.IsOccupied(C(5, 0, 0)));
+  EXPECT_TRUE(occ.IsOccupied(C(0, 5, 0)));
+  EXPECT_TRUE(occ.IsOccupied(C(0, 0, 5)));
+  EXPECT_LT(occ.Occupancy(C(2, 0, 0)), 0.5);
+  EXPECT_LT(occ.Occupancy(C(0, 3, 0)), 0.5);
+  EXPECT_EQ(occ.Occupancy(C(2, 2, 2)), 0.5);
+}
+
+// A known free block with one occupied cell at index (10, 0, 0), i.e. the box
+// [1.0, 1.1] x [0, 0.1] x [0, 0.1].
+OccupancyMap FreeBlockWithOneObstacle() {
+  OccupancyMap occ;
+  Rigid3d start;  // identity: world_from_cam looking along +z
+  start.translation = Eigen::Vector3d(0.5, 0.0, 0.0);
+  occ.CarveFreeCuboid(GravityFrame().HorizontalPose(start.translation, 0.0), GravityFrame(),
+                      Eigen::Vector3d(4.0, 4.0, 4.0));
+  for (int n = 0; n < 8; ++n) occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  return occ;
+}
+
+TEST(OccupancyMap, CollisionIsTheMaxOverCellsTouchingTheVehicleBall) {
+  const OccupancyMap occ = FreeBlockWithOneObstacle();
+  const double obstacle = occ.Occupancy(C(10, 0, 0));
+  const double free = 0.1192;
+  EXPECT_GT(obstacle, 0.9);
+  EXPECT_NEAR(occ.Occupancy(C(-5, 3, 2)), free, 1e-4);
+  // Along x: the cell's face is at x = 1.0; the radius is 0.3.
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.71, 0.05, 0.05)), obstacle, 1e-9);
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.69, 0.05, 0.05)), free, 1e-4);
+  // Diagonally from the cell's edge (x = 1.0, y = 0.0): a ball, not a cube.
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.8, -0.2, 0.05)), obstacle, 1e-9);  // 0.283
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.78, -0.22, 0.05)), free, 1e-4);    // 0.311
+  // An explicit radius.
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.51, 0.05, 0.05), 0.5), obstacle, 1e-9);
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.95, 0.05, 0.05), 0.0), free, 1e-4);
+  // Next to unknown space: the prior counts.
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.5, 1.9, 0.0)), 0.5, 1e-12);
+}
+
+TEST(OccupancyMap, TrajectoryCollisionSamplesAtHalfTheResolution) {
+  const OccupancyMap occ = FreeBlockWithOneObstacle();
+  const double obstacle = occ.Occupancy(C(10, 0, 0));
+  // Passing 0.25 from the face: collides somewhere in the middle only.
+  EXPECT_NEAR(occ.TrajectoryCollisionProbability({0.75, -1.0, 0.05}, {0.75, 1.0, 0.05}), obstacle,
+              1e-9);
+  EXPECT_NEAR(occ.CollisionProbability(Eigen::Vector3d(0.75, -1.0, 0.05)), 0.1192, 1e-4);
+  // Passing 0.35 from the face: free all along.
+  EXPECT_NEAR(occ.TrajectoryCollisionProbability({0.65, -1.0, 0.05}, {0.65, 1.0, 0.05}), 0.1192,
+              1e-4);
+  // A grazing pass 0.29 from the cell's edge, only at one point of a long
+  // segment: x = 0.79, and y crossing 0 between samples would be missed by a
+  // coarse spacing; with <= 0.05 m spacing the closest sample is <= 0.025 off.
+  EXPECT_NEAR(occ.TrajectoryCollisionProbability({0.75, -2.0, 0.05}, {0.75, 1.973, 0.05}),
+              obstacle, 1e-9);
+}
+
+TEST(OccupancyMap, InitialFreeCuboidFollowsTheStartYaw) {
+  OccupancyOptions o;
+  OccupancyMap occ(o);
+  const GravityFrame g;
+  const size_t n = occ.CarveFreeCuboid(g.HorizontalPose({0, 0, 1.2}, 0.0), g, o.initial_free_size);
+  EXPECT_EQ(n, 12u * 16u * 20u);  // 1.2 x 1.6 x 2 m at 0.1 m, aligned to the cells
+  EXPECT_NEAR(occ.Occupancy({0.55, 0.75, 2.15}), o.initial_free_probability, 1e-6);
+  EXPECT_NEAR(occ.Occupancy({-0.55, -0.75, 0.25}), o.initial_free_probability, 1e-6);
+  EXPECT_EQ(occ.Occupancy({0.65, 0.0, 1.25}), 0.5);
+  EXPECT_EQ(occ.Occupancy({0.0, 0.85, 1.25}), 0.5);
+  EXPECT_EQ(occ.Occupancy({0.0, 0.0, 2.25}), 0.5);
+  EXPECT_NEAR(occ.Occupancy({0.05, 0.75, 1.25}), o.initial_free_probability, 1e-6);
+
+  // Turned by 90 degrees: forward is +y, so y is limited to +-0.6.
+  OccupancyMap turned(o);
+  turned.CarveFreeCuboid(g.HorizontalPose({0, 0, 1.2}, M_PI / 2), g, o.initial_free_size);
+  EXPECT_EQ(turned.Occupancy({0.05, 0.75, 1.25}), 0.5);
+  EXPECT_NEAR(turned.Occupancy({0.75, 0.05, 1.25}), o.initial_free_probability, 1e-6);
+}
+
+TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
+  SynthOptions so;
+  so.texture = TextureDensity::kSparse;
+  so.num_keyframes = 6;
+  const Map full = SynthesizeRoom(so).map;
+  OccupancyOptions o;
+  const OccupancyMap built = OccupancyMap::FromMap(full, o);
+  EXPECT_EQ(built.Stats().num_keyframes_inserted, 6u);
+
+  // Same snapshot grown in two steps.
+  Map partial = full;
+  std::vector<keyframe_t> ids;
+  for (const auto& [id, kf] : full.keyframes()) ids.push_back(id);
+  for (size_t i = 3; i < ids.size(); ++i) partial.DeleteKeyframe(ids[i]);
+  OccupancyMap grown = OccupancyMap::FromMap(partial, o);
+  EXPECT_EQ(grown.Stats().num_keyframes_inserted, 3u);
+  EXPECT_EQ(grown.InsertKeyframes(full), 3u);
+  EXPECT_EQ(grown.InsertKeyframes(full), 0u);  // nothing new
+  // DeleteKeyframe keeps the other keyframes' features, so both trees
+  // integrated the same scans in the same order.
+  Rng rng(3);
+  int known = 0;
+  for (int n = 0; n < 2000; ++n) {
+    const Eigen::Vector3d p(rng.Uniform(-4, 4), rng.Uniform(-3, 3), rng.Uniform(0, 3));
+    ASSERT_NEAR(grown.Occupancy(p), built.Occupancy(p), 1e-6) << p.transpose();
+    known += built.IsKnown(p);
+  }
+  EXPECT_GT(known, 100);  // the rays carved a real part of the room
+  // The walls are occupied where points are, the keyframe centres are free.
+  for (const auto& [id, kf] : full.keyframes()) EXPECT_LT(built.Occupancy(kf.Centre()), 0.5);
+  int occupied = 0;
+  for (const auto& [id, pt] : full.points()) occupied += built.IsOccupied(pt.xyz);
+  EXPECT_GT(occupied, int(full.points().size() * 9 / 10));
+}
+
+TEST(OccupancyMap, BinaryRoundTripKeepsTheMaximumLikelihoodState) {
+  OccupancyMap occ;
+  occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  std::stringstream s;
+  occ.WriteBinary(s);
+  const OccupancyMap back = OccupancyMap::ReadBinary(s, "memory");
+  EXPECT_DOUBLE_EQ(back.options().resolution, 0.1);
+  EXPECT_NEAR(back.Occupancy(C(10, 0, 0)), 0.971, 1e-4);
+  EXPECT_NEAR(back.Occupancy(C(5, 0, 0)), 0.1192, 1e-4);
+  EXPECT_EQ(back.Occupancy(C(5, 5, 0)), 0.5);
+  EXPECT_EQ(back.Stats().num_leaves, occ.Stats().num_leaves);
+
+  std::stringstream bad("# not an octomap\nres nope\n");
+  EXPECT_THROW(OccupancyMap::ReadBinary(bad, "bad.bt"), InputError);
+  amloc::testing::TempDir dir;
+  occ.WriteBinary(dir.File("t.bt"));
+  EXPECT_TRUE(OccupancyMap::ReadBinary(dir.File("t.bt")).IsOccupied(C(10, 0, 0)));
+  EXPECT_THROW(OccupancyMap::ReadBinary(dir.File("missing.bt")), InputError);
+}
+
+TEST(CollisionField, GivesExactlyTheTreeAnswers) {
+  SynthOptions so;
+  so.texture = TextureDensity::kSparse;
+  const Map map = SynthesizeRoom(so).map;
+  const OccupancyMap occ = OccupancyMap::FromMap(map, OccupancyOptions());
+  const Eigen::Vector3d lo(-1.5, -1.5, 0.2), hi(1.5, 1.5, 2.2);
+  const CollisionField field(occ, lo, hi);
+  EXPECT_GT(field.NumCells(), 30u * 30u * 20u);
+  Rng rng(5);
+  for (int n = 0; n < 3000; ++n) {
+    // Inside the box and some outside (falls back to the tree).
+    const Eigen::Vector3d p(rng.Uniform(-2.5, 2.5), rng.Uniform(-2.5, 2.5), rng.Uniform(0, 3));
+    ASSERT_EQ(field.CollisionProbability(p), occ.CollisionProbability(p)) << p.transpose();
+    ASSERT_EQ(field.CellOccupancy(occ.CellIndex(p)), occ.Occupancy(p)) << p.transpose();
+  }
+  EXPECT_EQ(field.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}),
+            occ.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}));
+}
+
+TEST(OccupancyOptions, CheckNamesBadValues) {
+  OccupancyOptions o;
+  EXPECT_EQ(o.Check(), "");
+  o.resolution = 0;
+  o.prob_hit = 0.3;
+  const std::string s = o.Check();
+  EXPECT_NE(s.find("resolution"), std::string::npos);
+  EXPECT_NE(s.find("prob_hit"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace amloc
