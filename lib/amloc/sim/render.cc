@@ -1,0 +1,441 @@
+#include "amloc/sim/render.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "amloc/core/atomic_file.h"
+#include "amloc/core/check.h"
+#include "amloc/core/error.h"
+#include "amloc/core/logging.h"
+#include "amloc/core/rng.h"
+#include "amloc/sim/texture.h"
+
+namespace amloc::sim {
+
+Camera ArDroneFrontCamera() { return Camera::Pinhole(0, 640, 360, 560.0, 560.0, 320.0, 180.0); }
+
+void RenderOptions::Check() const {
+  auto bad = [](const std::string& field, const std::string& msg) {
+    throw InputError("render options", "", field, msg);
+  };
+  if (!(near > 0)) bad("near", "must be > 0");
+  if (!(background >= 0 && background <= 255)) bad("background", "must be in [0, 255]");
+  if (!(noise_stddev >= 0)) bad("noise_stddev", "must be >= 0");
+  if (motion_blur_samples < 1) bad("motion_blur_samples", "must be >= 1");
+  if (num_threads < 1) bad("num_threads", "must be >= 1");
+}
+
+namespace {
+
+struct MipLevel {
+  int width = 0, height = 0;
+  std::vector<uint8_t> texels;  // row-major, row = b index
+};
+
+// A baked texture: level 0 spans the surface with width x height texels.
+struct BakedTexture {
+  std::vector<MipLevel> levels;
+  double size_u = 1, size_v = 1;
+  double texel = 1;  // max(size_u / width0, size_v / height0)
+
+  double Bilinear(int level, double a, double b) const {
+    const MipLevel& m = levels[static_cast<size_t>(level)];
+    const double x = a / size_u * m.width - 0.5, y = b / size_v * m.height - 0.5;
+    const double fx = std::floor(x), fy = std::floor(y);
+    const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    const double tx = x - fx, ty = y - fy;
+    const int xa = std::clamp(x0, 0, m.width - 1), xb = std::clamp(x0 + 1, 0, m.width - 1);
+    const int ya = std::clamp(y0, 0, m.height - 1), yb = std::clamp(y0 + 1, 0, m.height - 1);
+    const uint8_t* ra = m.texels.data() + static_cast<size_t>(ya) * m.width;
+    const uint8_t* rb = m.texels.data() + static_cast<size_t>(yb) * m.width;
+    const double top = ra[xa] + tx * (ra[xb] - ra[xa]);
+    const double bot = rb[xa] + tx * (rb[xb] - rb[xa]);
+    return top + ty * (bot - top);  // 0..255
+  }
+  // Trilinear sample, 0..255.
+  double Sample(double a, double b, double footprint) const {
+    const int last = static_cast<int>(levels.size()) - 1;
+    if (footprint <= texel || last == 0) return Bilinear(0, a, b);
+    const double lod = std::min(std::log2(footprint / texel), static_cast<double>(last));
+    const int l0 = static_cast<int>(lod);
+    if (l0 >= last) return Bilinear(last, a, b);
+    const double f = lod - l0;
+    const double v0 = Bilinear(l0, a, b);
+    return v0 + f * (Bilinear(l0 + 1, a, b) - v0);
+  }
+  size_t Bytes() const {
+    size_t n = 0;
+    for (const auto& l : levels) n += l.texels.size();
+    return n;
+  }
+};
+
+uint8_t ToByte(double grey) {
+  return static_cast<uint8_t>(std::lround(std::clamp(grey, 0.0, 1.0) * 255.0));
+}
+
+BakedTexture Bake(const World& world, int surface_index) {
+  const Surface& s = world.surfaces[static_cast<size_t>(surface_index)];
+  const TextureSpec& spec = world.textures[static_cast<size_t>(s.texture)].spec;
+  BakedTexture bt;
+  bt.size_u = s.size_u;
+  bt.size_v = s.size_v;
+  const bool flat = spec.type == TextureType::kUniform;
+  const int w = flat ? 1 : std::max(1, static_cast<int>(std::ceil(s.size_u / world.texel_size)));
+  const int h = flat ? 1 : std::max(1, static_cast<int>(std::ceil(s.size_v / world.texel_size)));
+  const double tu = s.size_u / w, tv = s.size_v / h;
+  bt.texel = std::max(tu, tv);
+  MipLevel l0;
+  l0.width = w;
+  l0.height = h;
+  l0.texels.assign(static_cast<size_t>(w) * h, ToByte(spec.base));
+  switch (spec.type) {
+    case TextureType::kUniform:
+      break;
+    case TextureType::kBlobs:
+    case TextureType::kMarks: {
+      std::vector<float> grey(l0.texels.size(), static_cast<float>(spec.base));
+      for (const Blob& blob : GenerateBlobs(spec, s, surface_index)) {
+        const double reach = blob.square ? blob.radius * std::sqrt(2.0) : blob.radius;
+        const int i0 = std::max(0, static_cast<int>(std::floor((blob.a - reach) / tu)));
+        const int i1 = std::min(w - 1, static_cast<int>(std::floor((blob.a + reach) / tu)));
+        const int j0 = std::max(0, static_cast<int>(std::floor((blob.b - reach) / tv)));
+        const int j1 = std::min(h - 1, static_cast<int>(std::floor((blob.b + reach) / tv)));
+        for (int j = j0; j <= j1; ++j) {
+          for (int i = i0; i <= i1; ++i) {
+            const double cover = BlobCoverage(blob, i * tu, j * tv, tu, tv);
+            if (cover <= 0) continue;
+            float& g = grey[static_cast<size_t>(j) * w + i];
+            g = static_cast<float>(g + cover * (blob.intensity - g));
+          }
+        }
+      }
+      for (size_t k = 0; k < grey.size(); ++k) l0.texels[k] = ToByte(grey[k]);
+      break;
+    }
+    case TextureType::kChecker:
+      for (int j = 0; j < h; ++j)
+        for (int i = 0; i < w; ++i)
+          l0.texels[static_cast<size_t>(j) * w + i] = ToByte(
+              spec.base + spec.contrast * FilteredChecker((i + 0.5) * tu, (j + 0.5) * tv,
+                                                          spec.cell, bt.texel));
+      break;
+    case TextureType::kNoise: {
+      const uint64_t seed = HashSeed(spec.seed, static_cast<uint64_t>(surface_index));
+      for (int j = 0; j < h; ++j)
+        for (int i = 0; i < w; ++i)
+          l0.texels[static_cast<size_t>(j) * w + i] =
+              ToByte(spec.base + spec.contrast * FractalNoise(seed, (i + 0.5) * tu,
+                                                              (j + 0.5) * tv, spec.cell,
+                                                              2.0 * bt.texel));
+      break;
+    }
+    case TextureType::kImage: {
+      const GrayImage img = ReadGrayImage(spec.image_path);
+      cv::Mat src(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.data.data()));
+      cv::Mat dst;
+      if (spec.tile <= 0) {
+        cv::resize(src, dst, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      } else {
+        // Tile: texel (i, j) samples the image at (a mod tile, b mod tile).
+        cv::Mat mapx(h, w, CV_32FC1), mapy(h, w, CV_32FC1);
+        for (int j = 0; j < h; ++j)
+          for (int i = 0; i < w; ++i) {
+            const double a = std::fmod((i + 0.5) * tu, spec.tile) / spec.tile;
+            const double b = std::fmod((j + 0.5) * tv, spec.tile) / spec.tile;
+            mapx.at<float>(j, i) = static_cast<float>(a * img.width - 0.5);
+            mapy.at<float>(j, i) = static_cast<float>(b * img.height - 0.5);
+          }
+        cv::Mat blurred = src;
+        const double shrink = static_cast<double>(img.width) / std::max(1.0, spec.tile / tu);
+        if (shrink > 1.5) {
+          const int k = 2 * static_cast<int>(shrink / 2) + 1;
+          cv::blur(src, blurred, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_WRAP);
+        }
+        cv::remap(blurred, dst, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_WRAP);
+      }
+      // Image row 0 is the top: b runs upward on walls (v up), so flip rows.
+      for (int j = 0; j < h; ++j)
+        std::copy(dst.ptr<uint8_t>(h - 1 - j), dst.ptr<uint8_t>(h - 1 - j) + w,
+                  l0.texels.begin() + static_cast<size_t>(j) * w);
+      break;
+    }
+  }
+  bt.levels.push_back(std::move(l0));
+  // Mip chain: 2x2 box filter (edge texels repeat for odd sizes).
+  while (bt.levels.back().width > 1 || bt.levels.back().height > 1) {
+    const MipLevel& p = bt.levels.back();
+    MipLevel m;
+    m.width = std::max(1, (p.width + 1) / 2);
+    m.height = std::max(1, (p.height + 1) / 2);
+    m.texels.resize(static_cast<size_t>(m.width) * m.height);
+    for (int j = 0; j < m.height; ++j) {
+      const int ja = std::min(2 * j, p.height - 1), jb = std::min(2 * j + 1, p.height - 1);
+      for (int i = 0; i < m.width; ++i) {
+        const int ia = std::min(2 * i, p.width - 1), ib = std::min(2 * i + 1, p.width - 1);
+        const int sum = p.texels[static_cast<size_t>(ja) * p.width + ia] +
+                        p.texels[static_cast<size_t>(ja) * p.width + ib] +
+                        p.texels[static_cast<size_t>(jb) * p.width + ia] +
+                        p.texels[static_cast<size_t>(jb) * p.width + ib];
+        m.texels[static_cast<size_t>(j) * m.width + i] = static_cast<uint8_t>((sum + 2) / 4);
+      }
+    }
+    bt.levels.push_back(std::move(m));
+  }
+  return bt;
+}
+
+// Per-frame data of one surface.
+struct FrameSurface {
+  int index = 0;
+  int x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // pixel bounding box (inclusive)
+  double num = 0;                        // n . (o - c)
+  double ca = 0, cb = 0;                 // u . (c - o), v . (c - o)
+  Eigen::Vector3d n, u, v;
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+  std::vector<BakedTexture> textures;  // one per surface
+};
+
+Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<Impl>()) {
+  world.Check();
+  impl_->textures.resize(world.surfaces.size());
+  // Baking is independent per surface.
+  tbb::parallel_for(size_t{0}, world.surfaces.size(), [&](size_t i) {
+    impl_->textures[i] = Bake(world, static_cast<int>(i));
+  });
+  VLOG(1) << "baked " << world.surfaces.size() << " textures, " << TextureBytes() << " bytes";
+}
+
+Renderer::~Renderer() = default;
+
+size_t Renderer::TextureBytes() const {
+  size_t n = 0;
+  for (const auto& t : impl_->textures) n += t.Bytes();
+  return n;
+}
+
+double Renderer::SampleTexture(int surface, double a, double b, double footprint) const {
+  THROW_CHECK_GE(surface, 0);
+  THROW_CHECK_LT(surface, static_cast<int>(impl_->textures.size()));
+  return impl_->textures[static_cast<size_t>(surface)].Sample(a, b, footprint) / 255.0;
+}
+
+void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
+                      const RenderOptions& options, GrayImage* image, DepthImage* depth) const {
+  options.Check();
+  THROW_CHECK(image != nullptr);
+  THROW_CHECK_MSG(!camera.HasDistortion(), "the renderer supports pinhole cameras only");
+  const int W = camera.width, H = camera.height;
+  THROW_CHECK_GT(W, 0);
+  THROW_CHECK_GT(H, 0);
+  const double fx = camera.FocalX(), fy = camera.FocalY();
+  const double cx = camera.PrincipalX(), cy = camera.PrincipalY();
+  const double f_mean = 0.5 * (fx + fy);
+  image->width = W;
+  image->height = H;
+  image->data.assign(static_cast<size_t>(W) * H, 0);
+  if (depth) {
+    depth->width = W;
+    depth->height = H;
+    depth->data.assign(static_cast<size_t>(W) * H, 0.0f);
+  }
+  const Eigen::Matrix3d R_wc = cam_from_world.rotation.inverse().toRotationMatrix();
+  const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();
+
+  // Cull and bound every surface in the image.
+  std::vector<FrameSurface> active;
+  active.reserve(world_.surfaces.size());
+  for (size_t i = 0; i < world_.surfaces.size(); ++i) {
+    const Surface& s = world_.surfaces[i];
+    Eigen::Vector3d corners[4];
+    for (int k = 0; k < 4; ++k) {
+      // Counter-clockwise order around the rectangle.
+      const double a = (k == 1 || k == 2) ? s.size_u : 0.0;
+      const double b = (k >= 2) ? s.size_v : 0.0;
+      corners[k] = cam_from_world * s.PointAt(a, b);
+    }
+    // Clip the polygon at z = near (Sutherland-Hodgman, one plane).
+    std::vector<Eigen::Vector3d> poly;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d& p = corners[k];
+      const Eigen::Vector3d& q = corners[(k + 1) % 4];
+      const bool pin = p.z() >= options.near, qin = q.z() >= options.near;
+      if (pin) poly.push_back(p);
+      if (pin != qin) {
+        const double t = (options.near - p.z()) / (q.z() - p.z());
+        poly.push_back(p + t * (q - p));
+      }
+    }
+    if (poly.empty()) continue;
+    double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
+    for (const auto& p : poly) {
+      const double px = fx * p.x() / p.z() + cx, py = fy * p.y() / p.z() + cy;
+      xmin = std::min(xmin, px);
+      xmax = std::max(xmax, px);
+      ymin = std::min(ymin, py);
+      ymax = std::max(ymax, py);
+    }
+    FrameSurface fs;
+    fs.index = static_cast<int>(i);
+    // Pixels whose centre x + 0.5 lies in [xmin, xmax], plus one pixel margin.
+    fs.x0 = static_cast<int>(std::max(0.0, std::floor(xmin - 1.5)));
+    fs.x1 = static_cast<int>(std::min(W - 1.0, std::ceil(xmax + 0.5)));
+    fs.y0 = static_cast<int>(std::max(0.0, std::floor(ymin - 1.5)));
+    fs.y1 = static_cast<int>(std::min(H - 1.0, std::ceil(ymax + 0.5)));
+    if (fs.x0 > fs.x1 || fs.y0 > fs.y1) continue;
+    fs.n = s.normal;
+    fs.u = s.u_axis;
+    fs.v = s.v_axis;
+    fs.num = s.normal.dot(s.origin - c);
+    fs.ca = s.u_axis.dot(c - s.origin);
+    fs.cb = s.v_axis.dot(c - s.origin);
+    active.push_back(fs);
+  }
+
+  const Eigen::Vector3d dx = R_wc.col(0) / fx;  // d(x + 1) - d(x)
+  const uint8_t background = static_cast<uint8_t>(std::lround(options.background));
+  auto render_rows = [&](int row_begin, int row_end) {
+    std::vector<double> best_t(static_cast<size_t>(W)), best_a(static_cast<size_t>(W)),
+        best_b(static_cast<size_t>(W)), best_nd(static_cast<size_t>(W));
+    std::vector<int> best_s(static_cast<size_t>(W));
+    for (int y = row_begin; y < row_end; ++y) {
+      const double yn = (y + 0.5 - cy) / fy;
+      const Eigen::Vector3d d0 = R_wc * Eigen::Vector3d((0.5 - cx) / fx, yn, 1.0);
+      std::fill(best_t.begin(), best_t.end(), 1e300);
+      std::fill(best_s.begin(), best_s.end(), -1);
+      for (const FrameSurface& fs : active) {
+        if (y < fs.y0 || y > fs.y1) continue;
+        // n . d, u . d, v . d are affine in x along the row.
+        const double nd0 = fs.n.dot(d0), ndx = fs.n.dot(dx);
+        const double ud0 = fs.u.dot(d0), udx = fs.u.dot(dx);
+        const double vd0 = fs.v.dot(d0), vdx = fs.v.dot(dx);
+        const Surface& s = world_.surfaces[static_cast<size_t>(fs.index)];
+        const double su = s.size_u, sv = s.size_v;
+        for (int x = fs.x0; x <= fs.x1; ++x) {
+          const double nd = nd0 + x * ndx;
+          const double t = fs.num / nd;
+          if (!(t > options.near && t < best_t[static_cast<size_t>(x)])) continue;
+          const double a = fs.ca + t * (ud0 + x * udx);
+          if (a < 0.0 || a > su) continue;
+          const double b = fs.cb + t * (vd0 + x * vdx);
+          if (b < 0.0 || b > sv) continue;
+          best_t[static_cast<size_t>(x)] = t;
+          best_a[static_cast<size_t>(x)] = a;
+          best_b[static_cast<size_t>(x)] = b;
+          best_nd[static_cast<size_t>(x)] = nd;
+          best_s[static_cast<size_t>(x)] = fs.index;
+        }
+      }
+      uint8_t* out = image->data.data() + static_cast<size_t>(y) * W;
+      float* dout = depth ? depth->data.data() + static_cast<size_t>(y) * W : nullptr;
+      for (int x = 0; x < W; ++x) {
+        const int si = best_s[static_cast<size_t>(x)];
+        if (si < 0) {
+          out[x] = background;
+          continue;
+        }
+        const double t = best_t[static_cast<size_t>(x)];
+        const double xn = (x + 0.5 - cx) / fx;
+        const double dnorm = std::sqrt(1.0 + xn * xn + yn * yn);
+        const double w_minor = t * dnorm / f_mean;
+        const double cos_theta = std::abs(best_nd[static_cast<size_t>(x)]) / dnorm;
+        const double w = std::min(w_minor / std::max(cos_theta, 1e-6), 4.0 * w_minor);
+        const double g = impl_->textures[static_cast<size_t>(si)].Sample(
+            best_a[static_cast<size_t>(x)], best_b[static_cast<size_t>(x)], w);
+        out[x] = static_cast<uint8_t>(std::lround(std::clamp(g, 0.0, 255.0)));
+        if (dout) dout[x] = static_cast<float>(t);
+      }
+    }
+  };
+  if (options.num_threads <= 1) {
+    render_rows(0, H);
+  } else {
+    tbb::task_arena arena(options.num_threads);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+        render_rows(r.begin(), r.end());
+      });
+    });
+  }
+}
+
+void Renderer::RenderFrame(const Camera& camera, const Rigid3d& cam_from_world_open,
+                           const Rigid3d& cam_from_world_close, uint64_t frame_index,
+                           const RenderOptions& options, GrayImage* image,
+                           DepthImage* depth) const {
+  options.Check();
+  THROW_CHECK(image != nullptr);
+  const int n = options.motion_blur_samples;
+  if (n == 1) {
+    Render(camera, cam_from_world_close, options, image, depth);
+  } else {
+    const Rigid3d wc0 = cam_from_world_open.Inverse(), wc1 = cam_from_world_close.Inverse();
+    std::vector<float> acc;
+    GrayImage sub;
+    for (int k = 0; k < n; ++k) {
+      const double s = static_cast<double>(k) / (n - 1);
+      const Rigid3d world_from_cam(wc0.rotation.slerp(s, wc1.rotation),
+                                   (1 - s) * wc0.translation + s * wc1.translation);
+      Render(camera, world_from_cam.Inverse(), options, &sub, k == n - 1 ? depth : nullptr);
+      if (acc.empty()) acc.assign(sub.data.size(), 0.0f);
+      for (size_t i = 0; i < acc.size(); ++i) acc[i] += sub.data[i];
+    }
+    image->width = sub.width;
+    image->height = sub.height;
+    image->data.resize(acc.size());
+    for (size_t i = 0; i < acc.size(); ++i)
+      image->data[i] = static_cast<uint8_t>(std::lround(acc[i] / n));
+  }
+  if (options.noise_stddev > 0) {
+    Rng rng(HashSeed(options.seed, frame_index, 0x6e6f697365ULL));
+    std::normal_distribution<float> noise(0.0f, static_cast<float>(options.noise_stddev));
+    for (uint8_t& p : image->data)
+      p = static_cast<uint8_t>(std::lround(std::clamp(p + noise(rng.engine()), 0.0f, 255.0f)));
+  }
+}
+
+void WritePng(const std::string& path, const GrayImage& image) {
+  THROW_CHECK_EQ(image.data.size(), static_cast<size_t>(image.width) * image.height);
+  cv::Mat m(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
+  std::vector<uint8_t> buf;
+  if (!cv::imencode(".png", m, buf)) throw InputError(path, "", "", "PNG encoding failed");
+  WriteFileAtomically(path, std::string(buf.begin(), buf.end()));
+}
+
+void WriteDepthPng(const std::string& path, const DepthImage& depth) {
+  THROW_CHECK_EQ(depth.data.size(), static_cast<size_t>(depth.width) * depth.height);
+  cv::Mat m(depth.height, depth.width, CV_16UC1);
+  for (int y = 0; y < depth.height; ++y)
+    for (int x = 0; x < depth.width; ++x)
+      m.at<uint16_t>(y, x) = static_cast<uint16_t>(
+          std::clamp(std::lround(depth.At(x, y) * 1000.0), 0L, 65535L));
+  std::vector<uint8_t> buf;
+  if (!cv::imencode(".png", m, buf)) throw InputError(path, "", "", "PNG encoding failed");
+  WriteFileAtomically(path, std::string(buf.begin(), buf.end()));
+}
+
+GrayImage ReadGrayImage(const std::string& path) {
+  const cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (m.empty()) throw InputError(path, "", "", "cannot read image");
+  GrayImage img;
+  img.width = m.cols;
+  img.height = m.rows;
+  img.data.resize(static_cast<size_t>(m.cols) * m.rows);
+  for (int y = 0; y < m.rows; ++y)
+    std::copy(m.ptr<uint8_t>(y), m.ptr<uint8_t>(y) + m.cols,
+              img.data.begin() + static_cast<size_t>(y) * m.cols);
+  return img;
+}
+
+}  // namespace amloc::sim
