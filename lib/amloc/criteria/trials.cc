@@ -36,17 +36,7 @@ Eigen::Quaterniond RandomSmallRotation(Rng& rng, double sigma) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a));
 }
 
-// cam_from_world as OpenCV rvec/tvec and back.
-void ToCv(const Rigid3d& world_from_cam, cv::Mat* rvec, cv::Mat* tvec) {
-  const Rigid3d cam_from_world = world_from_cam.Inverse();
-  const Eigen::Matrix3d R = cam_from_world.rotation.toRotationMatrix();
-  cv::Mat Rcv;
-  cv::eigen2cv(R, Rcv);
-  cv::Rodrigues(Rcv, *rvec);
-  *tvec = (cv::Mat_<double>(3, 1) << cam_from_world.translation.x(),
-           cam_from_world.translation.y(), cam_from_world.translation.z());
-}
-
+// OpenCV's rvec/tvec (cam_from_world) -> world_from_cam.
 Rigid3d FromCv(const cv::Mat& rvec, const cv::Mat& tvec) {
   cv::Mat Rcv;
   cv::Rodrigues(rvec, Rcv);
@@ -190,42 +180,61 @@ TrialOutcome TrialScene::RunTrial(const Rigid3d& true_world_from_cam,
     }
   }
 
-  const double focal = 0.5 * (camera_.FocalX() + camera_.FocalY());
-  cv::Mat rvec, tvec;
-  int flags = cv::SOLVEPNP_EPNP;
-  if (options.use_motion_prior) {
-    ToCv(prior_pose, &rvec, &tvec);
-    flags = cv::SOLVEPNP_ITERATIVE;
-  }
-  std::vector<int> inlier_idx;
-  bool ok = false;
-  try {
-    ok = cv::solvePnPRansac(object, image, cv::Mat::eye(3, 3, CV_64F), cv::noArray(), rvec,
-                            tvec, options.use_motion_prior, options.ransac_iterations,
-                            static_cast<float>(options.ransac_px / focal),
-                            options.ransac_confidence, inlier_idx, flags);
-  } catch (const cv::Exception&) {
-    ok = false;  // degenerate sample sets: a failed trial, not an error
-  }
-  if (!ok || inlier_idx.size() < 4 || rvec.empty() || tvec.empty()) return out;
-  rvec.convertTo(rvec, CV_64F);
-  tvec.convertTo(tvec, CV_64F);
-  Rigid3d estimate = FromCv(rvec, tvec);
-  if (!estimate.translation.allFinite() || !estimate.rotation.coeffs().allFinite()) return out;
-  out.pnp_ok = true;
+  auto count_inliers = [&](const Rigid3d& est, std::vector<PoseObservation>* inliers) {
+    const Eigen::Matrix3d Re = est.rotation.toRotationMatrix();
+    int n = 0;
+    for (const PoseObservation& obs : observations) {
+      const auto px = camera_.Project(Re.transpose() * (obs.point_in_world - est.translation));
+      if (px && (*px - obs.pixel).norm() <= options.inlier_threshold_px) {
+        ++n;
+        if (inliers) inliers->push_back(obs);
+      }
+    }
+    return n;
+  };
 
-  std::vector<PoseObservation> ransac_inliers;
-  ransac_inliers.reserve(inlier_idx.size());
-  for (int k : inlier_idx) ransac_inliers.push_back(observations[static_cast<size_t>(k)]);
-  RefinePoseMotionOnly(camera_, ransac_inliers, options.refine, &estimate);
+  Rigid3d estimate;
+  bool have_estimate = false;
+  if (options.use_motion_prior) {
+    // Tracker: robust refinement from the prior on all matches, then on the
+    // inliers at the refined pose.
+    estimate = prior_pose;
+    RefinePoseMotionOnly(camera_, observations, options.refine, &estimate);
+    std::vector<PoseObservation> gated;
+    if (count_inliers(estimate, &gated) >= options.min_inliers) {
+      RefinePoseMotionOnly(camera_, gated, options.refine, &estimate);
+      have_estimate = estimate.translation.allFinite() && estimate.rotation.coeffs().allFinite();
+    }
+    out.pnp_ok = have_estimate;
+  }
+  if (!have_estimate) {
+    // Cold start (or the tracker lost it: relocalise): RANSAC + EPnP.
+    const double focal = 0.5 * (camera_.FocalX() + camera_.FocalY());
+    cv::Mat rvec, tvec;
+    std::vector<int> inlier_idx;
+    bool ok = false;
+    try {
+      ok = cv::solvePnPRansac(object, image, cv::Mat::eye(3, 3, CV_64F), cv::noArray(), rvec,
+                              tvec, false, options.ransac_iterations,
+                              static_cast<float>(options.ransac_px / focal),
+                              options.ransac_confidence, inlier_idx, cv::SOLVEPNP_EPNP);
+    } catch (const cv::Exception&) {
+      ok = false;  // degenerate sample sets: a failed trial, not an error
+    }
+    if (!ok || inlier_idx.size() < 4 || rvec.empty() || tvec.empty()) return out;
+    rvec.convertTo(rvec, CV_64F);
+    tvec.convertTo(tvec, CV_64F);
+    estimate = FromCv(rvec, tvec);
+    if (!estimate.translation.allFinite() || !estimate.rotation.coeffs().allFinite()) return out;
+    out.pnp_ok = true;
+    std::vector<PoseObservation> ransac_inliers;
+    ransac_inliers.reserve(inlier_idx.size());
+    for (int k : inlier_idx) ransac_inliers.push_back(observations[static_cast<size_t>(k)]);
+    RefinePoseMotionOnly(camera_, ransac_inliers, options.refine, &estimate);
+  }
 
   // Recount inliers at the refined pose.
-  const Eigen::Matrix3d Re = estimate.rotation.toRotationMatrix();
-  for (const PoseObservation& obs : observations) {
-    const Eigen::Vector3d pc = Re.transpose() * (obs.point_in_world - estimate.translation);
-    const auto px = camera_.Project(pc);
-    if (px && (*px - obs.pixel).norm() <= options.inlier_threshold_px) ++out.inliers;
-  }
+  out.inliers = count_inliers(estimate, nullptr);
   out.position_error = (estimate.translation - c).norm();
   out.rotation_error_deg =
       RotationAngleBetween(estimate.rotation, true_world_from_cam.rotation) * 180.0 / M_PI;

@@ -18,14 +18,16 @@
 //   4. outliers: round(n_in * r / (1 - r)) extra matches (so a share r of all
 //      matches), each a uniformly chosen map point paired with a uniform
 //      random pixel of the image;
-//   5. pose estimation: OpenCV solvePnPRansac on normalised image coordinates
-//      (pixels undistorted with the camera model; K = I; the threshold is
-//      ransac_px / mean focal). Cold start: SOLVEPNP_EPNP minimal solver.
-//      Motion prior (a tracker's previous pose): SOLVEPNP_ITERATIVE with
-//      useExtrinsicGuess seeded by the prior pose;
-//   6. refinement: Ceres motion-only BA (motion_only.h, Huber loss) on the
-//      RANSAC inliers; inliers recounted over all matches with
-//      inlier_threshold_px at the refined pose;
+//   5. pose estimation, cold start: OpenCV solvePnPRansac (SOLVEPNP_EPNP
+//      minimal solver) on normalised image coordinates (pixels undistorted
+//      with the camera model; K = I; the threshold is ransac_px / mean focal),
+//      then Ceres motion-only BA (motion_only.h, Huber loss) on its inliers.
+//      Motion prior (a tracker with the previous pose, PTAM-style): Ceres
+//      robust refinement from the prior on all matches, then on the matches
+//      within inlier_threshold_px; if fewer than N remain, the tracker is
+//      lost and the cold start (RANSAC) relocalises;
+//   6. inliers are recounted over all matches with inlier_threshold_px at the
+//      final pose;
 //   7. success iff inliers >= min_inliers, ||c_est - c|| < max_position_error
 //      and the rotation angle between estimate and truth < max_rotation_error_deg.
 // M repetitions with seeds derived from (seed, repetition) give the success
@@ -89,7 +91,7 @@ struct TrialOptions {
 
 struct TrialOutcome {
   bool success = false;
-  bool pnp_ok = false;       // solvePnPRansac returned a pose
+  bool pnp_ok = false;       // a pose estimate was obtained (step 5)
   int visible_points = 0;    // step 1
   int recognised = 0;        // step 2
   int matches = 0;           // recognised + outliers
