@@ -88,8 +88,10 @@ void RunDemo(const DemoOptions& o) {
 void Setup(CLI::App& app) {
   auto* sub = app.add_subcommand(
       "demo",
-      "Run the main job on an embedded default: a seeded synthetic room, written as a\n"
-      "snapshot, read back, validated and summarised (no data needed).\n\n"
+      "Main job on an embedded default (a seeded synthetic room), no data needed");
+  sub->footer(
+      "Generates a seeded synthetic room, writes it as a native snapshot, reads it back,\n"
+      "validates it and summarises what the toolkit does with it.\n\n"
       "Examples:\n"
       "  amloc demo\n"
       "  amloc demo --seed 7 --texture sparse -o /tmp/demo --json");
