@@ -726,8 +726,14 @@ void Planner::Refine(Cycle& c, bool exploration) const {
     const double range = a < 3 ? g.range_xyz : g.range_yaw;
     lb[a] = std::max(start[a] - s, c.s0[a] - range);
     ub[a] = std::min(start[a] + s, c.s0[a] + range);
-    x[a] = start[a];
-    step[a] = 0.5 * s;
+    lb[a] = std::min(lb[a], ub[a]);
+    x[a] = std::clamp(start[a], lb[a], ub[a]);  // rounding of s_0 + k step
+    // BOBYQA needs ub - lb >= 2 * initial step.
+    step[a] = 0.45 * std::min(s, ub[a] - lb[a]);
+    if (!(step[a] > 1e-9)) {
+      LOG(INFO) << "refine: empty box along axis " << a << ", not refining";
+      return;
+    }
   }
   RefineProblem prob;
   prob.planner = this;

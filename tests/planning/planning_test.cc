@@ -1,0 +1,444 @@
+#include <cmath>
+#include <functional>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "amloc/core/error.h"
+#include "amloc/occupancy/occupancy_map.h"
+#include "amloc/planning/candidates.h"
+#include "amloc/planning/planner.h"
+#include "common/test_util.h"
+
+namespace amloc {
+namespace {
+
+// --- Candidate grid and trajectories.
+
+TEST(CandidateGrid, PaperGridHas5103CandidatesOnTheSteps) {
+  CandidateGridOptions o;
+  EXPECT_EQ(o.NumPositionsPerAxis(), 9);
+  EXPECT_EQ(o.NumYaws(), 7);
+  const VehicleState s0(1.0, -2.0, 1.5, 0.3);
+  const auto grid = CandidateGrid(s0, o);
+  ASSERT_EQ(grid.size(), 5103u);
+  std::set<std::tuple<long, long, long, long>> seen;
+  for (const auto& s : grid) {
+    // Offsets are integer multiples of the steps within the ranges.
+    const Eigen::Vector3d dp = (s.head<3>() - s0.head<3>()) / 0.3;
+    const double dy = WrapAngle(s[3] - s0[3]) / 0.2;
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(dp[a], std::round(dp[a]), 1e-9);
+      EXPECT_LE(std::abs(std::round(dp[a])), 4);
+    }
+    EXPECT_NEAR(dy, std::round(dy), 1e-9);
+    EXPECT_LE(std::abs(std::round(dy)), 3);
+    seen.insert({std::lround(dp[0]), std::lround(dp[1]), std::lround(dp[2]), std::lround(dy)});
+  }
+  EXPECT_EQ(seen.size(), 5103u);  // all distinct
+  // Order: yaw fastest, then z, y, x.
+  EXPECT_NEAR(grid[0][0], 1.0 - 1.2, 1e-12);
+  EXPECT_NEAR(grid[0][3], 0.3 - 0.6, 1e-12);
+  EXPECT_NEAR(grid[1][3], 0.3 - 0.4, 1e-12);
+  EXPECT_NEAR(grid[7][2], 1.5 - 1.2 + 0.3, 1e-12);
+  // The current state is the middle candidate.
+  EXPECT_LT((grid[5103 / 2] - s0).norm(), 1e-12);
+}
+
+TEST(CandidateGrid, ConfigurableStepsAndRanges) {
+  CandidateGridOptions o;
+  o.step_xyz = 0.5;
+  o.range_xyz = 1.0;
+  o.step_yaw = 0.3;
+  o.range_yaw = 0.3;
+  EXPECT_EQ(CandidateGrid(VehicleState::Zero(), o).size(), 5u * 5u * 5u * 3u);
+  o.range_xyz = 0.0;
+  o.range_yaw = 0.0;
+  EXPECT_EQ(CandidateGrid(VehicleState::Zero(), o).size(), 1u);
+  o.step_xyz = 0;
+  EXPECT_NE(o.Check(), "");
+}
+
+TEST(Trajectory, SamplesRespectBothSpacingsAndTheShortYawArc) {
+  const VehicleState a(0, 0, 0, 3.0), b(1.0, 0, 0, -3.0);
+  const auto s = SampleTrajectory(a, b, 0.05, 0.1);
+  ASSERT_EQ(s.size(), 21u);  // 1.0 / 0.05 = 20 steps beat 0.283 / 0.1
+  EXPECT_LT((s.front() - a).norm(), 1e-12);
+  EXPECT_NEAR(s.back()[0], 1.0, 1e-12);
+  EXPECT_NEAR(WrapAngle(s.back()[3] - b[3]), 0.0, 1e-12);
+  for (size_t i = 1; i < s.size(); ++i) {
+    EXPECT_LE((s[i].head<3>() - s[i - 1].head<3>()).norm(), 0.05 + 1e-12);
+    // Through pi, never through 0.
+    EXPECT_GT(std::abs(s[i][3]), 2.9);
+  }
+  const auto turn = SampleTrajectory(a, VehicleState(0, 0, 0, 2.0), 0.05, 0.1);
+  EXPECT_EQ(turn.size(), 11u);
+}
+
+TEST(Trajectory, StateAndPoseRoundTrip) {
+  const GravityFrame g(Eigen::Vector3d(0, -1, 0));
+  const VehicleState s(0.5, -1.0, 2.0, 1.1);
+  const VehicleState back = StateOf(g, PoseOf(g, s));
+  EXPECT_LT((back - s).norm(), 1e-12);
+}
+
+// --- Planner on constructed situations.
+
+// Quality from a function of the camera centre; potential points with
+// weights; a point is visible within half_fov of the optical axis, and its
+// likelihood contribution is w cos(angle).
+class FakeEvaluator : public PlanningEvaluator {
+ public:
+  std::function<double(const Eigen::Vector3d&)> quality = [](const Eigen::Vector3d&) {
+    return 1.0;
+  };
+  struct Pot {
+    Eigen::Vector3d x;
+    double w;
+  };
+  std::vector<Pot> points;
+  double half_fov = 1.0;
+
+  double Quality(const Rigid3d& cam_from_world) const override {
+    return quality(cam_from_world.Inverse().translation);
+  }
+  size_t NumPotentialPoints() const override { return points.size(); }
+  // cos of the angle between the optical axis and the direction to point j,
+  // or nullopt if not visible.
+  std::optional<double> See(const Rigid3d& world_from_cam, size_t j) const {
+    const Eigen::Vector3d d = (points[j].x - world_from_cam.translation).normalized();
+    const double c = d.dot(world_from_cam.rotation * Eigen::Vector3d::UnitZ());
+    if (std::acos(std::clamp(c, -1.0, 1.0)) >= half_fov) return std::nullopt;
+    return c;
+  }
+  double Likelihood(const Rigid3d& cam_from_world,
+                    const std::vector<uint8_t>* mask) const override {
+    const Rigid3d w = cam_from_world.Inverse();
+    double sum = 0;
+    for (size_t j = 0; j < points.size(); ++j) {
+      if (mask && !(*mask)[j]) continue;
+      if (const auto c = See(w, j)) sum += points[j].w * *c;
+    }
+    return sum;
+  }
+  std::vector<uint32_t> VisiblePotentialPoints(const Rigid3d& cam_from_world) const override {
+    std::vector<uint32_t> out;
+    for (size_t j = 0; j < points.size(); ++j) {
+      if (See(cam_from_world.Inverse(), j)) out.push_back(uint32_t(j));
+    }
+    return out;
+  }
+};
+
+// Free space: a 7 x 7 x 3.6 m block centred on (0, 0, 1).
+OccupancyMap OpenSpace() {
+  OccupancyMap occ;
+  const GravityFrame g;
+  occ.CarveFreeCuboid(g.HorizontalPose({0, 0, 1}, 0.0), g, Eigen::Vector3d(7, 7, 3.6));
+  return occ;
+}
+
+// Makes cell (i, j, k) (centre (i, j, k) * 0.1 + 0.05) occupied with 6 hits.
+void Obstacle(OccupancyMap* occ, int i, int j, int k) {
+  const Eigen::Vector3d c = Eigen::Vector3d(i, j, k) * 0.1 + Eigen::Vector3d::Constant(0.05);
+  for (int n = 0; n < 6; ++n) occ->InsertRay(c - Eigen::Vector3d(0.3, 0, 0), c);
+}
+
+// A wall of occupied cells x in [0.5, 0.6], y in [-3, 3], z in [-1, 3].
+void Wall(OccupancyMap* occ) {
+  for (int j = -30; j < 30; ++j) {
+    for (int k = -10; k < 30; ++k) Obstacle(occ, 5, j, k);
+  }
+}
+
+const OccupancyMap& SharedOpenSpace() {
+  static const OccupancyMap occ = OpenSpace();
+  return occ;
+}
+
+const OccupancyMap& SharedWall() {
+  static const OccupancyMap occ = [] {
+    OccupancyMap o = OpenSpace();
+    Wall(&o);
+    return o;
+  }();
+  return occ;
+}
+
+Map MapWithKeyframes(const std::vector<Eigen::Vector3d>& centres) {
+  Map map;
+  map.AddCamera(Camera::Pinhole(1, 640, 360, 500, 500, 320, 180));
+  const GravityFrame g;
+  keyframe_t id = 1;
+  for (const auto& c : centres) {
+    Keyframe kf;
+    kf.id = id++;
+    kf.camera_id = 1;
+    kf.cam_from_world = g.HorizontalPose(c, 0.0).Inverse();
+    map.AddKeyframe(kf);
+  }
+  return map;
+}
+
+const GravityFrame kG;
+
+TEST(Planner, GoalStrivingInOpenSpaceTakesTheGridPointClosestToTheGoal) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  PlannerOptions o;
+  const Planner planner(map, ev, occ, o);
+  const PlanResult r = planner.Plan(kG.HorizontalPose({0, 0, 1}, 0.0),
+                                    kG.HorizontalPose({5, 0, 1}, 0.0));
+  EXPECT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kGoalStriving);
+  EXPECT_EQ(r.candidates_evaluated, 5103u);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(1.2, 0, 1), 1e-9);
+  EXPECT_NEAR(r.goal_distance, 3.8, 1e-9);
+  EXPECT_NEAR(r.current_goal_distance, 5.0, 1e-12);
+  // Equal distances for all yaws: the grid order's first yaw, -0.6.
+  EXPECT_NEAR(r.state[3], -0.6, 1e-9);
+  EXPECT_NEAR(r.collision, 0.1192, 1e-4);
+  EXPECT_EQ(r.refined_gain, 0.0);
+  ASSERT_EQ(r.top.size(), 5u);
+  EXPECT_EQ(r.top[0].rejection, "");
+  for (const auto& t : r.top) EXPECT_GE(t.goal_distance, r.goal_distance - 1e-12);
+}
+
+TEST(Planner, TrajectoryThroughLowQualityFallsBackToTheNextBest) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  // A small pocket of low quality on the straight line to (1.2, 0, 1) that no
+  // grid point lies in (grid points are 0.15 m away from its centre).
+  ev.quality = [](const Eigen::Vector3d& c) {
+    return (c - Eigen::Vector3d(0.75, 0, 1)).norm() < 0.1 ? 0.2 : 1.0;
+  };
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  PlannerOptions o;
+  o.record_rejections = true;
+  const Planner planner(map, ev, occ, o);
+  const PlanResult r = planner.Plan(kG.HorizontalPose({0, 0, 1}, 0.0),
+                                    kG.HorizontalPose({5, 0, 1}, 0.0));
+  EXPECT_EQ(r.mode, PlanMode::kGoalStriving);
+  // The 7 yaws at (1.2, 0, 1) fail; the next distance 3.8118 is shared by
+  // (1.2, +-0.3, 1) and (1.2, 0, 1 +- 0.3); grid order puts y = -0.3 first.
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(1.2, -0.3, 1), 1e-9);
+  EXPECT_NEAR(r.goal_distance, std::sqrt(3.8 * 3.8 + 0.09), 1e-9);
+  EXPECT_EQ(r.trajectories_checked, 8u);
+  int trajectory_rejections = 0;
+  for (const auto& c : r.rejected) {
+    if (c.rejection.rfind("trajectory quality", 0) == 0) {
+      ++trajectory_rejections;
+      EXPECT_LT((c.world_from_cam.translation - Eigen::Vector3d(1.2, 0, 1)).norm(), 1e-9);
+    }
+  }
+  EXPECT_EQ(trajectory_rejections, 7);
+}
+
+TEST(Planner, WallBlocksEveryTrajectorySoAutoSwitchesToExploration) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  ev.points = {{{3, 2.5, 1}, 1.0}};
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  PlannerOptions o;
+  o.record_rejections = true;
+  const Planner planner(map, ev, occ, o);
+  const PlanResult r = planner.Plan(kG.HorizontalPose({0, 0, 1}, 0.0),
+                                    kG.HorizontalPose({5, 0, 1}, 0.0));
+  EXPECT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  // Stays on this side, safely.
+  EXPECT_LE(r.world_from_cam.translation.x(), 1e-9);
+  EXPECT_LE(r.collision, 0.4 + 1e-6);
+  EXPECT_LE(occ.TrajectoryCollisionProbability({0, 0, 1}, r.world_from_cam.translation), 0.4 + 1e-6);
+  bool wall_rejection = false, collision_rejection = false;
+  for (const auto& c : r.rejected) {
+    wall_rejection |= c.rejection.rfind("trajectory collision", 0) == 0 &&
+                      std::abs(c.world_from_cam.translation.x() - 1.2) < 1e-9;
+    collision_rejection |= c.rejection.rfind("collision", 0) == 0 &&
+                           std::abs(c.world_from_cam.translation.x() - 0.3) < 1e-9;
+  }
+  EXPECT_TRUE(wall_rejection);
+  EXPECT_TRUE(collision_rejection);
+  EXPECT_NE(r.reason.find("goal striving"), std::string::npos);
+}
+
+TEST(Planner, ExplorationCountsOnlyPointsSeenFromTheBadPartOfThePath) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  ev.quality = [](const Eigen::Vector3d& c) { return c.x() > 1.0 ? 0.2 : 1.0; };
+  // A: seen from the path beyond x = 1 (e.g. from (1.2, 0, 1)); B: heavier, seen
+  // from candidates on the near side but from no pose on the path.
+  ev.points = {{{3, 2.5, 1}, 1.0}, {{0.3, -3, 1}, 10.0}};
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  const Planner planner(map, ev, occ, PlannerOptions());
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Eigen::Vector3d goal(5, 0, 1);
+  const PlanResult r = planner.Plan(current, kG.HorizontalPose(goal, 0.0));
+  ASSERT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  EXPECT_EQ(r.mask_size, 1u);
+
+  // Independently: the best safe candidate by w_A cos(angle to A), ties by
+  // goal distance; and the best without the mask (B would win).
+  const auto grid = CandidateGrid(StateOf(kG, current), CandidateGridOptions());
+  double best = -1, best_d = 0, best_all = -1;
+  Eigen::Vector3d best_p = Eigen::Vector3d::Zero(), best_all_p = Eigen::Vector3d::Zero();
+  for (const auto& s : grid) {
+    const Rigid3d pose = PoseOf(kG, s);
+    if (occ.CollisionProbability(pose.translation) > 0.4 + 1e-6) continue;
+    if (ev.quality(pose.translation) < 0.35) continue;
+    const double l = ev.Likelihood(pose.Inverse(), nullptr);
+    std::vector<uint8_t> mask = {1, 0};
+    const double lm = ev.Likelihood(pose.Inverse(), &mask);
+    const double d = (pose.translation - goal).norm();
+    if (lm > best || (lm == best && d < best_d)) {
+      best = lm;
+      best_d = d;
+      best_p = pose.translation;
+    }
+    if (l > best_all) {
+      best_all = l;
+      best_all_p = pose.translation;
+    }
+  }
+  EXPECT_NEAR(r.likelihood, best, 1e-12);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, best_p, 1e-9);
+  EXPECT_GT((best_all_p - best_p).norm(), 0.1);  // the mask matters here
+  EXPECT_GT(best, 0.9);
+}
+
+TEST(Planner, CollisionAvoidanceReturnsToTheClosestSafeKeyframe) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  // K1 is closest but 0.2 m from the wall; K2 is the closest safe one.
+  const Map map = MapWithKeyframes({{0.3, 0.5, 1}, {-0.5, 0, 1}, {-2, 0, 1}});
+  PlannerOptions o;
+  o.record_rejections = true;
+  const Planner planner(map, ev, occ, o);
+  const PlanResult r = planner.Plan(kG.HorizontalPose({0.35, 0, 1}, 0.0),
+                                    kG.HorizontalPose({-5, 0, 1}, 0.0));
+  EXPECT_GT(r.current_collision, 0.9);
+  EXPECT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kAvoidance);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(-0.5, 0, 1), 1e-9);
+  EXPECT_LT(r.collision, 0.3);
+  ASSERT_FALSE(r.rejected.empty());
+  EXPECT_EQ(r.rejected[0].keyframe_id, 1u);
+  EXPECT_EQ(r.rejected[0].rejection.rfind("collision", 0), 0u);
+  // Forced avoidance from a safe pose picks the same keyframe rule.
+  const PlanResult f = planner.Plan(kG.HorizontalPose({-1.8, 0, 1}, 0.0),
+                                    kG.HorizontalPose({-5, 0, 1}, 0.0), PlanMode::kAvoidance);
+  EXPECT_MATRIX_NEAR(f.world_from_cam.translation, Eigen::Vector3d(-2, 0, 1), 1e-9);
+}
+
+TEST(Planner, LocalizationImprovementFliesBackToAGoodKeyframeOnAFreePath) {
+  OccupancyMap occ = OpenSpace();
+  FakeEvaluator ev;
+  ev.quality = [](const Eigen::Vector3d& c) { return c.x() > 1.0 ? 0.2 : 1.0; };
+  const Map map = MapWithKeyframes({{1.8, 0, 1}, {0.5, 0, 1}, {0.8, -1.5, 1}});
+  const Planner planner(map, ev, occ, PlannerOptions());
+  const Rigid3d current = kG.HorizontalPose({1.5, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({5, 0, 1}, 0.0);
+  const PlanResult r = planner.Plan(current, goal);
+  EXPECT_EQ(r.mode, PlanMode::kImprovement);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(0.5, 0, 1), 1e-9);
+  EXPECT_GT(r.quality, 0.4);
+
+  // An obstacle cell on the straight line to K2 (box [1.0, 1.1] x [0, 0.1] x
+  // [1.0, 1.1]); the current pose is 0.4 m from it, K3's path passes its
+  // edge (1.1, 0) at 0.6 / |(0.7, 1.5)| = 0.36 m.
+  Obstacle(&occ, 10, 0, 10);
+  const Planner blocked(map, ev, occ, PlannerOptions());
+  const PlanResult b = blocked.Plan(current, goal);
+  EXPECT_EQ(b.mode, PlanMode::kImprovement);
+  EXPECT_LE(b.current_collision, 0.4 + 1e-6);
+  EXPECT_MATRIX_NEAR(b.world_from_cam.translation, Eigen::Vector3d(0.8, -1.5, 1), 1e-9);
+  bool k2_trajectory = false;
+  for (const auto& t : b.top) {
+    k2_trajectory |= t.keyframe_id == 2 && t.rejection.rfind("trajectory collision", 0) == 0;
+  }
+  EXPECT_TRUE(k2_trajectory);
+}
+
+TEST(Planner, UnsafeInputsAndTheReachedGoal) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{-1, 0, 1}});
+  const Planner planner(map, ev, occ, PlannerOptions());
+  const Rigid3d here = kG.HorizontalPose({-1, 0, 1}, 0.0);
+  EXPECT_THROW(planner.Plan(here, kG.HorizontalPose({0.55, 0, 1}, 0.0)), InputError);
+  EXPECT_THROW(planner.Plan(kG.HorizontalPose({0.52, 0.3, 1.2}, 0.0), here), InputError);
+  const PlanResult r = planner.Plan(here, kG.HorizontalPose({-1.05, 0, 1}, 0.0));
+  EXPECT_EQ(r.status, PlanStatus::kGoalReached);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, here.translation, 0.0);
+  EXPECT_THROW(Planner(Map(), ev, occ, PlannerOptions()), InputError);
+
+  // Unknown everywhere: nothing is safe, no pose is returned.
+  const OccupancyMap unknown;
+  const Planner lost(map, ev, unknown, PlannerOptions());
+  const PlanResult u = lost.Plan(here, kG.HorizontalPose({3, 0, 1}, 0.0), PlanMode::kGoalStriving);
+  EXPECT_EQ(u.status, PlanStatus::kNoSafePose);
+  const PlanResult a = lost.Plan(here, kG.HorizontalPose({3, 0, 1}, 0.0));
+  EXPECT_EQ(a.mode, PlanMode::kAvoidance);  // unknown = 0.5 > 0.4
+  EXPECT_EQ(a.status, PlanStatus::kNoSafePose);
+}
+
+class RefineTest : public ::testing::TestWithParam<RefineAlgorithm> {};
+
+TEST_P(RefineTest, NeverWorseThanTheGridAndRespectsTheConstraints) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({3, 1.0, 1}, 0.0);
+  PlannerOptions o;
+  const double grid_d = std::sqrt(1.8 * 1.8 + 0.1 * 0.1);  // (1.2, 0.9, 1)
+  const PlanResult grid = Planner(map, ev, occ, o).Plan(current, goal);
+  EXPECT_NEAR(grid.goal_distance, grid_d, 1e-9);
+  o.refine = GetParam();
+  o.refine_max_evaluations = 200;
+  const PlanResult r = Planner(map, ev, occ, o).Plan(current, goal);
+  EXPECT_EQ(r.mode, PlanMode::kGoalStriving);
+  EXPECT_GE(r.refined_gain, 0.0);
+  EXPECT_NEAR(r.goal_distance, grid_d - r.refined_gain, 1e-9);
+  // The box optimum is (1.2, 1.0, 1.0) at distance 1.8: every algorithm gets
+  // at least half of the available gain grid_d - 1.8 = 0.00278 m.
+  EXPECT_GE(r.goal_distance, 1.8 - 1e-9);
+  EXPECT_GT(r.refined_gain, 0.5 * (grid_d - 1.8));
+  EXPECT_GT(r.refine_evaluations, 1);
+  EXPECT_LE(r.world_from_cam.translation.x(), 1.2 + 1e-9);
+
+  // Quality drops for y > 0.95: the refined pose must stay at y <= 0.95.
+  ev.quality = [](const Eigen::Vector3d& c) { return c.y() > 0.95 ? 0.2 : 1.0; };
+  const PlanResult c = Planner(map, ev, occ, o).Plan(current, goal);
+  EXPECT_GE(c.quality, 0.35);
+  EXPECT_LE(c.world_from_cam.translation.y(), 0.95);
+  EXPECT_GE(c.refined_gain, 0.0);
+  EXPECT_NEAR(c.goal_distance, grid_d - c.refined_gain, 1e-9);
+  EXPECT_LE(c.collision, 0.4 + 1e-6);
+  std::cerr << RefineAlgorithmName(GetParam()) << ": gain " << r.refined_gain << " ("
+            << r.refine_evaluations << " evaluations), constrained gain " << c.refined_gain
+            << "\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(Algorithms, RefineTest,
+                         ::testing::Values(RefineAlgorithm::kCobyla, RefineAlgorithm::kBobyqa,
+                                           RefineAlgorithm::kNelderMead,
+                                           RefineAlgorithm::kSbplx),
+                         [](const auto& info) { return RefineAlgorithmName(info.param); });
+
+TEST(PlannerNames, RoundTrip) {
+  for (const char* n : {"auto", "goal", "explore", "improve", "avoid"}) {
+    ASSERT_TRUE(PlanModeFromName(n));
+    EXPECT_EQ(PlanModeName(*PlanModeFromName(n)), n);
+  }
+  for (const char* n : {"none", "cobyla", "bobyqa", "neldermead", "sbplx"}) {
+    ASSERT_TRUE(RefineAlgorithmFromName(n));
+    EXPECT_EQ(RefineAlgorithmName(*RefineAlgorithmFromName(n)), n);
+  }
+  EXPECT_FALSE(PlanModeFromName("fly"));
+}
+
+}  // namespace
+}  // namespace amloc
