@@ -540,7 +540,7 @@ World WorldFromYamlString(const std::string& text, const std::string& source) {
       }
     }
   }
-  w.name = name;
+  w.name = has_generator ? name + "-" + w.name.substr(w.name.find('-') + 1) : name;
   if (root["description"]) w.description = y.String(root["description"], "", "description");
   if (const YAML::Node st = root["start"]) {
     y.CheckKeys(st, "start", {"position", "yaw_deg"});
