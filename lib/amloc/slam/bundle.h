@@ -1,0 +1,96 @@
+// The SLAM front end's own small Ceres problems: motion-only pose refinement
+// (tracking) and a windowed bundle adjustment (mapping). Both minimise robust
+// reprojection errors in undistorted pixel units:
+//
+//   r_ij = (f / sigma_ij) * ( pi(R_i X_j + t_i) - x_ij ),   pi(p) = (p_x/p_z, p_y/p_z)
+//
+// with x_ij the undistorted normalised observation, f the mean focal length
+// (px), sigma_ij = scale_factor^level (px) the feature's level scale, and a
+// Huber loss of width sqrt(huber_chi2) (chi2 with 2 dof, 95 %: 5.991), as in
+// ORB-SLAM's motion-only BA and local BA. Poses are cam_from_world with the
+// rotation as an Eigen quaternion (x, y, z, w storage) on Ceres'
+// EigenQuaternionManifold (left perturbation R <- Exp(dtheta) R; see
+// geometry/rigid3.h), translations in R^3.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "amloc/geometry/rigid3.h"
+
+namespace amloc::slam {
+
+struct PoseObservation {
+  Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();  // undistorted x/z, y/z
+  double sigma_px = 1.0;
+};
+
+struct PoseRefineOptions {
+  // Rounds of (solve, classify outliers); outliers of a round are left out
+  // of the next, and may come back if they fit again (ORB-SLAM's scheme).
+  int rounds = 3;
+  // Ceres iterations per round.
+  int max_iterations = 10;
+  // Huber width and outlier threshold, both as chi2 of the whitened 2D error.
+  double huber_chi2 = 5.991;
+  double outlier_chi2 = 5.991;
+  std::string Check() const;
+};
+
+struct PoseRefineResult {
+  Rigid3d cam_from_world;
+  std::vector<char> inlier;  // per observation
+  int num_inliers = 0;
+};
+
+// Motion-only refinement of one camera pose against fixed 3D points.
+// `focal` is the mean focal length (px). Needs >= 3 observations (otherwise
+// returns the initial pose with every observation an outlier).
+PoseRefineResult RefinePose(const Rigid3d& initial_cam_from_world,
+                            const std::vector<PoseObservation>& observations, double focal,
+                            const PoseRefineOptions& options);
+
+struct BundleObservation {
+  int camera = 0;  // index into BundleProblem::cams_from_world
+  int point = 0;   // index into BundleProblem::points
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();
+  double sigma_px = 1.0;
+};
+
+struct BundleProblem {
+  std::vector<Rigid3d> cams_from_world;
+  std::vector<char> camera_fixed;  // per camera
+  std::vector<Eigen::Vector3d> points;
+  std::vector<BundleObservation> observations;
+  double focal = 1.0;
+};
+
+struct BundleOptions {
+  int max_iterations = 10;
+  double huber_chi2 = 5.991;
+  // Ceres threads (the mapping thread uses one).
+  int num_threads = 1;
+  std::string Check() const;
+};
+
+struct BundleSummary {
+  bool usable = false;  // Ceres returned a usable solution
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0;
+  double seconds = 0;
+};
+
+// Windowed BA in place: free cameras and all points are optimised; fixed
+// cameras hold the gauge. With no fixed camera the first one is fixed.
+BundleSummary SolveBundle(BundleProblem* problem, const BundleOptions& options);
+
+// Whitened squared reprojection error (chi2, 2 dof) of an observation, or
+// +inf when the point is behind the camera.
+double ReprojectionChi2(const Rigid3d& cam_from_world, const Eigen::Vector3d& point,
+                        const Eigen::Vector2d& normalized, double sigma_px, double focal);
+
+}  // namespace amloc::slam

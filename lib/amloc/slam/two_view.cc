@@ -1,0 +1,186 @@
+#include "amloc/slam/two_view.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include "amloc/core/check.h"
+#include "amloc/geometry/triangulation.h"
+
+namespace amloc::slam {
+
+std::string TwoViewOptions::Check() const {
+  if (!(ransac_px > 0)) return "ransac_px must be > 0";
+  if (!(homography_ratio > 0 && homography_ratio < 1)) return "homography_ratio must be in (0, 1)";
+  if (!(min_parallax_deg >= 0) || !(min_point_parallax_deg >= 0)) return "parallax must be >= 0";
+  if (min_matches < 8 || min_triangulated < 8) return "min_matches/min_triangulated must be >= 8";
+  return "";
+}
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Hypothesis {
+  Rigid3d cam2_from_cam1;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> point_match;
+  std::vector<double> parallax;  // deg, of every point in front with small error
+  int good = 0;
+};
+
+// Triangulates the inlier matches under a relative pose.
+Hypothesis Triangulate(const FrameFeatures& f1, const FrameFeatures& f2,
+                       const std::vector<std::pair<int, int>>& matches,
+                       const std::vector<char>& inlier, const Rigid3d& cam2_from_cam1,
+                       const TwoViewOptions& o) {
+  Hypothesis h;
+  h.cam2_from_cam1 = cam2_from_cam1;
+  const std::vector<Rigid3d> cams = {Rigid3d(), cam2_from_cam1};
+  const Eigen::Vector3d c1 = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d c2 = cam2_from_cam1.CentreOfCamFromWorld();
+  const double th2 = 5.99;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (!inlier[i]) continue;
+    const auto [a, b] = matches[i];
+    const auto X = TriangulatePoint(cams, {f1.normalized[a], f2.normalized[b]});
+    if (!X) continue;
+    const Eigen::Vector3d X2 = cam2_from_cam1 * *X;
+    if (X->z() <= 0 || X2.z() <= 0) continue;
+    const double s1 = f1.level_sigma[f1.levels[a]], s2 = f2.level_sigma[f2.levels[b]];
+    const Eigen::Vector2d e1 = f1.ToPixel(X->hnormalized()) - f1.undistorted[a];
+    const Eigen::Vector2d e2 = f2.ToPixel(X2.hnormalized()) - f2.undistorted[b];
+    if (e1.squaredNorm() > th2 * s1 * s1 || e2.squaredNorm() > th2 * s2 * s2) continue;
+    const double angle = TriangulationAngle(c1, c2, *X) / kDeg;
+    h.parallax.push_back(angle);
+    if (angle < o.min_point_parallax_deg) continue;
+    h.points.push_back(*X);
+    h.point_match.push_back(static_cast<int>(i));
+  }
+  h.good = static_cast<int>(h.points.size());
+  return h;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+Rigid3d FromRt(const cv::Mat& R, const cv::Mat& t) {
+  Eigen::Matrix3d r;
+  Eigen::Vector3d tv;
+  cv::cv2eigen(R, r);
+  cv::cv2eigen(t, tv);
+  const double n = tv.norm();
+  if (n > 0) tv /= n;
+  return Rigid3d(Eigen::Quaterniond(r).normalized(), tv);
+}
+
+}  // namespace
+
+TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2,
+                                const std::vector<std::pair<int, int>>& matches,
+                                const TwoViewOptions& o) {
+  THROW_CHECK_MSG(o.Check().empty(), o.Check());
+  TwoViewResult r;
+  if (static_cast<int>(matches.size()) < o.min_matches) {
+    r.failure = "too few matches";
+    return r;
+  }
+  std::vector<cv::Point2d> p1, p2;
+  for (const auto& [a, b] : matches) {
+    p1.emplace_back(f1.normalized[a].x(), f1.normalized[a].y());
+    p2.emplace_back(f2.normalized[b].x(), f2.normalized[b].y());
+  }
+  const double f = 0.5 * (f1.fx + f1.fy);
+  const double th = o.ransac_px / f;
+  cv::Mat mask_e, mask_h;
+  cv::theRNG().state = o.seed;
+  const cv::Mat E = cv::findEssentialMat(p1, p2, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999, th,
+                                         mask_e);
+  cv::theRNG().state = o.seed + 1;
+  const cv::Mat H = cv::findHomography(p1, p2, cv::RANSAC, th, mask_h, 2000, 0.999);
+  if (E.empty() || E.rows != 3 || H.empty()) {
+    r.failure = "model estimation failed";
+    return r;
+  }
+  Eigen::Matrix3d e, hm;
+  cv::cv2eigen(E.rowRange(0, 3), e);
+  cv::cv2eigen(H, hm);
+  const Eigen::Matrix3d hinv = hm.inverse();
+
+  // ORB-SLAM scores (pixel units: normalised distances times f).
+  const double gamma = 5.99, t_e = 3.84, t_h = 5.99;
+  double s_e = 0, s_h = 0;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    const auto [a, b] = matches[i];
+    const double sig1 = f1.level_sigma[f1.levels[a]], sig2 = f2.level_sigma[f2.levels[b]];
+    const Eigen::Vector3d x1 = f1.normalized[a].homogeneous(), x2 = f2.normalized[b].homogeneous();
+    // Epipolar: line in image 2 is E x1, in image 1 is E^T x2.
+    const Eigen::Vector3d l2 = e * x1, l1 = e.transpose() * x2;
+    const double num = x2.dot(l2);
+    const double d2_2 = f * f * num * num / l2.head<2>().squaredNorm() / (sig2 * sig2);
+    const double d2_1 = f * f * num * num / l1.head<2>().squaredNorm() / (sig1 * sig1);
+    if (d2_2 < t_e) s_e += gamma - d2_2;
+    if (d2_1 < t_e) s_e += gamma - d2_1;
+    const Eigen::Vector2d x2h = (hm * x1).hnormalized(), x1h = (hinv * x2).hnormalized();
+    const double h2 = f * f * (x2h - f2.normalized[b]).squaredNorm() / (sig2 * sig2);
+    const double h1 = f * f * (x1h - f1.normalized[a]).squaredNorm() / (sig1 * sig1);
+    if (h2 < t_h) s_h += gamma - h2;
+    if (h1 < t_h) s_h += gamma - h1;
+  }
+  r.homography_ratio = (s_e + s_h) > 0 ? s_h / (s_e + s_h) : 1.0;
+  r.used_homography = r.homography_ratio > o.homography_ratio;
+
+  Hypothesis best;
+  std::vector<char> inlier(matches.size(), 0);
+  if (!r.used_homography) {
+    cv::Mat R, t, mask_pose = mask_e.clone();
+    cv::recoverPose(E.rowRange(0, 3), p1, p2, R, t, 1.0, cv::Point2d(0, 0), mask_pose);
+    for (size_t i = 0; i < matches.size(); ++i) inlier[i] = mask_e.at<uchar>(static_cast<int>(i)) != 0;
+    best = Triangulate(f1, f2, matches, inlier, FromRt(R, t), o);
+  } else {
+    for (size_t i = 0; i < matches.size(); ++i) inlier[i] = mask_h.at<uchar>(static_cast<int>(i)) != 0;
+    std::vector<cv::Mat> Rs, ts, ns;
+    cv::decomposeHomographyMat(H, cv::Mat::eye(3, 3, CV_64F), Rs, ts, ns);
+    int second = 0;
+    for (size_t k = 0; k < Rs.size(); ++k) {
+      Hypothesis h = Triangulate(f1, f2, matches, inlier, FromRt(Rs[k], ts[k]), o);
+      // Rank by points in front with small errors (before the angle filter).
+      const int score = static_cast<int>(h.parallax.size());
+      if (score > static_cast<int>(best.parallax.size())) {
+        second = static_cast<int>(best.parallax.size());
+        best = std::move(h);
+      } else if (score > second) {
+        second = score;
+      }
+    }
+    if (!best.parallax.empty() && second > 0.75 * static_cast<double>(best.parallax.size())) {
+      r.median_parallax_deg = Median(best.parallax);
+      r.num_inliers = static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
+      r.failure = r.median_parallax_deg < o.min_parallax_deg ? "no parallax"
+                                                             : "ambiguous homography decomposition";
+      return r;
+    }
+  }
+  r.num_inliers = static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
+  r.median_parallax_deg = Median(best.parallax);
+  if (r.median_parallax_deg < o.min_parallax_deg) {
+    r.failure = "no parallax";
+    return r;
+  }
+  if (best.good < o.min_triangulated) {
+    r.failure = "too few triangulated points";
+    return r;
+  }
+  r.success = true;
+  r.cam2_from_cam1 = best.cam2_from_cam1;
+  r.points = std::move(best.points);
+  r.point_match = std::move(best.point_match);
+  return r;
+}
+
+}  // namespace amloc::slam

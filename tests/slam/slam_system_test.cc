@@ -1,0 +1,235 @@
+// The SLAM front end on a rendered synthetic sequence (exact ground truth).
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "amloc/slam/evaluation.h"
+#include "amloc/slam/slam_system.h"
+#include "amloc/slam/synthetic_video.h"
+#include "common/test_util.h"
+
+namespace amloc::slam {
+namespace {
+
+struct SlamRun {
+  std::vector<FrameLog> logs;
+  SlamSummary summary;
+  Map map;
+};
+
+SlamOptions Deterministic() {
+  SlamOptions o;
+  o.mapping_thread = false;
+  o.orb.num_features = 1000;
+  return o;
+}
+
+SlamRun RunVideo(const SyntheticVideo& v, const SlamOptions& o) {
+  SlamRun r;
+  SlamSystem system(v.camera, o);
+  for (size_t k = 0; k < v.cams_from_world.size(); ++k) {
+    const cv::Mat img = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[k], k);
+    r.logs.push_back(system.ProcessFrame(img, v.timestamps_ns[k], static_cast<int64_t>(k),
+                                         "f" + std::to_string(k)));
+  }
+  system.Finish();
+  r.summary = system.Summary();
+  r.map = system.MapCopy();
+  return r;
+}
+
+// ATE of the tracked frames after Sim(3) alignment, in metres.
+TrajectoryErrors Ate(const SyntheticVideo& v, const SlamRun& r) {
+  std::vector<TimedPose> est, gt;
+  for (size_t k = 0; k < r.logs.size(); ++k) {
+    gt.push_back({v.timestamps_ns[k], v.cams_from_world[k].Inverse()});
+    if (r.logs[k].has_pose) est.push_back({v.timestamps_ns[k], r.logs[k].cam_from_world.Inverse()});
+  }
+  return EvaluateTrajectory(est, gt, EvalOptions());
+}
+
+SyntheticVideoOptions VideoOptions() {
+  SyntheticVideoOptions o;
+  o.num_frames = 40;
+  return o;
+}
+
+TEST(SyntheticVideo, RendersTexturedFramesDeterministically) {
+  const SyntheticVideo v = MakeSyntheticVideo(VideoOptions());
+  ASSERT_EQ(v.cams_from_world.size(), 40u);
+  const cv::Mat a = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[0]);
+  const cv::Mat b = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[0]);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(a, mean, stddev);
+  // Grey values 40 + 175 * (0.6 u1 + 0.4 u2): mean 127.5, and the two-scale
+  // blocks give a standard deviation near 175 * sqrt(0.36 + 0.16) / sqrt(12)
+  // = 36 before anti-aliasing.
+  EXPECT_NEAR(mean[0], 127.5, 10);
+  EXPECT_GT(stddev[0], 25);
+  // Looking at the far wall (x = +4) from x = -1.5: the centre ray hits it at
+  // 5.5 m; moving along it changes the image.
+  const cv::Mat c = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[10]);
+  EXPECT_GT(cv::norm(a, c, cv::NORM_L1) / a.total(), 5.0);
+}
+
+TEST(SlamSystem, InitialisesAndTracksTheSyntheticSequence) {
+  const SyntheticVideo v = MakeSyntheticVideo(VideoOptions());
+  const SlamRun r = RunVideo(v, Deterministic());
+  ASSERT_TRUE(r.summary.initialised) << r.summary.status;
+  // 3 cm per frame at 5.5 m: 1 deg of parallax needs ~10 cm, i.e. 4 frames;
+  // the check allows twice that.
+  EXPECT_LE(r.summary.init_frame, 8);
+  EXPECT_EQ(r.summary.init_reference_frame, 0);
+  EXPECT_EQ(r.summary.frames_lost, 0);
+  for (int64_t k = r.summary.init_frame; k < 40; ++k) EXPECT_TRUE(r.logs[k].has_pose) << k;
+  EXPECT_GE(r.summary.keyframes, 4);
+  EXPECT_GT(r.summary.points, 300);
+  const TrajectoryErrors e = Ate(v, r);
+  // Path: 39 frames x 3 cm = 1.17 m. The bound (1 cm, < 1 % of the path) is
+  // about 4x what this configuration measures.
+  EXPECT_NEAR(e.truth_length_m, 0.03 * (40 - 1 - r.summary.init_frame), 1e-6);
+  EXPECT_LT(e.ate_rmse, 0.01) << "ATE rmse " << e.ate_rmse;
+  EXPECT_LT(e.rpe_rot_rmse_deg, 0.1);
+  // The map is a valid map model with features on several pyramid levels.
+  EXPECT_NO_THROW(r.map.Validate("slam"));
+  int high_level = 0;
+  for (const auto& [id, kf] : r.map.keyframes()) {
+    for (const auto& f : kf.features) high_level += f.level > 0 && f.IsMapped();
+  }
+  EXPECT_GT(high_level, 50);
+  Map m = r.map;
+  m.UpdateReprojectionErrors();
+  double mean_err = 0;
+  for (const auto& [id, p] : m.points()) mean_err += p.error;
+  mean_err /= static_cast<double>(m.points().size());
+  EXPECT_LT(mean_err, 1.0);  // px; points survive BA culling at chi2 5.99 sigma
+}
+
+TEST(SlamSystem, DeterministicWithoutMappingThread) {
+  SyntheticVideoOptions vo = VideoOptions();
+  vo.num_frames = 18;
+  const SyntheticVideo v = MakeSyntheticVideo(vo);
+  const SlamRun a = RunVideo(v, Deterministic());
+  const SlamRun b = RunVideo(v, Deterministic());
+  ASSERT_EQ(a.logs.size(), b.logs.size());
+  ASSERT_TRUE(a.summary.initialised);
+  for (size_t k = 0; k < a.logs.size(); ++k) {
+    EXPECT_EQ(a.logs[k].has_pose, b.logs[k].has_pose);
+    EXPECT_EQ(a.logs[k].cam_from_world.translation, b.logs[k].cam_from_world.translation) << k;
+    EXPECT_EQ(a.logs[k].cam_from_world.rotation.coeffs(), b.logs[k].cam_from_world.rotation.coeffs());
+  }
+  EXPECT_EQ(a.summary.points, b.summary.points);
+}
+
+TEST(SlamSystem, MetricInitialisationFixesTheBaseline) {
+  SyntheticVideoOptions vo = VideoOptions();
+  vo.num_frames = 12;
+  const SyntheticVideo v = MakeSyntheticVideo(vo);
+  SlamOptions o = Deterministic();
+  o.init_baseline_m = 0.25;
+  const SlamRun r = RunVideo(v, o);
+  ASSERT_TRUE(r.summary.initialised);
+  EXPECT_TRUE(r.summary.metric_scale);
+  const auto& kfs = r.map.keyframes();
+  ASSERT_GE(kfs.size(), 2u);
+  const double baseline = (kfs.at(1).Centre() - kfs.at(0).Centre()).norm();
+  EXPECT_NEAR(baseline, 0.25, 1e-9);
+  EXPECT_TRUE(r.map.metadata().metric_scale);
+}
+
+TEST(SlamSystem, StaticCameraNeverInitialises) {
+  SyntheticVideoOptions vo = VideoOptions();
+  vo.num_frames = 12;
+  vo.velocity = Eigen::Vector3d(0, 0.0002, 0);  // 0.2 mm per frame
+  vo.yaw_rate = 0;
+  vo.noise_sigma = 2.0;
+  const SyntheticVideo v = MakeSyntheticVideo(vo);
+  const SlamRun r = RunVideo(v, Deterministic());
+  EXPECT_FALSE(r.summary.initialised);
+  EXPECT_EQ(r.summary.status, "not initialised: no parallax");
+  EXPECT_EQ(r.summary.keyframes, 0);
+  EXPECT_EQ(r.summary.points, 0);
+  EXPECT_EQ(r.summary.frames_not_initialised, 12);
+}
+
+TEST(SlamSystem, RelocalisesAfterBlankFramesAndAJump) {
+  SyntheticVideoOptions vo = VideoOptions();
+  vo.num_frames = 30;
+  const SyntheticVideo v = MakeSyntheticVideo(vo);
+  SlamSystem system(v.camera, Deterministic());
+  std::vector<FrameLog> logs;
+  int64_t index = 0;
+  for (size_t k = 0; k < v.cams_from_world.size(); ++k, ++index) {
+    const cv::Mat img = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[k], k);
+    logs.push_back(system.ProcessFrame(img, v.timestamps_ns[k], index, "f"));
+  }
+  ASSERT_TRUE(logs.back().has_pose);
+  // Three blank frames: no features, tracking is lost.
+  const cv::Mat blank(v.camera.height, v.camera.width, CV_8UC1, cv::Scalar(128));
+  for (int k = 0; k < 3; ++k, ++index) {
+    const FrameLog l = system.ProcessFrame(blank, v.timestamps_ns.back() + (k + 1) * 50000000LL, index, "blank");
+    EXPECT_EQ(l.state, TrackingState::kLost);
+    EXPECT_FALSE(l.has_pose);
+  }
+  // The camera reappears where frame 15 was (a jump of 45 cm back): the
+  // motion model is useless, relocalisation must find it.
+  const cv::Mat back = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[15], 999);
+  const FrameLog l = system.ProcessFrame(back, v.timestamps_ns.back() + 200000000LL, index, "back");
+  ASSERT_TRUE(l.has_pose) << "state " << TrackingStateName(l.state);
+  EXPECT_TRUE(l.relocalised);
+  ASSERT_TRUE(logs[15].has_pose);
+  // Same true pose as frame 15: same estimated pose, up to the map's
+  // refinement since then (the scale is ~1/5.5 of metres, so 1 mm map units
+  // is about 5 mm).
+  const double d = (l.cam_from_world.CentreOfCamFromWorld() -
+                    logs[15].cam_from_world.CentreOfCamFromWorld()).norm();
+  EXPECT_LT(d, 0.002);
+  EXPECT_LT(l.cam_from_world.rotation.angularDistance(logs[15].cam_from_world.rotation), 0.2 * M_PI / 180);
+  EXPECT_EQ(system.Summary().relocalisations, 1);
+}
+
+TEST(SlamSystem, MappingThreadTracksToo) {
+  const SyntheticVideo v = MakeSyntheticVideo(VideoOptions());
+  SlamOptions o = Deterministic();
+  o.mapping_thread = true;
+  const SlamRun r = RunVideo(v, o);
+  ASSERT_TRUE(r.summary.initialised);
+  EXPECT_EQ(r.summary.frames_lost, 0);
+  EXPECT_GT(r.summary.ba_runs, 0);
+  // Timing-dependent, so a looser bound than the inline run's.
+  EXPECT_LT(Ate(v, r).ate_rmse, 0.02);
+}
+
+TEST(SlamSystem, SnapshotsAreWrittenAtomicallyEveryNKeyframes) {
+  testing::TempDir dir;
+  const SyntheticVideo v = MakeSyntheticVideo(VideoOptions());
+  SlamOptions o = Deterministic();
+  o.snapshot_every = 2;
+  o.snapshot_dir = dir.File("snaps");
+  std::vector<std::string> written;
+  int64_t keyframes = 0;
+  {
+    SlamSystem system(v.camera, o);
+    for (size_t k = 0; k < v.cams_from_world.size(); ++k) {
+      system.ProcessFrame(RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[k], k),
+                          v.timestamps_ns[k], static_cast<int64_t>(k), "f");
+    }
+    system.Finish();
+    written = system.SnapshotsWritten();
+    keyframes = system.Summary().keyframes;
+  }
+  ASSERT_GE(keyframes, 4);
+  EXPECT_EQ(static_cast<int64_t>(written.size()), keyframes / 2);
+  int count = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.File("snaps"))) {
+    EXPECT_EQ(e.path().extension(), ".amap") << e.path();  // no temporaries left
+    ++count;
+  }
+  EXPECT_EQ(count, static_cast<int>(written.size()));
+}
+
+}  // namespace
+}  // namespace amloc::slam
