@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -34,9 +35,23 @@ void RenderOptions::Check() const {
 
 namespace {
 
+// log2(x) for x >= 1 to about 5e-3: the float exponent plus a quadratic in
+// the mantissa m in [1, 2): log2(m) ~ (m - 1) (1.3466 - 0.3466 (m - 1)).
+inline float FastLog2(float x) {
+  int e;
+  std::memcpy(&e, &x, sizeof(e));
+  const int exponent = ((e >> 23) & 0xff) - 127;
+  e = (e & 0x007fffff) | 0x3f800000;
+  float m;
+  std::memcpy(&m, &e, sizeof(m));
+  const float u = m - 1.0f;
+  return static_cast<float>(exponent) + u * (1.3466f - 0.3466f * u);
+}
+
 struct MipLevel {
   int width = 0, height = 0;
-  std::vector<uint8_t> texels;  // row-major, row = b index
+  float scale_a = 1, scale_b = 1;  // texels per metre: width / size_u, height / size_v
+  std::vector<uint8_t> texels;     // row-major, row = b index
 };
 
 // A baked texture: level 0 spans the surface with width x height texels.
@@ -45,30 +60,36 @@ struct BakedTexture {
   double size_u = 1, size_v = 1;
   double texel = 1;  // max(size_u / width0, size_v / height0)
 
-  double Bilinear(int level, double a, double b) const {
+  // Bilinear sample of one level at texture coordinates (a, b) in metres,
+  // 0..255 (texel centres at (i + 0.5) * size / width; edges clamp).
+  float Bilinear(int level, float a, float b) const {
     const MipLevel& m = levels[static_cast<size_t>(level)];
-    const double x = a / size_u * m.width - 0.5, y = b / size_v * m.height - 0.5;
-    const double fx = std::floor(x), fy = std::floor(y);
+    const float x = a * m.scale_a - 0.5f;
+    const float y = b * m.scale_b - 0.5f;
+    const float fx = std::floor(x), fy = std::floor(y);
     const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-    const double tx = x - fx, ty = y - fy;
+    const float tx = x - fx, ty = y - fy;
     const int xa = std::clamp(x0, 0, m.width - 1), xb = std::clamp(x0 + 1, 0, m.width - 1);
     const int ya = std::clamp(y0, 0, m.height - 1), yb = std::clamp(y0 + 1, 0, m.height - 1);
     const uint8_t* ra = m.texels.data() + static_cast<size_t>(ya) * m.width;
     const uint8_t* rb = m.texels.data() + static_cast<size_t>(yb) * m.width;
-    const double top = ra[xa] + tx * (ra[xb] - ra[xa]);
-    const double bot = rb[xa] + tx * (rb[xb] - rb[xa]);
-    return top + ty * (bot - top);  // 0..255
+    const float top = ra[xa] + tx * (ra[xb] - ra[xa]);
+    const float bot = rb[xa] + tx * (rb[xb] - rb[xa]);
+    return top + ty * (bot - top);
   }
-  // Trilinear sample, 0..255.
-  double Sample(double a, double b, double footprint) const {
+  // Trilinear sample, 0..255, at the level of `footprint` (m per pixel):
+  // lod = log2(footprint / texel), linear between the two nearest levels.
+  float Sample(double a, double b, double footprint) const {
     const int last = static_cast<int>(levels.size()) - 1;
-    if (footprint <= texel || last == 0) return Bilinear(0, a, b);
-    const double lod = std::min(std::log2(footprint / texel), static_cast<double>(last));
+    if (last == 0) return levels[0].texels[0];
+    if (footprint <= texel) return Bilinear(0, static_cast<float>(a), static_cast<float>(b));
+    const float lod = std::min(FastLog2(static_cast<float>(footprint / texel)),
+                               static_cast<float>(last));
     const int l0 = static_cast<int>(lod);
-    if (l0 >= last) return Bilinear(last, a, b);
-    const double f = lod - l0;
-    const double v0 = Bilinear(l0, a, b);
-    return v0 + f * (Bilinear(l0 + 1, a, b) - v0);
+    if (l0 >= last) return Bilinear(last, static_cast<float>(a), static_cast<float>(b));
+    const float f = lod - static_cast<float>(l0);
+    const float v0 = Bilinear(l0, static_cast<float>(a), static_cast<float>(b));
+    return v0 + f * (Bilinear(l0 + 1, static_cast<float>(a), static_cast<float>(b)) - v0);
   }
   size_t Bytes() const {
     size_t n = 0;
@@ -188,6 +209,10 @@ BakedTexture Bake(const World& world, int surface_index) {
       }
     }
     bt.levels.push_back(std::move(m));
+  }
+  for (MipLevel& m : bt.levels) {
+    m.scale_a = static_cast<float>(m.width / s.size_u);
+    m.scale_b = static_cast<float>(m.height / s.size_v);
   }
   return bt;
 }
@@ -347,13 +372,15 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
         }
         const double t = best_t[static_cast<size_t>(x)];
         const double xn = (x + 0.5 - cx) / fx;
-        const double dnorm = std::sqrt(1.0 + xn * xn + yn * yn);
-        const double w_minor = t * dnorm / f_mean;
-        const double cos_theta = std::abs(best_nd[static_cast<size_t>(x)]) / dnorm;
-        const double w = std::min(w_minor / std::max(cos_theta, 1e-6), 4.0 * w_minor);
-        const double g = impl_->textures[static_cast<size_t>(si)].Sample(
+        // w_major = t |d|^2 / (f |n.d|) unless it exceeds 4 w_minor = 4 t |d| / f,
+        // i.e. unless |d|^2 > 16 (n.d)^2 (no square root in the common case).
+        const double d2 = 1.0 + xn * xn + yn * yn;
+        const double nd = std::abs(best_nd[static_cast<size_t>(x)]);
+        const double w = d2 <= 16.0 * nd * nd ? t * d2 / (f_mean * nd)
+                                              : 4.0 * t * std::sqrt(d2) / f_mean;
+        const float g = impl_->textures[static_cast<size_t>(si)].Sample(
             best_a[static_cast<size_t>(x)], best_b[static_cast<size_t>(x)], w);
-        out[x] = static_cast<uint8_t>(std::lround(std::clamp(g, 0.0, 255.0)));
+        out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
         if (dout) dout[x] = static_cast<float>(t);
       }
     }
