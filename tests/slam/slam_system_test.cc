@@ -135,7 +135,7 @@ TEST(SlamSystem, MetricInitialisationFixesTheBaseline) {
   EXPECT_TRUE(r.summary.metric_scale);
   const auto& kfs = r.map.keyframes();
   ASSERT_GE(kfs.size(), 2u);
-  const double baseline = (kfs.at(1).Centre() - kfs.at(0).Centre()).norm();
+  const double baseline = (std::next(kfs.begin())->second.Centre() - kfs.begin()->second.Centre()).norm();
   EXPECT_NEAR(baseline, 0.25, 1e-9);
   EXPECT_TRUE(r.map.metadata().metric_scale);
 }
@@ -182,8 +182,8 @@ TEST(SlamSystem, RelocalisesAfterBlankFramesAndAJump) {
   EXPECT_TRUE(l.relocalised);
   ASSERT_TRUE(logs[15].has_pose);
   // Same true pose as frame 15: same estimated pose, up to the map's
-  // refinement since then (the scale is ~1/5.5 of metres, so 1 mm map units
-  // is about 5 mm).
+  // refinement since then (median depth 1 = about 5.5 m, so 0.002 map units
+  // are about 1 cm).
   const double d = (l.cam_from_world.CentreOfCamFromWorld() -
                     logs[15].cam_from_world.CentreOfCamFromWorld()).norm();
   EXPECT_LT(d, 0.002);

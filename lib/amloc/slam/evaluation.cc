@@ -37,7 +37,7 @@ std::optional<Sim3d> UmeyamaAlignment(const std::vector<Eigen::Vector3d>& src,
   }
   sigma /= static_cast<double>(n);
   var_p /= static_cast<double>(n);
-  if (!(var_p > 1e-300)) return std::nullopt;
+  if (!(var_p > 1e-20 * (1.0 + mu_p.squaredNorm()))) return std::nullopt;
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
   if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) S(2, 2) = -1;

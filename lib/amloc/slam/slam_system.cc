@@ -955,7 +955,8 @@ void SlamSystem::LocalBundle(keyframe_t id) {
 
 void SlamSystem::MaybeSnapshot(keyframe_t id) {
   if (!snapshots_ || options_.snapshot_every <= 0) return;
-  if ((id + 1) % static_cast<keyframe_t>(options_.snapshot_every) != 0) return;
+  // Keyframe ids count from 1 (Map::NextKeyframeId), so id = ordinal.
+  if (id % static_cast<keyframe_t>(options_.snapshot_every) != 0) return;
   Map copy;
   {
     std::lock_guard<std::mutex> lock(mutex_);

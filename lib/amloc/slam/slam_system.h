@@ -53,7 +53,8 @@
 // never waits for BA.
 //
 // Snapshots: every `snapshot_every` keyframes (after that keyframe's mapping)
-// a copy of the map is written to `snapshot_dir`/kf_<nnnnnn>.amap by a
+// (keyframe ids count from 1, so when id % snapshot_every == 0)
+// a copy of the map is written to `snapshot_dir`/kf_<id, 6 digits>.amap by a
 // background SnapshotWriter (atomic).
 #pragma once
 

@@ -8,6 +8,7 @@
 
 #include "amloc/core/check.h"
 #include "amloc/geometry/triangulation.h"
+#include "amloc/slam/bundle.h"
 
 namespace amloc::slam {
 
@@ -168,6 +169,32 @@ TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2
   }
   r.num_inliers = static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
   r.median_parallax_deg = Median(best.parallax);
+  // Minimal-sample models are a few tenths of a degree off: refine the
+  // relative pose by a two-view BA over the triangulated inliers (frame 1
+  // fixed), rescale to |t| = 1 and triangulate again.
+  if (r.median_parallax_deg >= o.min_parallax_deg && best.good >= 8) {
+    BundleProblem bp;
+    bp.focal = f;
+    bp.cams_from_world = {Rigid3d(), best.cam2_from_cam1};
+    bp.camera_fixed = {1, 0};
+    for (size_t k = 0; k < best.points.size(); ++k) {
+      const auto [a, b] = matches[best.point_match[k]];
+      bp.points.push_back(best.points[k]);
+      const int pi = static_cast<int>(k);
+      bp.observations.push_back({0, pi, f1.normalized[a], f1.level_sigma[f1.levels[a]]});
+      bp.observations.push_back({1, pi, f2.normalized[b], f2.level_sigma[f2.levels[b]]});
+    }
+    BundleOptions bo;
+    bo.max_iterations = 20;
+    const BundleSummary bs = SolveBundle(&bp, bo);
+    const double n = bp.cams_from_world[1].translation.norm();
+    if (bs.usable && n > 0) {
+      Rigid3d refined = bp.cams_from_world[1];
+      refined.translation /= n;
+      best = Triangulate(f1, f2, matches, inlier, refined, o);
+      r.median_parallax_deg = Median(best.parallax);
+    }
+  }
   if (r.median_parallax_deg < o.min_parallax_deg) {
     r.failure = "no parallax";
     return r;
