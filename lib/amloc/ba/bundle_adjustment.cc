@@ -514,7 +514,7 @@ bool RunPass(const BundleAdjustmentOptions& options, const BundleAdjustmentConfi
           ceres::SparseLinearAlgebraLibraryTypeToString(cs.sparse_linear_algebra_library_type);
     }
     s->final_cost = cs.final_cost;
-    s->iterations += cs.num_successful_steps + cs.num_unsuccessful_steps;
+    s->iterations += static_cast<int>(cs.iterations.size()) - 1;  // without iteration 0
     s->termination = ceres::TerminationTypeToString(cs.termination_type);
     s->message = cs.message;
     s->preprocessor_time_s += cs.preprocessor_time_in_seconds;
