@@ -190,7 +190,19 @@ TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
   }
   EXPECT_GT(known, 100);  // the rays carved a real part of the room
   // The walls are occupied where points are, the keyframe centres are free.
-  for (const auto& [id, kf] : full.keyframes()) EXPECT_LT(built.Occupancy(kf.Centre()), 0.5);
+  // The vehicle was at each keyframe: its ball is free.
+  for (const auto& [id, kf] : full.keyframes()) {
+    EXPECT_LE(built.CollisionProbability(kf.Centre()), 0.1193);
+  }
+  // Without the keyframe balls, unknown space behind the cameras is within
+  // the vehicle radius of some keyframe.
+  o.keyframe_free_radius = 0.0;
+  const OccupancyMap rays_only = OccupancyMap::FromMap(full, o);
+  double worst = 0;
+  for (const auto& [id, kf] : full.keyframes()) {
+    worst = std::max(worst, rays_only.CollisionProbability(kf.Centre()));
+  }
+  EXPECT_GE(worst, 0.5);
   int occupied = 0;
   for (const auto& [id, pt] : full.points()) occupied += built.IsOccupied(pt.xyz);
   EXPECT_GT(occupied, int(full.points().size() * 9 / 10));

@@ -86,6 +86,7 @@ std::string OccupancyOptions::Check() const {
   if (!(initial_free_size.minCoeff() >= 0.0)) s << "initial_free_size must be >= 0; ";
   if (!(initial_free_probability > 0.0 && initial_free_probability < 0.5))
     s << "initial_free_probability must be in (0, 0.5); ";
+  if (!(keyframe_free_radius >= 0.0)) s << "keyframe_free_radius must be >= 0; ";
   return s.str();
 }
 
@@ -194,7 +195,29 @@ void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
     ends.push_back(map.point(f.point3D_id).xyz);
   }
   if (!ends.empty()) InsertScan(kf.Centre(), ends);
+  if (options_.keyframe_free_radius > 0.0) CarveFreeBall(kf.Centre(), options_.keyframe_free_radius);
   inserted_keyframes_.insert(keyframe_id);
+}
+
+size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius) {
+  const double res = options_.resolution;
+  const Eigen::Vector3i lo = CellIndex(centre.array() - radius);
+  const Eigen::Vector3i hi = CellIndex(centre.array() + radius);
+  const float delta = static_cast<float>(Logit(options_.initial_free_probability));
+  size_t n = 0;
+  for (int i = lo.x(); i <= hi.x(); ++i) {
+    for (int j = lo.y(); j <= hi.y(); ++j) {
+      for (int k = lo.z(); k <= hi.z(); ++k) {
+        const Eigen::Vector3d cell_lo(i * res, j * res, k * res);
+        if (SquaredDistanceToCell(centre, cell_lo, res) > radius * radius) continue;
+        const Eigen::Vector3i key = Eigen::Vector3i(i, j, k).array() + kKeyOffset;
+        impl_->tree.updateNode(octomap::OcTreeKey(key.x(), key.y(), key.z()), delta, true);
+        ++n;
+      }
+    }
+  }
+  impl_->tree.updateInnerOccupancy();
+  return n;
 }
 
 size_t OccupancyMap::InsertKeyframes(const Map& map) {

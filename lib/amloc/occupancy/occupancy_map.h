@@ -14,6 +14,10 @@
 // keyframes not yet inserted), so a growing map updates the tree without a
 // rebuild.
 //
+// Keyframe centres: the vehicle was there, so the cells touching a ball of
+// keyframe_free_radius around each inserted keyframe's centre get one
+// confident free update (see OccupancyOptions).
+//
 // Initial free space (the paper: 1.2 x 1.6 x 2 m around the starting
 // position): every cell whose centre lies inside a cuboid centred on the start
 // camera centre, with axes (forward, left, up) = the start pose's horizontal
@@ -73,6 +77,12 @@ struct OccupancyOptions {
   // Probability assigned to the initial free cells (OctoMap's clamp_min by
   // default: confidently free).
   double initial_free_probability = 0.1192;
+  // The vehicle was at every keyframe centre, so the space it filled is free:
+  // each inserted keyframe adds the log-odds logit(initial_free_probability)
+  // to every cell whose box intersects the ball of this radius (m) around its
+  // centre (our addition to the paper; 0 disables it). Default: the vehicle
+  // radius, so a keyframe pose never collides by its own unknown surroundings.
+  double keyframe_free_radius = 0.3;
 
   // Human-readable problems ("" if fine).
   std::string Check() const;
@@ -119,8 +129,12 @@ class OccupancyMap {
   // returns how many were inserted. Keyframes without observed points count
   // as inserted (they carve nothing).
   size_t InsertKeyframes(const Map& map);
-  // Inserts one keyframe's rays (again, if it was inserted before).
+  // Inserts one keyframe's rays (again, if it was inserted before), then the
+  // free ball of keyframe_free_radius around its centre.
   void InsertKeyframe(const Map& map, keyframe_t keyframe_id);
+  // Adds logit(initial_free_probability) to the cells whose box intersects
+  // the ball B(centre, radius); returns the number of cells updated.
+  size_t CarveFreeBall(const Eigen::Vector3d& centre, double radius);
   // One scan: rays from `origin` to each end point (OctoMap insertPointCloud).
   void InsertScan(const Eigen::Vector3d& origin, const std::vector<Eigen::Vector3d>& ends);
   // One ray (OctoMap insertRay semantics: free cells along it, hit at the end).
