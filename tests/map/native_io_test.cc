@@ -253,6 +253,23 @@ TEST(NativeIo, RoundTripIsLosslessAndBitIdentical) {
   }
 }
 
+TEST(NativeIo, PointsWithoutObservationsRoundTrip) {
+  // The smallest point record (no covariance, empty track) is 48 bytes; a
+  // file made of them must not be mistaken for a corrupt count.
+  Map map = TinyMap();
+  for (point3D_t id = 10; id < 200; ++id) {
+    Point3D p;
+    p.id = id;
+    p.xyz = Eigen::Vector3d(1.0 * id, 2, 3);
+    map.AddPoint(p);
+  }
+  const std::string bytes = Encode(map);
+  EXPECT_EQ(bytes.size(), Tiny::kSize + 190 * 48);
+  const Map read = Decode(bytes);
+  ExpectSameMap(map, read);
+  EXPECT_EQ(Encode(read), bytes);
+}
+
 TEST(NativeIo, FileWriteIsAtomicAndReadsBack) {
   testing::TempDir dir;
   const std::string path = dir.File("room.amap");

@@ -474,7 +474,7 @@ Map DecodeNative(const char* data, size_t size, const std::string& source) {
 
   // --- points
   r.Begin("points");
-  const uint64_t num_points = r.GetCount<uint64_t>("num_points", 64);
+  const uint64_t num_points = r.GetCount<uint64_t>("num_points", 48);
   auto& points = map.mutable_points();
   Keyframe* last_kf = nullptr;
   for (uint64_t i = 0; i < num_points; ++i) {
