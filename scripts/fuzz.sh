@@ -9,7 +9,10 @@
 #
 # Harnesses: native, colmap_text, colmap_bin, bal. Corpora persist in
 # build-fuzz/corpus/<harness>/, crashes land in build-fuzz/artifacts/, logs in
-# build-fuzz/fuzz_<harness>.log. Environment: AMLOC_FUZZ_BUILD (build dir),
+# build-fuzz/fuzz_<harness>.log. A unit takes about a millisecond; the
+# per-unit timeout is a generous 60 s because the machine may be shared (a
+# 10 s timeout fired once under a load average of 21 on an input that runs in
+# 0.1 s). Environment: AMLOC_FUZZ_BUILD (build dir),
 # AMLOC_FUZZ_SOURCE (source dir, default the repository), AMLOC_FUZZ_JOBS
 # (build parallelism, default 2). Exit status: non-zero if any harness found
 # a crash.
@@ -35,7 +38,7 @@ mkdir -p "$BUILD/artifacts"
 for h in "${HARNESSES[@]}"; do
   mkdir -p "$BUILD/corpus/$h"
   echo "== fuzz_$h for ${SECONDS_PER}s"
-  if ! "$BUILD/bin/fuzz_$h" -max_total_time="$SECONDS_PER" -max_len=65536 -timeout=10 \
+  if ! "$BUILD/bin/fuzz_$h" -max_total_time="$SECONDS_PER" -max_len=65536 -timeout=60 \
       -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$BUILD/artifacts/$h-" \
       "$BUILD/corpus/$h" "$BUILD/seeds/$h" >"$BUILD/fuzz_$h.log" 2>&1; then
     echo "fuzz_$h: FAILED (see $BUILD/fuzz_$h.log and $BUILD/artifacts/)"
