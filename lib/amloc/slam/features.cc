@@ -172,4 +172,41 @@ std::vector<DescriptorMatch> MatchDescriptors(const cv::Mat& query, const cv::Ma
   return out;
 }
 
+std::vector<DescriptorMatch> MatchInWindow(const FrameFeatures& q, const FrameFeatures& t,
+                                           double radius_px, int max_distance, double ratio) {
+  std::vector<DescriptorMatch> best_for_query;
+  const int max_level = static_cast<int>(t.level_sigma.size()) - 1;
+  for (size_t i = 0; i < q.size(); ++i) {
+    const int lvl = q.levels[i];
+    const auto cands = t.InWindow(q.undistorted[i], radius_px, std::max(0, lvl - 1),
+                                  std::min(max_level, lvl + 1));
+    int best = 1 << 20, second = 1 << 20, best_t = -1;
+    for (int c : cands) {
+      const int d = DescriptorDistance(q.descriptors, static_cast<int>(i), t.descriptors, c);
+      if (d < best) {
+        second = best;
+        best = d;
+        best_t = c;
+      } else if (d < second) {
+        second = d;
+      }
+    }
+    if (best_t >= 0 && best <= max_distance && best < ratio * second) {
+      best_for_query.push_back({static_cast<int>(i), best_t, best});
+    }
+  }
+  std::vector<int> owner(t.size(), -1);
+  for (size_t i = 0; i < best_for_query.size(); ++i) {
+    const int tr = best_for_query[i].train;
+    if (owner[tr] < 0 || best_for_query[i].distance < best_for_query[owner[tr]].distance) {
+      owner[tr] = static_cast<int>(i);
+    }
+  }
+  std::vector<DescriptorMatch> out;
+  for (size_t i = 0; i < best_for_query.size(); ++i) {
+    if (owner[best_for_query[i].train] == static_cast<int>(i)) out.push_back(best_for_query[i]);
+  }
+  return out;
+}
+
 }  // namespace amloc::slam

@@ -95,4 +95,12 @@ struct DescriptorMatch {
 std::vector<DescriptorMatch> MatchDescriptors(const cv::Mat& query, const cv::Mat& train,
                                               int max_distance, double ratio);
 
+// Like MatchDescriptors, but a query feature of `query_frame` is only compared
+// with the features of `train_frame` whose undistorted position lies within
+// `radius_px` (square window) of its own and whose pyramid level differs by at
+// most one (ORB-SLAM's initialisation search).
+std::vector<DescriptorMatch> MatchInWindow(const FrameFeatures& query_frame,
+                                           const FrameFeatures& train_frame, double radius_px,
+                                           int max_distance, double ratio);
+
 }  // namespace amloc::slam

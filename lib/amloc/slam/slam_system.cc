@@ -46,6 +46,7 @@ std::string SlamOptions::Check() const {
   }
   if (!(init_baseline_m >= 0) || !std::isfinite(init_baseline_m)) return "init_baseline_m must be >= 0";
   if (!(init_match_ratio > 0 && init_match_ratio <= 1)) return "init_match_ratio must be in (0, 1]";
+  if (!(init_search_radius_px > 0)) return "init_search_radius_px must be > 0";
   if (!(match_ratio > 0 && match_ratio <= 1)) return "match_ratio must be in (0, 1]";
   if (!(triangulation_ratio > 0 && triangulation_ratio <= 1)) return "triangulation_ratio must be in (0, 1]";
   if (!(search_radius_px > 0) || !(local_radius_px > 0)) return "search radii must be > 0";
@@ -231,8 +232,8 @@ void SlamSystem::TryInitialise(const std::shared_ptr<const FrameFeatures>& frame
     }
     return;
   }
-  const auto dm = MatchDescriptors(reference_->descriptors, frame->descriptors,
-                                   options_.init_match_max_distance, options_.init_match_ratio);
+  const auto dm = MatchInWindow(*reference_, *frame, options_.init_search_radius_px,
+                                options_.init_match_max_distance, options_.init_match_ratio);
   if (static_cast<double>(dm.size()) <
       options_.init_reference_min_share * static_cast<double>(reference_->size())) {
     ++init_failures_["too few matches"];
@@ -661,10 +662,12 @@ bool SlamSystem::Relocalise(const FrameFeatures& frame, FrameLog* log) {
 }
 
 bool SlamSystem::NeedKeyframe(const Rigid3d& pose, int tracked) const {
-  if (state_ != TrackingState::kGood) return false;
+  if (state_ == TrackingState::kLost) return false;
   if (frames_since_keyframe_ < options_.min_frames_between_keyframes) return false;
-  if (frames_since_keyframe_ >= options_.max_frames_between_keyframes) return true;
+  // Weak tracking (poor) is the strongest reason for new points.
   if (tracked < options_.keyframe_tracked_ratio * last_keyframe_tracked_) return true;
+  if (state_ != TrackingState::kGood) return false;
+  if (frames_since_keyframe_ >= options_.max_frames_between_keyframes) return true;
   const Eigen::Vector3d c = pose.CentreOfCamFromWorld();
   double nearest = std::numeric_limits<double>::infinity();
   for (const auto& [id, kf] : map_.keyframes()) nearest = std::min(nearest, (kf.Centre() - c).norm());

@@ -26,12 +26,12 @@
 //      that project into the image and found the inliers after refinement;
 //      good if q >= good_ratio, poor if q >= lost_ratio, lost otherwise or if
 //      found < min_tracked.
-//   5. Keyframe insertion (PTAM-like): state good, at least
-//      `min_frames_between_keyframes` frames since the last keyframe, and
-//      either the distance to the nearest keyframe exceeds
-//      `keyframe_distance_ratio` times the median depth of the tracked points
-//      (PTAM's criterion), or fewer than `keyframe_tracked_ratio` of the last
-//      keyframe's tracked points are still tracked (forward motion, turns), or
+//   5. Keyframe insertion: at least `min_frames_between_keyframes` frames
+//      since the last keyframe, and either fewer than `keyframe_tracked_ratio`
+//      of the last keyframe's tracked points are still tracked (state good or
+//      poor: forward motion, turns; ORB-SLAM's criterion), or, with state good,
+//      the distance to the nearest keyframe exceeds `keyframe_distance_ratio`
+//      times the median depth of the tracked points (PTAM's criterion) or
 //      `max_frames_between_keyframes` frames have passed.
 //   6. Lost: relocalise against the keyframes (descriptor matching against
 //      each keyframe's mapped features, EPnP RANSAC, refinement, local-map
@@ -93,9 +93,11 @@ struct SlamOptions {
   // Known distance between the first two keyframes (m); 0 = arbitrary scale
   // (median depth of the first keyframe = 1).
   double init_baseline_m = 0.0;
-  // Descriptor matching to the reference frame: Hamming bound, Lowe ratio.
+  // Descriptor matching to the reference frame: window (px) around the
+  // reference position, Hamming bound, Lowe ratio.
+  double init_search_radius_px = 100.0;
   int init_match_max_distance = 50;
-  double init_match_ratio = 0.8;
+  double init_match_ratio = 0.9;
   // The reference frame is replaced by the current one when fewer than this
   // share of its features still match (the view has changed too much).
   double init_reference_min_share = 0.15;
@@ -116,7 +118,7 @@ struct SlamOptions {
   int min_frames_between_keyframes = 2;
   int max_frames_between_keyframes = 30;
   double keyframe_distance_ratio = 0.1;
-  double keyframe_tracked_ratio = 0.6;
+  double keyframe_tracked_ratio = 0.8;
 
   // --- Mapping.
   int triangulation_neighbours = 4;
@@ -130,7 +132,7 @@ struct SlamOptions {
   bool mapping_thread = true;
 
   // --- Relocalisation.
-  int reloc_max_keyframes = 20;   // keyframes tried (most recent and evenly spread)
+  int reloc_max_keyframes = 10;   // keyframes tried (most recent and evenly spread)
   int reloc_min_matches = 20;     // descriptor matches to try PnP on a keyframe
   int reloc_min_inliers = 30;     // inliers after refinement to accept
   double reloc_ransac_px = 4.0;
