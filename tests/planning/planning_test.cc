@@ -384,6 +384,33 @@ TEST(Planner, UnsafeInputsAndTheReachedGoal) {
   EXPECT_EQ(a.status, PlanStatus::kNoSafePose);
 }
 
+TEST(Planner, LazyQualityGivesTheExhaustiveAnswer) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  ev.quality = [](const Eigen::Vector3d& c) {
+    return 0.3 + 0.1 * std::cos(3 * c.y()) + 0.1 * std::sin(2 * c.z());
+  };
+  ev.points = {{{-3, 1.5, 1}, 1.0}, {{-3, -2.5, 2}, 2.0}};
+  const Map map = MapWithKeyframes({{-1, 0, 1}});
+  for (PlanMode mode : {PlanMode::kGoalStriving, PlanMode::kExploration}) {
+    PlannerOptions lazy, full;
+    full.record_rejections = true;
+    const Rigid3d current = kG.HorizontalPose({-1, 0, 1}, 0.3);
+    const Rigid3d goal = kG.HorizontalPose({-4, 1, 1.5}, 0.0);
+    const PlanResult a = Planner(map, ev, occ, lazy).Plan(current, goal, mode);
+    const PlanResult b = Planner(map, ev, occ, full).Plan(current, goal, mode);
+    ASSERT_EQ(a.status, PlanStatus::kOk) << a.reason;
+    EXPECT_EQ(a.mode, mode);
+    EXPECT_LT(a.quality_evaluations, b.quality_evaluations);
+    EXPECT_MATRIX_NEAR(a.state, b.state, 0.0);
+    ASSERT_EQ(a.top.size(), b.top.size());
+    for (size_t i = 0; i < a.top.size(); ++i) {
+      EXPECT_MATRIX_NEAR(a.top[i].state, b.top[i].state, 0.0);
+      EXPECT_EQ(a.top[i].rejection, b.top[i].rejection);
+    }
+  }
+}
+
 class RefineTest : public ::testing::TestWithParam<RefineAlgorithm> {};
 
 TEST_P(RefineTest, NeverWorseThanTheGridAndRespectsTheConstraints) {

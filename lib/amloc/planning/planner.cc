@@ -248,7 +248,7 @@ void Planner::ScoreGrid(Cycle& c) const {
   const size_t n = c.grid.size();
   const size_t num_yaws = size_t(options_.grid.NumYaws());
   c.collision.assign(n, 1.0);
-  c.quality.assign(n, -1.0);
+  c.quality.assign(n, -1.0);  // -1: not evaluated (EnsureQuality)
   c.distance.assign(n, 0.0);
   {
     Timer t;
@@ -264,21 +264,23 @@ void Planner::ScoreGrid(Cycle& c) const {
     }
     r.timings.collision_ms += t.ElapsedMs();
   }
-  {
-    Timer t;
-    // Quality for the collision-safe candidates only.
-    std::vector<size_t> safe;
-    std::vector<Rigid3d> cams;
-    for (size_t i = 0; i < n; ++i) {
-      if (c.collision[i] > options_.max_collision + kSafetySlack) continue;
-      safe.push_back(i);
-      cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
-    }
-    const std::vector<double> q = evaluator_->QualityMany(cams, options_.num_threads);
-    for (size_t k = 0; k < safe.size(); ++k) c.quality[safe[k]] = q[k];
-    r.timings.quality_ms += t.ElapsedMs();
-  }
   r.candidates_evaluated += n;
+}
+
+void Planner::EnsureQuality(Cycle& c, const std::vector<size_t>& indices) const {
+  std::vector<size_t> todo;
+  std::vector<Rigid3d> cams;
+  for (size_t i : indices) {
+    if (c.quality[i] >= 0.0) continue;
+    todo.push_back(i);
+    cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
+  }
+  if (todo.empty()) return;
+  Timer t;
+  const std::vector<double> q = evaluator_->QualityMany(cams, options_.num_threads);
+  for (size_t k = 0; k < todo.size(); ++k) c.quality[todo[k]] = q[k];
+  c.result.quality_evaluations += todo.size();
+  c.result.timings.quality_ms += t.ElapsedMs();
 }
 
 std::string Planner::CheckTrajectory(Cycle& c, const VehicleState& to) const {
@@ -349,54 +351,69 @@ bool Planner::GoalStriving(Cycle& c) const {
   r.mode = PlanMode::kGoalStriving;
   const double c_max = options_.max_collision + kSafetySlack;
   const double d_needed = r.current_goal_distance - options_.min_progress;
-  std::vector<size_t> ranked;
+  auto reject = [&](size_t i, std::string why) {
+    if (!options_.record_rejections) return;
+    auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+    p.rejection = std::move(why);
+    r.rejected.push_back(std::move(p));
+  };
+  // Safe and closer: ranked by distance; quality is evaluated lazily, group
+  // by group of equal distance (the tie-break), so only the candidates the
+  // walk reaches are scored. The order equals sorting all feasible
+  // candidates by (distance asc, quality desc, grid index asc).
+  std::vector<size_t> closer;
   for (size_t i = 0; i < c.grid.size(); ++i) {
-    std::string why;
     if (c.collision[i] > c_max) {
-      why = "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision);
-    } else if (c.quality[i] < options_.min_quality) {
-      why = "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality);
+      reject(i, "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision));
     } else if (!(c.distance[i] < d_needed)) {
-      why = "no progress: goal distance " + Fmt(c.distance[i]) + " m >= " +
-            Fmt(r.current_goal_distance) + " m - " + Fmt(options_.min_progress);
-    }
-    if (why.empty()) {
-      ranked.push_back(i);
-    } else if (options_.record_rejections) {
-      auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-      p.rejection = why;
-      r.rejected.push_back(std::move(p));
+      reject(i, "no progress: goal distance " + Fmt(c.distance[i]) + " m >= " +
+                    Fmt(r.current_goal_distance) + " m - " + Fmt(options_.min_progress));
+    } else {
+      closer.push_back(i);
     }
   }
-  std::stable_sort(ranked.begin(), ranked.end(), [&](size_t a, size_t b) {
-    if (c.distance[a] != c.distance[b]) return c.distance[a] < c.distance[b];
-    return c.quality[a] > c.quality[b];
-  });
+  std::stable_sort(closer.begin(), closer.end(),
+                   [&](size_t a, size_t b) { return c.distance[a] < c.distance[b]; });
+  if (options_.record_rejections) EnsureQuality(c, closer);  // complete explanations
   std::optional<size_t> chosen;
-  size_t checks = 0;
-  for (size_t k = 0; k < ranked.size(); ++k) {
-    const size_t i = ranked[k];
-    std::string why;
-    if (!chosen) {
-      if (checks >= size_t(options_.max_trajectory_checks)) {
-        why = "not checked: max_trajectory_checks reached";
-      } else {
-        ++checks;
-        why = CheckTrajectory(c, c.grid[i]);
-        if (why.empty()) chosen = i;
+  size_t checks = 0, feasible = 0;
+  for (size_t g0 = 0; g0 < closer.size();) {
+    if (chosen && r.top.size() >= size_t(options_.top_k) && !options_.record_rejections) break;
+    size_t g1 = g0 + 1;
+    while (g1 < closer.size() && c.distance[closer[g1]] == c.distance[closer[g0]]) ++g1;
+    std::vector<size_t> group(closer.begin() + g0, closer.begin() + g1);
+    g0 = g1;
+    EnsureQuality(c, group);
+    std::stable_sort(group.begin(), group.end(),
+                     [&](size_t a, size_t b) { return c.quality[a] > c.quality[b]; });
+    for (size_t i : group) {
+      if (c.quality[i] < options_.min_quality) {
+        reject(i, "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality));
+        continue;
       }
-    } else {
-      why = "ranked below the chosen candidate";
+      ++feasible;
+      std::string why;
+      if (!chosen) {
+        if (checks >= size_t(options_.max_trajectory_checks)) {
+          why = "not checked: max_trajectory_checks reached";
+        } else {
+          ++checks;
+          why = CheckTrajectory(c, c.grid[i]);
+          if (why.empty()) chosen = i;
+        }
+      } else {
+        why = "ranked below the chosen candidate";
+      }
+      auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+      if (!(chosen && *chosen == i)) p.rejection = why;
+      if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
+      if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
     }
-    auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-    if (!(chosen && *chosen == i)) p.rejection = why;
-    if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
-    if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
   }
   if (!chosen) {
     r.status = PlanStatus::kNoSafePose;
-    r.reason = ranked.empty() ? "goal striving: no safe candidate reduces the goal distance"
-                              : "goal striving: every safe candidate's trajectory failed";
+    r.reason = feasible == 0 ? "goal striving: no safe candidate reduces the goal distance"
+                             : "goal striving: every safe candidate's trajectory failed";
     return false;
   }
   auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, *chosen);
@@ -442,60 +459,76 @@ bool Planner::Exploration(Cycle& c) const {
     r.mask_size = size_t(std::count(c.mask.begin(), c.mask.end(), uint8_t(1)));
     r.timings.likelihood_ms += tl.ElapsedMs();
   }
-  std::vector<size_t> ranked;
+  // Collision-safe candidates ranked by masked likelihood (then distance,
+  // then grid order); quality is evaluated lazily in rank order, in chunks.
+  std::vector<size_t> safe;
   std::vector<double> likelihood(c.grid.size(), -1.0);
   {
     std::vector<Rigid3d> cams;
     for (size_t i = 0; i < c.grid.size(); ++i) {
-      std::string why;
       if (c.collision[i] > c_max) {
-        why = "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision);
-      } else if (c.quality[i] < options_.min_quality) {
-        why = "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality);
+        if (options_.record_rejections) {
+          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+          p.rejection = "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision);
+          r.rejected.push_back(std::move(p));
+        }
+        continue;
       }
-      if (why.empty()) {
-        ranked.push_back(i);
-        cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
-      } else if (options_.record_rejections) {
-        auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-        p.rejection = why;
-        r.rejected.push_back(std::move(p));
-      }
+      safe.push_back(i);
+      cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
     }
     Timer t;
     const auto l = evaluator_->LikelihoodMany(cams, &c.mask, options_.num_threads);
-    for (size_t k = 0; k < ranked.size(); ++k) likelihood[ranked[k]] = l[k];
+    for (size_t k = 0; k < safe.size(); ++k) likelihood[safe[k]] = l[k];
     r.timings.likelihood_ms += t.ElapsedMs();
   }
-  std::stable_sort(ranked.begin(), ranked.end(), [&](size_t a, size_t b) {
+  std::stable_sort(safe.begin(), safe.end(), [&](size_t a, size_t b) {
     if (likelihood[a] != likelihood[b]) return likelihood[a] > likelihood[b];
     return c.distance[a] < c.distance[b];
   });
+  if (options_.record_rejections) EnsureQuality(c, safe);
+  constexpr size_t kChunk = 32;
   std::optional<size_t> chosen;
-  size_t checks = 0;
-  for (size_t i : ranked) {
-    std::string why;
-    if (!chosen) {
-      if (checks >= size_t(options_.max_trajectory_checks)) {
-        why = "not checked: max_trajectory_checks reached";
-      } else {
-        ++checks;
-        why = CheckTrajectory(c, c.grid[i]);
-        if (why.empty()) chosen = i;
+  size_t checks = 0, feasible = 0;
+  for (size_t k0 = 0; k0 < safe.size(); k0 += kChunk) {
+    if (chosen && r.top.size() >= size_t(options_.top_k) && !options_.record_rejections) break;
+    const size_t k1 = std::min(safe.size(), k0 + kChunk);
+    EnsureQuality(c, std::vector<size_t>(safe.begin() + k0, safe.begin() + k1));
+    for (size_t k = k0; k < k1; ++k) {
+      const size_t i = safe[k];
+      std::string why;
+      if (c.quality[i] < options_.min_quality) {
+        if (options_.record_rejections) {
+          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+          p.likelihood = likelihood[i];
+          p.rejection = "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality);
+          r.rejected.push_back(std::move(p));
+        }
+        continue;
       }
-    } else {
-      why = "ranked below the chosen candidate";
+      ++feasible;
+      if (!chosen) {
+        if (checks >= size_t(options_.max_trajectory_checks)) {
+          why = "not checked: max_trajectory_checks reached";
+        } else {
+          ++checks;
+          why = CheckTrajectory(c, c.grid[i]);
+          if (why.empty()) chosen = i;
+        }
+      } else {
+        why = "ranked below the chosen candidate";
+      }
+      auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+      p.likelihood = likelihood[i];
+      if (!(chosen && *chosen == i)) p.rejection = why;
+      if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
+      if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
     }
-    auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-    p.likelihood = likelihood[i];
-    if (!(chosen && *chosen == i)) p.rejection = why;
-    if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
-    if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
   }
   if (!chosen) {
     r.status = PlanStatus::kNoSafePose;
-    r.reason = ranked.empty() ? "exploration: no candidate is safe (quality and collision)"
-                              : "exploration: every safe candidate's trajectory failed";
+    r.reason = feasible == 0 ? "exploration: no candidate is safe (quality and collision)"
+                             : "exploration: every safe candidate's trajectory failed";
     return false;
   }
   auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, *chosen);

@@ -32,6 +32,14 @@
 // Ties are broken by the secondary key (goal striving: higher Q; exploration:
 // smaller d) and then by grid order, so results are deterministic.
 //
+// Evaluation order (speed): C for every grid candidate (once per position,
+// the yaws share it, on a dense copy of the cells around the grid); goal
+// striving then evaluates Q lazily, in groups of equal d in rank order, until
+// the chosen candidate and the top_k list are known; exploration evaluates
+// L_M for every collision-safe candidate and Q lazily in rank order. The
+// chosen pose and the top list equal those of exhaustive scoring
+// (record_rejections scores everything, for the explanations).
+//
 // Trajectory check (goal striving and exploration): the straight trajectory
 // s_0 -> s (candidates.h) sampled at spacing <= resolution / 2 keeps
 // C <= c_max, and sampled at quality_sample_spacing / quality_sample_yaw keeps
@@ -164,7 +172,11 @@ struct PlanResult {
   int refine_evaluations = 0;
   // Scores of the current pose.
   double current_quality = 0.0, current_collision = 0.0, current_goal_distance = 0.0;
+  // Grid and keyframe candidates scored for collision (all of the grid).
   size_t candidates_evaluated = 0;
+  // Grid candidates whose quality was evaluated (lazily, in rank order; all
+  // of them with record_rejections).
+  size_t quality_evaluations = 0;
   size_t trajectories_checked = 0;
   size_t mask_size = 0;  // potential points in the exploration mask
   PlanTimings timings;
@@ -197,6 +209,7 @@ class Planner {
   bool Improvement(Cycle& c) const;
   bool Avoidance(Cycle& c) const;
   void ScoreGrid(Cycle& c) const;
+  void EnsureQuality(Cycle& c, const std::vector<size_t>& indices) const;
   std::string CheckTrajectory(Cycle& c, const VehicleState& to) const;
   void Refine(Cycle& c, bool exploration) const;
 
