@@ -141,12 +141,22 @@ struct LocalizationQuality::Impl {
   std::vector<double> qf_map;
 
   // Structure of arrays in index order.
-  std::vector<double> px, py, pz, qf;
-  // Candidates (source keyframes) of point i: [cand_begin[i], cand_begin[i+1]).
+  struct PointRec {
+    double x, y, z, qf;
+  };
+  // One source keyframe candidate of a point: patch normal n, and Eq. (6) in
+  // distance units, p_s = clamp(min((d - b0) r, (b3 - d) f), 0, 1) with
+  // b_i = S_l[i] ||X - c_k||, r = 1 / (b1 - b0), f = 1 / (b3 - b2): on
+  // [b0, b1] the rise is <= 1 < the fall term, on [b1, b2] both are >= 1, on
+  // [b2, b3] the fall is the smaller, outside both are <= 0 -- exactly Eq. (6).
+  struct CandRec {
+    double nx, ny, nz, b0, b3, rise, fall, pad;
+  };
+  std::vector<PointRec> pts;
+  // Candidates of point i: [cand_begin[i], cand_begin[i+1]) (multi mode) or
+  // just cands[i] (one source keyframe per point).
   std::vector<uint32_t> cand_begin;
-  std::vector<double> nx, ny, nz;    // patch normal
-  std::vector<double> b0, b1, b2, b3;  // Eq. (6) breakpoints times ||X - c_k||
-  std::vector<double> inv_rise, inv_fall;  // 1 / (b1 - b0), 1 / (b3 - b2)
+  std::vector<CandRec> cands;
   internal::FrustumIndex index;
 
   template <bool kMulti, bool kCosPower>
@@ -171,43 +181,42 @@ void LocalizationQuality::Impl::Accumulate(const Rigid3d& cam_from_world, uint32
   const double fx = fcam.fx, fy = fcam.fy, ppx = fcam.cx, ppy = fcam.cy;
   const double W = fcam.width, H = fcam.height;
   const int B = options.bins;
+  const double bin_u = B / W, bin_v = B / H;
   const double exponent = options.recognition.AngleExponent();
+  const PointRec* P = pts.data();
+  const CandRec* C = cands.data();
   size_t vis = 0;
   for (uint32_t i = begin; i < end; ++i) {
-    const double X = px[i], Y = py[i], Z = pz[i];
-    const double z = r20 * X + r21 * Y + r22 * Z + t2;
+    const PointRec& p = P[i];
+    const double z = r20 * p.x + r21 * p.y + r22 * p.z + t2;
     if (!(z > 0)) continue;
-    const double x = r00 * X + r01 * Y + r02 * Z + t0;
-    const double y = r10 * X + r11 * Y + r12 * Z + t1;
-    const double u = fx * (x / z) + ppx;
-    const double v = fy * (y / z) + ppy;
+    const double iz = 1.0 / z;
+    const double x = r00 * p.x + r01 * p.y + r02 * p.z + t0;
+    const double y = r10 * p.x + r11 * p.y + r12 * p.z + t1;
+    const double u = fx * (x * iz) + ppx;
+    const double v = fy * (y * iz) + ppy;
     if (!(u >= 0 && u < W && v >= 0 && v < H)) continue;
     ++vis;
-    const int bi = std::min(static_cast<int>(B * u / W), B - 1);
-    const int bj = std::min(static_cast<int>(B * v / H), B - 1);
+    const int bi = std::min(static_cast<int>(u * bin_u), B - 1);
+    const int bj = std::min(static_cast<int>(v * bin_v), B - 1);
     // Query ray and distance (Eq. 5, 6).
-    const double dx = cx - X, dy = cy - Y, dz = cz - Z;
-    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double dx = cx - p.x, dy = cy - p.y, dz = cz - p.z;
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    const double inv_dist = 1.0 / std::sqrt(d2);
+    const double dist = d2 * inv_dist;
     double pf = 0.0;
     const uint32_t k_begin = kMulti ? cand_begin[i] : i;
     const uint32_t k_end = kMulti ? cand_begin[i + 1] : i + 1;
     for (uint32_t k = k_begin; k < k_end; ++k) {
-      const double cos_alpha = (nx[k] * dx + ny[k] * dy + nz[k] * dz) / dist;
-      if (!(cos_alpha > 0)) continue;  // p_alpha = 0 for alpha >= pi/2
-      const double pa = kCosPower ? std::pow(cos_alpha, exponent) : cos_alpha;
-      double ps;
-      if (dist <= b0[k] || dist >= b3[k]) {
-        ps = 0.0;
-      } else if (dist < b1[k]) {
-        ps = (dist - b0[k]) * inv_rise[k];
-      } else if (dist <= b2[k]) {
-        ps = 1.0;
-      } else {
-        ps = (b3[k] - dist) * inv_fall[k];
-      }
+      const CandRec& q = C[k];
+      const double cos_alpha = (q.nx * dx + q.ny * dy + q.nz * dz) * inv_dist;
+      double pa = std::max(cos_alpha, 0.0);  // p_alpha = 0 for alpha >= pi/2
+      if (kCosPower) pa = pa > 0 ? std::pow(pa, exponent) : 0.0;
+      const double ps =
+          std::min(std::max(std::min((dist - q.b0) * q.rise, (q.b3 - dist) * q.fall), 0.0), 1.0);
       pf = std::max(pf, pa * ps);
     }
-    scores[bj * B + bi] += pf * qf[i];  // Eq. (7)
+    scores[bj * B + bi] += pf * p.qf;  // Eq. (7)
   }
   *visible += vis;
 }
@@ -226,7 +235,7 @@ void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* sc
     }
   };
   if (!options.use_spatial_index) {
-    run(0, static_cast<uint32_t>(px.size()));
+    run(0, static_cast<uint32_t>(pts.size()));
     return;
   }
   std::vector<std::pair<uint32_t, uint32_t>> ranges;
@@ -332,10 +341,7 @@ LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& o
     for (size_t k = 0; k < n; ++k) order[k] = static_cast<uint32_t>(k);
   }
   const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
-  im.px.resize(n);
-  im.py.resize(n);
-  im.pz.resize(n);
-  im.qf.resize(n);
+  im.pts.resize(n);
   im.cand_begin.assign(1, 0);
   auto push_candidate = [&](const Eigen::Vector3d& X, const Candidate* c) {
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
@@ -352,27 +358,25 @@ LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& o
       }
       S = options.recognition.Breakpoints(c->level);
     }
-    im.nx.push_back(normal.x());
-    im.ny.push_back(normal.y());
-    im.nz.push_back(normal.z());
-    // No candidate (empty track) or dk = 0: all breakpoints 0, p_s = 0.
-    im.b0.push_back(S[0] * dk);
-    im.b1.push_back(S[1] * dk);
-    im.b2.push_back(S[2] * dk);
-    im.b3.push_back(S[3] * dk);
-    im.inv_rise.push_back(dk > 0 ? 1.0 / ((S[1] - S[0]) * dk) : 0.0);
-    im.inv_fall.push_back(dk > 0 ? 1.0 / ((S[3] - S[2]) * dk) : 0.0);
+    // No candidate (empty track) or dk = 0: all terms 0, p_s = 0.
+    Impl::CandRec q;
+    q.nx = normal.x();
+    q.ny = normal.y();
+    q.nz = normal.z();
+    q.b0 = S[0] * dk;
+    q.b3 = S[3] * dk;
+    q.rise = dk > 0 ? 1.0 / ((S[1] - S[0]) * dk) : 0.0;
+    q.fall = dk > 0 ? 1.0 / ((S[3] - S[2]) * dk) : 0.0;
+    q.pad = 0.0;
+    im.cands.push_back(q);
   };
   for (size_t k = 0; k < n; ++k) {
     const uint32_t src = order[k];
     const Eigen::Vector3d& X = positions[src];
-    im.px[k] = X.x();
-    im.py[k] = X.y();
-    im.pz[k] = X.z();
-    im.qf[k] = im.qf_map[src];
+    im.pts[k] = {X.x(), X.y(), X.z(), im.qf_map[src]};
     if (multi) {
       for (const Candidate& c : candidates[src]) push_candidate(X, &c);
-      im.cand_begin.push_back(static_cast<uint32_t>(im.nx.size()));
+      im.cand_begin.push_back(static_cast<uint32_t>(im.cands.size()));
     } else {
       push_candidate(X, candidates[src].empty() ? nullptr : &candidates[src][0]);
     }
@@ -385,6 +389,9 @@ LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& o
   LOG(INFO) << "localization quality: " << n << " points, alpha_cap " << im.alpha_cap
             << " rad, s0_max " << im.s0_max;
 }
+
+LocalizationQuality::LocalizationQuality(const Map& map)
+    : LocalizationQuality(map, QualityOptions()) {}
 
 LocalizationQuality::~LocalizationQuality() = default;
 LocalizationQuality::LocalizationQuality(LocalizationQuality&&) noexcept = default;

@@ -132,7 +132,9 @@ class LocalizationQuality {
   // then sets s_0,max from options.s0_max or the last keyframe's view.
   // Throws InputError on an empty map, a map without keyframes, a missing
   // camera, or bad options. Does not keep a reference to `map`.
-  explicit LocalizationQuality(const Map& map, const QualityOptions& options = {});
+  LocalizationQuality(const Map& map, const QualityOptions& options);
+  // With default QualityOptions.
+  explicit LocalizationQuality(const Map& map);
   ~LocalizationQuality();
   LocalizationQuality(LocalizationQuality&&) noexcept;
   LocalizationQuality& operator=(LocalizationQuality&&) noexcept;

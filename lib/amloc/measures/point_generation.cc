@@ -247,6 +247,9 @@ PotentialPointMap::PotentialPointMap(const Map& map, const PointGenerationOption
             << im.summary.num_keyframes << " keyframes";
 }
 
+PotentialPointMap::PotentialPointMap(const Map& map)
+    : PotentialPointMap(map, PointGenerationOptions()) {}
+
 PotentialPointMap::~PotentialPointMap() = default;
 PotentialPointMap::PotentialPointMap(PotentialPointMap&&) noexcept = default;
 PotentialPointMap& PotentialPointMap::operator=(PotentialPointMap&&) noexcept = default;

@@ -90,7 +90,9 @@ class PotentialPointMap {
  public:
   // Builds the potential points and their index. Throws InputError on a map
   // without keyframes, a missing camera or bad options.
-  explicit PotentialPointMap(const Map& map, const PointGenerationOptions& options = {});
+  PotentialPointMap(const Map& map, const PointGenerationOptions& options);
+  // With default PointGenerationOptions.
+  explicit PotentialPointMap(const Map& map);
   ~PotentialPointMap();
   PotentialPointMap(PotentialPointMap&&) noexcept;
   PotentialPointMap& operator=(PotentialPointMap&&) noexcept;
