@@ -408,6 +408,7 @@ void Setup(CLI::App& app) {
 }
 
 }  // namespace
-}  // namespace amloc::cli
 
 AMLOC_REGISTER_COMMAND(sim, 90, Setup);
+
+}  // namespace amloc::cli
