@@ -129,7 +129,7 @@ void RunMeasure(MeasureCli o) {
 }
 
 struct FitCli {
-  std::string input;
+  std::vector<std::string> inputs;
   std::string output;
   bool json = false;
   bool no_normalize = false;
@@ -139,7 +139,11 @@ struct FitCli {
 void RunFit(FitCli o) {
   if (o.output.empty()) throw InputError("-o", "", "", "an output model path is required");
   o.fit.normalize = !o.no_normalize;
-  const auto records = ReadMeasurementsCsv(o.input);
+  std::vector<MeasurementRecord> records;
+  for (const auto& path : o.inputs) {
+    const auto r = ReadMeasurementsCsv(path);
+    records.insert(records.end(), r.begin(), r.end());
+  }
   const FitSummary summary = FitRecognitionModel(records, o.fit);
   WriteModelFile(summary.model, o.output);
   if (o.json) {
@@ -211,7 +215,7 @@ void Setup(CLI::App& app) {
       "  amloc recognition measure -o m.csv                 # embedded texture, all pipelines\n"
       "  amloc recognition measure --texture ../shared/datasets/oxford-affine/graf/img1.png \\\n"
       "      --real ../shared/datasets/oxford-affine/graf --procedural 2 --seeds 2 -o m.csv\n"
-      "  amloc recognition fit m.csv --pipeline ptam -o ptam_model.json\n"
+      "  amloc recognition fit m.csv [more.csv...] --pipeline ptam -o ptam_model.json\n"
       "  amloc quality MAP --poses P.csv --recognition-model ptam_model.json\n"
       "  amloc recognition render --angle 60 -o view.png");
 
@@ -236,7 +240,7 @@ void Setup(CLI::App& app) {
     AddPlanarOptions(sub, &o->planar);
     sub->add_option("--arc-step", o->planar.arc_step_deg, "Arc step, degrees")->capture_default_str();
     sub->add_option("--arc-max", o->planar.arc_max_deg, "Largest arc angle, degrees (range is +-)")
-        ->each([o](const std::string&) { o->planar.arc_min_deg = -o->planar.arc_max_deg; });
+        ->each([o](const std::string& v) { o->planar.arc_min_deg = -std::stod(v); });
     sub->add_option("--closer-min", o->planar.closer_min_scale, "Smallest s of the closer series")->capture_default_str();
     sub->add_option("--away-max", o->planar.away_max_scale, "Largest s of the away series")->capture_default_str();
     sub->add_option("--steps-per-octave", o->planar.scale_steps_per_octave, "Scale samples per factor 2")->capture_default_str();
@@ -255,7 +259,7 @@ void Setup(CLI::App& app) {
         "fit",
         "Fit Eq. (6) breakpoints (per level, level 0 alone, and jointly under S_l = S0 2^l) and "
         "the angle model (cos vs cos^k) to a measurement CSV; write the model JSON");
-    sub->add_option("measurements", o->input, "Measurement CSV of `amloc recognition measure`")
+    sub->add_option("measurements", o->inputs, "Measurement CSV(s) of `amloc recognition measure`")
         ->required()->check(CLI::ExistingFile);
     sub->add_option("--pipeline", o->fit.pipeline, "Pipeline to fit (required if the CSV has several)");
     sub->add_option("-o,--output", o->output, "Output model JSON")->required();

@@ -22,16 +22,18 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kPi = 3.14159265358979323846;
 
-// r = p_s(s; S(y)) - p with S0 = e^y0, S_k = S_{k-1} + e^yk.
+// r = p_s(s; S(y)) - p with S0 = e^y0, S_k = S_{k-1} (1 + e^yk): ordered
+// and positive for any y; y is box-bounded so that unconstrained directions
+// (no data beyond a breakpoint) stay finite and strictly increasing.
 struct ScaleResidual {
   double s, p;
   template <typename T>
   bool operator()(const T* y, T* r) const {
     using std::exp;
     const T S0 = exp(y[0]);
-    const T S1 = S0 + exp(y[1]);
-    const T S2 = S1 + exp(y[2]);
-    const T S3 = S2 + exp(y[3]);
+    const T S1 = S0 * (T(1.0) + exp(y[1]));
+    const T S2 = S1 * (T(1.0) + exp(y[2]));
+    const T S3 = S2 * (T(1.0) + exp(y[3]));
     const T x(s);
     T ps;
     if (x <= S0 || x >= S3) {
@@ -48,10 +50,15 @@ struct ScaleResidual {
   }
 };
 
+constexpr double kMinLogS0 = -6.907755278982137;  // log(1e-3)
+constexpr double kMaxLogS0 = 4.605170185988092;   // log(100)
+constexpr double kMinLogStep = -4.605170185988092;  // ratio S_k / S_{k-1} >= 1.01
+constexpr double kMaxLogStep = 4.605170185988092;   // ratio <= 101
+
 Breakpoints FromParams(const double* y) {
   Breakpoints S;
   S[0] = std::exp(y[0]);
-  for (int k = 1; k < 4; ++k) S[k] = S[k - 1] + std::exp(y[k]);
+  for (int k = 1; k < 4; ++k) S[k] = S[k - 1] * (1.0 + std::exp(y[k]));
   return S;
 }
 
@@ -81,13 +88,22 @@ BreakpointFit FitBreakpoints(const std::vector<ScalePoint>& points) {
     }
   }
   for (const Breakpoints& start : starts) {
-    double y[4] = {std::log(start[0]), std::log(start[1] - start[0]),
-                   std::log(start[2] - start[1]), std::log(start[3] - start[2])};
+    double y[4] = {std::log(start[0]), std::log(start[1] / start[0] - 1),
+                   std::log(start[2] / start[1] - 1), std::log(start[3] / start[2] - 1)};
+    for (int k = 0; k < 4; ++k) {
+      y[k] = std::clamp(y[k], k == 0 ? kMinLogS0 : kMinLogStep, k == 0 ? kMaxLogS0 : kMaxLogStep);
+    }
     ceres::Problem problem;
     for (const auto& pt : points) {
       problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<ScaleResidual, 1, 4>(new ScaleResidual{pt.s, pt.p}),
           nullptr, y);
+    }
+    problem.SetParameterLowerBound(y, 0, kMinLogS0);
+    problem.SetParameterUpperBound(y, 0, kMaxLogS0);
+    for (int k = 1; k < 4; ++k) {
+      problem.SetParameterLowerBound(y, k, kMinLogStep);
+      problem.SetParameterUpperBound(y, k, kMaxLogStep);
     }
     ceres::Solver::Options opts;
     opts.linear_solver_type = ceres::DENSE_QR;

@@ -12,9 +12,12 @@
 //
 // Scale fit (Eq. 6): least squares over the closer/away points,
 //   min_S sum_i (p_s(s_i; S) - p_i)^2,
-// with S parameterised as S0 = e^y0, S_k = S_{k-1} + e^yk (ordered, positive),
-// solved by Ceres (Levenberg-Marquardt, automatic derivatives of the
-// piecewise-linear p_s) from a fixed grid of starts; the lowest cost wins.
+// with S parameterised as S0 = e^y0, S_k = S_{k-1} (1 + e^yk) (ordered,
+// positive), y box-bounded (S0 in [1e-3, 100], S_k / S_{k-1} in [1.01, 101]),
+// solved by Ceres (trust region, automatic derivatives of the piecewise-linear
+// p_s) from a fixed grid of starts; the lowest cost wins. A breakpoint beyond
+// the measured range of s is not constrained by the data (the reports say
+// which sides are identified).
 // Because p_s(s; S0 * 2^l) = p_s(s / 2^l; S0), the rule S_l = S0 * 2^l is
 // fitted jointly over all levels by rescaling s_i -> s_i / 2^l_i ("joint"),
 // and tested by fitting level 0 alone and predicting levels 1..3 ("level0").
