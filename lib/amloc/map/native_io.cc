@@ -30,12 +30,15 @@
 // invariant says the two agree), which makes "a feature observes a point that
 // does not list it" unrepresentable.
 //
-// The reader loads the whole file into memory, checks size and checksum, then
+// The writer streams through a fixed 1 MiB buffer and patches the checksum
+// into the header at the end. The reader maps (or reads) the whole file,
+// checks size and checksum, then
 // parses with a bounds-checked cursor. Every count is checked against the
 // bytes that remain before anything is allocated, so a corrupt count can never
 // cause a huge allocation; every double is checked to be finite; references
 // (camera of a keyframe, track elements) are resolved and checked while
 // parsing, in O(1) per observation.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -44,6 +47,12 @@
 #include <memory>
 #include <string>
 #include <type_traits>
+#include <utility>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "amloc/core/atomic_file.h"
 #include "amloc/core/check.h"
@@ -92,28 +101,67 @@ namespace {
 
 // ---------------------------------------------------------------- writing
 
-class Writer {
+// Encodes into a fixed 1 MiB buffer that is flushed to the stream whenever it
+// fills, hashing the payload on the way (whole 8-byte words only, so the
+// word-wise checksum sees the same words as a one-shot pass). Memory use is
+// independent of the map size, and the buffer's pages are touched once.
+class StreamWriter {
  public:
-  explicit Writer(size_t size) : buffer_(new char[size]), size_(size) {}
+  static constexpr size_t kCapacity = size_t{1} << 20;
+  explicit StreamWriter(std::ostream& out) : out_(out), buffer_(new char[kCapacity]) {}
   template <typename T>
   void Put(T v) {
     static_assert(std::is_trivially_copyable_v<T>);
-    std::memcpy(buffer_.get() + pos_, &v, sizeof(T));
-    pos_ += sizeof(T);
+    if (used_ + sizeof(T) > kCapacity) Flush();
+    std::memcpy(buffer_.get() + used_, &v, sizeof(T));
+    used_ += sizeof(T);
   }
   void PutBytes(const void* p, size_t n) {
-    if (n > 0) std::memcpy(buffer_.get() + pos_, p, n);
-    pos_ += n;
+    const char* src = static_cast<const char*>(p);
+    while (n > 0) {
+      if (used_ == kCapacity) Flush();
+      const size_t k = std::min(n, kCapacity - used_);
+      std::memcpy(buffer_.get() + used_, src, k);
+      used_ += k;
+      src += k;
+      n -= k;
+    }
   }
-  char* data() { return buffer_.get(); }
-  std::unique_ptr<char[]> Release() { return std::move(buffer_); }
-  size_t pos() const { return pos_; }
-  size_t size() const { return size_; }
+  // Writes the remaining bytes; returns the payload checksum and the number
+  // of payload bytes written.
+  std::pair<uint64_t, uint64_t> Finish() {
+    Flush();
+    for (size_t i = 0; i < used_; ++i) {
+      hash_ = (hash_ ^ static_cast<uint8_t>(buffer_[i])) * kFnvPrime;
+    }
+    out_.write(buffer_.get(), static_cast<std::streamsize>(used_));
+    written_ += used_;
+    used_ = 0;
+    return {hash_, written_};
+  }
 
  private:
+  static constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
+  // Writes and hashes the whole 8-byte words of the buffer, keeps the rest.
+  void Flush() {
+    const size_t words = used_ & ~size_t{7};
+    const char* b = buffer_.get();
+    for (size_t i = 0; i < words; i += 8) {
+      uint64_t w;
+      std::memcpy(&w, b + i, 8);
+      hash_ = (hash_ ^ w) * kFnvPrime;
+      hash_ ^= hash_ >> 29;
+    }
+    out_.write(b, static_cast<std::streamsize>(words));
+    written_ += words;
+    std::memmove(buffer_.get(), b + words, used_ - words);
+    used_ -= words;
+  }
+  std::ostream& out_;
   std::unique_ptr<char[]> buffer_;
-  size_t size_;
-  size_t pos_ = 0;
+  size_t used_ = 0;
+  uint64_t hash_ = 0xcbf29ce484222325ULL;
+  uint64_t written_ = 0;
 };
 
 size_t NativeSize(const Map& map) {
@@ -162,14 +210,21 @@ void CheckWritable(const Map& map) {
   THROW_CHECK_LE(map.keyframes().size(), std::numeric_limits<uint32_t>::max());
 }
 
-std::pair<std::unique_ptr<char[]>, size_t> EncodeNative(const Map& map) {
+// Writes the snapshot to `out`, which must be seekable (the checksum in the
+// header is patched after the payload has been streamed).
+void EncodeNative(const Map& map, std::ostream& out) {
   CheckWritable(map);
-  Writer w(NativeSize(map));
-  w.PutBytes(kMagic, 8);
-  w.Put<uint32_t>(kVersion);
-  w.Put<uint32_t>(0);
-  w.Put<uint64_t>(w.size() - kHeaderSize);
-  w.Put<uint64_t>(0);  // checksum, filled below
+  const uint64_t payload_size = NativeSize(map) - kHeaderSize;
+  const std::streampos header_pos = out.tellp();
+  if (header_pos == std::streampos(-1)) {
+    throw InputError("", "", "", "output stream is not seekable");
+  }
+  char header[kHeaderSize] = {};
+  std::memcpy(header, kMagic, 8);
+  std::memcpy(header + 8, &kVersion, 4);
+  std::memcpy(header + 16, &payload_size, 8);
+  out.write(header, kHeaderSize);  // checksum (bytes 24..31) patched below
+  StreamWriter w(out);
 
   const MapMetadata& meta = map.metadata();
   for (int k = 0; k < 3; ++k) w.Put<double>(meta.up[k]);
@@ -234,11 +289,12 @@ std::pair<std::unique_ptr<char[]>, size_t> EncodeNative(const Map& map) {
       w.Put<uint32_t>(e.feature_idx);
     }
   }
-  THROW_CHECK_EQ(w.pos(), w.size());
-  const uint64_t checksum = NativeChecksum(w.data() + kHeaderSize, w.size() - kHeaderSize);
-  std::memcpy(w.data() + 24, &checksum, 8);
-  const size_t size = w.size();
-  return {w.Release(), size};
+  const auto [checksum, written] = w.Finish();
+  THROW_CHECK_EQ(written, payload_size);
+  const std::streampos end = out.tellp();
+  out.seekp(header_pos + std::streamoff(24));
+  out.write(reinterpret_cast<const char*>(&checksum), 8);
+  out.seekp(end);
 }
 
 // ---------------------------------------------------------------- reading
@@ -553,15 +609,14 @@ Map DecodeNative(const char* data, size_t size, const std::string& source) {
 }  // namespace
 
 void WriteNativeMap(const Map& map, std::ostream& out) {
-  const auto [data, size] = EncodeNative(map);
-  out.write(data.get(), static_cast<std::streamsize>(size));
+  EncodeNative(map, out);
   if (!out) throw InputError("", "", "", "write failed");
 }
 
 void WriteNativeMap(const Map& map, const std::string& path) {
-  const auto [data, size] = EncodeNative(map);
+  CheckWritable(map);  // before a file is created
   AtomicFileWriter writer(path);
-  writer.stream().write(data.get(), static_cast<std::streamsize>(size));
+  EncodeNative(map, writer.stream());
   writer.Commit();
 }
 
@@ -575,6 +630,28 @@ Map ReadNativeMap(std::istream& in, const std::string& source) {
 }
 
 Map ReadNativeMap(const std::string& path) {
+  // Map the file (MAP_POPULATE: the page cache pages are mapped in one go,
+  // which avoids one page fault per 4 KiB); fall back to read() if that fails.
+  {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw InputError(path, "", "", "cannot open file");
+    struct stat st;
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+      const size_t size = static_cast<size_t>(st.st_size);
+      void* p = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      ::close(fd);
+      if (p != MAP_FAILED) {
+        struct Unmap {
+          void* p;
+          size_t n;
+          ~Unmap() { ::munmap(p, n); }
+        } unmap{p, size};
+        return DecodeNative(static_cast<const char*>(p), size, path);
+      }
+    } else {
+      ::close(fd);
+    }
+  }
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw InputError(path, "", "", "cannot open file");
   const std::streamoff size = in.tellg();
