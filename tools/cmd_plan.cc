@@ -28,6 +28,7 @@ struct PlanCliOptions {
   int top = 5;
   int threads = 0;
   uint64_t seed = 1;
+  PlannerOptions planner;
   bool json = false;
   bool explain = false;
 };
@@ -100,7 +101,7 @@ void Run(const PlanCliOptions& o) {
   const MeasuresEvaluator evaluator(map, mo);
   const double measures_ms = t.ElapsedMs();
 
-  PlannerOptions po;
+  PlannerOptions po = o.planner;
   po.refine = *refine;
   po.top_k = o.top;
   po.num_threads = o.threads;
@@ -211,6 +212,30 @@ void Setup(CLI::App& app) {
   sub->add_option("--radius", o->radius, "Vehicle radius for collision (m)")
       ->capture_default_str();
   sub->add_option("--top", o->top, "Candidates listed in 'top'")->capture_default_str();
+  PlannerOptions& p = o->planner;
+  sub->add_option("--step", p.grid.step_xyz, "Grid position step (m)")->capture_default_str();
+  sub->add_option("--range", p.grid.range_xyz, "Grid position range per axis (m)")
+      ->capture_default_str();
+  sub->add_option("--yaw-step", p.grid.step_yaw, "Grid yaw step (rad)")->capture_default_str();
+  sub->add_option("--yaw-range", p.grid.range_yaw, "Grid yaw range (rad)")
+      ->capture_default_str();
+  sub->add_option("--min-quality", p.min_quality,
+                  "q_min of goal striving, exploration and trajectories")
+      ->capture_default_str();
+  sub->add_option("--max-collision", p.max_collision,
+                  "c_max of candidates and trajectories; above it at the current pose: avoidance")
+      ->capture_default_str();
+  sub->add_option("--avoid-collision", p.avoidance_collision,
+                  "Collision avoidance targets need collision below this")
+      ->capture_default_str();
+  sub->add_option("--improve-quality", p.improvement_quality,
+                  "Localization improvement targets need quality above this")
+      ->capture_default_str();
+  sub->add_option("--goal-tolerance", p.goal_tolerance, "Goal reached within this distance (m)")
+      ->capture_default_str();
+  sub->add_option("--refine-evaluations", p.refine_max_evaluations,
+                  "Objective evaluations of the refinement")
+      ->capture_default_str();
   sub->add_option("--threads", o->threads, "Threads (<= 0: all cores)")->capture_default_str();
   sub->add_option("--seed", o->seed, "Seed of the likelihood's feature subset")
       ->capture_default_str();
