@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <numeric>
 #include <unordered_set>
@@ -868,6 +869,7 @@ int SlamSystem::TriangulateNewPoints(keyframe_t id) {
       CreatePoint(np.xyz, np.nb, np.b, id, np.a);
       ++added;
     }
+    summary_.points_triangulated += added;
   }
   return added;
 }

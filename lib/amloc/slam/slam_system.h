@@ -176,6 +176,7 @@ struct SlamSummary {
   bool init_homography = false;
   int64_t relocalisations = 0;
   int64_t keyframes = 0, points = 0, observations = 0;
+  int64_t points_triangulated = 0;  // by the mapper (after initialisation)
   int64_t points_culled = 0;
   int64_t ba_runs = 0;
   double ba_ms_mean = 0;
