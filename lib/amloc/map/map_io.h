@@ -52,7 +52,10 @@ MapFormat OutputMapFormat(const std::string& path,
 // Writes atomically in `format`.
 void WriteMap(const Map& map, const std::string& path, MapFormat format);
 
-// --- Native snapshot (native_io.cc).
+// --- Native snapshot (native_io.cc; layout in docs/snapshot-format.md).
+// The stream writer needs a seekable stream (file, stringstream): the header
+// checksum is patched after the payload. The stream reader reads `in` to its
+// end; `source` names it in error messages.
 void WriteNativeMap(const Map& map, std::ostream& out);
 Map ReadNativeMap(std::istream& in, const std::string& source);
 void WriteNativeMap(const Map& map, const std::string& path);  // atomic
