@@ -77,19 +77,25 @@ struct BakedTexture {
     const float bot = rb[xa] + tx * (rb[xb] - rb[xa]);
     return top + ty * (bot - top);
   }
-  // Trilinear sample, 0..255, at the level of `footprint` (m per pixel):
-  // lod = log2(footprint / texel), linear between the two nearest levels.
+  // Mip-mapped sample, 0..255, at the level of `footprint` (m per pixel):
+  // lod = log2(footprint / texel); between levels l and l + 1 the blend
+  // weight is clamp(2 (frac(lod) - 0.25), 0, 1) ("brilinear" filtering, as
+  // GPUs do): continuous in lod like trilinear, but one bilinear fetch
+  // instead of two for half of all lods.
   float Sample(double a, double b, double footprint) const {
     const int last = static_cast<int>(levels.size()) - 1;
     if (last == 0) return levels[0].texels[0];
-    if (footprint <= texel) return Bilinear(0, static_cast<float>(a), static_cast<float>(b));
+    const float fa = static_cast<float>(a), fb = static_cast<float>(b);
+    if (footprint <= texel) return Bilinear(0, fa, fb);
     const float lod = std::min(FastLog2(static_cast<float>(footprint / texel)),
                                static_cast<float>(last));
     const int l0 = static_cast<int>(lod);
-    if (l0 >= last) return Bilinear(last, static_cast<float>(a), static_cast<float>(b));
-    const float f = lod - static_cast<float>(l0);
-    const float v0 = Bilinear(l0, static_cast<float>(a), static_cast<float>(b));
-    return v0 + f * (Bilinear(l0 + 1, static_cast<float>(a), static_cast<float>(b)) - v0);
+    if (l0 >= last) return Bilinear(last, fa, fb);
+    const float f = 2.0f * (lod - static_cast<float>(l0)) - 0.5f;
+    if (f <= 0.0f) return Bilinear(l0, fa, fb);
+    if (f >= 1.0f) return Bilinear(l0 + 1, fa, fb);
+    const float v0 = Bilinear(l0, fa, fb);
+    return v0 + f * (Bilinear(l0 + 1, fa, fb) - v0);
   }
   size_t Bytes() const {
     size_t n = 0;

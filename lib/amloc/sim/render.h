@@ -17,9 +17,12 @@
 // Anti-aliasing: every texture is baked once into a mip pyramid (level 0 at
 // World::texel_size metres per texel, each further level halving the
 // resolution with a 2x2 box filter, like OpenGL mipmaps); a pixel samples it
-// trilinearly at the level of its footprint on the surface,
+// at the level of its footprint on the surface,
 //   w_minor = t |d| / f,  w_major = w_minor / |cos theta|,  cos theta = n.d/|d|,
 //   lod = log2(min(w_major, 4 w_minor) / texel_size),
+// bilinearly in levels floor(lod) and floor(lod) + 1, blended with weight
+// clamp(2 frac(lod) - 0.5, 0, 1) ("brilinear": continuous in lod, one
+// bilinear fetch for half of the lods),
 // which keeps the texture band-limited at the pixel rate, so FAST/ORB
 // responses change smoothly with the pose instead of flickering (aliasing).
 // Procedural patterns are baked with 4x4 supersampling per texel.
