@@ -50,7 +50,9 @@ TEST(Render, DepthOfAFrontoParallelWallAndOfTheFloor) {
   const Camera cam = SmallCamera();
   GrayImage img;
   DepthImage depth;
-  r.Render(cam, LookingPlusX(), RenderOptions{}, &img, &depth);
+  RenderOptions flat;
+  flat.shading = 0;
+  r.Render(cam, LookingPlusX(), flat, &img, &depth);
   // Upper half (above the horizon, rows y with y + 0.5 < cy): the wall, z = 5.
   for (int y = 0; y < 60; ++y)
     for (int x = 0; x < 160; ++x) ASSERT_NEAR(depth.At(x, y), 5.0, 1e-5) << x << "," << y;
@@ -88,6 +90,7 @@ TEST(Render, AMarkLandsWhereTheProjectionSays) {
     ASSERT_TRUE(expected);
     GrayImage img;
     RenderOptions o;
+    o.shading = 0;
     o.background = 229;  // as bright as the wall (0.9 * 255 = 229.5 - eps)
     r.Render(cam, cam_from_world, o, &img);
     // Darkness-weighted centroid of the pixel centres, counting only pixels
@@ -126,7 +129,9 @@ TEST(Render, FarTexturesAreFilteredToTheirMean) {
              Eigen::Vector3d(0, 0, 12), 0);
   const Renderer r(w);
   GrayImage img;
-  r.Render(SmallCamera(), LookingPlusX(), RenderOptions{}, &img);
+  RenderOptions flat;
+  flat.shading = 0;
+  r.Render(SmallCamera(), LookingPlusX(), flat, &img);
   int lo = 255, hi = 0;
   for (uint8_t p : img.data) {
     lo = std::min<int>(lo, p);
@@ -173,6 +178,7 @@ TEST(Render, NoiseIsSeededAndHasTheRequestedSpread) {
   const World w = WallWorld(spec);
   const Renderer r(w);
   RenderOptions o;
+  o.shading = 0;
   o.noise_stddev = 4.0;
   o.seed = 3;
   GrayImage a, b, c;
@@ -198,6 +204,7 @@ TEST(Render, MotionBlurAveragesAlongTheMotion) {
   const World w = WallWorld(spec);
   const Renderer r(w);
   RenderOptions o;
+  o.shading = 0;
   GrayImage sharp, same, blurred;
   r.Render(SmallCamera(), LookingPlusX(), o, &sharp);
   o.motion_blur_samples = 5;
@@ -231,6 +238,20 @@ TEST(Render, BackgroundAndThreadsAgree) {
   EXPECT_EQ(one.data, two.data);
   EXPECT_EQ(one.At(0, 60), 17);    // left edge: beyond the wall's +y end
   EXPECT_NE(one.At(159, 60), 17);  // right: the wall
+}
+
+TEST(Render, FlatShadingScalesByTheLightAngle) {
+  TextureSpec spec;
+  spec.base = 0.8;
+  const World w = WallWorld(spec);
+  const Renderer r(w);
+  RenderOptions o;
+  o.shading = 0.5;
+  GrayImage img;
+  r.Render(SmallCamera(), LookingPlusX(), o, &img);
+  // Wall normal (-1, 0, 0), l = (0.4, 0.3, 0.866) / |.|: |n . l| = 0.4 / |l|.
+  const double nl = 0.4 / std::sqrt(0.16 + 0.09 + 0.866 * 0.866);
+  EXPECT_NEAR(img.At(80, 60), std::round(204 * (0.5 + 0.5 * nl)), 1.0);
 }
 
 }  // namespace

@@ -28,6 +28,7 @@ void RenderOptions::Check() const {
   };
   if (!(near > 0)) bad("near", "must be > 0");
   if (!(background >= 0 && background <= 255)) bad("background", "must be in [0, 255]");
+  if (!(shading >= 0 && shading <= 1)) bad("shading", "must be in [0, 1]");
   if (!(noise_stddev >= 0)) bad("noise_stddev", "must be >= 0");
   if (motion_blur_samples < 1) bad("motion_blur_samples", "must be >= 1");
   if (num_threads < 1) bad("num_threads", "must be >= 1");
@@ -232,6 +233,12 @@ struct FrameSurface {
   Eigen::Vector3d n, u, v;
 };
 
+// Flat shading factor of a surface with normal n (see render.h).
+float ShadeFactor(const Eigen::Vector3d& n, double shading) {
+  static const Eigen::Vector3d l = Eigen::Vector3d(0.4, 0.3, 0.866).normalized();
+  return static_cast<float>(1.0 - shading + shading * std::abs(n.dot(l)));
+}
+
 }  // namespace
 
 struct Renderer::Impl {
@@ -335,6 +342,9 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
   }
 
   const Eigen::Vector3d dx = R_wc.col(0) / fx;  // d(x + 1) - d(x)
+  std::vector<float> shade(world_.surfaces.size());
+  for (size_t i = 0; i < shade.size(); ++i)
+    shade[i] = ShadeFactor(world_.surfaces[i].normal, options.shading);
   const uint8_t background = static_cast<uint8_t>(std::lround(options.background));
   auto render_rows = [&](int row_begin, int row_end) {
     std::vector<double> best_t(static_cast<size_t>(W)), best_a(static_cast<size_t>(W)),
@@ -384,8 +394,9 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
         const double nd = std::abs(best_nd[static_cast<size_t>(x)]);
         const double w = d2 <= 16.0 * nd * nd ? t * d2 / (f_mean * nd)
                                               : 4.0 * t * std::sqrt(d2) / f_mean;
-        const float g = impl_->textures[static_cast<size_t>(si)].Sample(
-            best_a[static_cast<size_t>(x)], best_b[static_cast<size_t>(x)], w);
+        const float g = shade[static_cast<size_t>(si)] *
+                        impl_->textures[static_cast<size_t>(si)].Sample(
+                            best_a[static_cast<size_t>(x)], best_b[static_cast<size_t>(x)], w);
         out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
         if (dout) dout[x] = static_cast<float>(t);
       }

@@ -27,7 +27,10 @@
 // responses change smoothly with the pose instead of flickering (aliasing).
 // Procedural patterns are baked with 4x4 supersampling per texel.
 //
-// Image formation: intensity 255 * texture grey; optional motion blur (the
+// Image formation: intensity 255 * texture grey * shade, with the flat
+// shading of a fixed distant light, shade = 1 - shading + shading |n . l|,
+// l = (0.4, 0.3, 0.866) normalised (world; mostly from above), so that faces
+// of one box with one texture still differ; optional motion blur (the
 // mean of `motion_blur_samples` renders at poses interpolated between the
 // shutter-open and shutter-close poses: linear in the centre, slerp in the
 // rotation), then additive Gaussian noise of `noise_stddev` grey levels
@@ -71,6 +74,8 @@ struct RenderOptions {
   double near = 0.05;
   // Grey level (0..255) of pixels that hit no surface.
   double background = 0.0;
+  // Strength of the flat shading in [0, 1] (0: texture grey only).
+  double shading = 0.25;
   // Standard deviation of additive Gaussian pixel noise (grey levels, >= 0).
   double noise_stddev = 0.0;
   // Sub-frames averaged for motion blur (>= 1; 1 = no blur).
