@@ -153,6 +153,35 @@ TEST(Reprojection, AutodiffEqualsAnalytic) {
   }
 }
 
+TEST(Reprojection, CombinedBlockEqualsSeparateBlocks) {
+  Rng rng(15);
+  for (CameraModelId model : kModels) {
+    const Camera cam = MakeCamera(model);
+    const int n = static_cast<int>(cam.params.size());
+    const Sample s = RandomSample(&rng);
+    std::vector<double> combined(s.pose.begin(), s.pose.end());
+    combined.insert(combined.end(), cam.params.begin(), cam.params.end());
+    const double* sep_params[3] = {s.pose.data(), s.point.data(), cam.params.data()};
+    const double* comb_params[2] = {combined.data(), s.point.data()};
+    std::vector<double> j0(14), j1(6), j2(2 * n), c0(2 * (7 + n)), c1(6);
+    double* sep_j[3] = {j0.data(), j1.data(), j2.data()};
+    double* comb_j[2] = {c0.data(), c1.data()};
+    double rs[2], rc[2];
+    for (bool analytic : {true, false}) {
+      ASSERT_TRUE(CreateReprojectionCost(model, s.observed, true)->Evaluate(sep_params, rs, sep_j));
+      ASSERT_TRUE(CreateReprojectionCostWithIntrinsics(model, s.observed, analytic)
+                      ->Evaluate(comb_params, rc, comb_j));
+      EXPECT_NEAR(rs[0], rc[0], 1e-9);
+      EXPECT_NEAR(rs[1], rc[1], 1e-9);
+      for (int r = 0; r < 2; ++r) {
+        for (int k = 0; k < 7; ++k) EXPECT_NEAR(c0[r * (7 + n) + k], j0[r * 7 + k], 1e-8 * (1 + std::abs(j0[r * 7 + k])));
+        for (int k = 0; k < n; ++k) EXPECT_NEAR(c0[r * (7 + n) + 7 + k], j2[r * n + k], 1e-8 * (1 + std::abs(j2[r * n + k])));
+      }
+      for (int k = 0; k < 6; ++k) EXPECT_NEAR(c1[k], j1[k], 1e-8 * (1 + std::abs(j1[k])));
+    }
+  }
+}
+
 TEST(Reprojection, GradientCheckerWithPoseManifold) {
   Rng rng(14);
   const auto pose_manifold = CreatePoseManifold();

@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <ceres/ceres.h>
+#include <ceres/product_manifold.h>
 
 #include "amloc/ba/gauge_manifold.h"
 #include "amloc/ba/reprojection.h"
@@ -192,10 +193,12 @@ class BaProblem {
     int n = 0;
     for (const Observation& o : observations_) {
       const Camera& cam = map_.camera(map_.keyframe(o.keyframe_id).camera_id);
+      const auto c = combined_.find(o.keyframe_id);
+      const double* pose = c != combined_.end() ? c->second.data() : poses_.at(o.keyframe_id).data();
+      const double* params =
+          c != combined_.end() ? c->second.data() + 7 : intrinsics_.at(cam.id).data();
       double r[2];
-      if (EvaluateReprojection(cam.model, poses_.at(o.keyframe_id).data(),
-                               points_.at(o.point_id).data(), intrinsics_.at(cam.id).data(),
-                               o.xy, r)) {
+      if (EvaluateReprojection(cam.model, pose, points_.at(o.point_id).data(), params, o.xy, r)) {
         sum += r[0] * r[0] + r[1] * r[1];
         ++n;
       }
@@ -226,8 +229,13 @@ class BaProblem {
     // Schur ordering: points first (eliminated), then poses and intrinsics.
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     for (auto& [id, p] : points_) ordering->AddElementToGroup(p.data(), 0);
-    for (auto& [id, p] : poses_) ordering->AddElementToGroup(p.data(), 1);
-    for (auto& [id, c] : intrinsics_) ordering->AddElementToGroup(c.data(), 1);
+    for (auto& [id, p] : poses_) {
+      if (!combined_.count(id)) ordering->AddElementToGroup(p.data(), 1);
+    }
+    for (auto& [id, c] : intrinsics_) {
+      if (!merged_cameras_.count(id)) ordering->AddElementToGroup(c.data(), 1);
+    }
+    for (auto& [id, c] : combined_) ordering->AddElementToGroup(c.data(), 1);
     so.linear_solver_ordering = ordering;
     ceres::Solver::Summary s;
     ceres::Solve(so, problem_.get(), &s);
@@ -250,7 +258,10 @@ class BaProblem {
       for (point3D_t id : variable_points_) blocks.emplace_back(points_[id].data(), points_[id].data());
     }
     if (want_poses) {
-      for (keyframe_t id : variable_keyframes_) blocks.emplace_back(poses_[id].data(), poses_[id].data());
+      for (keyframe_t id : variable_keyframes_) {
+        const double* x = combined_.count(id) ? combined_[id].data() : poses_[id].data();
+        blocks.emplace_back(x, x);
+      }
     }
     if (blocks.empty()) {
       *message = "no variable blocks";
@@ -278,7 +289,17 @@ class BaProblem {
       for (keyframe_t id : variable_keyframes_) {
         Matrix6d c6;
         double* x = poses_[id].data();
-        if (gauge_manifold_ && id == gauge_second_) {
+        if (combined_.count(id)) {
+          // Pose + intrinsics block: the pose is the leading 6 of the tangent.
+          double* xc = combined_[id].data();
+          const int n = 6 + static_cast<int>(camera_varying_[map_.keyframe(id).camera_id].size());
+          Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(n, n);
+          if (!covariance.GetCovarianceBlockInTangentSpace(xc, xc, c.data())) {
+            *message = "GetCovarianceBlockInTangentSpace failed for keyframe " + std::to_string(id);
+            return CovarianceStatus::kFailed;
+          }
+          c6 = c.topLeftCorner(6, 6);
+        } else if (gauge_manifold_ && id == gauge_second_) {
           Eigen::Matrix<double, 5, 5, Eigen::RowMajor> c5;
           if (!covariance.GetCovarianceBlockInTangentSpace(x, x, c5.data())) {
             *message = "GetCovarianceBlockInTangentSpace failed for keyframe " + std::to_string(id);
@@ -303,10 +324,20 @@ class BaProblem {
   // Writes the parameter copies back into `map`.
   void WriteBack(Map* map) const {
     for (keyframe_t id : variable_keyframes_) {
-      map->keyframe(id).cam_from_world = FromPose7(poses_.at(id));
+      const auto c = combined_.find(id);
+      if (c == combined_.end()) {
+        map->keyframe(id).cam_from_world = FromPose7(poses_.at(id));
+        continue;
+      }
+      Pose7 pose;
+      std::copy(c->second.begin(), c->second.begin() + 7, pose.begin());
+      map->keyframe(id).cam_from_world = FromPose7(pose);
+      map->camera(map->keyframe(id).camera_id).params.assign(c->second.begin() + 7, c->second.end());
     }
     for (point3D_t id : variable_points_) map->point(id).xyz = points_.at(id);
-    for (camera_t id : variable_cameras_) map->camera(id).params = intrinsics_.at(id);
+    for (camera_t id : variable_cameras_) {
+      if (!merged_cameras_.count(id)) map->camera(id).params = intrinsics_.at(id);
+    }
   }
 
   const std::vector<Observation>& observations() const { return observations_; }
@@ -404,6 +435,21 @@ class BaProblem {
       camera_varying_[cid] = varying;
     }
 
+    // A refined camera used by exactly one keyframe of the problem, a variable
+    // one on the plain pose manifold, is merged into that keyframe's block
+    // (reprojection.h: uniform block sizes, Ceres' templated Schur path).
+    std::map<camera_t, int> camera_users;
+    for (const auto& [id, p] : poses_) ++camera_users[map_.keyframe(id).camera_id];
+    for (keyframe_t id : variable_keyframes_) {
+      const camera_t cid = map_.keyframe(id).camera_id;
+      if (!variable_cameras_.count(cid) || camera_users[cid] != 1) continue;
+      if (gauge_manifold_ && id == gauge_second_) continue;
+      std::vector<double> block(poses_[id].begin(), poses_[id].end());
+      block.insert(block.end(), intrinsics_[cid].begin(), intrinsics_[cid].end());
+      combined_[id] = std::move(block);
+      merged_cameras_.insert(cid);
+    }
+
     // The Ceres problem.
     ceres::Problem::Options po;
     po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -417,12 +463,22 @@ class BaProblem {
     pose_manifold_ = CreatePoseManifold();
     for (const Observation& o : observations_) {
       const camera_t cid = map_.keyframe(o.keyframe_id).camera_id;
+      const auto c = combined_.find(o.keyframe_id);
+      if (c != combined_.end()) {
+        problem_->AddResidualBlock(
+            CreateReprojectionCostWithIntrinsics(map_.camera(cid).model, o.xy,
+                                                 options_.analytic_jacobians)
+                .release(),
+            loss_.get(), c->second.data(), points_[o.point_id].data());
+        continue;
+      }
       problem_->AddResidualBlock(
           CreateReprojectionCost(map_.camera(cid).model, o.xy, options_.analytic_jacobians).release(),
           loss_.get(), poses_[o.keyframe_id].data(), points_[o.point_id].data(),
           intrinsics_[cid].data());
     }
     for (auto& [id, p] : poses_) {
+      if (combined_.count(id)) continue;
       if (!variable_keyframes_.count(id)) {
         problem_->SetParameterBlockConstant(p.data());
       } else if (gauge_manifold_ && id == gauge_second_) {
@@ -434,7 +490,23 @@ class BaProblem {
     for (auto& [id, p] : points_) {
       if (!variable_points_.count(id)) problem_->SetParameterBlockConstant(p.data());
     }
+    for (auto& [id, block] : combined_) {
+      const camera_t cid = map_.keyframe(id).camera_id;
+      const int n = static_cast<int>(intrinsics_[cid].size());
+      std::vector<int> constant;
+      const std::vector<int>& varying = camera_varying_[cid];
+      for (int i = 0; i < n; ++i) {
+        if (std::find(varying.begin(), varying.end(), i) == varying.end()) constant.push_back(i);
+      }
+      subset_manifolds_.push_back(
+          std::make_unique<ceres::ProductManifold<ceres::EigenQuaternionManifold,
+                                                  ceres::EuclideanManifold<3>, ceres::SubsetManifold>>(
+              ceres::EigenQuaternionManifold(), ceres::EuclideanManifold<3>(),
+              ceres::SubsetManifold(n, constant)));
+      problem_->SetManifold(block.data(), subset_manifolds_.back().get());
+    }
     for (auto& [cid, params] : intrinsics_) {
+      if (merged_cameras_.count(cid)) continue;
       if (!variable_cameras_.count(cid)) {
         problem_->SetParameterBlockConstant(params.data());
         continue;
@@ -468,6 +540,9 @@ class BaProblem {
   std::set<point3D_t> variable_points_;
   std::set<camera_t> variable_cameras_;
   std::map<camera_t, std::vector<int>> camera_varying_;
+  // Keyframes whose pose and (sole-user) camera share one block.
+  std::map<keyframe_t, std::vector<double>> combined_;
+  std::set<camera_t> merged_cameras_;
   keyframe_t gauge_second_ = kInvalidKeyframeId;
   std::unique_ptr<ceres::LossFunction> loss_;
   std::unique_ptr<ceres::Manifold> pose_manifold_;
@@ -512,6 +587,10 @@ bool RunPass(const BundleAdjustmentOptions& options, const BundleAdjustmentConfi
       s->linear_solver = ceres::LinearSolverTypeToString(cs.linear_solver_type_used);
       s->sparse_library =
           ceres::SparseLinearAlgebraLibraryTypeToString(cs.sparse_linear_algebra_library_type);
+      for (const ceres::IterationSummary& it : cs.iterations) {
+        s->iteration_costs.push_back(it.cost);
+        s->iteration_times_s.push_back(it.cumulative_time_in_seconds);
+      }
     }
     s->final_cost = cs.final_cost;
     s->iterations += static_cast<int>(cs.iterations.size()) - 1;  // without iteration 0

@@ -175,6 +175,11 @@ struct BundleAdjustmentSummary {
   double covariance_time_s = 0.0;
   double setup_time_s = 0.0;  // building the problem from the map
 
+  // Ceres' trace of the first solve: cost (Ceres convention) and time since
+  // Solve() was called (s), per iteration, iteration 0 first.
+  std::vector<double> iteration_costs;
+  std::vector<double> iteration_times_s;
+
   // One line: costs, RMSE, iterations, termination, time.
   std::string BriefReport() const;
 };

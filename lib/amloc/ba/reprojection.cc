@@ -219,6 +219,59 @@ class AnalyticReprojectionCost
 };
 
 template <M kModel>
+struct CombinedReprojectionFunctor {
+  explicit CombinedReprojectionFunctor(const Eigen::Vector2d& obs) : inner(obs) {}
+  template <typename T>
+  bool operator()(const T* pose_and_params, const T* point, T* residual) const {
+    return inner(pose_and_params, point, pose_and_params + 7, residual);
+  }
+  ReprojectionFunctor<kModel> inner;
+};
+
+template <M kModel>
+class AnalyticCombinedReprojectionCost
+    : public ceres::SizedCostFunction<2, 7 + ModelTraits<kModel>::kNumParams, 3> {
+ public:
+  static constexpr int N = ModelTraits<kModel>::kNumParams;
+  explicit AnalyticCombinedReprojectionCost(const Eigen::Vector2d& observed)
+      : observed_(observed) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* x = parameters[0];
+    if (!jacobians || !jacobians[0]) {
+      return EvaluateReprojectionT<kModel>(x, parameters[1], x + 7, observed_, residuals,
+                                           nullptr, jacobians ? jacobians[1] : nullptr,
+                                           nullptr);
+    }
+    double j_pose[14], j_params[2 * N];
+    if (!EvaluateReprojectionT<kModel>(x, parameters[1], x + 7, observed_, residuals, j_pose,
+                                       jacobians[1], j_params)) {
+      return false;
+    }
+    // Row-major 2 x (7 + N): [d_pose | d_params].
+    double* J = jacobians[0];
+    for (int r = 0; r < 2; ++r) {
+      for (int c = 0; c < 7; ++c) J[r * (7 + N) + c] = j_pose[r * 7 + c];
+      for (int c = 0; c < N; ++c) J[r * (7 + N) + 7 + c] = j_params[r * N + c];
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d observed_;
+};
+
+template <M kModel>
+std::unique_ptr<ceres::CostFunction> MakeCombinedCost(const Eigen::Vector2d& observed,
+                                                      bool analytic) {
+  constexpr int N = ModelTraits<kModel>::kNumParams;
+  if (analytic) return std::make_unique<AnalyticCombinedReprojectionCost<kModel>>(observed);
+  return std::make_unique<
+      ceres::AutoDiffCostFunction<CombinedReprojectionFunctor<kModel>, 2, 7 + N, 3>>(
+      new CombinedReprojectionFunctor<kModel>(observed));
+}
+
+template <M kModel>
 std::unique_ptr<ceres::CostFunction> MakeCost(const Eigen::Vector2d& observed,
                                               bool analytic) {
   if (analytic) return std::make_unique<AnalyticReprojectionCost<kModel>>(observed);
@@ -265,6 +318,19 @@ std::unique_ptr<ceres::CostFunction> CreateReprojectionCost(CameraModelId model,
     case M::kSimpleRadial: return MakeCost<M::kSimpleRadial>(observed, analytic);
     case M::kRadial: return MakeCost<M::kRadial>(observed, analytic);
     case M::kOpenCV: return MakeCost<M::kOpenCV>(observed, analytic);
+  }
+  THROW_CHECK_MSG(false, "unknown camera model " << static_cast<int>(model));
+  return nullptr;
+}
+
+std::unique_ptr<ceres::CostFunction> CreateReprojectionCostWithIntrinsics(
+    CameraModelId model, const Eigen::Vector2d& observed, bool analytic) {
+  switch (model) {
+    case M::kSimplePinhole: return MakeCombinedCost<M::kSimplePinhole>(observed, analytic);
+    case M::kPinhole: return MakeCombinedCost<M::kPinhole>(observed, analytic);
+    case M::kSimpleRadial: return MakeCombinedCost<M::kSimpleRadial>(observed, analytic);
+    case M::kRadial: return MakeCombinedCost<M::kRadial>(observed, analytic);
+    case M::kOpenCV: return MakeCombinedCost<M::kOpenCV>(observed, analytic);
   }
   THROW_CHECK_MSG(false, "unknown camera model " << static_cast<int>(model));
   return nullptr;

@@ -68,6 +68,15 @@ std::unique_ptr<ceres::CostFunction> CreateReprojectionCost(CameraModelId model,
                                                             const Eigen::Vector2d& observed,
                                                             bool analytic = true);
 
+// The same residual with the pose and the intrinsics in ONE block
+// (pose_and_params[7 + N] = pose[7] then params[N]) and the point: blocks
+// (pose_and_params, point[3]). Used when a refined camera belongs to exactly
+// one keyframe (BAL): every camera block then has the same tangent size, so
+// Ceres' Schur eliminator uses its template specialisation (<2, 3, 9> for
+// RADIAL with f, k1, k2 refined) instead of the dynamic-size path.
+std::unique_ptr<ceres::CostFunction> CreateReprojectionCostWithIntrinsics(
+    CameraModelId model, const Eigen::Vector2d& observed, bool analytic = true);
+
 // The pose manifold: ProductManifold<EigenQuaternionManifold,
 // EuclideanManifold<3>>, tangent order [d_rot (half rotation vector, left), d_t].
 std::unique_ptr<ceres::Manifold> CreatePoseManifold();

@@ -1,0 +1,374 @@
+// BA back end vs a baseline configured like Ceres' examples/bundle_adjuster,
+// side by side, on the BAL problems in ../shared/datasets/bal.
+//
+// Baseline (written here from the BAL equations): one 9-parameter block per
+// camera (angle-axis r, t, f, k1, k2), one 3-parameter block per point,
+// auto-differentiated Snavely reprojection error
+//   P = R(r) X + t,  p = -P / P_z,  p' = f (1 + k1 |p|^2 + k2 |p|^4) p,
+//   residual = p' - observed,
+// Levenberg-Marquardt, SPARSE_SCHUR on SuiteSparse, automatic ordering, one
+// thread, tolerances 1e-16 (bundle_adjuster's settings: it always runs the
+// iteration limit).
+// Ours: ReadBal -> Map (RADIAL cameras, cam_from_world = diag(1,-1,-1)[R|t]),
+// BundleAdjust with analytic Jacobians, focal + distortion refined per camera
+// (principal point constant: it is BAL's implicit 0), quaternion x translation
+// poses merged with the camera's f, k1, k2 into one block per keyframe, no
+// gauge fixing (as the baseline), explicit points-first Schur ordering, the
+// same iteration limit and tolerances; 1 and 2 threads; and our autodiff
+// variant.
+//
+// Every solve runs in a forked child so that its peak RSS (growth over the
+// process at fork time) is its own. After the Google Benchmark table a
+// comparison is printed: medians over repetitions of total time, time until
+// the cost first reaches 1.001 x the larger of the two final costs (both
+// configurations reach it), iterations, final cost, peak RSS growth and Ceres'
+// phases. Environment: AMLOC_BA_BENCH_ITERATIONS (default 20),
+// AMLOC_BA_BENCH_REPS (default 3).
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include "amloc/ba/bundle_adjustment.h"
+#include "amloc/core/logging.h"
+#include "amloc/core/timer.h"
+#include "amloc/map/map_io.h"
+
+namespace {
+
+using amloc::Timer;
+
+std::string DatasetPath(const std::string& name) {
+  const char* env = std::getenv("AMLOC_DATASETS");
+  const std::string dir = env ? env : std::string(AMLOC_SOURCE_DIR) + "/../shared/datasets";
+  return dir + "/bal/" + name;
+}
+
+int IterationLimit() {
+  const char* e = std::getenv("AMLOC_BA_BENCH_ITERATIONS");
+  return e ? std::atoi(e) : 20;
+}
+int Repetitions() {
+  const char* e = std::getenv("AMLOC_BA_BENCH_REPS");
+  return e ? std::atoi(e) : 3;
+}
+
+// ------------------------------------------------------------------ baseline
+
+struct BalProblem {
+  int num_cameras = 0, num_points = 0, num_observations = 0;
+  std::vector<int> camera_index, point_index;
+  std::vector<double> observations;  // 2 per observation
+  std::vector<double> parameters;    // 9 per camera, then 3 per point
+  bool Load(const std::string& path) {
+    std::ifstream in(path);
+    if (!(in >> num_cameras >> num_points >> num_observations)) return false;
+    camera_index.resize(num_observations);
+    point_index.resize(num_observations);
+    observations.resize(2 * num_observations);
+    for (int i = 0; i < num_observations; ++i) {
+      in >> camera_index[i] >> point_index[i] >> observations[2 * i] >> observations[2 * i + 1];
+    }
+    parameters.resize(9 * num_cameras + 3 * num_points);
+    for (double& p : parameters) in >> p;
+    return static_cast<bool>(in);
+  }
+};
+
+struct SnavelyReprojectionError {
+  SnavelyReprojectionError(double x, double y) : observed_x(x), observed_y(y) {}
+  template <typename T>
+  bool operator()(const T* camera, const T* point, T* residuals) const {
+    T p[3];
+    ceres::AngleAxisRotatePoint(camera, point, p);
+    p[0] += camera[3];
+    p[1] += camera[4];
+    p[2] += camera[5];
+    const T xp = -p[0] / p[2];
+    const T yp = -p[1] / p[2];
+    const T r2 = xp * xp + yp * yp;
+    const T distortion = T(1) + camera[7] * r2 + camera[8] * r2 * r2;
+    residuals[0] = camera[6] * distortion * xp - observed_x;
+    residuals[1] = camera[6] * distortion * yp - observed_y;
+    return true;
+  }
+  double observed_x, observed_y;
+};
+
+// ------------------------------------------------------------------ results
+
+struct RunResult {
+  double setup_s = 0, total_s = 0, initial_cost = 0, final_cost = 0;
+  int iterations = 0;
+  long peak_rss_growth_kb = 0;
+  double preprocessor_s = 0, residual_s = 0, jacobian_s = 0, linear_solver_s = 0,
+         minimizer_s = 0;
+  int num_trace = 0;
+  double trace_cost[256] = {};
+  double trace_time[256] = {};  // since the start of setup
+};
+
+long CurrentRssKb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
+template <typename Fn>
+RunResult InChild(Fn fn) {
+  int fd[2];
+  if (pipe(fd) != 0) return {};
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fd[0]);
+    const long rss0 = CurrentRssKb();
+    RunResult r = fn();
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    r.peak_rss_growth_kb = ru.ru_maxrss - rss0;
+    const ssize_t n = write(fd[1], &r, sizeof(r));
+    (void)n;
+    close(fd[1]);
+    _exit(0);
+  }
+  close(fd[1]);
+  RunResult r;
+  const ssize_t n = read(fd[0], &r, sizeof(r));
+  close(fd[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (n != static_cast<ssize_t>(sizeof(r))) r.final_cost = -1;
+  return r;
+}
+
+void FillTrace(RunResult* r, const std::vector<double>& costs, const std::vector<double>& times,
+               double offset) {
+  r->num_trace = static_cast<int>(std::min<size_t>(costs.size(), 256));
+  for (int i = 0; i < r->num_trace; ++i) {
+    r->trace_cost[i] = costs[i];
+    r->trace_time[i] = times[i] + offset;
+  }
+}
+
+RunResult RunBaseline(const BalProblem& bal_in, int threads) {
+  return InChild([&] {
+    RunResult r;
+    Timer total;
+    BalProblem bal = bal_in;
+    ceres::Problem problem;
+    for (int i = 0; i < bal.num_observations; ++i) {
+      auto* cost = new ceres::AutoDiffCostFunction<SnavelyReprojectionError, 2, 9, 3>(
+          new SnavelyReprojectionError(bal.observations[2 * i], bal.observations[2 * i + 1]));
+      problem.AddResidualBlock(cost, nullptr, &bal.parameters[9 * bal.camera_index[i]],
+                               &bal.parameters[9 * bal.num_cameras + 3 * bal.point_index[i]]);
+    }
+    r.setup_s = total.ElapsedSeconds();
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::SPARSE_SCHUR;
+    o.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    o.max_num_iterations = IterationLimit();
+    o.num_threads = threads;
+    o.function_tolerance = o.gradient_tolerance = o.parameter_tolerance = 1e-16;
+    o.logging_type = ceres::SILENT;
+    ceres::Solver::Summary s;
+    ceres::Solve(o, &problem, &s);
+    r.total_s = total.ElapsedSeconds();
+    r.initial_cost = s.initial_cost;
+    r.final_cost = s.final_cost;
+    r.iterations = static_cast<int>(s.iterations.size()) - 1;
+    r.preprocessor_s = s.preprocessor_time_in_seconds;
+    r.residual_s = s.residual_evaluation_time_in_seconds;
+    r.jacobian_s = s.jacobian_evaluation_time_in_seconds;
+    r.linear_solver_s = s.linear_solver_time_in_seconds;
+    r.minimizer_s = s.minimizer_time_in_seconds;
+    std::vector<double> costs, times;
+    for (const auto& it : s.iterations) {
+      costs.push_back(it.cost);
+      times.push_back(it.cumulative_time_in_seconds);
+    }
+    FillTrace(&r, costs, times, r.setup_s);
+    return r;
+  });
+}
+
+RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic) {
+  return InChild([&] {
+    RunResult r;
+    amloc::Map map = map_in;
+    amloc::BundleAdjustmentOptions o;
+    o.refine_focal = true;
+    o.refine_distortion = true;
+    o.analytic_jacobians = analytic;
+    // No gauge fixing, like the baseline: the same problem, and every camera
+    // block (pose + f, k1, k2, merged) has tangent size 9.
+    o.gauge = amloc::BaGauge::kNone;
+    o.num_threads = threads;
+    o.max_iterations = IterationLimit();
+    o.function_tolerance = o.gradient_tolerance = o.parameter_tolerance = 1e-16;
+    const amloc::BundleAdjustmentSummary s =
+        amloc::BundleAdjust(o, amloc::BundleAdjustmentConfig::Global(map), &map);
+    r.setup_s = s.setup_time_s;
+    r.total_s = s.time_s;
+    r.initial_cost = s.initial_cost;
+    r.final_cost = s.success ? s.final_cost : -1;
+    r.iterations = s.iterations;
+    r.preprocessor_s = s.preprocessor_time_s;
+    r.residual_s = s.residual_evaluation_time_s;
+    r.jacobian_s = s.jacobian_evaluation_time_s;
+    r.linear_solver_s = s.linear_solver_time_s;
+    r.minimizer_s = s.minimizer_time_s;
+    FillTrace(&r, s.iteration_costs, s.iteration_times_s, s.setup_time_s);
+    return r;
+  });
+}
+
+struct Dataset {
+  std::string label, file;
+  bool loaded = false;
+  BalProblem bal;
+  amloc::Map map;
+};
+
+std::map<std::string, Dataset>& Datasets() {
+  static std::map<std::string, Dataset> d;
+  return d;
+}
+
+// results[dataset][config] = runs
+std::map<std::string, std::map<std::string, std::vector<RunResult>>>& Results() {
+  static std::map<std::string, std::map<std::string, std::vector<RunResult>>> r;
+  return r;
+}
+
+Dataset* Load(const std::string& label) {
+  Dataset& d = Datasets()[label];
+  if (!d.loaded) {
+    if (!d.bal.Load(DatasetPath(d.file))) return nullptr;
+    d.map = amloc::ReadBal(DatasetPath(d.file));
+    d.loaded = true;
+  }
+  return &d;
+}
+
+void BM_Ba(benchmark::State& state, std::string label, std::string config) {
+  Dataset* d = Load(label);
+  if (!d) {
+    state.SkipWithError("BAL dataset not found (set AMLOC_DATASETS)");
+    return;
+  }
+  for (auto _ : state) {
+    RunResult r;
+    if (config == "baseline-autodiff-1t") r = RunBaseline(d->bal, 1);
+    if (config == "baseline-autodiff-2t") r = RunBaseline(d->bal, 2);
+    if (config == "ours-analytic-1t") r = RunOurs(d->map, 1, true);
+    if (config == "ours-analytic-2t") r = RunOurs(d->map, 2, true);
+    if (config == "ours-autodiff-1t") r = RunOurs(d->map, 1, false);
+    state.SetIterationTime(r.total_s);
+    state.counters["final_cost"] = r.final_cost;
+    state.counters["iterations"] = r.iterations;
+    state.counters["peak_rss_MB"] = r.peak_rss_growth_kb / 1024.0;
+    state.counters["jacobian_s"] = r.jacobian_s;
+    state.counters["linear_solver_s"] = r.linear_solver_s;
+    Results()[label][config].push_back(r);
+  }
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+double TimeToCost(const RunResult& r, double target) {
+  for (int i = 0; i < r.num_trace; ++i) {
+    if (r.trace_cost[i] <= target) return r.trace_time[i];
+  }
+  return -1;
+}
+
+void PrintComparison() {
+  std::printf("\nBA comparison (medians over repetitions; iteration limit %d, tolerances 1e-16)\n",
+              IterationLimit());
+  for (auto& [label, configs] : Results()) {
+    const auto& base = configs["baseline-autodiff-1t"];
+    const auto& ours = configs["ours-analytic-2t"];
+    if (base.empty() || ours.empty()) continue;
+    double worst_final = 0;
+    for (const auto* runs : {&base, &ours}) {
+      for (const RunResult& r : *runs) worst_final = std::max(worst_final, r.final_cost);
+    }
+    const double target = 1.001 * worst_final;
+    std::printf("\n%s: target cost %.6g (1.001 x the larger final cost)\n", label.c_str(), target);
+    std::printf("%-22s %9s %9s %11s %13s %5s %8s %8s %8s %8s %8s %9s\n", "config", "total_s",
+                "to_tgt_s", "init_cost", "final_cost", "iter", "setup_s", "preproc", "resid_s",
+                "jac_s", "linsol_s", "peakMB");
+    double base_to_target = 0;
+    for (auto& [config, runs] : configs) {
+      std::vector<double> total, to_target, final_cost, setup, pre, res, jac, lin, rss;
+      for (const RunResult& r : runs) {
+        total.push_back(r.total_s);
+        to_target.push_back(TimeToCost(r, target));
+        final_cost.push_back(r.final_cost);
+        setup.push_back(r.setup_s);
+        pre.push_back(r.preprocessor_s);
+        res.push_back(r.residual_s);
+        jac.push_back(r.jacobian_s);
+        lin.push_back(r.linear_solver_s);
+        rss.push_back(r.peak_rss_growth_kb / 1024.0);
+      }
+      if (config == "baseline-autodiff-1t") base_to_target = Median(to_target);
+      std::printf("%-22s %9.3f %9.3f %11.6g %13.8g %5d %8.3f %8.3f %8.3f %8.3f %8.3f %9.1f\n",
+                  config.c_str(), Median(total), Median(to_target), runs[0].initial_cost,
+                  Median(final_cost), runs[0].iterations, Median(setup), Median(pre), Median(res),
+                  Median(jac), Median(lin), Median(rss));
+    }
+    for (auto& [config, runs] : configs) {
+      std::vector<double> to_target;
+      for (const RunResult& r : runs) to_target.push_back(TimeToCost(r, target));
+      const double t = Median(to_target);
+      if (t > 0 && base_to_target > 0) {
+        std::printf("  speed-up to target vs baseline-autodiff-1t: %-22s %.2fx\n", config.c_str(),
+                    base_to_target / t);
+      }
+    }
+  }
+}
+
+void Register() {
+  Datasets()["ladybug-49"].file = "problem-49-7776-pre.txt";
+  Datasets()["trafalgar-21"].file = "problem-21-11315-pre.txt";
+  for (const std::string label : {"ladybug-49", "trafalgar-21"}) {
+    for (const std::string config : {"baseline-autodiff-1t", "baseline-autodiff-2t",
+                                     "ours-autodiff-1t", "ours-analytic-1t", "ours-analytic-2t"}) {
+      benchmark::RegisterBenchmark(("BM_Ba/" + label + "/" + config).c_str(), BM_Ba, label, config)
+          ->UseManualTime()
+          ->Unit(benchmark::kMillisecond)
+          ->Iterations(1)
+          ->Repetitions(Repetitions())
+          ->ReportAggregatesOnly(false);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  amloc::InitLogging(argv[0], false);
+  Register();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  PrintComparison();
+  return 0;
+}
