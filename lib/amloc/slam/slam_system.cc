@@ -76,10 +76,7 @@ SlamSystem::SlamSystem(const Camera& camera, const SlamOptions& options)
   map_.metadata().metric_scale = options_.init_baseline_m > 0;
   map_.metadata().source = "amloc slam";
   summary_.status = "not initialised: no frames";
-  if (options_.snapshot_every > 0) {
-    std::filesystem::create_directories(options_.snapshot_dir);
-    snapshots_ = std::make_unique<SnapshotWriter>();
-  }
+  if (options_.snapshot_every > 0) snapshots_ = std::make_unique<SnapshotWriter>();
   if (options_.mapping_thread) mapper_ = std::thread([this] { MappingLoop(); });
 }
 
@@ -968,6 +965,9 @@ void SlamSystem::MaybeSnapshot(keyframe_t id) {
     copy = map_;
   }
   copy.UpdateReprojectionErrors();
+  // Created with the first snapshot: a run that never initialises leaves none.
+  std::error_code ec;
+  std::filesystem::create_directories(options_.snapshot_dir, ec);
   char name[64];
   std::snprintf(name, sizeof(name), "kf_%06u.amap", static_cast<unsigned>(id));
   snapshots_->Submit((std::filesystem::path(options_.snapshot_dir) / name).string(), std::move(copy));
