@@ -102,11 +102,17 @@ TEST(BaCli, BalProblemReducesTheCost) {
                           " --refine-intrinsics --gauge none --max-iterations 10 --threads 2 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  // One residual block per observation the reader kept (31843 in the file).
-  EXPECT_EQ(j["num_residual_blocks"].get<size_t>(), ReadMap(bal).NumObservations());
+  // One residual block per observation the reader kept (31843 in the file),
+  // except those behind the camera at the start (left out and counted).
+  EXPECT_EQ(j["num_residual_blocks"].get<size_t>() +
+                j["observations_skipped_behind_camera"].get<size_t>(),
+            ReadMap(bal).NumObservations());
   EXPECT_LE(j["num_residual_blocks"].get<int>(), 31843);
   EXPECT_LT(j["final_cost"].get<double>(), 0.05 * j["initial_cost"].get<double>());
   EXPECT_LT(j["final_rmse_px"].get<double>(), j["initial_rmse_px"].get<double>());
+  // Ceres' bundle_adjuster reaches a cost of ~1.33e4 on this problem, i.e.
+  // RMSE sqrt(2 cost / 31843) = 0.92 px; allow 1 px after 10 iterations.
+  EXPECT_LT(j["final_rmse_px"].get<double>(), 1.0);
   EXPECT_TRUE(fs::exists(out));
 }
 
