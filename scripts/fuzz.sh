@@ -25,9 +25,10 @@ shift || true
 HARNESSES=("$@")
 if [ ${#HARNESSES[@]} -eq 0 ]; then HARNESSES=(native colmap_text colmap_bin bal); fi
 
+mkdir -p "$BUILD"
 cmake -S "$SRC" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DAMLOC_FUZZ=ON -DAMLOC_BUILD_TESTS=OFF -DAMLOC_BUILD_BENCHMARKS=OFF >"$BUILD.configure.log" 2>&1 \
-  || { cat "$BUILD.configure.log"; exit 1; }
+  -DAMLOC_FUZZ=ON -DAMLOC_BUILD_TESTS=OFF -DAMLOC_BUILD_BENCHMARKS=OFF >"$BUILD/configure.log" 2>&1 \
+  || { cat "$BUILD/configure.log"; exit 1; }
 targets=(fuzz_seeds)
 for h in "${HARNESSES[@]}"; do targets+=("fuzz_$h"); done
 cmake --build "$BUILD" -j"${AMLOC_FUZZ_JOBS:-2}" --target "${targets[@]}"
