@@ -8,7 +8,8 @@
 //   residual = p' - observed,
 // Levenberg-Marquardt, SPARSE_SCHUR on SuiteSparse, automatic ordering, one
 // thread, tolerances 1e-16 (bundle_adjuster's settings: it always runs the
-// iteration limit).
+// iteration limit). Observations behind their camera at the start (31 of
+// 31843 in problem-49) are left out of both, so both solve the same problem.
 // Ours: ReadBal -> Map (RADIAL cameras, cam_from_world = diag(1,-1,-1)[R|t]),
 // BundleAdjust with analytic Jacobians, focal + distortion refined per camera
 // (principal point constant: it is BAL's implicit 0), quaternion x translation
@@ -169,6 +170,13 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
     BalProblem bal = bal_in;
     ceres::Problem problem;
     for (int i = 0; i < bal.num_observations; ++i) {
+      // Leave out what ours leaves out: points behind the camera at the start
+      // (BAL: in front iff P_z < 0), so both solve the same problem.
+      const double* cam = &bal.parameters[9 * bal.camera_index[i]];
+      const double* X = &bal.parameters[9 * bal.num_cameras + 3 * bal.point_index[i]];
+      double P[3];
+      ceres::AngleAxisRotatePoint(cam, X, P);
+      if (!(P[2] + cam[5] < 0)) continue;
       auto* cost = new ceres::AutoDiffCostFunction<SnavelyReprojectionError, 2, 9, 3>(
           new SnavelyReprojectionError(bal.observations[2 * i], bal.observations[2 * i + 1]));
       problem.AddResidualBlock(cost, nullptr, &bal.parameters[9 * bal.camera_index[i]],
