@@ -67,18 +67,22 @@ def main():
         fig, axes = plt.subplots(1, 2, figsize=(13, 4.8),
                                  gridspec_kw={"width_ratios": [3, 1]})
         ax = axes[0]
+        # The likelihood is not a localization criterion (its central-view
+        # value is often ~0): left out of the relative plot, kept in the tables.
+        rel = [c for c in criteria if c != "likelihood"]
         width = 0.8 / max(1, len(kinds))
         for k, kind in enumerate(kinds):
             t = summary["table1"][kind]["criteria"]
             means = [t[c]["fraction"]["mean"] if t[c]["fraction"]["mean"] is not None else 0
-                     for c in criteria]
-            stds = [t[c]["fraction"]["std"] or 0 for c in criteria]
-            xs = [i + (k - (len(kinds) - 1) / 2) * width for i in range(len(criteria))]
+                     for c in rel]
+            stds = [t[c]["fraction"]["std"] or 0 for c in rel]
+            xs = [i + (k - (len(kinds) - 1) / 2) * width for i in range(len(rel))]
             ax.bar(xs, means, width, yerr=stds, capsize=2,
                    label="%s (%d losses)" % (kind, summary["table1"][kind]["losses"]))
-        ax.set_xticks(range(len(criteria)))
-        ax.set_xticklabels(criteria, rotation=35, ha="right")
-        ax.set_ylabel("value at loss / value at central view")
+        ax.set_xticks(range(len(rel)))
+        ax.set_xticklabels(rel, rotation=35, ha="right")
+        ax.set_ylim(0, 1.5)
+        ax.set_ylabel("value at loss relative to the central view")
         ax.set_title("Table I protocol: criteria at the point of loss (relative)")
         ax.axhline(1.0, color="k", lw=0.5)
         ax.legend()

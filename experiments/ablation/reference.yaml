@@ -16,7 +16,7 @@ criteria: [quality, likelihood, d_opt, e_opt, t_opt, t_opt_position, t_opt_rotat
            d_opt_expected, e_opt_expected, t_opt_expected, t_opt_ceres]
 
 trials:
-  repetitions: 8
+  repetitions: 6
   pixel_noise: 1.0
   outlier_share: 0.2
   min_inliers: 15
@@ -27,16 +27,16 @@ trials:
 
 scenes:
   - name: sparse-1
-    synth: {seed: 1, texture: sparse, pixel_noise: 0.5, point_noise: 0.01,
+    synth: {seed: 1, texture: sparse, sparse_density: 10, pixel_noise: 0.5, point_noise: 0.01,
             pose_noise_translation: 0.005, pose_noise_rotation: 0.002}
   - name: sparse-2
-    synth: {seed: 2, texture: sparse, pixel_noise: 0.5, point_noise: 0.01,
+    synth: {seed: 2, texture: sparse, sparse_density: 10, pixel_noise: 0.5, point_noise: 0.01,
             pose_noise_translation: 0.005, pose_noise_rotation: 0.002, yaw_offset: 1.57}
   - name: rich-1
-    synth: {seed: 1, texture: rich, rich_density: 20, pixel_noise: 0.5, point_noise: 0.01,
+    synth: {seed: 1, texture: rich, rich_density: 30, pixel_noise: 0.5, point_noise: 0.01,
             pose_noise_translation: 0.005, pose_noise_rotation: 0.002}
   - name: rich-2
-    synth: {seed: 2, texture: rich, rich_density: 20, pixel_noise: 0.5, point_noise: 0.01,
+    synth: {seed: 2, texture: rich, rich_density: 30, pixel_noise: 0.5, point_noise: 0.01,
             pose_noise_translation: 0.005, pose_noise_rotation: 0.002, yaw_offset: 1.57}
 
 query_sets:
@@ -48,7 +48,7 @@ query_sets:
     loss_success_rate: 0.5
   - name: around
     type: around_keyframes
-    count: 48
+    count: 32
     translation_sigma: 0.4
     rotation_sigma_deg: 15
   - name: grid
@@ -57,4 +57,4 @@ query_sets:
     xyz_step: 0.6
     xyz_range: 0.6
     yaw_step: 0.3
-    yaw_range: 0.6
+    yaw_range: 0.3

@@ -620,11 +620,22 @@ AblationMergeSummary MergeAblation(const std::vector<std::string>& dirs,
     if (row[size_t(c_type)] != "table1") continue;
     const std::string key = row[size_t(c_scene)] + "|" + row[size_t(c_qs)] + "|" +
                             row[size_t(c_central)];
-    if (row[size_t(c_dir)] == "-") {
-      central_row[key] = r;
-    } else {
-      sweeps_by_kind[row[size_t(c_kind)]].insert(key + "|" + row[size_t(c_dir)]);
-    }
+    if (row[size_t(c_dir)] == "-") central_row[key] = r;
+  }
+  // A sweep counts only if its central view localizes (success rate >= 0.5):
+  // otherwise its "loss" at the first step is not a loss caused by rotating.
+  auto central_ok = [&](const std::string& key) {
+    const auto it = central_row.find(key);
+    return it != central_row.end() && num(it->second, "trial_success_rate") >= 0.5;
+  };
+  std::map<std::string, std::set<std::string>> excluded_by_kind;
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    const auto& row = table.rows[r];
+    if (row[size_t(c_type)] != "table1" || row[size_t(c_dir)] == "-") continue;
+    const std::string key = row[size_t(c_scene)] + "|" + row[size_t(c_qs)] + "|" +
+                            row[size_t(c_central)];
+    (central_ok(key) ? sweeps_by_kind : excluded_by_kind)[row[size_t(c_kind)]].insert(
+        key + "|" + row[size_t(c_dir)]);
   }
   js["table1"] = nlohmann::json::object();
   js["paper_table1_quality"] = {
@@ -653,6 +664,7 @@ AblationMergeSummary MergeAblation(const std::vector<std::string>& dirs,
       loss_angle.push_back(num(r, "step_deg"));
       const std::string key = row[size_t(c_scene)] + "|" + row[size_t(c_qs)] + "|" +
                               row[size_t(c_central)];
+      if (!central_ok(key)) continue;
       const auto it = central_row.find(key);
       for (const auto& c : present) {
         const double v = num(r, c);
@@ -662,11 +674,14 @@ AblationMergeSummary MergeAblation(const std::vector<std::string>& dirs,
     }
     jk["sweeps"] = sweeps.size();
     jk["losses"] = losses;
+    jk["excluded_sweeps_central_fails"] = excluded_by_kind[kind].size();
     const Description ad = Describe(loss_angle);
     jk["loss_angle_deg"] = {{"mean", J(ad.mean)}, {"std", J(ad.stddev)}, {"min", J(ad.min)},
                             {"max", J(ad.max)}};
     md << "\n### " << kind << " (" << losses << " losses in " << sweeps.size()
-       << " sweeps; loss angle " << Md(ad.mean) << " deg mean, " << Md(ad.min) << "–"
+       << " sweeps, " << excluded_by_kind[kind].size()
+       << " more excluded because their central view fails; loss angle " << Md(ad.mean)
+       << " deg mean, " << Md(ad.min) << "–"
        << Md(ad.max) << ")\n\n"
        << "| criterion | mean | std | min | max | fraction mean | fraction std | fraction min "
           "| fraction max |\n|---|---|---|---|---|---|---|---|---|\n";

@@ -78,7 +78,7 @@ void ParseTrials(const YAML::Node& n, const Ctx& ctx, TrialOptions* t, bool top_
                                 "outlier_share",      "min_inliers",
                                 "max_position_error", "max_rotation_error_deg",
                                 "start",              "prior_translation_sigma",
-                                "prior_rotation_sigma", "ransac_px",
+                                "prior_rotation_sigma", "ransac_px", "prior_loss_px",
                                 "ransac_iterations",  "inlier_threshold_px",
                                 "max_depth",          "seed"};
   if (top_level) keys.insert("true_recognition");
@@ -96,6 +96,7 @@ void ParseTrials(const YAML::Node& n, const Ctx& ctx, TrialOptions* t, bool top_
   t->prior_translation_sigma =
       GetFinite(n, "prior_translation_sigma", ctx, t->prior_translation_sigma);
   t->prior_rotation_sigma = GetFinite(n, "prior_rotation_sigma", ctx, t->prior_rotation_sigma);
+  t->prior_loss_px = GetFinite(n, "prior_loss_px", ctx, t->prior_loss_px);
   t->ransac_px = GetFinite(n, "ransac_px", ctx, t->ransac_px);
   t->ransac_iterations = Get<int>(n, "ransac_iterations", ctx, t->ransac_iterations);
   t->inlier_threshold_px = GetFinite(n, "inlier_threshold_px", ctx, t->inlier_threshold_px);

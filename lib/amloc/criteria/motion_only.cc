@@ -124,13 +124,22 @@ PoseBlocks BlocksFromPose(const Rigid3d& world_from_cam) {
   return b;
 }
 
+ceres::LossFunction* MakeLoss(MotionOnlyRefineOptions::Loss loss, double scale) {
+  switch (loss) {
+    case MotionOnlyRefineOptions::Loss::kNone: return nullptr;
+    case MotionOnlyRefineOptions::Loss::kHuber: return new ceres::HuberLoss(scale);
+    case MotionOnlyRefineOptions::Loss::kCauchy: return new ceres::CauchyLoss(scale);
+  }
+  return nullptr;
+}
+
 void BuildProblem(const Camera& camera, const std::vector<PoseObservation>& observations,
-                  double huber, PoseBlocks* blocks, ceres::Problem* problem) {
+                  MotionOnlyRefineOptions::Loss loss, double scale, PoseBlocks* blocks,
+                  ceres::Problem* problem) {
   for (const PoseObservation& obs : observations) {
     auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 4, 3>(
         new ReprojectionCost(camera, obs));
-    ceres::LossFunction* loss = huber > 0 ? new ceres::HuberLoss(huber) : nullptr;
-    problem->AddResidualBlock(cost, loss, blocks->q, blocks->c);
+    problem->AddResidualBlock(cost, MakeLoss(loss, scale), blocks->q, blocks->c);
   }
   problem->SetManifold(blocks->q, new LeftQuaternionManifold);
 }
@@ -171,7 +180,8 @@ std::optional<Matrix6d> MotionOnlyCovariance(const Camera& camera,
   if (2 * observations.size() < 6) return std::nullopt;
   PoseBlocks blocks = BlocksFromPose(world_from_cam);
   ceres::Problem problem;
-  BuildProblem(camera, observations, 0.0, &blocks, &problem);
+  BuildProblem(camera, observations, MotionOnlyRefineOptions::Loss::kNone, 0.0, &blocks,
+               &problem);
   ceres::Covariance::Options copts;
   copts.algorithm_type = options.dense_svd ? ceres::DENSE_SVD : ceres::SPARSE_QR;
   copts.min_reciprocal_condition_number = options.min_reciprocal_condition_number;
@@ -189,7 +199,7 @@ std::optional<Matrix6d> MotionOnlyCovariance(const Camera& camera,
 
 std::string MotionOnlyRefineOptions::Check() const {
   std::ostringstream s;
-  if (!(huber_px >= 0)) s << "huber_px must be >= 0; ";
+  if (loss != Loss::kNone && !(loss_scale > 0)) s << "loss_scale must be > 0; ";
   if (max_iterations < 1) s << "max_iterations must be >= 1; ";
   return s.str();
 }
@@ -205,7 +215,7 @@ MotionOnlyRefineSummary RefinePoseMotionOnly(const Camera& camera,
   if (observations.empty()) return summary;
   PoseBlocks blocks = BlocksFromPose(*world_from_cam);
   ceres::Problem problem;
-  BuildProblem(camera, observations, options.huber_px, &blocks, &problem);
+  BuildProblem(camera, observations, options.loss, options.loss_scale, &blocks, &problem);
   ceres::Solver::Options sopts;
   sopts.linear_solver_type = ceres::DENSE_QR;
   sopts.max_num_iterations = options.max_iterations;

@@ -64,8 +64,13 @@ std::optional<Matrix6d> MotionOnlyCovariance(const Camera& camera,
                                              const MotionOnlyCovarianceOptions& options = {});
 
 struct MotionOnlyRefineOptions {
-  // Huber loss scale (px, in whitened units); 0 disables the robust loss.
-  double huber_px = 2.0;
+  enum class Loss { kNone, kHuber, kCauchy };
+  // Robust loss on the whitened residual: Huber (outliers keep a bounded,
+  // non-vanishing influence) or Cauchy (influence decays like 1/r, for
+  // matches that still contain gross outliers).
+  Loss loss = Loss::kHuber;
+  // Loss scale (whitened units: px when sigma = 1 px).
+  double loss_scale = 2.0;
   int max_iterations = 50;
   double function_tolerance = 1e-10;
   double gradient_tolerance = 1e-12;

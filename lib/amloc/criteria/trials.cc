@@ -62,6 +62,7 @@ std::string TrialOptions::Check() const {
   if (!(max_rotation_error_deg > 0)) s << "max_rotation_error_deg must be > 0; ";
   if (!(prior_translation_sigma >= 0) || !(prior_rotation_sigma >= 0))
     s << "prior sigmas must be >= 0; ";
+  if (!(prior_loss_px > 0)) s << "prior_loss_px must be > 0; ";
   if (!(ransac_px > 0)) s << "ransac_px must be > 0; ";
   if (ransac_iterations < 1) s << "ransac_iterations must be >= 1; ";
   if (!(ransac_confidence > 0 && ransac_confidence < 1))
@@ -199,7 +200,10 @@ TrialOutcome TrialScene::RunTrial(const Rigid3d& true_world_from_cam,
     // Tracker: robust refinement from the prior on all matches, then on the
     // inliers at the refined pose.
     estimate = prior_pose;
-    RefinePoseMotionOnly(camera_, observations, options.refine, &estimate);
+    MotionOnlyRefineOptions cauchy = options.refine;
+    cauchy.loss = MotionOnlyRefineOptions::Loss::kCauchy;
+    cauchy.loss_scale = options.prior_loss_px;
+    RefinePoseMotionOnly(camera_, observations, cauchy, &estimate);
     std::vector<PoseObservation> gated;
     if (count_inliers(estimate, &gated) >= options.min_inliers) {
       RefinePoseMotionOnly(camera_, gated, options.refine, &estimate);

@@ -23,9 +23,10 @@
 //      with the camera model; K = I; the threshold is ransac_px / mean focal),
 //      then Ceres motion-only BA (motion_only.h, Huber loss) on its inliers.
 //      Motion prior (a tracker with the previous pose, PTAM-style): Ceres
-//      robust refinement from the prior on all matches, then on the matches
-//      within inlier_threshold_px; if fewer than N remain, the tracker is
-//      lost and the cold start (RANSAC) relocalises;
+//      refinement from the prior on all matches with a Cauchy loss of scale
+//      prior_loss_px (gross outliers lose their influence), then (Huber) on
+//      the matches within inlier_threshold_px; if fewer than N remain, the
+//      tracker is lost and the cold start (RANSAC) relocalises;
 //   6. inliers are recounted over all matches with inlier_threshold_px at the
 //      final pose;
 //   7. success iff inliers >= min_inliers, ||c_est - c|| < max_position_error
@@ -73,6 +74,8 @@ struct TrialOptions {
   // rotation of N(0, s^2 I) rad about a random world axis.
   double prior_translation_sigma = 0.02;
   double prior_rotation_sigma = 0.01;
+  // Cauchy loss scale (px) of the first refinement from the motion prior.
+  double prior_loss_px = 4.0;
   // RANSAC: reprojection threshold (px), iterations, confidence.
   double ransac_px = 4.0;
   int ransac_iterations = 200;
