@@ -13,6 +13,11 @@
 #include "amloc/map/map_io.h"
 #include "amloc/map/map_stats.h"
 #include "amloc/map/synthetic.h"
+#include "amloc/measures/localization_quality.h"
+#include "amloc/measures/point_generation.h"
+#include "amloc/occupancy/occupancy_map.h"
+#include "amloc/planning/evaluator.h"
+#include "amloc/planning/planner.h"
 #include "cli_util.h"
 #include "command.h"
 
@@ -52,6 +57,43 @@ void RunDemo(const DemoOptions& o) {
   map.Validate(snapshot);
   const MapStats s = ComputeMapStats(map);
 
+  // The measures (paper Sec. III, IV) along a yaw sweep from the middle
+  // keyframe: turning away from the textured wall loses the map.
+  t.Restart();
+  const MeasuresEvaluator evaluator(map);
+  const double measures_build_ms = t.ElapsedMs();
+  const auto kf_it = std::next(map.keyframes().begin(), map.keyframes().size() / 2);
+  const Rigid3d centre_world_from_cam = kf_it->second.cam_from_world.Inverse();
+  const Eigen::Vector3d up = map.metadata().up;
+  struct SweepRow {
+    double yaw_deg, quality, likelihood;
+    size_t visible;
+  };
+  std::vector<SweepRow> sweep;
+  t.Restart();
+  for (int deg = 0; deg <= 180; deg += 15) {
+    Rigid3d world_from_cam = centre_world_from_cam;
+    world_from_cam.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180.0, up)) * world_from_cam.rotation;
+    const Rigid3d cam_from_world = world_from_cam.Inverse();
+    const QualityResult q = evaluator.quality().Evaluate(cam_from_world);
+    sweep.push_back({double(deg), q.quality, evaluator.Likelihood(cam_from_world, nullptr),
+                     q.visible_points});
+  }
+  const double sweep_ms = t.ElapsedMs();
+
+  // One planning cycle (paper Sec. V): from the middle keyframe towards a goal
+  // 1.5 m ahead and 1 m to the left, turned 90 degrees left.
+  t.Restart();
+  OccupancyOptions oo;
+  const OccupancyMap occupancy = OccupancyMap::FromMap(map, oo, centre_world_from_cam);
+  const Planner planner(map, evaluator, occupancy, PlannerOptions());
+  Rigid3d goal = centre_world_from_cam;
+  goal.translation += centre_world_from_cam.rotation * Eigen::Vector3d(-1.0, 0, 1.5);
+  goal.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, up)) * goal.rotation;
+  const PlanResult plan = planner.Plan(centre_world_from_cam, goal);
+  const double plan_ms = t.ElapsedMs();
+
   nlohmann::json j;
   j["snapshot"] = snapshot;
   j["format"] = MapFormatName(format);
@@ -64,8 +106,30 @@ void RunDemo(const DemoOptions& o) {
   j["num_unmapped_features"] = s.num_unmapped_features;
   j["mean_track_length"] = s.mean_track_length;
   j["reprojection_rmse_px"] = s.reprojection_rmse_px;
-  j["timing_ms"] = {{"synthesize", synth_ms}, {"write", write_ms}, {"read", read_ms}};
+  j["alpha_cap"] = evaluator.quality().alpha_cap();
+  j["s0_max"] = evaluator.quality().s0_max();
+  j["potential_points"] = evaluator.NumPotentialPoints();
+  j["yaw_sweep"] = nlohmann::json::array();
+  for (const SweepRow& r : sweep) {
+    j["yaw_sweep"].push_back({{"yaw_deg", r.yaw_deg},
+                              {"quality", r.quality},
+                              {"likelihood", r.likelihood},
+                              {"visible_points", r.visible}});
+  }
+  j["plan"] = {{"status_ok", plan.status != PlanStatus::kNoSafePose},
+               {"mode", PlanModeName(plan.mode)},
+               {"reason", plan.reason},
+               {"pose", PoseToJson(plan.world_from_cam)},
+               {"quality", plan.quality},
+               {"collision", plan.collision},
+               {"goal_distance", plan.goal_distance},
+               {"candidates_evaluated", plan.candidates_evaluated}};
+  j["timing_ms"] = {{"synthesize", synth_ms},     {"write", write_ms},
+                    {"read", read_ms},            {"measures_build", measures_build_ms},
+                    {"yaw_sweep", sweep_ms},      {"plan", plan_ms}};
   j["total_ms"] = total.ElapsedMs();
+  const std::string results_path = (fs::path(o.out_dir) / "demo.json").string();
+  WriteJsonFile(results_path, j);
 
   if (o.json) {
     PrintJson(j);
@@ -81,8 +145,30 @@ void RunDemo(const DemoOptions& o) {
               s.mean_track_length);
   std::printf("  unmapped features %zu\n", s.num_unmapped_features);
   std::printf("  reprojection RMSE %.3f px (pixel noise 0.5 px)\n", s.reprojection_rmse_px);
-  std::printf("  timings           synthesize %.1f ms, write %.1f ms, read+validate %.1f ms\n",
-              synth_ms, write_ms, read_ms);
+  std::printf("\nLocalization quality and point generation likelihood (paper Sec. III, IV),\n"
+              "turning left from keyframe %u (alpha_cap %.1f deg, s0_max %.3f, %zu potential points):\n",
+              kf_it->first, evaluator.quality().alpha_cap() * 180 / M_PI,
+              evaluator.quality().s0_max(), evaluator.NumPotentialPoints());
+  std::printf("  %8s %8s %10s %8s\n", "yaw_deg", "quality", "likelihood", "visible");
+  for (const SweepRow& r : sweep) {
+    std::printf("  %8.0f %8.3f %10.2f %8zu%s\n", r.yaw_deg, r.quality, r.likelihood, r.visible,
+                r.quality < 0.35 ? "  < 0.35: localization at risk" : "");
+  }
+  std::printf("\nOne planning cycle (paper Sec. V) towards a goal 1.5 m ahead, 1 m left, turned 90 deg:\n");
+  if (plan.status == PlanStatus::kNoSafePose) {
+    std::printf("  no safe pose: %s\n", plan.reason.c_str());
+  } else {
+    const auto& p = plan.world_from_cam;
+    std::printf("  mode %s: %s\n", PlanModeName(plan.mode).c_str(), plan.reason.c_str());
+    std::printf("  next pose %.2f,%.2f,%.2f (quality %.3f, collision %.3f, goal distance %.2f m,"
+                " %zu candidates)\n",
+                p.translation.x(), p.translation.y(), p.translation.z(), plan.quality,
+                plan.collision, plan.goal_distance, plan.candidates_evaluated);
+  }
+  std::printf("\n  timings           synthesize %.1f ms, write %.1f ms, read+validate %.1f ms,\n"
+              "                    measures %.1f ms, sweep %.1f ms, plan %.1f ms\n",
+              synth_ms, write_ms, read_ms, measures_build_ms, sweep_ms, plan_ms);
+  std::printf("  results           %s\n", results_path.c_str());
 }
 
 void Setup(CLI::App& app) {
@@ -91,7 +177,8 @@ void Setup(CLI::App& app) {
       "Main job on an embedded default (a seeded synthetic room), no data needed");
   sub->footer(
       "Generates a seeded synthetic room, writes it as a native snapshot, reads it back,\n"
-      "validates it and summarises what the toolkit does with it.\n\n"
+      "validates and summarises it, scores the localization quality and point generation\n"
+      "likelihood along a yaw sweep, and runs one planning cycle. Results: DIR/demo.json.\n\n"
       "Examples:\n"
       "  amloc demo\n"
       "  amloc demo --seed 7 --texture sparse -o /tmp/demo --json");
