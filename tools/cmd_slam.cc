@@ -131,7 +131,7 @@ void RunSlam(const SlamCliOptions& o) {
   {
     std::ostringstream csv;
     csv << "index,timestamp_s,name,state,has_pose,tx,ty,tz,qw,qx,qy,qz,features,attempted,"
-           "tracked,keyframe,relocalised,ms_features,ms_track,ms_mapping_inline,ms_total,note\n";
+           "tracked,keyframe,relocalised,ms_features,ms_track,ms_mapping_inline,ms_total,cpu_ms_tracking,note\n";
     csv << std::setprecision(10);
     for (const auto& l : logs) {
       const Rigid3d w = l.cam_from_world.Inverse();
@@ -149,7 +149,8 @@ void RunSlam(const SlamCliOptions& o) {
       std::replace(note.begin(), note.end(), ',', ';');
       csv << "," << l.num_features << "," << l.attempted << "," << l.tracked << ","
           << (l.keyframe ? 1 : 0) << "," << (l.relocalised ? 1 : 0) << "," << l.ms_features
-          << "," << l.ms_track << "," << l.ms_mapping_inline << "," << l.ms_total << "," << note
+          << "," << l.ms_track << "," << l.ms_mapping_inline << "," << l.ms_total << ","
+          << l.cpu_ms_tracking << "," << note
           << "\n";
     }
     WriteFileAtomically((fs::path(o.out_dir) / "frames.csv").string(), csv.str());
@@ -187,11 +188,14 @@ void RunSlam(const SlamCliOptions& o) {
   j["ba_runs"] = summary.ba_runs;
   j["ba_ms_mean"] = summary.ba_ms_mean;
   j["mapping"] = opt.mapping_thread ? "thread" : "inline";
-  std::vector<double> track_ms, total_ms;
+  std::vector<double> track_ms, total_ms, cpu_ms;
   for (const auto& l : logs) {
     track_ms.push_back(l.ms_features + l.ms_track);
     total_ms.push_back(l.ms_total);
+    cpu_ms.push_back(l.cpu_ms_tracking);
   }
+  j["cpu_ms_tracking_mean"] = Mean(cpu_ms);
+  j["cpu_ms_tracking_p95"] = Percentile(cpu_ms, 0.95);
   j["ms_tracking_mean"] = Mean(track_ms);
   j["ms_tracking_p95"] = Percentile(track_ms, 0.95);
   j["ms_frame_mean"] = Mean(total_ms);

@@ -24,6 +24,8 @@ for name in sorted(os.listdir(out)):
         "mapping": s["mapping"],
         "ms_tracking_mean": s["ms_tracking_mean"],
         "ms_tracking_p95": s["ms_tracking_p95"],
+        "cpu_ms_tracking_mean": s.get("cpu_ms_tracking_mean", float("nan")),
+        "cpu_ms_tracking_p95": s.get("cpu_ms_tracking_p95", float("nan")),
         "ms_frame_mean": s["ms_frame_mean"],
         "ms_frame_p95": s["ms_frame_p95"],
         "ba_ms_mean": s["ba_ms_mean"],
@@ -40,12 +42,12 @@ def f(x, fmt):
     return "-" if x is None else fmt % x
 
 
-lines = ["| run | status | frames | tracked | KFs | points | reloc | mapping | tracking ms mean / p95 | frame ms mean / p95 | BA ms | ATE rmse (m) / path (m) | RPE trans (m) / rot (deg) |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+lines = ["| run | status | frames | tracked | KFs | points | reloc | mapping | tracking CPU ms mean / p95 | tracking wall ms mean / p95 | frame ms mean / p95 | BA ms | ATE rmse (m) / path (m) | RPE trans (m) / rot (deg) |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 for r in rows:
-    lines.append("| %s | %s | %d | %.1f %% | %d | %d | %d | %s | %.1f / %.1f | %.1f / %.1f | %.0f | %s / %s | %s / %s |" % (
+    lines.append("| %s | %s | %d | %.1f %% | %d | %d | %d | %s | %.1f / %.1f | %.1f / %.1f | %.1f / %.1f | %.0f | %s / %s | %s / %s |" % (
         r["run"], r["status"], r["frames"], 100 * r["tracked_share"], r["keyframes"], r["points"],
-        r["relocalisations"], r["mapping"], r["ms_tracking_mean"], r["ms_tracking_p95"],
+        r["relocalisations"], r["mapping"], r["cpu_ms_tracking_mean"], r["cpu_ms_tracking_p95"], r["ms_tracking_mean"], r["ms_tracking_p95"],
         r["ms_frame_mean"], r["ms_frame_p95"], r["ba_ms_mean"], f(r["ate_rmse_m"], "%.3f"),
         f(r["truth_length_m"], "%.2f"), f(r["rpe_trans_rmse_m"], "%.3f"), f(r["rpe_rot_rmse_deg"], "%.3f")))
 open(os.path.join(out, "results.md"), "w").write("\n".join(lines) + "\n")

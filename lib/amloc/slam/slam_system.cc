@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <cstdlib>
 #include <filesystem>
 #include <numeric>
@@ -20,6 +21,12 @@
 namespace amloc::slam {
 
 namespace {
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
 constexpr double kChi2Mono = 5.991;  // chi2, 2 dof, 95 %
 constexpr double kChi2Line = 3.84;   // chi2, 1 dof, 95 %
 constexpr double kDeg = M_PI / 180.0;
@@ -153,6 +160,7 @@ FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns,
     throw InputError(name, "frame " + std::to_string(index), "image",
                      "expected an 8-bit grey image of the camera's size");
   }
+  const double cpu_start = ThreadCpuMs();
   Timer t_feat;
   auto frame = std::make_shared<FrameFeatures>(ExtractOrb(gray, camera_, options_.orb));
   log.ms_features = t_feat.ElapsedMs();
@@ -192,6 +200,7 @@ FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns,
     }
     log.ms_track = t_track.ElapsedMs();
   }
+  log.cpu_ms_tracking = ThreadCpuMs() - cpu_start;
   if (new_keyframe != kInvalidKeyframeId) {
     if (options_.mapping_thread) {
       {

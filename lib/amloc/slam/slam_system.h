@@ -162,7 +162,10 @@ struct FrameLog {
   bool initialised_here = false;
   bool relocalised = false;
   std::string note;       // e.g. the initialisation failure
-  double ms_features = 0, ms_track = 0, ms_mapping_inline = 0, ms_total = 0;
+  double ms_features = 0, ms_track = 0, ms_mapping_inline = 0, ms_total = 0;  // wall clock
+  // CPU time of the calling thread for features + tracking (ms): the cost on
+  // one core, independent of what else the machine runs.
+  double cpu_ms_tracking = 0;
 };
 
 struct SlamSummary {
