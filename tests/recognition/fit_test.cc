@@ -108,6 +108,12 @@ TEST(FitRecognitionModel, RecoversJointBreakpointsAndAnglePower) {
     EXPECT_NEAR(lv.plateau, 0.8, 1e-3);
     EXPECT_LT(lv.rms_level0_rule, 0.03);
   }
+  // s spans 0.03..4: level 0's breakpoints are all inside it, level 3's
+  // upper ones (12.8, 20.8) are not.
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(fit.levels[0].identified[k]) << k;
+  EXPECT_TRUE(fit.levels[3].identified[1]);
+  EXPECT_FALSE(fit.levels[3].identified[2]);
+  EXPECT_FALSE(fit.levels[3].identified[3]);
   // The paper's PTAM breakpoints are off this synthetic truth at level 0.
   EXPECT_GT(fit.levels[0].rms_paper, fit.levels[0].rms_level0_rule);
   EXPECT_EQ(fit.model.angle_model, "cos_power");

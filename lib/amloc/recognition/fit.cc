@@ -305,8 +305,12 @@ FitSummary FitRecognitionModel(const std::vector<MeasurementRecord>& records,
       rep.s_min = std::min(rep.s_min, p.s);
       rep.s_max = std::max(rep.s_max, p.s);
     }
-    rep.lower_identified = !pts.empty() && rep.s_min < rep.fit.S[1];
-    rep.upper_identified = !pts.empty() && rep.s_max > rep.fit.S[2];
+    for (int k = 0; k < 4; ++k) {
+      // 2% inside the range: a breakpoint pushed onto the last sample by the
+      // optimiser (flat cost beyond it) is not identified.
+      rep.identified[k] = !pts.empty() && rep.fit.S[k] >= 1.02 * rep.s_min &&
+                          rep.fit.S[k] <= rep.s_max / 1.02;
+    }
     rep.rms_level0_rule = ScaleRms(pts, ScaleBreakpoints(out.level0.S, l));
     rep.rms_joint_rule = ScaleRms(pts, ScaleBreakpoints(out.joint.S, l));
     rep.rms_paper = ScaleRms(pts, ScaleBreakpoints(kPaperPtamS0, l));
@@ -365,8 +369,7 @@ std::string FitSummary::ToJson() const {
                   {"rms", Num(r.fit.rms)},
                   {"points", r.fit.num_points},
                   {"s_range", {Num(r.s_min), Num(r.s_max)}},
-                  {"lower_identified", r.lower_identified},
-                  {"upper_identified", r.upper_identified},
+                  {"identified", r.identified},
                   {"plateau", Num(r.plateau)},
                   {"rms_level0_rule", Num(r.rms_level0_rule)},
                   {"rms_joint_rule", Num(r.rms_joint_rule)},

@@ -16,8 +16,8 @@
 // positive), y box-bounded (S0 in [1e-3, 100], S_k / S_{k-1} in [1.01, 101]),
 // solved by Ceres (trust region, automatic derivatives of the piecewise-linear
 // p_s) from a fixed grid of starts; the lowest cost wins. A breakpoint beyond
-// the measured range of s is not constrained by the data (the reports say
-// which sides are identified).
+// the measured range of s is not constrained by the data (LevelReport says
+// which breakpoints are inside it).
 // Because p_s(s; S0 * 2^l) = p_s(s / 2^l; S0), the rule S_l = S0 * 2^l is
 // fitted jointly over all levels by rescaling s_i -> s_i / 2^l_i ("joint"),
 // and tested by fitting level 0 alone and predicting levels 1..3 ("level0").
@@ -28,6 +28,7 @@
 // and by more than 20%, else cos.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -98,8 +99,10 @@ struct LevelReport {
   int level = 0;
   BreakpointFit fit;           // free fit of this level
   double s_min = 0, s_max = 0; // range of the measured s
-  bool lower_identified = false;  // data below S1 (S0, S1 constrained)
-  bool upper_identified = false;  // data above S2 (S2, S3 constrained)
+  // identified[k]: S_k lies inside the measured range, [1.02 s_min,
+  // s_max / 1.02], so data constrain it; outside it is an extrapolation of
+  // the fitted ramp (or pushed to the edge of the data by a flat cost).
+  std::array<bool, 4> identified = {false, false, false, false};
   double plateau = 1.0;
   double rms_level0_rule = 0.0;  // RMS of S_level0 * 2^l
   double rms_joint_rule = 0.0;   // RMS of S_joint * 2^l
