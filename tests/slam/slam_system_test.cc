@@ -133,10 +133,16 @@ TEST(SlamSystem, MetricInitialisationFixesTheBaseline) {
   const SlamRun r = RunVideo(v, o);
   ASSERT_TRUE(r.summary.initialised);
   EXPECT_TRUE(r.summary.metric_scale);
+  // At initialisation the second keyframe is exactly 0.25 m from the first
+  // (the world origin); later local BAs hold only the first keyframe fixed,
+  // so the scale may drift a little afterwards (4 % by frame 12 here).
+  const FrameLog& init = r.logs[r.summary.init_frame];
+  ASSERT_TRUE(init.initialised_here);
+  EXPECT_NEAR(init.cam_from_world.CentreOfCamFromWorld().norm(), 0.25, 1e-9);
   const auto& kfs = r.map.keyframes();
   ASSERT_GE(kfs.size(), 2u);
   const double baseline = (std::next(kfs.begin())->second.Centre() - kfs.begin()->second.Centre()).norm();
-  EXPECT_NEAR(baseline, 0.25, 1e-9);
+  EXPECT_NEAR(baseline, 0.25, 0.025);
   EXPECT_TRUE(r.map.metadata().metric_scale);
 }
 
