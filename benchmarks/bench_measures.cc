@@ -282,6 +282,8 @@ GenScene& GetGenScene() {
     so.num_keyframes = 100;
     so.full_turn = true;
     so.baseline = 2.0;
+    so.num_landmarks = 100000;
+    so.max_depth = 3.0;  // short range: many landmarks are seen by one keyframe only
     so.keep_truth = false;
     s->map = SynthesizeRoom(so).map;
     s->grid = PlanningGrid(s->map.keyframes().begin()->second.cam_from_world.Inverse());
@@ -290,11 +292,19 @@ GenScene& GetGenScene() {
   return *g;
 }
 
+// Arg 0: the default options (t = 3: in this texture-rich room almost every
+// feature is rejected); arg 1: no rejection (t = 1e9), the heavy case.
+PointGenerationOptions GenOptions(int64_t variant) {
+  PointGenerationOptions o;
+  if (variant == 1) o.reject_threshold = 1000000000;
+  return o;
+}
+
 void BM_PotentialPointMapBuild(benchmark::State& state) {
   GenScene& g = GetGenScene();
   size_t n = 0;
   for (auto _ : state) {
-    PotentialPointMap pm(g.map);
+    PotentialPointMap pm(g.map, GenOptions(state.range(0)));
     n = pm.size();
     benchmark::DoNotOptimize(n);
   }
@@ -302,11 +312,13 @@ void BM_PotentialPointMapBuild(benchmark::State& state) {
   state.counters["map_points"] = static_cast<double>(g.map.points().size());
   state.counters["potential_points"] = static_cast<double>(n);
 }
-BENCHMARK(BM_PotentialPointMapBuild)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PotentialPointMapBuild)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Likelihood(benchmark::State& state) {
   GenScene& g = GetGenScene();
-  static PotentialPointMap* pm = new PotentialPointMap(g.map);
+  static PotentialPointMap* pms[2] = {new PotentialPointMap(g.map, GenOptions(0)),
+                                      new PotentialPointMap(g.map, GenOptions(1))};
+  PotentialPointMap* pm = pms[state.range(1)];
   const int threads = static_cast<int>(state.range(0));
   double total = 0;
   for (auto _ : state) {
@@ -323,9 +335,10 @@ void BM_Likelihood(benchmark::State& state) {
   state.counters["us_per_pose"] = 1e6 * per_iter / static_cast<double>(g.grid.size());
   state.counters["visible_frac"] =
       static_cast<double>(visible) / ((g.grid.size() + 50) / 51) / static_cast<double>(pm->size());
-  state.SetLabel("likelihood threads=" + std::to_string(threads));
+  state.SetLabel(std::string(state.range(1) ? "no-rejection" : "default") +
+                 " likelihood threads=" + std::to_string(threads));
 }
-BENCHMARK(BM_Likelihood)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Likelihood)->Args({1, 0})->Args({2, 0})->Args({1, 1})->Args({2, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace amloc
