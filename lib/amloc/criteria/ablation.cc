@@ -660,11 +660,11 @@ AblationMergeSummary MergeAblation(const std::vector<std::string>& dirs,
       if (row[size_t(c_type)] != "table1" || row[size_t(c_kind)] != kind ||
           row[size_t(c_loss)] != "1")
         continue;
-      ++losses;
-      loss_angle.push_back(num(r, "step_deg"));
       const std::string key = row[size_t(c_scene)] + "|" + row[size_t(c_qs)] + "|" +
                               row[size_t(c_central)];
       if (!central_ok(key)) continue;
+      ++losses;
+      loss_angle.push_back(num(r, "step_deg"));
       const auto it = central_row.find(key);
       for (const auto& c : present) {
         const double v = num(r, c);
