@@ -191,6 +191,11 @@ TEST(WorldYaml, ErrorsNameTheFileAndTheKey) {
 
   e = ErrorOf("format: amloc-world\nversion: [1\n");
   EXPECT_NE(e.message().find("YAML"), std::string::npos);
+
+  // A non-scalar key.
+  e = ErrorOf("format: amloc-world\nversion: 1\nname: x\n? [1, 2]\n: 3\n");
+  EXPECT_EQ(e.source(), "bad.yaml");
+  EXPECT_NE(e.message().find("YAML"), std::string::npos);
 }
 
 TEST(WorldYaml, BuiltinWorlds) {

@@ -450,7 +450,8 @@ RandomWorldOptions ParseGenerator(const YamlContext& y, const YAML::Node& node,
 
 }  // namespace
 
-World WorldFromYamlString(const std::string& text, const std::string& source) {
+namespace {
+World WorldFromYamlImpl(const std::string& text, const std::string& source) {
   YamlContext y(source);
   YAML::Node root;
   try {
@@ -549,6 +550,17 @@ World WorldFromYamlString(const std::string& text, const std::string& source) {
   }
   w.Check();
   return w;
+}
+}  // namespace
+
+World WorldFromYamlString(const std::string& text, const std::string& source) {
+  try {
+    return WorldFromYamlImpl(text, source);
+  } catch (const YAML::Exception& e) {
+    // E.g. a non-scalar mapping key: still one clear input error.
+    throw InputError(source, "line " + std::to_string(e.mark.line + 1), "",
+                     "unexpected YAML structure: " + e.msg);
+  }
 }
 
 World WorldFromYamlFile(const std::string& path) {
