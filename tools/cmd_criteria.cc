@@ -156,7 +156,7 @@ void Setup(CLI::App& app) {
   sub->add_flag("--json", o->json, "Print one JSON document");
   sub->footer(
       "Examples:\n"
-      "  amloc map synth --seed 3 room.amap\n"
+      "  amloc map synth --seed 3 -o room.amap\n"
       "  amloc criteria room.amap --pose 0,0,1.2,0.5,-0.5,0.5,-0.5 --json\n"
       "  amloc criteria room.amap --poses poses.csv --trials 20 --seed 7\n"
       "  amloc criteria ../shared/datasets/colmap/table-14 --poses p.csv --ceres\n"
