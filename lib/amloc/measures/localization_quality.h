@@ -20,7 +20,9 @@
 //   p_f = p_alpha(alpha) * p_s(s, l)                           (Eq. 5, 6)
 // Projection: pinhole with the query camera's fx, fy, cx, cy (distortion is
 // ignored); (x, y, z) = R X + t; a point is visible iff z > 0 and
-//   u = fx (x / z) + cx in [0, W),  v = fy (y / z) + cy in [0, H).
+//   u = fx (x / z) + cx in [0, W),  v = fy (y / z) + cy in [0, H)
+// (evaluated as x * (1 / z); a point exactly on a pixel or bin border may
+// round either way, as with any floating-point test).
 // Bins: B x B (B = 8), bin (i, j) = (min(floor(B u / W), B-1),
 //   min(floor(B v / H), B-1)); flat index j * B + i (row-major, v rows).
 //   s_0(b) = sum over visible points in b of p_f * q_f              (Eq. 7)
