@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "amloc/core/check.h"
+#include "amloc/core/error.h"
 
 namespace amloc::internal {
 
@@ -118,6 +119,17 @@ void FrustumIndex::Query(const Rigid3d& cam_from_world, const PinholeFrustumCame
     stack[top++] = {node.right, false};
     stack[top++] = {node.left, false};
   }
+}
+
+const Camera& SelectQueryCamera(const Map& map, camera_t camera_id,
+                                const std::string& options_name) {
+  if (map.cameras().empty()) throw InputError("map", "", "cameras", "the map has no cameras");
+  const camera_t id = camera_id == kInvalidCameraId ? map.cameras().begin()->first : camera_id;
+  if (!map.HasCamera(id)) {
+    throw InputError(options_name, "", "camera_id",
+                     "camera " + std::to_string(id) + " does not exist in the map");
+  }
+  return map.camera(id);
 }
 
 }  // namespace amloc::internal

@@ -17,18 +17,34 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "amloc/geometry/camera.h"
 #include "amloc/geometry/rigid3.h"
+#include "amloc/map/map.h"
 
 namespace amloc::internal {
 
 struct PinholeFrustumCamera {
   double fx = 1, fy = 1, cx = 0, cy = 0;
   double width = 1, height = 1;
+
+  // The pinhole part of `camera` (distortion is ignored by the measures).
+  static PinholeFrustumCamera From(const Camera& camera) {
+    return {camera.FocalX(),     camera.FocalY(),
+            camera.PrincipalX(), camera.PrincipalY(),
+            static_cast<double>(camera.width), static_cast<double>(camera.height)};
+  }
 };
+
+// The query camera of a measure: `camera_id`, or the map's camera with the
+// smallest id when it is kInvalidCameraId. Throws InputError (source
+// `options_name`, field camera_id) when the map has no cameras or lacks it.
+const Camera& SelectQueryCamera(const Map& map, camera_t camera_id,
+                                const std::string& options_name);
 
 class FrustumIndex {
  public:

@@ -278,17 +278,8 @@ LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& o
   if (map.keyframes().empty()) {
     throw InputError("map", "", "keyframes", "the map has no keyframes");
   }
-  if (map.cameras().empty()) throw InputError("map", "", "cameras", "the map has no cameras");
-  const camera_t cam_id =
-      options.camera_id == kInvalidCameraId ? map.cameras().begin()->first : options.camera_id;
-  if (!map.HasCamera(cam_id)) {
-    throw InputError("quality options", "", "camera_id",
-                     "camera " + std::to_string(cam_id) + " does not exist in the map");
-  }
-  im.camera = map.camera(cam_id);
-  im.fcam = {im.camera.FocalX(), im.camera.FocalY(), im.camera.PrincipalX(),
-             im.camera.PrincipalY(), static_cast<double>(im.camera.width),
-             static_cast<double>(im.camera.height)};
+  im.camera = internal::SelectQueryCamera(map, options.camera_id, "quality options");
+  im.fcam = internal::PinholeFrustumCamera::From(im.camera);
   im.num_levels = Log2(options.bins) + 1;
   for (int l = 0; l < im.num_levels; ++l) im.weights.push_back(RelativeWeights(options.bins >> l));
 

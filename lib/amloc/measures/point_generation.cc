@@ -33,15 +33,6 @@ double GenerationAngleScore(double alpha) {
   return alpha * std::cos(alpha) / (M_PI / 2);
 }
 
-namespace {
-
-internal::PinholeFrustumCamera FrustumCamera(const Camera& c) {
-  return {c.FocalX(), c.FocalY(), c.PrincipalX(), c.PrincipalY(),
-          static_cast<double>(c.width), static_cast<double>(c.height)};
-}
-
-}  // namespace
-
 struct PotentialPointMap::Impl {
   PointGenerationOptions options;
   Camera camera;
@@ -113,15 +104,8 @@ PotentialPointMap::PotentialPointMap(const Map& map, const PointGenerationOption
   if (map.keyframes().empty()) {
     throw InputError("map", "", "keyframes", "the map has no keyframes");
   }
-  if (map.cameras().empty()) throw InputError("map", "", "cameras", "the map has no cameras");
-  const camera_t cam_id =
-      options.camera_id == kInvalidCameraId ? map.cameras().begin()->first : options.camera_id;
-  if (!map.HasCamera(cam_id)) {
-    throw InputError("likelihood options", "", "camera_id",
-                     "camera " + std::to_string(cam_id) + " does not exist in the map");
-  }
-  im.camera = map.camera(cam_id);
-  im.fcam = FrustumCamera(im.camera);
+  im.camera = internal::SelectQueryCamera(map, options.camera_id, "likelihood options");
+  im.fcam = internal::PinholeFrustumCamera::From(im.camera);
 
   // All map points once, for the per-keyframe bin counts.
   std::vector<Eigen::Vector3d> map_points;
