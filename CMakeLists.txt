@@ -20,6 +20,15 @@ option(AMLOC_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(AMLOC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(AMLOC_FUZZ "Build libFuzzer harnesses (needs clang)" OFF)
 option(AMLOC_NATIVE "Compile with -march=native" OFF)
+option(AMLOC_BUILD_PYTHON "Build the Python bindings (needs Debian's pybind11-dev)" ON)
+option(AMLOC_CCACHE "Compile through ccache when it is installed" ON)
+
+if(AMLOC_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(AMLOC_CCACHE_PROGRAM ccache)
+  if(AMLOC_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${AMLOC_CCACHE_PROGRAM})
+  endif()
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AmlocCompilerFlags)
@@ -28,7 +37,7 @@ include(AmlocHelpers)
 
 # Modules in layer order: a module may link only modules listed before it.
 set(AMLOC_MODULES core geometry map measures ba criteria recognition occupancy
-                  planning slam sim online viz)
+                  planning slam rosio sim online viz)
 foreach(module IN LISTS AMLOC_MODULES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lib/amloc/${module}/CMakeLists.txt)
     add_subdirectory(lib/amloc/${module})
@@ -55,4 +64,7 @@ if(AMLOC_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMak
 endif()
 if(AMLOC_FUZZ)
   add_subdirectory(fuzz)
+endif()
+if(AMLOC_BUILD_PYTHON AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/CMakeLists.txt)
+  add_subdirectory(python)
 endif()

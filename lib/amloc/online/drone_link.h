@@ -82,6 +82,13 @@ struct VelocityCommand {
   double yaw_rate = 0.0;                                // rad/s, CCW from above
 };
 
+// Clamps a command to the given limits: horizontal speed (norm of vx, vy),
+// vertical speed |vz| and |yaw_rate|; non-finite components become 0. Sets
+// *clamped (if given) when anything changed.
+VelocityCommand ClampVelocity(const VelocityCommand& command, double max_speed,
+                              double max_vertical_speed, double max_yaw_rate,
+                              bool* clamped = nullptr);
+
 class DroneLink {
  public:
   virtual ~DroneLink() = default;

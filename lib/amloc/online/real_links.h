@@ -1,0 +1,45 @@
+// Real drone links behind one factory, so `amloc fly --link ...` and the
+// tests can open any of them from a spec string:
+//   "tello"                          Tello SDK 2.0 over UDP (defaults below)
+//   "mavlink:udp://HOST:PORT"        MAVLink v2 over UDP (PX4 offboard /
+//                                    ArduPilot guided; default 127.0.0.1:14540)
+// The simulator ("sim") is not built here: the flight loop makes it from the
+// world and seed (sim_link.h).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "amloc/online/drone_link.h"
+
+namespace amloc::online {
+
+struct RealLinkOptions {
+  // Drone address; empty: the link's default (Tello 192.168.10.1:8889,
+  // MAVLink from the spec or 127.0.0.1:14540).
+  std::string drone_host;
+  int drone_port = 0;            // 0: default
+  // Local ports (0: default). Tello: state 8890, video 11111, commands from
+  // an ephemeral port. MAVLink: local port the autopilot sends to (14540).
+  int local_port = 0;
+  int state_port = 0;
+  int video_port = 0;
+  // Talk to the drone but never arm, take off or move.
+  bool dry_run = false;
+  // Reply timeout for commands (s).
+  double command_timeout_s = 7.0;
+  // Setpoint stream rate (Hz); MAVLink offboard needs >= 2, we default to 20.
+  double setpoint_rate_hz = 20.0;
+  // Video decoding (Tello H.264 on video_port); off: feature-less, state only.
+  bool video = true;
+};
+
+// The link kinds this build has ("tello", "mavlink").
+std::vector<std::string> RealLinkKinds();
+
+// Opens nothing yet (Connect() does); throws InputError naming the spec on an
+// unknown kind or a malformed address.
+std::unique_ptr<DroneLink> MakeRealLink(const std::string& spec, const RealLinkOptions& options);
+
+}  // namespace amloc::online
