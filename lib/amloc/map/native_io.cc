@@ -50,7 +50,7 @@
 #include <utility>
 
 #include <fcntl.h>
-#include <sys/mman.h>
+#include <cerrno>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -630,38 +630,37 @@ Map ReadNativeMap(std::istream& in, const std::string& source) {
 }
 
 Map ReadNativeMap(const std::string& path) {
-  // Map the file (MAP_POPULATE: the page cache pages are mapped in one go,
-  // which avoids one page fault per 4 KiB); fall back to read() if that fails.
-  {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw InputError(path, "", "", "cannot open file");
-    struct stat st;
-    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
-      const size_t size = static_cast<size_t>(st.st_size);
-      void* p = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-      ::close(fd);
-      if (p != MAP_FAILED) {
-        struct Unmap {
-          void* p;
-          size_t n;
-          ~Unmap() { ::munmap(p, n); }
-        } unmap{p, size};
-        return DecodeNative(static_cast<const char*>(p), size, path);
-      }
-    } else {
-      ::close(fd);
+  // One read() of the whole file into an uninitialised buffer. Not mmap: a
+  // mapped file that someone truncates while we decode raises SIGBUS, whereas
+  // a short read here is just a truncated buffer, which the decoder reports
+  // as a clean InputError. The copy costs ~1 ms per 10 MB, well below decoding.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, "", "", "cannot open file");
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st;
+  if (::fstat(fd, &st) != 0) throw InputError(path, "", "", "cannot stat file");
+  if (!S_ISREG(st.st_mode)) {
+    // Pipes, character devices: stream it.
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, "", "", "cannot open file");
+    return ReadNativeMap(in, path);
+  }
+  const size_t size = static_cast<size_t>(st.st_size);
+  std::unique_ptr<char[]> data(new char[size + 1]);
+  size_t got = 0;
+  while (got < size) {
+    const ssize_t n = ::read(fd, data.get() + got, size - got);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw InputError(path, "", "", std::string("read failed: ") + std::strerror(errno));
     }
+    if (n == 0) break;  // the file shrank while we read it: decode what is there
+    got += static_cast<size_t>(n);
   }
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw InputError(path, "", "", "cannot open file");
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw InputError(path, "", "", "cannot determine file size");
-  in.seekg(0);
-  std::unique_ptr<char[]> data(new char[static_cast<size_t>(size) + 1]);
-  if (size > 0 && !in.read(data.get(), size)) {
-    throw InputError(path, "", "", "read failed");
-  }
-  return DecodeNative(data.get(), static_cast<size_t>(size), path);
+  return DecodeNative(data.get(), got, path);
 }
 
 }  // namespace amloc
