@@ -7,6 +7,9 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <thread>
+
+#include <sys/stat.h>
 
 #include <gtest/gtest.h>
 
@@ -284,6 +287,22 @@ TEST(NativeIo, FileWriteIsAtomicAndReadsBack) {
     ++n;
   }
   EXPECT_EQ(n, 1u);
+}
+
+TEST(NativeIo, ReadsFromANamedPipe) {
+  // Not a regular file: the reader streams it instead of reading st_size bytes.
+  testing::TempDir dir;
+  const std::string fifo = dir.File("map.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const Map original = RichMap(3, 120);
+  const std::string bytes = Encode(original);
+  std::thread writer([&] {
+    std::ofstream out(fifo, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
+  const Map back = ReadNativeMap(fifo);
+  writer.join();
+  ExpectSameMap(original, back);
 }
 
 TEST(NativeIo, TruncationAtEveryOffsetIsAnInputError) {
