@@ -5,6 +5,7 @@
 
 #include "amloc/core/error.h"
 #include "amloc/core/rng.h"
+#include "amloc/measures/recognition_model.h"
 #include "amloc/sim/texture.h"
 
 namespace amloc::sim {
@@ -71,10 +72,8 @@ void FeatureOptions::Check() const {
 }
 
 double ScaleTerm(double s, const Eigen::Vector4d& S) {
-  if (s <= S[0] || s >= S[3]) return 0.0;
-  if (s < S[1]) return (s - S[0]) / (S[1] - S[0]);
-  if (s <= S[2]) return 1.0;
-  return (S[3] - s) / (S[3] - S[2]);
+  // The paper's Eq. (6), the same function the measures use.
+  return PiecewiseLinearScale(s, {S[0], S[1], S[2], S[3]});
 }
 
 FeatureSimulator::FeatureSimulator(const World& world)
