@@ -1,0 +1,149 @@
+// DroneLink over MAVLink v2 / UDP for PX4 (offboard) and ArduPilot (guided),
+// with our own codec (mavlink_codec.h) and explicit frames
+// (mavlink_frames.h). One I/O thread receives, sends our HEARTBEAT at 1 Hz
+// and streams SET_POSITION_TARGET_LOCAL_NED at setpoint_rate_hz while
+// flying, so the stream never depends on how often the flight loop calls in.
+//
+// Addressing (as MAVSDK's "udp://:14540"): we listen on local_port; the
+// autopilot's address is autopilot_host:autopilot_port if the port is given
+// (we send our heartbeat there first), else learnt from its first packet.
+// The autopilot's flavour comes from its HEARTBEAT (autopilot field).
+//
+// Sequences (each COMMAND_LONG waits for its COMMAND_ACK, ack_timeout_s,
+// retried command_attempts times with the confirmation field counting up):
+//   PX4 takeoff: stream position setpoints (take-off point, takeoff_altitude_m
+//     up) for pre_stream_s at >= 10 Hz, MAV_CMD_DO_SET_MODE (base mode
+//     CUSTOM_MODE_ENABLED, main mode 6 = OFFBOARD), MAV_CMD_COMPONENT_ARM_DISARM
+//     (1), wait for the altitude; then velocity setpoints.
+//   ArduPilot takeoff: DO_SET_MODE (custom mode 4 = GUIDED), arm,
+//     MAV_CMD_NAV_TAKEOFF (param7 = altitude, m, relative), wait for the
+//     altitude; then velocity setpoints.
+//   Land (both): MAV_CMD_NAV_LAND; the setpoint stream stops; flying ends
+//     when the HEARTBEAT shows the vehicle disarmed.
+//   Velocity: body FLU -> MAV_FRAME_BODY_OFFSET_NED (vx, -vy, -vz,
+//     yaw_rate turned clockwise), type mask: velocity + yaw rate only.
+//     No SendVelocity for velocity_hold_s: zero velocity (hover), said so.
+//   Vision: SendVisionPose -> VISION_POSITION_ESTIMATE (NED position, FRD
+//     roll/pitch/yaw in NED, covariance unknown: NaN first element).
+//   Link loss: no HEARTBEAT for link_timeout_s -> connected = false; we keep
+//     streaming zero velocity (the autopilot holds if it hears us) and, once
+//     the loss lasted failsafe_land_after_s while flying, send NAV_LAND every
+//     second. The autopilot's own failsafes (PX4 leaves offboard when
+//     setpoints fall below 2 Hz) act on its side.
+//   Dry run: heartbeats and telemetry only; never a mode switch, arm,
+//   takeoff, land or setpoint.
+// Telemetry: LOCAL_POSITION_NED -> position (world frame, see TakeoffFrame;
+// set at the first position received, reset at Takeoff), ATTITUDE -> yaw.
+// No camera and no IMU samples on this link (PollFrames / PollImu are
+// empty): the camera must come from elsewhere.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "amloc/online/drone_link.h"
+#include "amloc/online/mavlink_codec.h"
+#include "amloc/online/mavlink_frames.h"
+#include "amloc/online/udp_socket.h"
+
+namespace amloc::online {
+
+enum class AutopilotFlavour { kUnknown, kPx4, kArduPilot };
+std::string AutopilotFlavourName(AutopilotFlavour f);
+
+struct MavlinkLinkOptions {
+  std::string autopilot_host = "127.0.0.1";
+  int autopilot_port = 0;  // 0: learnt from the autopilot's first packet
+  int local_port = 14540;  // 0: ephemeral (see local_port())
+  uint8_t sysid = 245;     // ours (a companion computer)
+  uint8_t compid = 191;    // MAV_COMP_ID_ONBOARD_COMPUTER
+  double setpoint_rate_hz = 20.0;
+  double heartbeat_rate_hz = 1.0;
+  double ack_timeout_s = 1.0;
+  int command_attempts = 3;
+  double connect_timeout_s = 5.0;  // for the first HEARTBEAT
+  double link_timeout_s = 1.5;     // no HEARTBEAT this long: link lost
+  double failsafe_land_after_s = 3.0;
+  double velocity_hold_s = 1.0;
+  double pre_stream_s = 1.0;       // PX4: setpoints before the mode switch
+  double takeoff_altitude_m = 1.5;
+  double takeoff_timeout_s = 20.0;
+  double max_speed = 2.0, max_vertical_speed = 1.0, max_yaw_rate = 1.0;  // clamp
+  Camera camera;  // none by default (no video on this link)
+};
+
+class MavlinkLink : public DroneLink {
+ public:
+  explicit MavlinkLink(MavlinkLinkOptions options);
+  ~MavlinkLink() override;
+
+  std::string Name() const override { return "mavlink"; }
+  std::string Describe() const override;
+  Camera camera() const override { return options_.camera; }
+
+  bool Connect(std::string* error) override;
+  bool Takeoff(std::string* error) override;
+  bool Land(std::string* error) override;
+  void EmergencyStop() override;
+  bool SendVelocity(const VelocityCommand& command) override;
+  void SendVisionPose(double time, const Rigid3d& world_from_body) override;
+
+  void Advance(double dt) override;
+  double Now() const override;
+  std::vector<LinkFrame> PollFrames() override { return {}; }
+  std::vector<LinkImu> PollImu() override { return {}; }
+  LinkState State() const override;
+
+  int local_port() const { return socket_.local_port(); }
+  AutopilotFlavour flavour() const;
+  // Sends COMMAND_LONG and waits for its COMMAND_ACK; true if ACCEPTED.
+  bool Command(uint16_t command, const std::array<float, 7>& params, std::string* error);
+
+ private:
+  enum class SetpointMode { kNone, kPosition, kVelocity };
+  void IoLoop();
+  void Handle(const mavlink::Frame& frame, const UdpEndpoint& from, double now);
+  template <typename Message>
+  bool SendMessage(const Message& message);
+  bool WaitAltitude(double altitude_m, std::string* error);
+  void Shutdown();
+
+  MavlinkLinkOptions options_;
+  UdpSocket socket_;
+  std::thread io_thread_;
+  std::atomic<bool> running_{false};
+  double start_ = 0.0;
+
+  std::mutex command_mutex_;  // one COMMAND_LONG at a time
+  mutable std::mutex mutex_;  // everything below
+  std::condition_variable ack_cv_;
+  bool have_autopilot_ = false;
+  UdpEndpoint autopilot_;
+  uint8_t target_system_ = 1, target_component_ = 1;
+  uint8_t seq_ = 0;
+  AutopilotFlavour flavour_ = AutopilotFlavour::kUnknown;
+  uint32_t custom_mode_ = 0;
+  bool awaiting_ack_ = false;
+  uint16_t awaited_command_ = 0;
+  bool got_ack_ = false;
+  mavlink::CommandAck ack_;
+  LinkState state_;
+  double last_heartbeat_rx_ = -1.0, last_heartbeat_tx_ = -1.0, last_setpoint_tx_ = -1.0;
+  double lost_since_ = -1.0, last_land_sent_ = -1.0;
+  bool failsafe_landing_ = false;
+  bool frame_set_ = false, have_local_ = false, have_attitude_ = false;
+  TakeoffFrame frame_;
+  Eigen::Vector3d local_ned_ = Eigen::Vector3d::Zero();
+  double yaw_ned_ = 0.0;
+  SetpointMode setpoint_mode_ = SetpointMode::kNone;
+  mavlink::SetPositionTargetLocalNed setpoint_;
+  double last_velocity_time_ = -1.0;
+  bool hover_ = false;
+  uint64_t setpoints_sent_ = 0;
+};
+
+}  // namespace amloc::online
