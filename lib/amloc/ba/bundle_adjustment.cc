@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <map>
 #include <memory>
+#include <memory_resource>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -101,6 +103,9 @@ std::string BundleAdjustmentOptions::Check() const {
   if (!(function_tolerance >= 0) || !(gradient_tolerance >= 0) || !(parameter_tolerance >= 0))
     return "tolerances must be >= 0";
   if (!std::isfinite(outlier_threshold_px)) return "outlier_threshold_px must be finite";
+  for (double sigma : level_sigma_px) {
+    if (!(sigma > 0) || !std::isfinite(sigma)) return "level_sigma_px must be positive numbers";
+  }
   return "";
 }
 
@@ -175,14 +180,51 @@ struct Observation {
   point3D_t point_id;
   TrackElement element;
   Eigen::Vector2d xy;
+  double sigma_px = 1.0;  // options.level_sigma_px of the feature's level
 };
+
+// r / sigma and its Jacobians (BundleAdjustmentOptions::level_sigma_px).
+class WhitenedCost : public ceres::CostFunction {
+ public:
+  WhitenedCost(std::unique_ptr<ceres::CostFunction> inner, double sigma_px)
+      : inner_(std::move(inner)), inv_sigma_(1.0 / sigma_px) {
+    set_num_residuals(inner_->num_residuals());
+    *mutable_parameter_block_sizes() = inner_->parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    if (!inner_->Evaluate(parameters, residuals, jacobians)) return false;
+    const int m = num_residuals();
+    for (int i = 0; i < m; ++i) residuals[i] *= inv_sigma_;
+    if (jacobians) {
+      const auto& sizes = parameter_block_sizes();
+      for (size_t b = 0; b < sizes.size(); ++b) {
+        if (!jacobians[b]) continue;
+        for (int i = 0; i < m * sizes[b]; ++i) jacobians[b][i] *= inv_sigma_;
+      }
+    }
+    return true;
+  }
+
+ private:
+  std::unique_ptr<ceres::CostFunction> inner_;
+  double inv_sigma_;
+};
+
+ceres::CostFunction* Whitened(std::unique_ptr<ceres::CostFunction> cost, double sigma_px) {
+  if (sigma_px == 1.0) return cost.release();
+  return new WhitenedCost(std::move(cost), sigma_px);
+}
 
 // Parameter copies of one solve and the Ceres problem built on them.
 class BaProblem {
  public:
   BaProblem(const BundleAdjustmentOptions& options, const BundleAdjustmentConfig& config,
             const Map& map, BundleAdjustmentSummary* summary)
-      : options_(options), map_(map) {
+      : options_(options),
+        map_(map),
+        arena_storage_(ArenaBytes(map)),
+        arena_(arena_storage_.data(), arena_storage_.size()) {
     Build(config, summary);
   }
 
@@ -336,7 +378,9 @@ class BaProblem {
     }
     for (point3D_t id : variable_points_) map->point(id).xyz = points_.at(id);
     for (camera_t id : variable_cameras_) {
-      if (!merged_cameras_.count(id)) map->camera(id).params = intrinsics_.at(id);
+      if (!merged_cameras_.count(id)) {
+        map->camera(id).params.assign(intrinsics_.at(id).begin(), intrinsics_.at(id).end());
+      }
     }
   }
 
@@ -366,7 +410,11 @@ class BaProblem {
           ++summary->observations_skipped;
           continue;
         }
-        observations_.push_back({e.keyframe_id, pid, e, kf.features.at(e.feature_idx).xy});
+        const Feature& feature = kf.features.at(e.feature_idx);
+        const double sigma = feature.level < options_.level_sigma_px.size()
+                                 ? options_.level_sigma_px[feature.level]
+                                 : 1.0;
+        observations_.push_back({e.keyframe_id, pid, e, feature.xy, sigma});
       }
     };
     for (point3D_t pid : config.variable_points) {
@@ -382,7 +430,8 @@ class BaProblem {
         poses_[o.keyframe_id] = ToPose7(kf.cam_from_world);
         if (keyframe_varies(o.keyframe_id)) variable_keyframes_.insert(o.keyframe_id);
         if (!intrinsics_.count(kf.camera_id))
-          intrinsics_[kf.camera_id] = map_.camera(kf.camera_id).params;
+          intrinsics_[kf.camera_id].assign(map_.camera(kf.camera_id).params.begin(),
+                                           map_.camera(kf.camera_id).params.end());
       }
       if (!points_.count(o.point_id)) {
         points_[o.point_id] = map_.point(o.point_id).xyz;
@@ -446,7 +495,7 @@ class BaProblem {
       if (gauge_manifold_ && id == gauge_second_) continue;
       std::vector<double> block(poses_[id].begin(), poses_[id].end());
       block.insert(block.end(), intrinsics_[cid].begin(), intrinsics_[cid].end());
-      combined_[id] = std::move(block);
+      combined_[id].assign(block.begin(), block.end());
       merged_cameras_.insert(cid);
     }
 
@@ -466,14 +515,15 @@ class BaProblem {
       const auto c = combined_.find(o.keyframe_id);
       if (c != combined_.end()) {
         problem_->AddResidualBlock(
-            CreateReprojectionCostWithIntrinsics(map_.camera(cid).model, o.xy,
-                                                 options_.analytic_jacobians)
-                .release(),
+            Whitened(CreateReprojectionCostWithIntrinsics(map_.camera(cid).model, o.xy,
+                                                          options_.analytic_jacobians),
+                     o.sigma_px),
             loss_.get(), c->second.data(), points_[o.point_id].data());
         continue;
       }
       problem_->AddResidualBlock(
-          CreateReprojectionCost(map_.camera(cid).model, o.xy, options_.analytic_jacobians).release(),
+          Whitened(CreateReprojectionCost(map_.camera(cid).model, o.xy, options_.analytic_jacobians),
+                   o.sigma_px),
           loss_.get(), poses_[o.keyframe_id].data(), points_[o.point_id].data(),
           intrinsics_[cid].data());
     }
@@ -530,18 +580,33 @@ class BaProblem {
     summary->num_variable_cameras = static_cast<int>(variable_cameras_.size());
   }
 
+  // Room for every parameter copy, so that they are allocated in one buffer
+  // in program order: Ceres orders the blocks of an elimination group by
+  // address (ParameterBlockOrdering holds std::set<double*>), and heap
+  // addresses differ from solve to solve inside one process, which changed
+  // the Schur elimination's summation order and broke bit-for-bit
+  // determinism (amloc slam runs two BAs per keyframe).
+  static size_t ArenaBytes(const Map& map) {
+    const size_t entities = map.points().size() + map.keyframes().size() + map.cameras().size();
+    size_t param_doubles = 0;
+    for (const auto& [id, c] : map.cameras()) param_doubles += c.params.size();
+    return 256 * entities + 8 * (2 * param_doubles + 24 * map.keyframes().size()) + 4096;
+  }
+
   const BundleAdjustmentOptions& options_;
   const Map& map_;
+  std::vector<std::byte> arena_storage_;
+  std::pmr::monotonic_buffer_resource arena_;
   std::vector<Observation> observations_;
-  std::map<keyframe_t, Pose7> poses_;
-  std::map<point3D_t, Eigen::Vector3d> points_;
-  std::map<camera_t, std::vector<double>> intrinsics_;
+  std::pmr::map<keyframe_t, Pose7> poses_{&arena_};
+  std::pmr::map<point3D_t, Eigen::Vector3d> points_{&arena_};
+  std::pmr::map<camera_t, std::pmr::vector<double>> intrinsics_{&arena_};
   std::set<keyframe_t> variable_keyframes_, gauge_fixed_;
   std::set<point3D_t> variable_points_;
   std::set<camera_t> variable_cameras_;
   std::map<camera_t, std::vector<int>> camera_varying_;
   // Keyframes whose pose and (sole-user) camera share one block.
-  std::map<keyframe_t, std::vector<double>> combined_;
+  std::pmr::map<keyframe_t, std::pmr::vector<double>> combined_{&arena_};
   std::set<camera_t> merged_cameras_;
   keyframe_t gauge_second_ = kInvalidKeyframeId;
   std::unique_ptr<ceres::LossFunction> loss_;

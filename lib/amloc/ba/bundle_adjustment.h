@@ -59,6 +59,13 @@ struct BundleAdjustmentOptions {
   BaLoss loss = BaLoss::kTrivial;
   double loss_scale_px = 1.0;
 
+  // Measurement sigma (px) per feature pyramid level: an observation by a
+  // feature of level l enters whitened, r / level_sigma_px[l], so the robust
+  // loss scale is then in sigma units (ORB-SLAM / amloc slam: 1.2^l). Empty
+  // (default) or a level beyond the vector's end: sigma = 1 px. The RMSE of
+  // the summary stays in plain pixels; the costs are of the whitened residuals.
+  std::vector<double> level_sigma_px;
+
   // Jacobians: hand-derived (true, default) or automatic differentiation of
   // the same residual (false; slower, kept as a check and baseline).
   bool analytic_jacobians = true;

@@ -2,9 +2,10 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
 
-#include <ceres/ceres.h>
-
+#include "amloc/ba/bundle_adjustment.h"
+#include "amloc/ba/motion_only.h"
 #include "amloc/core/check.h"
 #include "amloc/core/timer.h"
 
@@ -23,45 +24,6 @@ std::string BundleOptions::Check() const {
   return "";
 }
 
-namespace {
-
-struct ReprojectionCost {
-  ReprojectionCost(const Eigen::Vector2d& n, double scale) : n_(n), scale_(scale) {}
-  template <typename T>
-  bool operator()(const T* q, const T* t, const T* x, T* residual) const {
-    const Eigen::Map<const Eigen::Quaternion<T>> rot(q);
-    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> trans(t);
-    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> point(x);
-    const Eigen::Matrix<T, 3, 1> p = rot * point + trans;
-    // Points behind the camera get a large but finite residual.
-    if (p.z() <= T(1e-9)) {
-      residual[0] = T(scale_) * T(10);
-      residual[1] = T(scale_) * T(10);
-      return true;
-    }
-    residual[0] = T(scale_) * (p.x() / p.z() - T(n_.x()));
-    residual[1] = T(scale_) * (p.y() / p.z() - T(n_.y()));
-    return true;
-  }
-  Eigen::Vector2d n_;
-  double scale_;
-};
-
-// Pose-only variant: the point is a constant.
-struct PoseOnlyCost {
-  PoseOnlyCost(const Eigen::Vector3d& X, const Eigen::Vector2d& n, double scale)
-      : X_(X), inner_(n, scale) {}
-  template <typename T>
-  bool operator()(const T* q, const T* t, T* residual) const {
-    const T x[3] = {T(X_.x()), T(X_.y()), T(X_.z())};
-    return inner_(q, t, x, residual);
-  }
-  Eigen::Vector3d X_;
-  ReprojectionCost inner_;
-};
-
-}  // namespace
-
 double ReprojectionChi2(const Rigid3d& cam_from_world, const Eigen::Vector3d& point,
                         const Eigen::Vector2d& normalized, double sigma_px, double focal) {
   const Eigen::Vector3d p = cam_from_world * point;
@@ -73,46 +35,26 @@ double ReprojectionChi2(const Rigid3d& cam_from_world, const Eigen::Vector3d& po
 PoseRefineResult RefinePose(const Rigid3d& initial, const std::vector<PoseObservation>& obs,
                             double focal, const PoseRefineOptions& o) {
   THROW_CHECK_MSG(o.Check().empty(), o.Check());
+  // ba's motion-only BA on a PINHOLE camera (f, f, 0, 0): observing f * n
+  // with W = I / sigma gives exactly the residual (f / sigma) (pi - n).
+  const Camera camera = Camera::Pinhole(1, 1, 1, focal, focal, 0.0, 0.0);
+  std::vector<MotionOnlyObservation> mo(obs.size());
+  for (size_t i = 0; i < obs.size(); ++i) {
+    mo[i].point_in_world = obs[i].point_in_world;
+    mo[i].observed = focal * obs[i].normalized;
+    mo[i].sqrt_information = Eigen::Matrix2d::Identity() / obs[i].sigma_px;
+  }
+  MotionOnlyOptions mopt;
+  mopt.loss = BaLoss::kHuber;
+  mopt.loss_scale = std::sqrt(o.huber_chi2);
+  mopt.max_iterations = o.max_iterations;
+  mopt.rounds = o.rounds;
+  mopt.outlier_chi2 = o.outlier_chi2;
   PoseRefineResult result;
-  result.cam_from_world = initial;
-  result.inlier.assign(obs.size(), 1);
-  if (obs.size() < 3) {
-    std::fill(result.inlier.begin(), result.inlier.end(), 0);
-    return result;
-  }
-  Eigen::Quaterniond q = initial.rotation.normalized();
-  Eigen::Vector3d t = initial.translation;
-  for (int round = 0; round < o.rounds; ++round) {
-    ceres::Problem::Options po;
-    po.manifold_ownership = ceres::TAKE_OWNERSHIP;
-    ceres::Problem problem(po);
-    int used = 0;
-    for (size_t i = 0; i < obs.size(); ++i) {
-      if (!result.inlier[i]) continue;
-      auto* cost = new ceres::AutoDiffCostFunction<PoseOnlyCost, 2, 4, 3>(
-          new PoseOnlyCost(obs[i].point_in_world, obs[i].normalized, focal / obs[i].sigma_px));
-      problem.AddResidualBlock(cost, new ceres::HuberLoss(std::sqrt(o.huber_chi2)),
-                               q.coeffs().data(), t.data());
-      ++used;
-    }
-    if (used < 3) break;
-    problem.SetManifold(q.coeffs().data(), new ceres::EigenQuaternionManifold);
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_QR;
-    so.max_num_iterations = o.max_iterations;
-    so.num_threads = 1;
-    so.logging_type = ceres::SILENT;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    q.normalize();
-    const Rigid3d pose(q, t);
-    for (size_t i = 0; i < obs.size(); ++i) {
-      result.inlier[i] = ReprojectionChi2(pose, obs[i].point_in_world, obs[i].normalized,
-                                          obs[i].sigma_px, focal) < o.outlier_chi2;
-    }
-  }
-  result.cam_from_world = Rigid3d(q.normalized(), t);
-  result.num_inliers = static_cast<int>(std::count(result.inlier.begin(), result.inlier.end(), 1));
+  result.cam_from_world = Rigid3d(initial.rotation.normalized(), initial.translation);
+  const MotionOnlySummary s = MotionOnlyBundleAdjust(camera, mo, mopt, &result.cam_from_world);
+  result.inlier = s.inlier;
+  result.num_inliers = s.num_inliers;
   return result;
 }
 
@@ -122,50 +64,99 @@ BundleSummary SolveBundle(BundleProblem* bp, const BundleOptions& o) {
   BundleSummary out;
   Timer timer;
   if (bp->observations.empty()) return out;
+  // The problem as a Map for lib/amloc/ba: one PINHOLE camera (f, f, 0, 0),
+  // so that a feature at f * normalized has the pixel residual
+  // f * (pi(R X + t) - normalized); keyframe i + 1 = camera i, point j + 1 =
+  // point j, one feature per observation. The distinct sigmas become
+  // pyramid "levels" with BundleAdjustmentOptions::level_sigma_px, which
+  // whitens each residual by its sigma.
   const size_t nc = bp->cams_from_world.size();
-  std::vector<Eigen::Vector4d> qs(nc);
-  std::vector<Eigen::Vector3d> ts(nc);
-  for (size_t i = 0; i < nc; ++i) {
-    qs[i] = bp->cams_from_world[i].rotation.normalized().coeffs();
-    ts[i] = bp->cams_from_world[i].translation;
-  }
-  ceres::Problem::Options po;
-  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  std::vector<char> cam_used(nc, 0);
-  for (const auto& ob : bp->observations) {
-    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 4, 3, 3>(
-        new ReprojectionCost(ob.normalized, bp->focal / ob.sigma_px));
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(std::sqrt(o.huber_chi2)),
-                             qs[ob.camera].data(), ts[ob.camera].data(),
-                             bp->points[ob.point].data());
-    cam_used[ob.camera] = 1;
-  }
-  bool any_fixed = false;
-  for (size_t i = 0; i < nc; ++i) any_fixed |= cam_used[i] && bp->camera_fixed[i];
-  for (size_t i = 0; i < nc; ++i) {
-    if (!cam_used[i]) continue;
-    problem.SetManifold(qs[i].data(), new ceres::EigenQuaternionManifold);
-    if (bp->camera_fixed[i] || (!any_fixed)) {
-      problem.SetParameterBlockConstant(qs[i].data());
-      problem.SetParameterBlockConstant(ts[i].data());
-      any_fixed = true;  // only the first camera when none was fixed
+  Map map;
+  map.AddCamera(Camera::Pinhole(1, 1, 1, bp->focal, bp->focal, 0.0, 0.0));
+  BundleAdjustmentOptions ba;
+  std::map<double, uint8_t> level_of_sigma;
+  std::vector<std::vector<int>> obs_of_cam(nc);
+  for (size_t k = 0; k < bp->observations.size(); ++k) {
+    const BundleObservation& ob = bp->observations[k];
+    THROW_CHECK(ob.camera >= 0 && static_cast<size_t>(ob.camera) < nc);
+    THROW_CHECK(ob.point >= 0 && static_cast<size_t>(ob.point) < bp->points.size());
+    obs_of_cam[ob.camera].push_back(static_cast<int>(k));
+    if (!level_of_sigma.count(ob.sigma_px)) {
+      THROW_CHECK_MSG(level_of_sigma.size() < 256, "more than 256 distinct sigmas");
+      level_of_sigma[ob.sigma_px] = static_cast<uint8_t>(level_of_sigma.size());
+      ba.level_sigma_px.push_back(ob.sigma_px);
     }
   }
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::SPARSE_SCHUR;
-  so.max_num_iterations = o.max_iterations;
-  so.num_threads = o.num_threads;
-  so.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  out.usable = summary.IsSolutionUsable();
-  out.iterations = static_cast<int>(summary.iterations.size());
-  out.initial_cost = summary.initial_cost;
-  out.final_cost = summary.final_cost;
+  for (size_t i = 0; i < nc; ++i) {
+    Keyframe kf;
+    kf.id = static_cast<keyframe_t>(i + 1);
+    kf.camera_id = 1;
+    kf.cam_from_world = Rigid3d(bp->cams_from_world[i].rotation.normalized(),
+                                bp->cams_from_world[i].translation);
+    for (int k : obs_of_cam[i]) {
+      Feature f;
+      f.xy = bp->focal * bp->observations[k].normalized;
+      f.level = level_of_sigma.at(bp->observations[k].sigma_px);
+      kf.features.push_back(f);
+    }
+    map.AddKeyframe(std::move(kf));
+  }
+  for (size_t j = 0; j < bp->points.size(); ++j) {
+    Point3D p;
+    p.id = static_cast<point3D_t>(j + 1);
+    p.xyz = bp->points[j];
+    map.AddPoint(std::move(p));
+  }
+  std::vector<int> used(nc, 0);
+  for (size_t i = 0; i < nc; ++i) {
+    for (size_t n = 0; n < obs_of_cam[i].size(); ++n) {
+      const BundleObservation& ob = bp->observations[obs_of_cam[i][n]];
+      map.AddObservation(static_cast<point3D_t>(ob.point + 1),
+                         {static_cast<keyframe_t>(i + 1), static_cast<feature_t>(n)});
+      used[i] = 1;
+    }
+  }
+  // Free cameras and all points vary; fixed cameras are constant; with no
+  // fixed camera among the used ones, the first used one is.
+  BundleAdjustmentConfig config;
+  bool any_fixed = false;
+  for (size_t i = 0; i < nc; ++i) any_fixed |= used[i] && bp->camera_fixed[i];
+  for (size_t i = 0; i < nc; ++i) {
+    if (!used[i]) continue;
+    const keyframe_t id = static_cast<keyframe_t>(i + 1);
+    if (bp->camera_fixed[i] || !any_fixed) {
+      config.constant_keyframes.insert(id);
+      any_fixed = true;
+    } else {
+      config.variable_keyframes.insert(id);
+    }
+  }
+  for (size_t j = 0; j < bp->points.size(); ++j) {
+    if (!map.point(static_cast<point3D_t>(j + 1)).track.empty()) {
+      config.variable_points.insert(static_cast<point3D_t>(j + 1));
+    }
+  }
+  ba.loss = BaLoss::kHuber;
+  ba.loss_scale_px = std::sqrt(o.huber_chi2);
+  ba.gauge = BaGauge::kNone;  // the constant cameras hold the gauge
+  ba.linear_solver = BaLinearSolver::kSparseSchur;
+  ba.max_iterations = o.max_iterations;
+  ba.num_threads = o.num_threads;
+  // Ceres' default tolerances (what this solver used before it moved to ba).
+  ba.function_tolerance = 1e-6;
+  ba.gradient_tolerance = 1e-10;
+  ba.parameter_tolerance = 1e-8;
+  const BundleAdjustmentSummary s = BundleAdjust(ba, config, &map);
+  out.usable = s.success;
+  out.iterations = s.iterations;
+  out.initial_cost = s.initial_cost;
+  out.final_cost = s.final_cost;
   if (out.usable) {
     for (size_t i = 0; i < nc; ++i) {
-      bp->cams_from_world[i] = Rigid3d(Eigen::Quaterniond(qs[i]).normalized(), ts[i]);
+      bp->cams_from_world[i] = map.keyframe(static_cast<keyframe_t>(i + 1)).cam_from_world;
+    }
+    for (size_t j = 0; j < bp->points.size(); ++j) {
+      bp->points[j] = map.point(static_cast<point3D_t>(j + 1)).xyz;
     }
   }
   out.seconds = timer.ElapsedSeconds();

@@ -1,13 +1,19 @@
-// The SLAM front end's own small Ceres problems: motion-only pose refinement
-// (tracking) and a windowed bundle adjustment (mapping). Both minimise robust
-// reprojection errors in undistorted pixel units:
+// The SLAM front end's pose refinement (tracking) and windowed bundle
+// adjustment (mapping), in the front end's terms (undistorted normalised
+// observations, per-level sigmas). Both are thin adapters onto lib/amloc/ba,
+// the project's one BA back end: RefinePose onto MotionOnlyBundleAdjust
+// (ba/motion_only.h), SolveBundle onto BundleAdjust (ba/bundle_adjustment.h).
+// Both minimise robust reprojection errors in undistorted pixel units:
 //
 //   r_ij = (f / sigma_ij) * ( pi(R_i X_j + t_i) - x_ij ),   pi(p) = (p_x/p_z, p_y/p_z)
 //
 // with x_ij the undistorted normalised observation, f the mean focal length
 // (px), sigma_ij = scale_factor^level (px) the feature's level scale, and a
 // Huber loss of width sqrt(huber_chi2) (chi2 with 2 dof, 95 %: 5.991), as in
-// ORB-SLAM's motion-only BA and local BA. Poses are cam_from_world with the
+// ORB-SLAM's motion-only BA and local BA. The adapters pose the problem on a
+// PINHOLE camera (f, f, 0, 0) observing f * x_ij, whitened by 1 / sigma_ij
+// (ba: MotionOnlyObservation::sqrt_information, and
+// BundleAdjustmentOptions::level_sigma_px). Poses are cam_from_world with the
 // rotation as an Eigen quaternion (x, y, z, w storage) on Ceres'
 // EigenQuaternionManifold (left perturbation R <- Exp(dtheta) R; see
 // geometry/rigid3.h), translations in R^3.
@@ -47,7 +53,8 @@ struct PoseRefineResult {
   int num_inliers = 0;
 };
 
-// Motion-only refinement of one camera pose against fixed 3D points.
+// Motion-only refinement of one camera pose against fixed 3D points
+// (MotionOnlyBundleAdjust, DENSE_QR, `rounds` rounds of `max_iterations`).
 // `focal` is the mean focal length (px). Needs >= 3 observations (otherwise
 // returns the initial pose with every observation an outlier).
 PoseRefineResult RefinePose(const Rigid3d& initial_cam_from_world,
@@ -86,6 +93,8 @@ struct BundleSummary {
 
 // Windowed BA in place: free cameras and all points are optimised; fixed
 // cameras hold the gauge. With no fixed camera the first one is fixed.
+// Solved by BundleAdjust (SPARSE_SCHUR on SuiteSparse, analytic Jacobians,
+// Levenberg-Marquardt, BaGauge::kNone: the fixed cameras are the gauge).
 BundleSummary SolveBundle(BundleProblem* problem, const BundleOptions& options);
 
 // Whitened squared reprojection error (chi2, 2 dof) of an observation, or

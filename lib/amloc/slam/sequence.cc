@@ -565,6 +565,83 @@ std::vector<TimedPose> ReadTumTrajectory(const std::string& path, bool* metric_s
   return poses;
 }
 
+std::string TrajectoryFormatName(TrajectoryFormat format) {
+  switch (format) {
+    case TrajectoryFormat::kTum: return "tum";
+    case TrajectoryFormat::kKitti: return "kitti";
+    case TrajectoryFormat::kPoseCsv: return "pose-csv";
+  }
+  return "unknown";
+}
+
+std::vector<TrajectoryRecord> ReadTrajectoryFile(const std::string& path,
+                                                 TrajectoryFormat* format, bool* metric_scale) {
+  const auto lines = ReadLines(path, "trajectory");
+  if (metric_scale) *metric_scale = false;
+  std::optional<TrajectoryFormat> detected;
+  for (size_t i = 0; i < lines.size() && !detected; ++i) {
+    const std::string_view t = Trim(lines[i]);
+    if (t.empty() || t[0] == '#') continue;
+    const std::string rec = "line " + std::to_string(i + 1);
+    if (t.substr(0, 3) == "id,") {
+      detected = TrajectoryFormat::kPoseCsv;
+      break;
+    }
+    auto f = SplitWhitespace(t);
+    if (f.size() == 1) f = SplitDelimited(t, ',');
+    if (f.size() == 12) {
+      detected = TrajectoryFormat::kKitti;
+    } else if (f.size() == 8) {
+      detected = TrajectoryFormat::kTum;
+    } else {
+      throw InputError(path, rec, "",
+                       "not a trajectory: expected a pose CSV header 'id,tx,ty,tz,qw,qx,qy,qz', "
+                       "12 KITTI pose values or 8 TUM fields, got " +
+                           std::to_string(f.size()) + " fields");
+    }
+  }
+  if (!detected) throw InputError(path, "", "", "empty trajectory file");
+  if (format) *format = *detected;
+  std::vector<TrajectoryRecord> out;
+  if (*detected == TrajectoryFormat::kTum) {
+    const auto poses = ReadTumTrajectory(path, metric_scale);
+    for (size_t k = 0; k < poses.size(); ++k) {
+      out.push_back({static_cast<int64_t>(k), true, poses[k].timestamp_ns, poses[k].world_from_cam});
+    }
+  } else if (*detected == TrajectoryFormat::kPoseCsv) {
+    for (const PoseRecord& r : ReadPosesCsv(path)) out.push_back({r.id, false, 0, r.world_from_cam});
+  } else {
+    int64_t index = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+      const std::string_view t = Trim(lines[i]);
+      if (t.empty() || t[0] == '#') continue;
+      const std::string rec = "line " + std::to_string(i + 1);
+      const ParseContext ctx{path, rec};
+      const auto f = SplitWhitespace(t);
+      if (f.size() != 12) {
+        throw InputError(path, rec, "", "expected 12 KITTI pose values (3x4 [R | t]), got " +
+                                            std::to_string(f.size()));
+      }
+      Eigen::Matrix<double, 3, 4> P;
+      for (int k = 0; k < 12; ++k) {
+        P(k / 4, k % 4) = ParseDouble(f[k], ctx, "P" + std::to_string(k / 4) + std::to_string(k % 4));
+      }
+      const Eigen::Matrix3d R = P.leftCols<3>();
+      if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= 1e-4) ||
+          !(R.determinant() > 0)) {
+        throw InputError(path, rec, "R", "the 3x3 block is not a rotation (to 1e-4)");
+      }
+      TrajectoryRecord r;
+      r.id = index++;
+      r.world_from_cam.rotation = Eigen::Quaterniond(R).normalized();
+      r.world_from_cam.translation = P.col(3);
+      out.push_back(r);
+    }
+  }
+  if (out.empty()) throw InputError(path, "", "", "no pose in the trajectory file");
+  return out;
+}
+
 void WriteTumTrajectory(const std::string& path, const std::vector<TimedPose>& poses,
                         const std::vector<std::string>& header) {
   std::ostringstream s;

@@ -136,6 +136,32 @@ std::vector<TimedPose> ReadTumTrajectory(const std::string& path,
 void WriteTumTrajectory(const std::string& path, const std::vector<TimedPose>& poses,
                         const std::vector<std::string>& header = {});
 
+// --- Trajectory files of any kind the CLI reads (amloc quality --trajectory).
+//   kTum:     'timestamp[s] tx ty tz qx qy qz qw' (ReadTumTrajectory's rules);
+//             id = 0-based pose index in the file.
+//   kKitti:   KITTI odometry poses, 12 numbers per line: the row-major 3x4
+//             world_from_cam [R | t]; id = 0-based line index (the frame
+//             index); R must be a rotation to 1e-4 (KITTI prints 7 digits)
+//             and is rounded to the nearest unit quaternion; no timestamps.
+//   kPoseCsv: amloc pose CSV (header id,tx,ty,tz,qw,qx,qy,qz; map/pose_io.h);
+//             no timestamps.
+// Detected from the first line that is not empty and not a '#' comment: a
+// line starting with "id," is a pose CSV, 12 fields KITTI, 8 fields TUM.
+enum class TrajectoryFormat { kTum, kKitti, kPoseCsv };
+std::string TrajectoryFormatName(TrajectoryFormat format);
+
+struct TrajectoryRecord {
+  int64_t id = 0;
+  bool has_timestamp = false;
+  timestamp_t timestamp_ns = 0;
+  Rigid3d world_from_cam;
+};
+
+// Throws InputError on an empty or unrecognised file and on any bad record.
+std::vector<TrajectoryRecord> ReadTrajectoryFile(const std::string& path,
+                                                 TrajectoryFormat* format = nullptr,
+                                                 bool* metric_scale = nullptr);
+
 // Seconds (text) -> int64 ns, rounding to the nearest ns.
 timestamp_t SecondsToNs(double seconds);
 double NsToSeconds(timestamp_t ns);

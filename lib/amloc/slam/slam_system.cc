@@ -124,6 +124,7 @@ SlamSummary SlamSystem::Summary() const {
   s.points = static_cast<int64_t>(map_.points().size());
   s.observations = static_cast<int64_t>(map_.NumObservations());
   s.ba_ms_mean = s.ba_runs > 0 ? ba_ms_total_ / static_cast<double>(s.ba_runs) : 0.0;
+  s.ba_cpu_ms_mean = s.ba_runs > 0 ? ba_cpu_ms_total_ / static_cast<double>(s.ba_runs) : 0.0;
   s.metric_scale = map_.metadata().metric_scale;
   s.snapshots_written = snapshots_ ? static_cast<int64_t>(snapshots_->written().size()) : 0;
   if (!s.initialised) {
@@ -926,10 +927,13 @@ void SlamSystem::LocalBundle(keyframe_t id) {
     }
   }
   if (bp.observations.empty()) return;
+  const double cpu_start = ThreadCpuMs();
   const BundleSummary bs = SolveBundle(&bp, options_.bundle);
+  const double cpu_ms = ThreadCpuMs() - cpu_start;
   std::lock_guard<std::mutex> lock(mutex_);
   ++summary_.ba_runs;
   ba_ms_total_ += 1e3 * bs.seconds;
+  ba_cpu_ms_total_ += cpu_ms;
   if (!bs.usable) return;
   for (size_t i = 0; i < cam_ids.size(); ++i) {
     if (!bp.camera_fixed[i] && map_.HasKeyframe(cam_ids[i])) {

@@ -15,7 +15,7 @@
 //      the points matched in the previous frame are searched by projection in
 //      a window of `search_radius_px` * sigma_level (ORB descriptor distance
 //      <= `match_max_distance`, Lowe ratio `match_ratio`), the pose is refined
-//      (Ceres motion-only, Huber, bundle.h), then every point of the local map
+//      (Ceres motion-only, Huber, bundle.h -> ba/motion_only.h), then every point of the local map
 //      (points of the `local_keyframes` most recent keyframes) that projects
 //      into the image is searched in a window of `local_radius_px` * sigma at
 //      its predicted pyramid level
@@ -43,7 +43,8 @@
 // `triangulation_neighbours` keyframes sharing most points (epipolar distance
 // <= sqrt(3.84) sigma, descriptor distance, ratio), triangulated (DLT) and
 // kept if in front of both, reprojected within sqrt(5.99) sigma and seen under
-// >= `min_triangulation_angle_deg`; then a local BA over the `ba_window` most
+// >= `min_triangulation_angle_deg`; then a local BA (lib/amloc/ba through
+// bundle.h's SolveBundle) over the `ba_window` most
 // recent keyframes (older keyframes observing their points are fixed; the
 // first keyframe is always fixed) removes observations with chi2 > 5.991;
 // points with fewer than two observations, or found in fewer than
@@ -183,6 +184,9 @@ struct SlamSummary {
   int64_t points_culled = 0;
   int64_t ba_runs = 0;
   double ba_ms_mean = 0;
+  // CPU time of the thread running the local BA (ms, mean per run; with
+  // bundle.num_threads = 1 the whole solve's cost on one core).
+  double ba_cpu_ms_mean = 0;
   int64_t snapshots_written = 0;
   bool metric_scale = false;
 };
@@ -281,6 +285,7 @@ class SlamSystem {
 
   SlamSummary summary_;
   double ba_ms_total_ = 0;
+  double ba_cpu_ms_total_ = 0;
 
   // Mapping thread (its queue has its own mutex so that enqueuing never
   // waits for the map).

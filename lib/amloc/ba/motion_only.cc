@@ -1,0 +1,163 @@
+#include "amloc/ba/motion_only.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include <ceres/ceres.h>
+
+#include "amloc/ba/reprojection.h"
+#include "amloc/core/check.h"
+
+namespace amloc {
+
+std::string MotionOnlyOptions::Check() const {
+  if (!(loss_scale > 0) || !std::isfinite(loss_scale)) return "loss_scale must be > 0";
+  if (max_iterations < 1 || rounds < 1) return "max_iterations and rounds must be >= 1";
+  if (!(function_tolerance >= 0) || !(gradient_tolerance >= 0) || !(parameter_tolerance >= 0)) {
+    return "tolerances must be >= 0";
+  }
+  if (!std::isfinite(outlier_chi2)) return "outlier_chi2 must be finite";
+  if (min_observations < 3) return "min_observations must be >= 3";
+  return "";
+}
+
+namespace {
+
+using Pose7 = std::array<double, 7>;
+
+Pose7 ToPose7(const Rigid3d& t) {
+  const Eigen::Quaterniond q = t.rotation.normalized();
+  return {q.x(), q.y(), q.z(), q.w(), t.translation.x(), t.translation.y(), t.translation.z()};
+}
+
+Rigid3d FromPose7(const Pose7& p) {
+  return Rigid3d(Eigen::Quaterniond(p[3], p[0], p[1], p[2]).normalized(),
+                 Eigen::Vector3d(p[4], p[5], p[6]));
+}
+
+// W (pi(R X + t) - x) with the point and the intrinsics constant: the
+// analytic residual of reprojection.h, pose block only.
+class PoseOnlyCost final : public ceres::SizedCostFunction<2, 7> {
+ public:
+  PoseOnlyCost(const Camera& camera, const MotionOnlyObservation& o)
+      : model_(camera.model), params_(camera.params), o_(o) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    double r[2];
+    Eigen::Matrix<double, 2, 7, Eigen::RowMajor> J;
+    const bool want_j = jacobians != nullptr && jacobians[0] != nullptr;
+    if (!EvaluateReprojection(model_, parameters[0], o_.point_in_world.data(), params_.data(),
+                              o_.observed, r, want_j ? J.data() : nullptr)) {
+      return false;
+    }
+    Eigen::Map<Eigen::Vector2d> res(residuals);
+    res = o_.sqrt_information * Eigen::Vector2d(r[0], r[1]);
+    if (want_j) {
+      Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> d_res_d_pose(jacobians[0]);
+      d_res_d_pose = o_.sqrt_information * J;
+    }
+    return true;
+  }
+
+ private:
+  CameraModelId model_;
+  std::vector<double> params_;
+  MotionOnlyObservation o_;
+};
+
+}  // namespace
+
+double MotionOnlySquaredError(const Camera& camera, const Rigid3d& cam_from_world,
+                              const MotionOnlyObservation& o) {
+  const Pose7 pose = ToPose7(cam_from_world);
+  double r[2];
+  if (!EvaluateReprojection(camera.model, pose.data(), o.point_in_world.data(),
+                            camera.params.data(), o.observed, r)) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return (o.sqrt_information * Eigen::Vector2d(r[0], r[1])).squaredNorm();
+}
+
+MotionOnlySummary MotionOnlyBundleAdjust(const Camera& camera,
+                                         const std::vector<MotionOnlyObservation>& observations,
+                                         const MotionOnlyOptions& options,
+                                         Rigid3d* cam_from_world) {
+  THROW_CHECK(cam_from_world != nullptr);
+  const std::string problems = options.Check();
+  THROW_CHECK_MSG(problems.empty(), problems);
+  THROW_CHECK_EQ(camera.params.size(), CameraModelNumParams(camera.model));
+  const bool classify = options.outlier_chi2 > 0;
+  MotionOnlySummary summary;
+  summary.inlier.assign(observations.size(), 1);
+  Pose7 pose = ToPose7(*cam_from_world);
+  std::unique_ptr<ceres::Manifold> manifold = CreatePoseManifold();
+  std::unique_ptr<ceres::LossFunction> loss;
+  switch (options.loss) {
+    case BaLoss::kTrivial: break;
+    case BaLoss::kHuber: loss = std::make_unique<ceres::HuberLoss>(options.loss_scale); break;
+    case BaLoss::kCauchy: loss = std::make_unique<ceres::CauchyLoss>(options.loss_scale); break;
+  }
+  const int rounds = classify ? options.rounds : 1;
+  for (int round = 0; round < rounds; ++round) {
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    const Rigid3d start = FromPose7(pose);
+    int used = 0;
+    for (size_t i = 0; i < observations.size(); ++i) {
+      if (!summary.inlier[i]) continue;
+      if (!std::isfinite(MotionOnlySquaredError(camera, start, observations[i]))) continue;
+      problem.AddResidualBlock(new PoseOnlyCost(camera, observations[i]), loss.get(),
+                               pose.data());
+      ++used;
+    }
+    if (used < options.min_observations) break;
+    problem.SetManifold(pose.data(), manifold.get());
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = options.max_iterations;
+    so.function_tolerance = options.function_tolerance;
+    so.gradient_tolerance = options.gradient_tolerance;
+    so.parameter_tolerance = options.parameter_tolerance;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary cs;
+    ceres::Solve(so, &problem, &cs);
+    summary.usable = cs.IsSolutionUsable() && std::isfinite(cs.final_cost);
+    if (summary.rounds_solved == 0) summary.initial_cost = cs.initial_cost;
+    summary.final_cost = cs.final_cost;
+    summary.iterations += static_cast<int>(cs.iterations.size());
+    ++summary.rounds_solved;
+    if (!summary.usable) {
+      pose = ToPose7(start);
+      break;
+    }
+    if (classify) {
+      const Rigid3d current = FromPose7(pose);
+      for (size_t i = 0; i < observations.size(); ++i) {
+        summary.inlier[i] =
+            MotionOnlySquaredError(camera, current, observations[i]) < options.outlier_chi2;
+      }
+    }
+  }
+  if (summary.usable) *cam_from_world = FromPose7(pose);
+  if (!classify) {
+    for (size_t i = 0; i < observations.size(); ++i) {
+      summary.inlier[i] = std::isfinite(MotionOnlySquaredError(camera, *cam_from_world,
+                                                               observations[i]));
+    }
+  }
+  if (summary.rounds_solved == 0 && classify) {
+    std::fill(summary.inlier.begin(), summary.inlier.end(), 0);
+  }
+  summary.num_inliers =
+      static_cast<int>(std::count(summary.inlier.begin(), summary.inlier.end(), 1));
+  return summary;
+}
+
+}  // namespace amloc
