@@ -133,6 +133,20 @@ bool TelloLink::Exchange(const std::string& text, double timeout_s, int attempts
   return false;
 }
 
+bool TelloLink::StateHeightIs(const std::function<bool(double)>& test) {
+  // Waits for a state packet newer than now (up to state_timeout_s).
+  const double asked = Now();
+  const double deadline = asked + options_.state_timeout_s;
+  while (Now() < deadline) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (last_state_time_ > asked && state_.has_position) return test(state_.position.z());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
 bool TelloLink::Takeoff(std::string* error) {
   if (dry_run_) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -146,8 +160,13 @@ bool TelloLink::Takeoff(std::string* error) {
     return false;
   }
   if (ClassifyReply(reply) != TelloReplyKind::kOk) {
-    if (error != nullptr) *error = "tello: takeoff refused: '" + reply + "'";
-    return false;
+    // A retry after a lost "ok" is refused by a drone already in the air:
+    // believe the state stream's height then.
+    if (!StateHeightIs([](double h) { return h > 0.2; })) {
+      if (error != nullptr) *error = "tello: takeoff refused: '" + reply + "'";
+      return false;
+    }
+    LOG(WARNING) << "tello: takeoff answered '" << reply << "' but the state shows it airborne";
   }
   std::lock_guard<std::mutex> lock(mutex_);
   state_.flying = true;
@@ -171,8 +190,11 @@ bool TelloLink::Land(std::string* error) {
     return false;
   }
   if (ClassifyReply(reply) != TelloReplyKind::kOk) {
-    if (error != nullptr) *error = "tello: land refused: '" + reply + "'";
-    return false;
+    if (!StateHeightIs([](double h) { return h < 0.1; })) {
+      if (error != nullptr) *error = "tello: land refused: '" + reply + "'";
+      return false;
+    }
+    LOG(WARNING) << "tello: land answered '" << reply << "' but the state shows it on the ground";
   }
   std::lock_guard<std::mutex> lock(mutex_);
   state_.flying = false;

@@ -31,6 +31,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -96,6 +97,8 @@ class TelloLink : public DroneLink {
   bool Exchange(const std::string& text, double timeout_s, int attempts, std::string* reply,
                 std::string* error);
   bool SendRaw(const std::string& text);
+  // Whether the height of the next state packet passes test.
+  bool StateHeightIs(const std::function<bool(double)>& test);
   void IoLoop();
   void VideoLoop();
   void HandleState(const std::string& text, double now);
