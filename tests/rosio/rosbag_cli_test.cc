@@ -1,0 +1,133 @@
+// `amloc rosbag info|slam|export` end to end.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "amloc/map/map_io.h"
+#include "amloc/rosio/bag_io.h"
+#include "amloc/slam/synthetic_video.h"
+#include "common/test_util.h"
+
+namespace amloc::rosio {
+namespace {
+
+using amloc::testing::RunAmloc;
+using amloc::testing::TempDir;
+namespace fs = std::filesystem;
+
+// The slam module's synthetic sequence (40 frames, 640 x 480, 3 cm per frame)
+// as mono8 images plus a CameraInfo beside them.
+void WriteVideoBag(const std::string& path, bool compressed) {
+  slam::SyntheticVideoOptions vo;
+  vo.num_frames = 40;
+  const slam::SyntheticVideo v = slam::MakeSyntheticVideo(vo);
+  BagWriter w(path);
+  w.WriteCameraInfo("/cam/camera_info", 1000000000, "cam", v.camera);
+  for (size_t k = 0; k < v.cams_from_world.size(); ++k) {
+    const cv::Mat img = slam::RenderSyntheticFrame(vo, v.camera, v.cams_from_world[k], k);
+    const timestamp_t t = 1000000000 + v.timestamps_ns[k];
+    if (compressed) {
+      w.WriteCompressedImage("/cam/image_raw/compressed", t, "cam", img, "png");
+    } else {
+      w.WriteImage("/cam/image_raw", t, "cam", img);
+    }
+  }
+  w.Close();
+}
+
+TEST(RosbagCli, InfoListsTopics) {
+  TempDir tmp;
+  WriteVideoBag(tmp.File("v.bag"), false);
+  const auto r = RunAmloc("rosbag info " + tmp.File("v.bag") + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["messages"], 41);
+  ASSERT_EQ(j["topics"].size(), 2u);
+  EXPECT_EQ(j["topics"][0]["topic"], "/cam/camera_info");
+  EXPECT_EQ(j["topics"][1]["type"], "sensor_msgs/Image");
+  EXPECT_EQ(j["topics"][1]["messages"], 40);
+}
+
+TEST(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
+  TempDir tmp;
+  WriteVideoBag(tmp.File("v.bag"), false);
+  const std::string out = tmp.File("out");
+  // The camera comes from /cam/camera_info (beside the topic).
+  const auto r = RunAmloc("rosbag slam " + tmp.File("v.bag") + " --topic /cam/image_raw -o " +
+                          out + " --threads 1 --features 1000 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["initialised"].get<bool>()) << j["status"];
+  EXPECT_EQ(j["frames_processed"], 40);
+  EXPECT_EQ(j["frames_lost"], 0);
+  EXPECT_EQ(j["camera"]["source"], tmp.File("v.bag") + ":/cam/camera_info");
+  const Map map = ReadMap(out + "/map.amap");
+  EXPECT_GE(map.keyframes().size(), 3u);
+  EXPECT_GT(map.points().size(), 200u);
+  // One TUM line per tracked frame, stamped with the bag's times (t >= 1 s).
+  std::ifstream traj(out + "/trajectory.txt");
+  std::string line;
+  int poses = 0;
+  double first_t = -1;
+  while (std::getline(traj, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (first_t < 0) first_t = std::stod(line);
+    ++poses;
+  }
+  EXPECT_EQ(poses, j["frames_good"].get<int>() + j["frames_poor"].get<int>());
+  EXPECT_GE(first_t, 1.0);
+  EXPECT_TRUE(fs::exists(out + "/summary.json"));
+}
+
+TEST(RosbagCli, SlamOnCompressedTopicWithCameraFile) {
+  TempDir tmp;
+  WriteVideoBag(tmp.File("c.bag"), true);
+  // PINHOLE 640 x 480, f 420, principal point at the image centre (amloc convention).
+  std::ofstream(tmp.File("cam.yaml"))
+      << "model: PINHOLE\nwidth: 640\nheight: 480\nparams: [420, 420, 320, 240]\n";
+  const auto r = RunAmloc("rosbag slam " + tmp.File("c.bag") +
+                          " --topic /cam/image_raw/compressed --camera " + tmp.File("cam.yaml") +
+                          " -o " + tmp.File("out") + " --threads 1 --max-frames 20 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["encoding"], "compressed");
+  EXPECT_EQ(j["frames_processed"], 20);
+  EXPECT_TRUE(j["initialised"].get<bool>()) << j["status"];
+}
+
+TEST(RosbagCli, BadInputExitsTwoWithoutOutput) {
+  TempDir tmp;
+  WriteVideoBag(tmp.File("v.bag"), false);
+  auto r = RunAmloc("rosbag slam " + tmp.File("v.bag") + " --topic /nope -o " + tmp.File("out"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no topic '/nope'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp.File("out")));
+  r = RunAmloc("rosbag info " + tmp.File("missing.bag"));
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+TEST(RosbagCli, ExportMapAndPlan) {
+  TempDir tmp;
+  ASSERT_EQ(RunAmloc("map synth --seed 1 -o " + tmp.File("room.amap")).exit_code, 0);
+  std::ofstream(tmp.File("plan.json"))
+      << R"({"mode": "goal", "pose": [0.3, 0, 1.2, 0.5, -0.5, 0.5, -0.5], "top": []})";
+  const auto r = RunAmloc("rosbag export " + tmp.File("room.amap") + " --plan " +
+                          tmp.File("plan.json") + " --start 0,0,1.2,0.5,-0.5,0.5,-0.5 -o " +
+                          tmp.File("room.bag") + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["topics"]["/amloc/plan/path"], 1);
+  const Map map = ReadMap(tmp.File("room.amap"));
+  const BagPointCloud cloud = ReadPointCloud(tmp.File("room.bag"), "/amloc/map/points");
+  EXPECT_EQ(cloud.points.size(), map.points().size());
+  const auto next = ReadPoses(tmp.File("room.bag"), "/amloc/plan/next");
+  ASSERT_EQ(next.size(), 1u);
+  // Looking along +x with z up in a z-up map: the identity body orientation.
+  EXPECT_NEAR(std::abs(next[0].orientation.w()), 1.0, 1e-9);
+  EXPECT_TRUE(next[0].position.isApprox(Eigen::Vector3d(0.3, 0, 1.2)));
+}
+
+}  // namespace
+}  // namespace amloc::rosio
