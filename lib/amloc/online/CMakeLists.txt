@@ -4,6 +4,6 @@
 file(GLOB AMLOC_ONLINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 amloc_add_module(NAME online
   SOURCES ${AMLOC_ONLINE_SOURCES}
-  PUBLIC_DEPS amloc::sim amloc::slam amloc::planning amloc::occupancy amloc::criteria
+  PUBLIC_DEPS amloc::sim amloc::slam amloc::ba amloc::planning amloc::occupancy amloc::criteria
               amloc::measures amloc::map amloc::opencv
   PRIVATE_DEPS TBB::tbb yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)

@@ -1,0 +1,172 @@
+// A keyframe SLAM on feature-level frames (the simulator's fast mode): the
+// features carry their world landmark's id, so data association is given and
+// everything else is a keyframe SLAM of PTAM's structure:
+//
+//   Initialisation (the paper's start-up): the first keyframe at the known
+//     start pose (the world frame of the flight is the take-off frame), the
+//     second after the known sideways manoeuvre at the pose dead-reckoned
+//     from the IMU. The landmarks seen in both are triangulated (DLT,
+//     geometry/triangulation.h; kept when in front of both, under at least
+//     `init_min_angle_deg` and reprojecting within `max_reprojection_px`),
+//     then a bundle adjustment (lib/amloc/ba, gauge kFirstAndBaseline: the
+//     first keyframe and the distance between the two keyframe centres are
+//     held, so the IMU baseline fixes the metric scale) refines the second
+//     pose and the points. At least `init_min_points` points must survive.
+//   Tracking, per frame: the prior pose (the caller's IMU-propagated
+//     estimate, else the last pose) is refined against the frame's features
+//     whose landmark is a map point (slam::RefinePose: Ceres motion-only,
+//     Huber, outlier rounds, the SLAM front end's own refinement). PTAM's
+//     found / attempted ratio gives the state: attempted = the map points
+//     that project into the image at the refined pose (in front, inside the
+//     image; the SLAM knows no occlusion), found = the inliers; good if
+//     ratio >= good_ratio, poor if >= lost_ratio, lost otherwise or if
+//     found < min_tracked.
+//   Keyframes: at least `min_frames_between_keyframes` frames after the last
+//     one, the state good or poor, and either found < keyframe_tracked_ratio
+//     x the found count of the last keyframe, or (state good) the centre is
+//     more than `keyframe_distance_m` from every keyframe or the view axis
+//     more than `keyframe_angle_deg` from every keyframe's, or
+//     `max_frames_between_keyframes` frames have passed and the pose is a
+//     quarter of those distances away (no keyframes while hovering).
+//     A keyframe stores every feature of its frame (unmapped ones feed the
+//     point generation likelihood). New points: every landmark of the new
+//     keyframe that is not yet a map point and was seen by an earlier
+//     keyframe is triangulated from the pair (earlier keyframe, new one) with
+//     the widest angle, kept under the same checks as at initialisation
+//     (angle >= min_triangulation_angle_deg); its other keyframe sightings
+//     that reproject within max_reprojection_px join its track.
+//     Then a local BA (lib/amloc/ba: BundleAdjustmentConfig::LocalWindow of
+//     `ba_window` keyframes, Huber loss, outlier removal at
+//     `ba_outlier_px`, gauge kFirstAndBaseline) refines the window.
+//   Relocalisation (lost): first the prior, then EPnP RANSAC (OpenCV,
+//     seeded) on the frame's mapped features, each refined as in tracking and
+//     accepted when the state would be good or poor and found >=
+//     reloc_min_inliers.
+// The map (amloc::Map) is in the flight's world frame (z up, metres,
+// metric_scale = true); point ids are the landmark ids.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "amloc/geometry/camera.h"
+#include "amloc/map/map.h"
+#include "amloc/online/drone_link.h"
+#include "amloc/slam/bundle.h"
+#include "amloc/slam/slam_system.h"
+
+namespace amloc::online {
+
+struct FeatureSlamOptions {
+  slam::PoseRefineOptions pose;
+  // Pixel standard deviation assumed for every feature (px).
+  double sigma_px = 1.0;
+  // PTAM's thresholds on found / attempted, and the least inliers.
+  double good_ratio = 0.3;
+  double lost_ratio = 0.13;
+  int min_tracked = 10;
+  // Initialisation.
+  int init_min_points = 15;
+  double init_min_angle_deg = 1.0;
+  // Keyframes.
+  int min_frames_between_keyframes = 3;
+  int max_frames_between_keyframes = 40;
+  double keyframe_tracked_ratio = 0.75;
+  double keyframe_distance_m = 0.4;
+  double keyframe_angle_deg = 15.0;
+  // Triangulation of new points.
+  double min_triangulation_angle_deg = 2.0;
+  double max_reprojection_px = 3.0;
+  // Local BA.
+  int ba_window = 5;
+  int ba_max_iterations = 10;
+  double ba_huber_px = 2.0;
+  double ba_outlier_px = 4.0;
+  // Relocalisation.
+  int reloc_min_matches = 12;
+  int reloc_min_inliers = 10;
+  double reloc_ransac_px = 3.0;
+  uint64_t seed = 1;
+
+  std::string Check() const;
+};
+
+struct FeatureTrackResult {
+  slam::TrackingState state = slam::TrackingState::kNotInitialized;
+  bool has_pose = false;
+  Rigid3d world_from_cam;
+  int attempted = 0;
+  int found = 0;
+  double ratio = 0.0;
+  bool keyframe = false;
+  bool relocalised = false;
+  int points_added = 0;
+};
+
+struct FeatureSlamStats {
+  int64_t frames = 0, good = 0, poor = 0, lost = 0;
+  int64_t keyframes = 0, points_triangulated = 0, ba_runs = 0, ba_failures = 0;
+  int64_t relocalisations = 0, losses = 0;
+  double ba_ms_total = 0.0;
+};
+
+class FeatureSlam {
+ public:
+  FeatureSlam(const Camera& camera, const FeatureSlamOptions& options);
+
+  // The first keyframe: this frame, at the known start pose.
+  void SetFirstKeyframe(const LinkFrame& frame, const Rigid3d& world_from_cam);
+  bool HasFirstKeyframe() const { return !map_.keyframes().empty(); }
+  // The second keyframe at the dead-reckoned pose; true when the map is
+  // initialised, else *why says what failed and the first keyframe stays.
+  bool TryInitialise(const LinkFrame& frame, const Rigid3d& world_from_cam_prior,
+                     std::string* why);
+  bool initialised() const { return initialised_; }
+
+  // One frame after initialisation.
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior);
+
+  const Map& map() const { return map_; }
+  // Incremented whenever the map changes (keyframe, BA).
+  uint64_t map_version() const { return map_version_; }
+  const FeatureSlamStats& stats() const { return stats_; }
+  slam::TrackingState state() const { return state_; }
+
+ private:
+  keyframe_t AddKeyframe(const LinkFrame& frame, const Rigid3d& cam_from_world,
+                         const std::vector<char>& inlier_mapped);
+  int TriangulateNew(keyframe_t id);
+  void LocalBundle();
+  // Refines `cam_from_world` against the frame's mapped features; returns
+  // found (inliers), sets attempted and per-feature inlier flags.
+  int Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* attempted,
+             std::vector<char>* inlier) const;
+  int Attempted(const Rigid3d& cam_from_world) const;
+  slam::TrackingState Classify(int found, int attempted) const;
+  bool NeedKeyframe(const Rigid3d& cam_from_world, int found) const;
+  std::optional<Eigen::Vector3d> TriangulatePair(const TrackElement& a, const TrackElement& b,
+                                                 double min_angle_deg) const;
+  bool Reprojects(const Eigen::Vector3d& xyz, const TrackElement& e) const;
+
+  Camera camera_;
+  FeatureSlamOptions options_;
+  double focal_;
+  Map map_;
+  bool initialised_ = false;
+  uint64_t map_version_ = 0;
+  // Landmark id of every keyframe feature, and every keyframe sighting of a
+  // landmark (mapped or not).
+  std::map<keyframe_t, std::vector<point3D_t>> keyframe_landmarks_;
+  std::unordered_map<point3D_t, std::vector<TrackElement>> sightings_;
+  slam::TrackingState state_ = slam::TrackingState::kNotInitialized;
+  Rigid3d last_pose_;  // cam_from_world
+  int frames_since_keyframe_ = 0;
+  int last_keyframe_found_ = 0;
+  FeatureSlamStats stats_;
+};
+
+}  // namespace amloc::online

@@ -1,0 +1,1054 @@
+#include "amloc/online/flight_loop.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <iomanip>
+#include <sstream>
+#include <thread>
+
+#include <glog/logging.h>
+#include <nlohmann/json.hpp>
+
+#include "amloc/core/atomic_file.h"
+#include "amloc/core/error.h"
+#include "amloc/core/progress.h"
+#include "amloc/map/map_io.h"
+#include "amloc/occupancy/gravity_frame.h"
+#include "amloc/planning/candidates.h"
+#include "amloc/sim/vehicle.h"
+#include "amloc/slam/evaluation.h"
+
+namespace amloc::online {
+namespace fs = std::filesystem;
+using slam::TrackingState;
+using sim::WrapAngle;
+
+// ---- Goals ---------------------------------------------------------------------
+
+std::vector<Goal> GoalsFromPoses(const std::vector<PoseRecord>& poses) {
+  std::vector<Goal> goals;
+  for (const auto& p : poses) {
+    Goal g;
+    g.id = p.id;
+    g.position = p.world_from_cam.translation;
+    const Eigen::Vector3d x = p.world_from_cam.rotation * Eigen::Vector3d::UnitX();
+    g.yaw = std::atan2(x.y(), x.x());
+    goals.push_back(g);
+  }
+  return goals;
+}
+
+std::vector<Goal> BuiltinGoals(const sim::World& world) {
+  auto goal = [](int64_t id, double x, double y, double z, double yaw_deg) {
+    return Goal{id, Eigen::Vector3d(x, y, z), yaw_deg * M_PI / 180.0};
+  };
+  if (world.name == "lab") return {goal(1, 1.5, 0.0, 1.2, 0.0), goal(2, 1.5, -1.0, 1.2, -30.0)};
+  if (world.name == "stairs") return {goal(1, 2.0, 0.0, 1.4, 0.0), goal(2, 7.5, 0.0, 2.7, 0.0)};
+  const Eigen::Vector3d ahead =
+      world.start_position + Eigen::Vector3d(std::cos(world.start_yaw), std::sin(world.start_yaw), 0);
+  return {Goal{1, ahead, world.start_yaw}};
+}
+
+std::string FlightOptions::Check() const {
+  if (planner != "paper" && planner != "naive") return "planner must be paper or naive";
+  if (!(tick_s > 0)) return "tick_s must be > 0";
+  if (!(max_duration_s > 0)) return "max_duration_s must be > 0";
+  if (!(replan_period_s > 0)) return "replan_period_s must be > 0";
+  if (!(init_speed > 0)) return "init_speed must be > 0";
+  if (!(init_max_baseline_m > localizer.init_min_baseline_m))
+    return "init_max_baseline_m must exceed the least baseline";
+  if (!(max_speed > 0 && max_vertical_speed > 0 && max_yaw_rate > 0))
+    return "controller limits must be > 0";
+  if (!(recovery_timeout_s >= 0 && lost_land_timeout_s >= recovery_timeout_s))
+    return "need 0 <= recovery_timeout_s <= lost_land_timeout_s";
+  if (!(silence_hold_s > 0 && silence_land_s >= silence_hold_s))
+    return "need 0 < silence_hold_s <= silence_land_s";
+  if (snapshot_every < 1) return "snapshot_every must be >= 1";
+  const std::string p = planner_options.Check();
+  if (!p.empty()) return "planner: " + p;
+  const std::string o = occupancy.Check();
+  if (!o.empty()) return "occupancy: " + o;
+  return localizer.features.Check();
+}
+
+// ---- Evaluation ----------------------------------------------------------------
+
+std::optional<double> MapWallRms(const Map& map,
+                                 const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
+                                 const sim::World& world) {
+  std::vector<Eigen::Vector3d> est, truth;
+  for (const auto& [id, kf] : map.keyframes()) {
+    const auto it = true_centres.find(id);
+    if (it == true_centres.end()) continue;
+    est.push_back(kf.Centre());
+    truth.push_back(it->second);
+  }
+  if (est.size() < 3 || map.points().empty()) return std::nullopt;
+  const auto align = slam::UmeyamaAlignment(est, truth, true);
+  if (!align) return std::nullopt;
+  double sum = 0.0;
+  for (const auto& [id, p] : map.points()) {
+    const Eigen::Vector3d x = *align * p.xyz;
+    double best = 1e30;
+    for (const auto& s : world.surfaces) best = std::min(best, sim::DistanceToSurface(s, x));
+    sum += best * best;
+  }
+  return std::sqrt(sum / static_cast<double>(map.points().size()));
+}
+
+namespace {
+
+nlohmann::json Opt(const std::optional<double>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+nlohmann::json ReportToJson(const FlightReport& r) {
+  nlohmann::json j;
+  j["success"] = r.success;
+  j["end_reason"] = r.end_reason;
+  j["link"] = r.link;
+  j["localizer"] = r.localizer;
+  j["planner"] = r.planner;
+  j["goals_total"] = r.goals_total;
+  j["goals_reached"] = r.goals_reached;
+  j["goal_times_s"] = r.goal_times_s;
+  j["collisions"] = r.collisions;
+  j["localization_losses"] = r.localization_losses;
+  j["recoveries"] = r.recoveries;
+  j["recoveries_successful"] = r.recoveries_successful;
+  j["relocalisations"] = r.relocalisations;
+  j["exploration_entries"] = r.exploration_entries;
+  j["mode_entries"] = r.mode_entries;
+  j["mode_time_s"] = r.mode_time_s;
+  j["planner_cycles"] = r.planner_cycles;
+  j["link_silences"] = r.link_silences;
+  j["link_silence_s"] = r.link_silence_s;
+  j["initialised"] = r.initialised;
+  j["init_time_s"] = r.init_time_s;
+  j["landed"] = r.landed;
+  j["duration_s"] = r.duration_s;
+  j["wall_time_s"] = r.wall_time_s;
+  j["map_keyframes"] = r.map_keyframes;
+  j["map_points"] = r.map_points;
+  j["map_wall_rms_m"] = Opt(r.map_wall_rms_m);
+  j["position_rmse_m"] = Opt(r.position_rmse_m);
+  j["position_max_error_m"] = Opt(r.position_max_error_m);
+  const auto& s = r.localizer_stats;
+  j["localizer_stats"] = {{"frames", s.frames},         {"good", s.good},
+                          {"poor", s.poor},             {"lost", s.lost},
+                          {"keyframes", s.keyframes},   {"points", s.points},
+                          {"relocalisations", s.relocalisations},
+                          {"losses", s.losses},         {"ba_runs", s.ba_runs},
+                          {"ms_total", s.ms_total}};
+  j["frames_received"] = r.frames_received;
+  j["frames_processed"] = r.frames_processed;
+  j["frames_late"] = r.frames_late;
+  j["snapshots_written"] = r.snapshots_written;
+  nlohmann::json ev = nlohmann::json::array();
+  for (const auto& e : r.events) ev.push_back({{"time", e.time}, {"kind", e.kind}, {"message", e.message}});
+  j["events"] = ev;
+  return j;
+}
+
+std::string Fixed(double v, int digits = 4) {
+  if (!std::isfinite(v)) return "nan";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+std::string FlightReportJson(const FlightReport& report) { return ReportToJson(report).dump(2) + "\n"; }
+
+void WriteTicksCsv(const std::string& path, const std::vector<TickRecord>& ticks) {
+  std::ostringstream s;
+  s << "time,phase,mode,true_x,true_y,true_z,true_yaw,has_estimate,est_x,est_y,est_z,est_yaw,"
+       "target_x,target_y,target_z,target_yaw,cmd_vx,cmd_vy,cmd_vz,cmd_yaw_rate,quality,"
+       "likelihood,collision,tracking,found,attempted,link,goal_index,keyframes,points,"
+       "collisions\n";
+  for (const auto& t : ticks) {
+    s << Fixed(t.time, 3) << "," << t.phase << "," << t.mode << ",";
+    if (t.has_truth)
+      s << Fixed(t.true_position.x()) << "," << Fixed(t.true_position.y()) << ","
+        << Fixed(t.true_position.z()) << "," << Fixed(t.true_yaw) << ",";
+    else
+      s << ",,,,";
+    s << (t.has_estimate ? 1 : 0) << ",";
+    if (t.has_estimate)
+      s << Fixed(t.est_position.x()) << "," << Fixed(t.est_position.y()) << ","
+        << Fixed(t.est_position.z()) << "," << Fixed(t.est_yaw) << ",";
+    else
+      s << ",,,,";
+    s << Fixed(t.target_position.x()) << "," << Fixed(t.target_position.y()) << ","
+      << Fixed(t.target_position.z()) << "," << Fixed(t.target_yaw) << ","
+      << Fixed(t.command.velocity.x()) << "," << Fixed(t.command.velocity.y()) << ","
+      << Fixed(t.command.velocity.z()) << "," << Fixed(t.command.yaw_rate) << ","
+      << Fixed(t.quality) << "," << Fixed(t.likelihood) << "," << Fixed(t.collision) << ","
+      << t.tracking << "," << t.found << "," << t.attempted << "," << t.link << ","
+      << t.goal_index << "," << t.keyframes << "," << t.points << "," << t.collisions << "\n";
+  }
+  WriteFileAtomically(path, s.str());
+}
+
+// ---- The loop ------------------------------------------------------------------
+
+namespace {
+
+enum class Phase { kTakeoff, kSettle, kInit, kFly, kRecover, kHover, kLand, kDone };
+
+std::string PhaseName(Phase p) {
+  switch (p) {
+    case Phase::kTakeoff: return "takeoff";
+    case Phase::kSettle: return "settle";
+    case Phase::kInit: return "init";
+    case Phase::kFly: return "fly";
+    case Phase::kRecover: return "recover";
+    case Phase::kHover: return "hover";
+    case Phase::kLand: return "land";
+    case Phase::kDone: return "done";
+  }
+  return "?";
+}
+
+struct BodyPose {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double yaw = 0.0;
+};
+
+// The straight reference trajectory of the controller.
+struct Reference {
+  BodyPose from, to;
+  double t0 = 0.0, duration = 0.0;
+  BodyPose At(double t, Eigen::Vector3d* v_ff, double* w_ff) const {
+    const double a = duration > 0 ? std::clamp((t - t0) / duration, 0.0, 1.0) : 1.0;
+    const double dyaw = WrapAngle(to.yaw - from.yaw);
+    BodyPose p;
+    p.position = from.position + a * (to.position - from.position);
+    p.yaw = WrapAngle(from.yaw + a * dyaw);
+    const bool moving = a < 1.0 && duration > 0;
+    *v_ff = moving ? Eigen::Vector3d((to.position - from.position) / duration)
+                   : Eigen::Vector3d::Zero();
+    *w_ff = moving ? dyaw / duration : 0.0;
+    return p;
+  }
+  bool Finished(double t) const { return t >= t0 + duration; }
+};
+
+}  // namespace
+
+struct FlightLoop::Impl {
+  DroneLink* link;
+  FlightOptions o;
+  const sim::World* world;
+  Rigid3d cam_from_body;
+  GravityFrame gravity;
+
+  std::unique_ptr<Localizer> localizer;
+  OccupancyMap occupancy;
+  std::unique_ptr<Map> snapshot;
+  std::unique_ptr<MeasuresEvaluator> evaluator;
+  uint64_t snapshot_version = ~0ULL;
+  size_t last_snapshot_keyframes = 0;
+
+  // Estimation.
+  std::deque<LinkImu> imu_buffer;
+  std::optional<sim::DeadReckoning> dr;
+  std::deque<std::pair<double, BodyPose>> dr_history;  // (time, pose) after each sample
+  std::deque<std::pair<double, Eigen::Vector3d>> fixes;
+  bool has_estimate = false;
+  TrackingState tracking = TrackingState::kNotInitialized;
+  int found = 0, attempted = 0;
+  BodyPose last_good;
+  int64_t last_frame_index = -1;
+  double last_data_time = 0.0;
+  std::map<int64_t, Eigen::Vector3d> true_centre_of_frame;
+
+  // Behaviour.
+  Phase phase = Phase::kTakeoff;
+  std::string mode = "takeoff";
+  double phase_start = 0.0;
+  Reference ref;
+  bool has_ref = false;
+  PlanMode plan_mode = PlanMode::kAuto;
+  std::string trigger_class;  // "avoid", "improve", "normal"
+  double last_plan_time = -1e30;
+  bool last_plan_ok = false;
+  bool new_goal_pending = true;
+  size_t goal_index = 0;
+  double goal_start_time = 0.0;
+  double lost_since = -1.0;
+  bool init_first_done = false;
+  Eigen::Vector3d init_start = Eigen::Vector3d::Zero();
+  double quality = -1, likelihood = -1, collision = -1;
+  bool silent = false;
+  double silent_since = 0.0;
+  int takeoff_attempts = 0;
+  std::optional<uint64_t> collisions_before_landing;
+
+  FlightReport report;
+  std::vector<Goal> goals;
+
+  Impl(DroneLink* l, const FlightOptions& opts, const sim::World* w)
+      : link(l), o(opts), world(w), occupancy(opts.occupancy) {
+    cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
+  }
+
+  Rigid3d CamPose(const BodyPose& b) const {
+    return sim::WorldFromBody(b.position, b.yaw) * cam_from_body.Inverse();
+  }
+  BodyPose BodyOf(const Rigid3d& world_from_cam) const {
+    const Rigid3d wb = world_from_cam * cam_from_body;
+    const Eigen::Vector3d x = wb.rotation * Eigen::Vector3d::UnitX();
+    return BodyPose{wb.translation, std::atan2(x.y(), x.x())};
+  }
+
+  void Event(const std::string& kind, const std::string& message) {
+    report.events.push_back(FlightEvent{link->Now(), kind, message});
+    LOG(INFO) << "t=" << Fixed(link->Now(), 1) << " s " << kind << ": " << message;
+  }
+
+  void SetPhase(Phase p, const std::string& why) {
+    if (p == phase) return;
+    if (p == Phase::kLand) collisions_before_landing = link->State().collisions;
+    phase = p;
+    phase_start = link->Now();
+    Event("phase", PhaseName(p) + (why.empty() ? "" : ": " + why));
+  }
+
+  // ---- Dead reckoning.
+  static sim::ImuSample ToSample(const LinkImu& m) { return sim::ImuSample{m.time, m.dt, m.accel, m.gyro}; }
+
+  BodyPose DrPose() const { return BodyPose{dr->position(), dr->yaw()}; }
+
+  BodyPose DrPoseAt(double t) const {
+    for (auto it = dr_history.rbegin(); it != dr_history.rend(); ++it)
+      if (it->first <= t + 1e-9) return it->second;
+    return dr_history.empty() ? DrPose() : dr_history.front().second;
+  }
+
+  void Integrate(const LinkImu& m) {
+    if (!dr) return;
+    dr->Integrate(ToSample(m));
+    dr_history.emplace_back(m.time, DrPose());
+    while (dr_history.size() > 2 && dr_history.front().first < m.time - 5.0) dr_history.pop_front();
+  }
+
+  // A visual (or known) fix of the body pose at time t.
+  void Fix(double t, const BodyPose& b, bool keep_velocity_history = true) {
+    if (!keep_velocity_history) fixes.clear();
+    fixes.emplace_back(t, b.position);
+    while (fixes.size() > 2 && fixes.front().first < t - 0.5) fixes.pop_front();
+    Eigen::Vector3d v = dr ? dr->velocity() : Eigen::Vector3d::Zero();
+    if (fixes.size() >= 2 && fixes.back().first - fixes.front().first >= 0.25)
+      v = (fixes.back().second - fixes.front().second) /
+          (fixes.back().first - fixes.front().first);
+    if (!dr)
+      dr.emplace(b.position, v, b.yaw);
+    else
+      dr->Reset(b.position, v, b.yaw);
+    dr_history.clear();
+    dr_history.emplace_back(t, b);
+    for (const auto& m : imu_buffer)
+      if (m.time > t + 1e-9) Integrate(m);
+    has_estimate = true;
+  }
+
+  // ---- Map, occupancy, measures.
+  void RefreshSnapshot() {
+    if (!localizer || !localizer->initialised()) return;
+    if (localizer->map_version() == snapshot_version) return;
+    snapshot_version = localizer->map_version();
+    auto m = std::make_unique<Map>(localizer->MapSnapshot());
+    if (m->keyframes().empty() || m->points().empty()) return;
+    occupancy.InsertKeyframes(*m);
+    try {
+      evaluator = std::make_unique<MeasuresEvaluator>(*m, o.measures);
+    } catch (const InputError& e) {
+      Event("warning", std::string("measures not available on this snapshot: ") + e.what());
+      evaluator.reset();
+    }
+    snapshot = std::move(m);
+    const size_t nk = snapshot->keyframes().size();
+    if (!o.output_dir.empty() && nk / o.snapshot_every > last_snapshot_keyframes / o.snapshot_every) {
+      char name[64];
+      std::snprintf(name, sizeof(name), "kf_%06zu", nk);
+      const fs::path dir = fs::path(o.output_dir) / "maps";
+      fs::create_directories(dir);
+      WriteNativeMap(*snapshot, (dir / (std::string(name) + ".amap")).string());
+      occupancy.WriteBinary((dir / (std::string("octomap_") + (name + 3) + ".bt")).string());
+      ++report.snapshots_written;
+    }
+    last_snapshot_keyframes = nk;
+  }
+
+  void ScoreCurrent() {
+    if (!has_estimate || !snapshot) return;
+    const Rigid3d wc = CamPose(DrPose());
+    collision = occupancy.CollisionProbability(wc.translation);
+    if (evaluator) {
+      quality = evaluator->Quality(wc.Inverse());
+      likelihood = evaluator->Likelihood(wc.Inverse(), nullptr);
+    }
+  }
+
+  // The mode class the current pose triggers (Fig. 6), with hysteresis: an
+  // avoidance lasts until C < c_avoid, an improvement until Q > q_improve
+  // (the planner's own target thresholds), so that Q or C hovering at a
+  // threshold does not flip the mode every frame.
+  std::string TriggerClass() const {
+    const auto& p = o.planner_options;
+    if (collision > p.max_collision + 1e-6) return "avoid";
+    if (trigger_class == "avoid" && collision >= p.avoidance_collision) return "avoid";
+    if (evaluator && quality < p.min_quality) return "improve";
+    if (evaluator && trigger_class == "improve" && quality <= p.improvement_quality)
+      return "improve";
+    return "normal";
+  }
+
+  // ---- Frames.
+  void ProcessFrame(const LinkFrame& f) {
+    ++report.frames_processed;
+    if (f.has_truth)
+      true_centre_of_frame[static_cast<int64_t>(f.index)] =
+          f.true_cam_from_world.CentreOfCamFromWorld();
+    if (phase == Phase::kInit) {
+      if (!init_first_done) {
+        const BodyPose start{o.start_position, o.start_yaw};
+        Fix(f.capture_time, start, false);
+        std::string note;
+        localizer->Initialise(f, CamPose(start), true, &note);
+        init_first_done = true;
+        init_start = start.position;
+        Event("init", "first keyframe at the start pose (frame " + std::to_string(f.index) + ")");
+        return;
+      }
+      const BodyPose prior = DrPoseAt(f.capture_time);
+      std::string note;
+      if (localizer->Initialise(f, CamPose(prior), false, &note)) {
+        report.initialised = true;
+        report.init_time_s = link->Now();
+        tracking = TrackingState::kGood;
+        const Map m = localizer->MapSnapshot();
+        // The latest keyframe's pose is the fix of this frame.
+        const Keyframe& kf = m.keyframes().rbegin()->second;
+        Fix(f.capture_time, BodyOf(kf.cam_from_world.Inverse()));
+        last_good = DrPose();
+        occupancy.CarveFreeCuboid(CamPose(BodyPose{o.start_position, o.start_yaw}), gravity,
+                                  o.occupancy.initial_free_size);
+        Event("init", "initialised at baseline " +
+                          Fixed((prior.position - init_start).norm(), 3) + " m: " + note + ", " +
+                          std::to_string(m.points().size()) + " points");
+        RefreshSnapshot();
+        SetPhase(Phase::kFly, "initialised");
+        goal_start_time = link->Now();
+        Plan("initialised");
+      }
+      return;
+    }
+    if (!localizer->initialised()) return;
+    const std::optional<Rigid3d> prior =
+        has_estimate ? std::optional<Rigid3d>(CamPose(DrPoseAt(f.capture_time))) : std::nullopt;
+    const auto r = localizer->Track(f, prior);
+    found = r.found;
+    attempted = r.attempted;
+    const TrackingState before = tracking;
+    tracking = r.state;
+    if (r.has_pose) {
+      Fix(f.capture_time, BodyOf(r.world_from_cam));
+      last_good = BodyOf(r.world_from_cam);
+    }
+    if (r.state == TrackingState::kLost && before != TrackingState::kLost) {
+      ++report.localization_losses;
+      lost_since = link->Now();
+      Event("lost", "tracking lost (" + std::to_string(r.found) + " of " +
+                        std::to_string(r.attempted) + " found)");
+    }
+    if (r.relocalised) {
+      ++report.relocalisations;
+      Event("relocalised", "after " + Fixed(link->Now() - lost_since, 1) + " s");
+    }
+  }
+
+  // ---- Planning.
+  void SetTarget(const BodyPose& target) {
+    const BodyPose from = has_estimate ? DrPose() : target;
+    ref.from = from;
+    ref.to = target;
+    ref.t0 = link->Now();
+    const Eigen::Vector3d d = target.position - from.position;
+    ref.duration = std::max({d.head<2>().norm() / o.max_speed, std::abs(d.z()) / o.max_vertical_speed,
+                             std::abs(WrapAngle(target.yaw - from.yaw)) / o.max_yaw_rate});
+    has_ref = true;
+  }
+
+  void EnterMode(const std::string& m) {
+    if (m != mode) {
+      ++report.mode_entries[m];
+      if (m == "explore") ++report.exploration_entries;
+    }
+    mode = m;
+  }
+
+  void GoalReached() {
+    const double t = link->Now();
+    report.goal_times_s.push_back(t - goal_start_time);
+    ++report.goals_reached;
+    Event("goal", "goal " + std::to_string(goals[goal_index].id) + " reached after " +
+                      Fixed(t - goal_start_time, 1) + " s");
+    ++goal_index;
+    goal_start_time = t;
+    new_goal_pending = true;
+    if (goal_index >= goals.size()) {
+      report.success = true;
+      report.end_reason = "every goal reached";
+      SetPhase(Phase::kLand, "every goal reached");
+    }
+  }
+
+  void Plan(const std::string& trigger) {
+    if (phase != Phase::kFly || goal_index >= goals.size()) return;
+    const double t = link->Now();
+    last_plan_time = t;
+    ++report.planner_cycles;
+    const Goal& goal = goals[goal_index];
+    const BodyPose goal_body{goal.position, goal.yaw};
+    const BodyPose cur = DrPose();
+    PlanRecord rec;
+    rec.time = t;
+    rec.trigger = trigger;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto finish = [&](const BodyPose& target, const std::string& m, const std::string& status,
+                      const std::string& reason) {
+      rec.mode = m;
+      rec.status = status;
+      last_plan_ok = status == "ok";
+      rec.reason = reason;
+      rec.target_position = target.position;
+      rec.target_yaw = target.yaw;
+      rec.current_quality = quality;
+      rec.current_collision = collision;
+      rec.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      plans_out->push_back(rec);
+      SetTarget(target);
+      EnterMode(m);
+    };
+    if (o.planner == "naive") {
+      if ((cur.position - goal.position).norm() <= o.planner_options.goal_tolerance &&
+          std::abs(WrapAngle(goal.yaw - cur.yaw)) <= o.goal_yaw_tolerance_rad) {
+        GoalReached();
+        if (phase == Phase::kFly) Plan("next goal");
+        return;
+      }
+      new_goal_pending = false;
+      finish(goal_body, "goal", "ok", "naive: straight to the goal");
+      return;
+    }
+    if (!snapshot || !evaluator) {
+      finish(cur, "hover", "no_map", "no map snapshot yet");
+      return;
+    }
+    const Rigid3d current_cam = CamPose(cur);
+    const Rigid3d goal_cam = CamPose(goal_body);
+    PlanMode forced = PlanMode::kAuto;
+    if (new_goal_pending && o.explore_on_new_goal && TriggerClass() == "normal")
+      forced = PlanMode::kExploration;
+    new_goal_pending = false;
+    PlanResult r;
+    try {
+      Planner planner(*snapshot, *evaluator, occupancy, o.planner_options);
+      r = planner.Plan(current_cam, goal_cam, forced);
+      if (r.status == PlanStatus::kGoalReached) {
+        const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
+        if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
+          GoalReached();
+          if (phase == Phase::kFly) Plan("next goal");
+          return;
+        }
+        // Turn toward the goal's yaw, one grid yaw range at a time.
+        const double range = o.planner_options.grid.range_yaw;
+        VehicleState s = StateOf(planner.gravity(), current_cam);
+        s[3] = WrapAngle(s[3] + std::clamp(yaw_err, -range, range));
+        const Rigid3d step = PoseOf(planner.gravity(), s);
+        const double q = evaluator->Quality(step.Inverse());
+        if (q >= o.planner_options.min_quality) {
+          rec.quality = q;
+          finish(BodyOf(step), "goal", "ok", "turning toward the goal's yaw");
+          return;
+        }
+        r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
+        r.reason = "turning toward the goal's yaw needs exploration: " + r.reason;
+      }
+      if (r.status == PlanStatus::kNoSafePose &&
+          (r.mode == PlanMode::kImprovement || r.mode == PlanMode::kAvoidance)) {
+        // No keyframe to fall back to: the lower levels of the hierarchy
+        // (our choice; the planner would leave the vehicle hovering).
+        const std::string why = r.reason;
+        for (PlanMode m : {PlanMode::kGoalStriving, PlanMode::kExploration}) {
+          PlanResult f = planner.Plan(current_cam, goal_cam, m);
+          if (f.status == PlanStatus::kOk) {
+            f.reason = why + "; fell back to " + PlanModeName(m) + ": " + f.reason;
+            r = std::move(f);
+            break;
+          }
+        }
+      }
+    } catch (const InputError& e) {
+      finish(cur, "hover", "error", e.what());
+      return;
+    }
+    rec.quality = r.quality;
+    rec.likelihood = r.likelihood;
+    rec.collision = r.collision;
+    rec.goal_distance = r.goal_distance;
+    plan_mode = r.mode;
+    trigger_class = TriggerClass();
+    if (r.status == PlanStatus::kNoSafePose) {
+      finish(cur, "hover", PlanStatusName(r.status), r.reason);
+      return;
+    }
+    finish(BodyOf(r.world_from_cam), PlanModeName(r.mode), PlanStatusName(r.status), r.reason);
+  }
+
+  // ---- Control.
+  VelocityCommand Control() {
+    VelocityCommand c;
+    if (!has_ref || !has_estimate) return c;
+    const double t = link->Now();
+    Eigen::Vector3d v_ff;
+    double w_ff;
+    const BodyPose r = ref.At(t, &v_ff, &w_ff);
+    const BodyPose e = DrPose();
+    const Eigen::Vector3d v_world = v_ff + o.kp * (r.position - e.position);
+    const Eigen::Matrix3d R = sim::WorldFromBody(Eigen::Vector3d::Zero(), e.yaw).rotation.toRotationMatrix();
+    c.velocity = R.transpose() * v_world;
+    c.yaw_rate = w_ff + o.kp_yaw * WrapAngle(r.yaw - e.yaw);
+    return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
+  }
+
+  bool TargetReached() const {
+    if (!has_ref || !ref.Finished(link->Now())) return false;
+    const BodyPose e = DrPose();
+    return (e.position - ref.to.position).norm() <= o.target_tolerance_m &&
+           std::abs(WrapAngle(ref.to.yaw - e.yaw)) <= o.target_tolerance_rad;
+  }
+
+  std::vector<PlanRecord>* plans_out = nullptr;
+};
+
+FlightLoop::FlightLoop(DroneLink* link, const FlightOptions& options, const sim::World* world)
+    : impl_(std::make_unique<Impl>(link, options, world)) {
+  const std::string problem = options.Check();
+  if (!problem.empty()) throw InputError("flight options", "", "", problem);
+  impl_->plans_out = &plans_;
+}
+
+FlightLoop::~FlightLoop() = default;
+
+void FlightLoop::RequestStop() { stop_ = true; }
+void FlightLoop::EmergencyStop() { estop_ = true; }
+void FlightLoop::SetPaused(bool paused) { paused_ = paused; }
+void FlightLoop::TakeOver(const VelocityCommand& command) {
+  std::lock_guard<std::mutex> lock(takeover_mutex_);
+  takeover_command_ = command;
+  takeover_ = true;
+}
+void FlightLoop::ReleaseTakeOver() { takeover_ = false; }
+
+FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
+  Impl& s = *impl_;
+  DroneLink& link = *s.link;
+  const FlightOptions& o = s.o;
+  if (goals.empty()) throw InputError("--goals", "", "", "no goals");
+  s.goals = goals;
+  s.report.goals_total = goals.size();
+  s.report.link = link.Describe();
+  s.report.planner = o.planner;
+  s.report.localizer = o.localizer.kind;
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (!o.output_dir.empty()) fs::create_directories(o.output_dir);
+
+  std::string error;
+  if (!link.Connect(&error)) throw InputError("--link", "", "connect", error);
+  s.localizer = MakeLocalizer(link.camera(), o.localizer);
+  s.Event("connected", link.Describe());
+  s.phase = Phase::kTakeoff;
+  s.phase_start = link.Now();
+  s.last_data_time = link.Now();
+
+  const bool progress = o.progress && ProgressBar::Enabled();
+  std::unique_ptr<ProgressBar> bar;
+  if (progress)
+    bar = std::make_unique<ProgressBar>("fly", static_cast<size_t>(o.max_duration_s / o.tick_s));
+  double last_tick_time = link.Now();
+  std::string last_mode_for_time = s.mode;
+  bool land_sent = false;
+  double land_started = 0.0;
+
+  while (s.phase != Phase::kDone) {
+    const double now0 = link.Now();
+    if (estop_) {
+      link.EmergencyStop();
+      s.report.end_reason = "emergency stop";
+      s.Event("stop", "emergency stop");
+      break;
+    }
+    if (stop_ && s.phase != Phase::kLand) {
+      if (s.report.end_reason.empty()) s.report.end_reason = "stopped by the client";
+      s.SetPhase(Phase::kLand, "stop requested");
+    }
+    if (now0 >= o.max_duration_s && s.phase != Phase::kLand) {
+      if (s.report.end_reason.empty()) s.report.end_reason = "max duration reached";
+      s.SetPhase(Phase::kLand, "max duration");
+    }
+
+    const auto wall_tick = std::chrono::steady_clock::now();
+    link.Advance(o.tick_s);
+    const double now = link.Now();
+
+    // IMU.
+    const auto imu = link.PollImu();
+    for (const auto& m : imu) {
+      s.imu_buffer.push_back(m);
+      s.Integrate(m);
+    }
+    while (!s.imu_buffer.empty() && s.imu_buffer.front().time < now - 5.0) s.imu_buffer.pop_front();
+    // Frames, in capture order; late ones (older than the last processed) dropped.
+    auto frames = link.PollFrames();
+    std::sort(frames.begin(), frames.end(),
+              [](const LinkFrame& a, const LinkFrame& b) { return a.index < b.index; });
+    if (!imu.empty() || !frames.empty()) s.last_data_time = now;
+    bool new_frame = false;
+    for (const auto& f : frames) {
+      ++s.report.frames_received;
+      if (static_cast<int64_t>(f.index) <= s.last_frame_index) {
+        ++s.report.frames_late;
+        continue;
+      }
+      s.last_frame_index = static_cast<int64_t>(f.index);
+      if (s.phase == Phase::kTakeoff || s.phase == Phase::kSettle || s.phase == Phase::kLand ||
+          s.phase == Phase::kDone)
+        continue;
+      s.ProcessFrame(f);
+      new_frame = true;
+    }
+    s.RefreshSnapshot();
+    if (new_frame) s.ScoreCurrent();
+
+    const LinkState st = link.State();
+    // Link silence.
+    const bool silent_now = !st.connected || now - s.last_data_time > o.silence_hold_s;
+    if (silent_now && !s.silent) {
+      s.silent = true;
+      s.silent_since = now;
+      ++s.report.link_silences;
+      s.Event("link", "silent: holding position (zero velocity)");
+    } else if (!silent_now && s.silent) {
+      s.silent = false;
+      s.report.link_silence_s += now - s.silent_since;
+      s.Event("link", "back after " + Fixed(now - s.silent_since, 1) + " s");
+      if (s.phase == Phase::kFly) s.Plan("link back");
+    }
+    if (s.silent && now - s.silent_since > o.silence_land_s && s.phase != Phase::kLand) {
+      if (s.report.end_reason.empty()) s.report.end_reason = "link silent too long";
+      s.SetPhase(Phase::kLand, "link silent for " + Fixed(now - s.silent_since, 1) + " s");
+    }
+
+    // Behaviour.
+    VelocityCommand cmd;
+    switch (s.phase) {
+      case Phase::kTakeoff: {
+        s.EnterMode("takeoff");
+        std::string err;
+        if (link.Takeoff(&err)) {
+          s.Event("takeoff", "airborne");
+          s.SetPhase(Phase::kSettle, "");
+        } else if (++s.takeoff_attempts >= 20) {
+          s.report.end_reason = "take-off failed: " + err;
+          s.Event("error", s.report.end_reason);
+          s.phase = Phase::kDone;
+        }
+        break;
+      }
+      case Phase::kSettle:
+        s.EnterMode("settle");
+        if (now - s.phase_start >= o.settle_s) s.SetPhase(Phase::kInit, "initialisation manoeuvre");
+        break;
+      case Phase::kInit: {
+        s.EnterMode("init");
+        if (s.init_first_done) {
+          cmd.velocity = Eigen::Vector3d(0, o.init_direction * o.init_speed, 0);
+          if (s.dr && (s.dr->position() - s.init_start).norm() > o.init_max_baseline_m) {
+            s.report.end_reason = "initialisation failed";
+            s.Event("error", "no initialisation within " + Fixed(o.init_max_baseline_m, 2) +
+                                 " m of sideways flight");
+            s.SetPhase(Phase::kLand, "initialisation failed");
+          }
+        }
+        break;
+      }
+      case Phase::kFly: {
+        if (s.tracking == TrackingState::kLost) {
+          ++s.report.recoveries;
+          s.lost_since = now;
+          // The keyframe closest to the last good position.
+          BodyPose target = s.last_good;
+          double best = 1e30;
+          if (s.snapshot)
+            for (const auto& [id, kf] : s.snapshot->keyframes()) {
+              const BodyPose b = s.BodyOf(kf.cam_from_world.Inverse());
+              const double d = (b.position - s.last_good.position).norm();
+              if (d < best) {
+                best = d;
+                target = b;
+              }
+            }
+          s.SetTarget(target);
+          s.EnterMode("recover");
+          s.SetPhase(Phase::kRecover, "toward the closest keyframe on dead reckoning");
+          cmd = s.Control();
+          break;
+        }
+        if (paused_) {
+          s.EnterMode("paused");
+          break;
+        }
+        if (s.silent) {
+          s.EnterMode("hold");
+          break;
+        }
+        if (s.mode == "hold" || s.mode == "paused") s.Plan("resume");
+        const std::string tc = s.TriggerClass();
+        const bool mode_changed = o.planner == "paper" && !s.trigger_class.empty() &&
+                                  tc != s.trigger_class;
+        if (now - s.last_plan_time >= o.replan_period_s) {
+          s.Plan("period");
+        } else if (now - s.last_plan_time >= o.min_replan_interval_s) {
+          if (mode_changed)
+            s.Plan("mode change (" + s.trigger_class + " -> " + tc + ")");
+          else if (s.last_plan_ok && s.TargetReached())
+            s.Plan("target reached");
+        }
+        if (s.phase == Phase::kFly) cmd = s.Control();
+        break;
+      }
+      case Phase::kRecover: {
+        if (s.tracking != TrackingState::kLost) {
+          ++s.report.recoveries_successful;
+          s.SetPhase(Phase::kFly, "relocalised");
+          s.Plan("relocalised");
+          cmd = s.Control();
+          break;
+        }
+        if (now - s.phase_start <= o.recovery_timeout_s) {
+          cmd = s.Control();
+        } else {
+          s.EnterMode("hover");
+          s.SetPhase(Phase::kHover, "recovery timed out, hovering");
+        }
+        break;
+      }
+      case Phase::kHover: {
+        if (s.tracking != TrackingState::kLost) {
+          ++s.report.recoveries_successful;
+          s.SetPhase(Phase::kFly, "relocalised while hovering");
+          s.Plan("relocalised");
+          cmd = s.Control();
+        } else if (now - s.lost_since > o.lost_land_timeout_s) {
+          s.report.end_reason = "localization lost";
+          s.SetPhase(Phase::kLand, "no relocalisation within " + Fixed(o.lost_land_timeout_s, 0) + " s");
+        }
+        break;
+      }
+      case Phase::kLand: {
+        s.EnterMode("land");
+        if (!land_sent) {
+          std::string err;
+          if (link.Land(&err)) {
+            land_sent = true;
+            land_started = now;
+          } else if (now - s.phase_start > o.silence_land_s) {
+            s.Event("error", "landing not acknowledged: " + err + "; emergency stop");
+            link.EmergencyStop();
+            s.phase = Phase::kDone;
+          }
+        } else if (!link.State().flying) {
+          s.report.landed = true;
+          s.Event("landed", "after " + Fixed(now - land_started, 1) + " s");
+          s.phase = Phase::kDone;
+        } else if (now - land_started > 60.0) {
+          s.Event("error", "landing did not complete in 60 s");
+          s.phase = Phase::kDone;
+        }
+        break;
+      }
+      case Phase::kDone: break;
+    }
+    if (takeover_) {
+      std::lock_guard<std::mutex> lock(takeover_mutex_);
+      cmd = takeover_command_;
+      s.EnterMode("takeover");
+    }
+    if (s.phase != Phase::kLand && s.phase != Phase::kDone && s.phase != Phase::kTakeoff) {
+      if (s.silent) cmd = VelocityCommand();
+      link.SendVelocity(cmd);
+    }
+
+    // Mode time.
+    s.report.mode_time_s[last_mode_for_time] += now - last_tick_time;
+    last_tick_time = now;
+    last_mode_for_time = s.mode;
+
+    TickRecord t;
+    t.time = now;
+    t.phase = PhaseName(s.phase);
+    t.mode = s.mode;
+    t.has_truth = st.has_truth;
+    t.true_position = st.true_position;
+    t.true_yaw = st.true_yaw;
+    t.has_estimate = s.has_estimate;
+    if (s.has_estimate) {
+      const BodyPose e = s.DrPose();
+      t.est_position = e.position;
+      t.est_yaw = e.yaw;
+    }
+    if (s.has_ref) {
+      t.target_position = s.ref.to.position;
+      t.target_yaw = s.ref.to.yaw;
+    }
+    t.command = cmd;
+    t.quality = s.quality;
+    t.likelihood = s.likelihood;
+    t.collision = s.collision;
+    t.tracking = slam::TrackingStateName(s.tracking);
+    t.found = s.found;
+    t.attempted = s.attempted;
+    t.link = !st.connected ? "down" : (s.silent ? "silent" : "up");
+    t.goal_index = static_cast<int>(s.goal_index);
+    if (s.snapshot) {
+      t.keyframes = s.snapshot->keyframes().size();
+      t.points = s.snapshot->points().size();
+    }
+    t.collisions = st.collisions;
+    ticks_.push_back(t);
+    if (on_tick) on_tick(t);
+    if (bar) bar->Advance();
+    if (o.realtime && link.Simulated()) {
+      const auto target = wall_tick + std::chrono::duration<double>(o.tick_s);
+      std::this_thread::sleep_until(target);
+    }
+    if (now > o.max_duration_s + 120.0) {
+      s.Event("error", "could not land within 120 s after the end");
+      break;
+    }
+  }
+  if (bar) bar->Finish();
+
+  // Report.
+  FlightReport& r = s.report;
+  r.duration_s = link.Now();
+  r.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (r.end_reason.empty()) r.end_reason = "ended";
+  r.collisions = s.collisions_before_landing.value_or(link.State().collisions);
+  r.localizer_stats = s.localizer->Stats();
+  Map final_map = s.localizer->initialised() ? s.localizer->MapSnapshot() : Map();
+  r.map_keyframes = final_map.keyframes().size();
+  r.map_points = final_map.points().size();
+  std::map<keyframe_t, Eigen::Vector3d> true_centres;
+  for (const auto& [id, kf] : final_map.keyframes()) {
+    if (kf.name.rfind("frame_", 0) != 0) continue;
+    const auto it = s.true_centre_of_frame.find(std::stoll(kf.name.substr(6)));
+    if (it != s.true_centre_of_frame.end()) true_centres[id] = it->second;
+  }
+  if (s.world) r.map_wall_rms_m = MapWallRms(final_map, true_centres, *s.world);
+  double se = 0.0, emax = 0.0;
+  int n = 0;
+  for (const auto& t : ticks_) {
+    if (!t.has_truth || !t.has_estimate) continue;
+    const double e = (t.true_position - t.est_position).norm();
+    se += e * e;
+    emax = std::max(emax, e);
+    ++n;
+  }
+  if (n > 0) {
+    r.position_rmse_m = std::sqrt(se / n);
+    r.position_max_error_m = emax;
+  }
+
+  if (!o.output_dir.empty()) {
+    const fs::path dir(o.output_dir);
+    WriteTicksCsv((dir / "ticks.csv").string(), ticks_);
+    {
+      std::ostringstream p;
+      p << "time,trigger,mode,status,target_x,target_y,target_z,target_yaw,quality,likelihood,"
+           "collision,goal_distance,current_quality,current_collision,ms,reason\n";
+      for (const auto& q : plans_) {
+        std::string reason = q.reason;
+        std::replace(reason.begin(), reason.end(), ',', ';');
+        std::replace(reason.begin(), reason.end(), '\n', ' ');
+        p << Fixed(q.time, 3) << "," << q.trigger << "," << q.mode << "," << q.status << ","
+          << Fixed(q.target_position.x()) << "," << Fixed(q.target_position.y()) << ","
+          << Fixed(q.target_position.z()) << "," << Fixed(q.target_yaw) << "," << Fixed(q.quality)
+          << "," << Fixed(q.likelihood) << "," << Fixed(q.collision) << ","
+          << Fixed(q.goal_distance) << "," << Fixed(q.current_quality) << ","
+          << Fixed(q.current_collision) << "," << Fixed(q.ms, 2) << "," << reason << "\n";
+      }
+      WriteFileAtomically((dir / "plans.csv").string(), p.str());
+    }
+    if (!final_map.keyframes().empty()) {
+      WriteNativeMap(final_map, (dir / "map.amap").string());
+      s.occupancy.WriteBinary((dir / "octomap.bt").string());
+      std::ostringstream pts;
+      pts << "id,x,y,z,track_length\n";
+      for (const auto& [id, p] : final_map.points())
+        pts << id << "," << Fixed(p.xyz.x()) << "," << Fixed(p.xyz.y()) << "," << Fixed(p.xyz.z())
+            << "," << p.track.size() << "\n";
+      WriteFileAtomically((dir / "map_points.csv").string(), pts.str());
+      std::ostringstream kfs;
+      kfs << "id,x,y,z,true_x,true_y,true_z\n";
+      for (const auto& [id, kf] : final_map.keyframes()) {
+        const Eigen::Vector3d c = kf.Centre();
+        kfs << id << "," << Fixed(c.x()) << "," << Fixed(c.y()) << "," << Fixed(c.z()) << ",";
+        const auto it = true_centres.find(id);
+        if (it != true_centres.end())
+          kfs << Fixed(it->second.x()) << "," << Fixed(it->second.y()) << "," << Fixed(it->second.z());
+        else
+          kfs << ",,";
+        kfs << "\n";
+      }
+      WriteFileAtomically((dir / "keyframes.csv").string(), kfs.str());
+    }
+    {
+      nlohmann::json g = nlohmann::json::array();
+      for (const auto& goal : goals)
+        g.push_back({{"id", goal.id},
+                     {"position", {goal.position.x(), goal.position.y(), goal.position.z()}},
+                     {"yaw", goal.yaw}});
+      nlohmann::json w;
+      w["goals"] = g;
+      nlohmann::json surf = nlohmann::json::array();
+      if (s.world) {
+        w["name"] = s.world->name;
+        for (const auto& sf : s.world->surfaces) {
+          const Eigen::Vector3d a = sf.origin, b = sf.origin + sf.u_axis * sf.size_u,
+                                c = sf.origin + sf.u_axis * sf.size_u + sf.v_axis * sf.size_v,
+                                d = sf.origin + sf.v_axis * sf.size_v;
+          nlohmann::json corners = nlohmann::json::array();
+          for (const auto& x : {a, b, c, d}) corners.push_back({x.x(), x.y(), x.z()});
+          surf.push_back({{"name", sf.name}, {"corners", corners}});
+        }
+      }
+      w["surfaces"] = surf;
+      WriteFileAtomically((dir / "scene.json").string(), w.dump(1) + "\n");
+    }
+    WriteFileAtomically((dir / "report.json").string(), FlightReportJson(r));
+  }
+  return r;
+}
+
+}  // namespace amloc::online

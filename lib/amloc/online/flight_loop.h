@@ -1,0 +1,266 @@
+// The online flight loop (issue 9; paper Sec. V-VI, Fig. 6): frames from a
+// DroneLink -> localization (localizer.h) -> map snapshots, OctoMap updates
+// -> the planner on the current snapshot (planning/planner.h) -> a pose
+// controller -> body velocity commands back to the link.
+//
+// Phases: connect, take off, settle, the initialisation manoeuvre (a known
+// sideways translation: first keyframe at the known start pose, second
+// after the dead-reckoned baseline, metric scale from it), then flight;
+// landing at the end (every goal reached, stop, timeouts, failures).
+//
+// Per tick (tick_s of link time): advance the link, take the IMU samples
+// (dead reckoning, sim::DeadReckoning, reset at every visual fix and
+// re-integrated from the fix's capture time, so frame latency is
+// compensated) and the frames (in capture order; late ones dropped); each
+// frame goes to the localizer with the IMU-propagated prior. The estimate
+// of the body pose now = the last fix propagated by the IMU. On a new map
+// version the snapshot is copied, the OctoMap grows by the new keyframes
+// (OccupancyMap::InsertKeyframes; the initial free cuboid around the start
+// is carved once) and the measures evaluator is rebuilt. Quality Q,
+// likelihood L and collision probability C of the current camera pose are
+// computed at every frame.
+//
+// Hierarchy of Fig. 6, emergencies first:
+//   1. localization recovery: tracking lost -> fly toward the keyframe pose
+//      closest to the last good position, on IMU dead reckoning, for up to
+//      recovery_timeout_s; then hover; land after lost_land_timeout_s
+//      without relocalisation (the flight fails).
+//   2.-5. collision avoidance, localization improvement, strategic
+//      exploration, goal striving: Planner::Plan in auto mode, every
+//      replan_period_s (10 s, the paper's) and at once when the mode the
+//      current pose triggers changes (C > c_max -> avoidance, Q < q_min ->
+//      improvement, else goal striving / exploration), when the current
+//      target is reached, and on a new goal. A newly received goal's first
+//      cycle is a strategic exploration (the destination looks toward the
+//      goal) unless an emergency mode is triggered (explore_on_new_goal).
+//   A goal is reached when the planner reports it (camera centre within
+//   goal_tolerance) and the yaw is within goal_yaw_tolerance_rad; until
+//   then the loop turns toward the goal's yaw in steps of at most the
+//   grid's yaw range, each step taken only if the quality at the step pose
+//   is >= q_min, else a strategic exploration toward the goal (our
+//   extension: the planner's d ignores the orientation).
+//   With planner "naive": the target is the goal itself (straight line,
+//   no perception awareness); recovery when lost stays.
+// Link silence: no frame, no IMU sample and no state for silence_hold_s ->
+// hold (zero velocity commands, no planning); after silence_land_s the loop
+// lands (or, if the link stays down, stops and reports). Every such event
+// goes to the log and the report.
+//
+// Pose controller: the reference moves along the straight trajectory from
+// the pose at planning time to the target (position linear, yaw on the
+// shorter arc, the planner's trajectory model) at the controller's speed
+// limits; command = feed-forward + P on the estimated pose (position gain
+// kp, yaw gain kp_yaw), in the body frame, clamped to the controller's
+// limits.
+//
+// Hooks (thread-safe, callable from another thread): RequestStop (land),
+// EmergencyStop, SetPaused (hover, no planning), TakeOver / ReleaseTakeOver
+// (the given velocity is sent instead of the controller's).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "amloc/map/pose_io.h"
+#include "amloc/occupancy/occupancy_map.h"
+#include "amloc/online/drone_link.h"
+#include "amloc/online/localizer.h"
+#include "amloc/planning/evaluator.h"
+#include "amloc/planning/planner.h"
+#include "amloc/sim/world.h"
+
+namespace amloc::online {
+
+// A goal: the body pose (x forward, z up) in the world; position and yaw.
+struct Goal {
+  int64_t id = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double yaw = 0.0;
+};
+// From pose records (id, body world_from_body pose: position and the yaw of
+// the body x axis).
+std::vector<Goal> GoalsFromPoses(const std::vector<PoseRecord>& poses);
+// A short built-in goal list for a world name (lab, stairs, random, else a
+// point 1 m ahead of the start).
+std::vector<Goal> BuiltinGoals(const sim::World& world);
+
+struct FlightOptions {
+  LocalizerOptions localizer;
+  // "paper" (the planner of planning/planner.h) or "naive".
+  std::string planner = "paper";
+  PlannerOptions planner_options;
+  MeasuresEvaluatorOptions measures;
+  OccupancyOptions occupancy;
+
+  // Body pose at the start (the flight's world frame is the take-off frame;
+  // for the simulator, the world's start).
+  Eigen::Vector3d start_position = Eigen::Vector3d(0, 0, 1.2);
+  double start_yaw = 0.0;
+  // Forward camera in the body frame (sim/vehicle.h convention).
+  Eigen::Vector3d camera_offset = Eigen::Vector3d(0.2, 0.0, 0.0);
+
+  double tick_s = 0.1;
+  double max_duration_s = 600.0;
+  double replan_period_s = 10.0;
+  double min_replan_interval_s = 0.5;
+  bool explore_on_new_goal = true;
+  double goal_yaw_tolerance_rad = 10.0 * M_PI / 180.0;
+
+  // Start-up.
+  double settle_s = 1.0;
+  double init_speed = 0.5;              // m/s, sideways
+  double init_direction = 1.0;          // +1 left (body +y), -1 right
+  double init_max_baseline_m = 1.2;
+
+  // Controller.
+  double kp = 1.0;
+  double kp_yaw = 1.0;
+  double max_speed = 0.4;
+  double max_vertical_speed = 0.3;
+  double max_yaw_rate = 0.35;
+  double target_tolerance_m = 0.08;
+  double target_tolerance_rad = 0.08;
+
+  // Recovery and link silence.
+  double recovery_timeout_s = 10.0;
+  double lost_land_timeout_s = 30.0;
+  double silence_hold_s = 0.5;
+  double silence_land_s = 30.0;
+
+  // Output (empty: nothing written). Snapshots every this many keyframes.
+  std::string output_dir;
+  int snapshot_every = 5;
+  // Sleep so that link time follows the wall clock (simulated links).
+  bool realtime = false;
+  bool progress = false;
+  // "" if fine.
+  std::string Check() const;
+};
+
+// One row of ticks.csv.
+struct TickRecord {
+  double time = 0.0;
+  std::string phase;  // takeoff, settle, init, fly, recover, hover, hold, land, done
+  std::string mode;   // planner mode or the phase's behaviour
+  bool has_truth = false;
+  Eigen::Vector3d true_position = Eigen::Vector3d::Zero();
+  double true_yaw = 0.0;
+  bool has_estimate = false;
+  Eigen::Vector3d est_position = Eigen::Vector3d::Zero();
+  double est_yaw = 0.0;
+  Eigen::Vector3d target_position = Eigen::Vector3d::Zero();
+  double target_yaw = 0.0;
+  VelocityCommand command;
+  double quality = -1.0, likelihood = -1.0, collision = -1.0;
+  std::string tracking;  // not_initialised, good, poor, lost
+  int found = 0, attempted = 0;
+  std::string link;      // up, silent, down
+  int goal_index = 0;
+  size_t keyframes = 0, points = 0;
+  uint64_t collisions = 0;
+};
+
+struct PlanRecord {
+  double time = 0.0;
+  std::string trigger;
+  std::string mode, status, reason;
+  Eigen::Vector3d target_position = Eigen::Vector3d::Zero();
+  double target_yaw = 0.0;
+  double quality = 0.0, likelihood = 0.0, collision = 0.0, goal_distance = 0.0;
+  double current_quality = 0.0, current_collision = 0.0;
+  double ms = 0.0;
+};
+
+struct FlightEvent {
+  double time = 0.0;
+  std::string kind;
+  std::string message;
+};
+
+struct FlightReport {
+  bool success = false;
+  std::string end_reason;
+  std::string link;
+  std::string localizer;
+  std::string planner;
+  size_t goals_total = 0;
+  size_t goals_reached = 0;
+  std::vector<double> goal_times_s;  // time to reach each reached goal (s, since the previous)
+  uint64_t collisions = 0;
+  int64_t localization_losses = 0;
+  int64_t recoveries = 0;             // recovery phases entered
+  int64_t recoveries_successful = 0;  // relocalised within the recovery
+  int64_t relocalisations = 0;
+  int64_t exploration_entries = 0;
+  std::map<std::string, int64_t> mode_entries;
+  std::map<std::string, double> mode_time_s;
+  int64_t planner_cycles = 0;
+  int64_t link_silences = 0;
+  double link_silence_s = 0.0;
+  bool initialised = false;
+  double init_time_s = -1.0;
+  bool landed = false;
+  double duration_s = 0.0;   // link time
+  double wall_time_s = 0.0;
+  size_t map_keyframes = 0, map_points = 0;
+  std::optional<double> map_wall_rms_m;
+  std::optional<double> position_rmse_m;  // estimate vs truth over the ticks
+  std::optional<double> position_max_error_m;
+  LocalizerStats localizer_stats;
+  int64_t frames_received = 0, frames_processed = 0, frames_late = 0;
+  int64_t snapshots_written = 0;
+  std::vector<FlightEvent> events;
+};
+
+// RMS distance (m) of the map's points to the nearest world surface after
+// aligning the keyframe centres to their true positions (similarity,
+// Umeyama); nullopt with fewer than 3 keyframes or no points.
+std::optional<double> MapWallRms(const Map& map,
+                                 const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
+                                 const sim::World& world);
+
+// The report as JSON text (the fields above; null for absent optionals).
+std::string FlightReportJson(const FlightReport& report);
+
+class FlightLoop {
+ public:
+  // `link` must outlive the loop. `world` (optional) is the simulator's,
+  // for the evaluation (map against walls, the plot's walls).
+  FlightLoop(DroneLink* link, const FlightOptions& options, const sim::World* world = nullptr);
+  ~FlightLoop();
+
+  FlightReport Run(const std::vector<Goal>& goals);
+
+  // Hooks.
+  void RequestStop();
+  void EmergencyStop();
+  void SetPaused(bool paused);
+  void TakeOver(const VelocityCommand& command);
+  void ReleaseTakeOver();
+  // Called after every tick (tests, progress).
+  std::function<void(const TickRecord&)> on_tick;
+
+  const std::vector<TickRecord>& ticks() const { return ticks_; }
+  const std::vector<PlanRecord>& plans() const { return plans_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<TickRecord> ticks_;
+  std::vector<PlanRecord> plans_;
+  std::atomic<bool> stop_{false}, estop_{false}, paused_{false}, takeover_{false};
+  std::mutex takeover_mutex_;
+  VelocityCommand takeover_command_;
+};
+
+// Writes ticks.csv (TickRecord columns, docs/online.md).
+void WriteTicksCsv(const std::string& path, const std::vector<TickRecord>& ticks);
+
+}  // namespace amloc::online

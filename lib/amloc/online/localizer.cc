@@ -1,0 +1,213 @@
+#include "amloc/online/localizer.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "amloc/core/error.h"
+
+namespace amloc::online {
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+class FeatureLocalizer : public Localizer {
+ public:
+  FeatureLocalizer(const Camera& camera, const LocalizerOptions& options)
+      : options_(options), slam_(camera, options.features) {}
+  std::string Name() const override { return "features"; }
+
+  bool Initialise(const LinkFrame& frame, const Rigid3d& prior, bool first,
+                  std::string* note) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    bool ok = false;
+    if (first || !slam_.HasFirstKeyframe()) {
+      slam_.SetFirstKeyframe(frame, prior);
+      first_centre_ = prior.translation;
+      if (note) *note = "first keyframe";
+    } else if ((prior.translation - first_centre_).norm() < options_.init_min_baseline_m) {
+      if (note) *note = "baseline too short";
+    } else {
+      ok = slam_.TryInitialise(frame, prior, note);
+    }
+    ms_ += MsSince(t0);
+    return ok;
+  }
+  bool initialised() const override { return slam_.initialised(); }
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto r = slam_.Track(frame, prior);
+    ms_ += MsSince(t0);
+    return r;
+  }
+  uint64_t map_version() const override { return slam_.map_version(); }
+  Map MapSnapshot() const override { return slam_.map(); }
+  LocalizerStats Stats() const override {
+    const auto& s = slam_.stats();
+    LocalizerStats o;
+    o.frames = s.frames;
+    o.good = s.good;
+    o.poor = s.poor;
+    o.lost = s.lost;
+    o.keyframes = static_cast<int64_t>(slam_.map().keyframes().size());
+    o.points = static_cast<int64_t>(slam_.map().points().size());
+    o.relocalisations = s.relocalisations;
+    o.losses = s.losses;
+    o.ba_runs = s.ba_runs;
+    o.ms_total = ms_;
+    return o;
+  }
+
+ private:
+  LocalizerOptions options_;
+  FeatureSlam slam_;
+  Eigen::Vector3d first_centre_ = Eigen::Vector3d::Zero();
+  double ms_ = 0.0;
+};
+
+// world_from_slam as a similarity.
+struct Similarity {
+  double scale = 1.0;
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Eigen::Vector3d Point(const Eigen::Vector3d& x) const {
+    return scale * (rotation * x) + translation;
+  }
+  // world_from_cam of a slam cam_from_world.
+  Rigid3d Pose(const Rigid3d& slam_cam_from_world) const {
+    const Rigid3d slam_from_cam = slam_cam_from_world.Inverse();
+    return Rigid3d((rotation * slam_from_cam.rotation).normalized(),
+                   Point(slam_from_cam.translation));
+  }
+};
+
+class OrbLocalizer : public Localizer {
+ public:
+  OrbLocalizer(const Camera& camera, const LocalizerOptions& options) {
+    slam::SlamOptions o = options.orb;
+    o.mapping_thread = false;  // deterministic flights
+    o.init_baseline_m = 0.0;   // the scale comes from the IMU baseline below
+    slam_ = std::make_unique<slam::SlamSystem>(camera, o);
+  }
+  std::string Name() const override { return "orb"; }
+
+  bool Initialise(const LinkFrame& frame, const Rigid3d& prior, bool /*first*/,
+                  std::string* note) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    priors_[static_cast<int64_t>(frame.index)] = prior;
+    const auto log = Process(frame);
+    bool ok = false;
+    if (log.initialised_here) {
+      const auto summary = slam_->Summary();
+      const auto ref = priors_.find(summary.init_reference_frame);
+      const Map m = slam_->MapCopy();
+      if (ref == priors_.end() || m.keyframes().size() < 2) {
+        if (note) *note = "no prior for the reference frame";
+      } else {
+        auto it = m.keyframes().begin();
+        const Eigen::Vector3d c0 = (it++)->second.Centre();
+        const Eigen::Vector3d c1 = it->second.Centre();
+        const double slam_baseline = (c1 - c0).norm();
+        const double dr_baseline = (prior.translation - ref->second.translation).norm();
+        if (slam_baseline > 0 && dr_baseline > 0) {
+          world_from_slam_.scale = dr_baseline / slam_baseline;
+          world_from_slam_.rotation = ref->second.rotation;
+          world_from_slam_.translation = ref->second.translation;
+          ok = true;
+          initialised_ = true;
+          ++version_;
+          if (note) *note = log.note;
+        } else if (note) {
+          *note = "zero baseline";
+        }
+      }
+    } else if (note) {
+      *note = log.note.empty() ? "not initialised yet" : log.note;
+    }
+    ms_ += MsSince(t0);
+    return ok;
+  }
+  bool initialised() const override { return initialised_; }
+
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>&) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto log = Process(frame);
+    FeatureTrackResult r;
+    r.state = log.state;
+    r.has_pose = log.has_pose;
+    if (log.has_pose) r.world_from_cam = world_from_slam_.Pose(log.cam_from_world);
+    r.attempted = log.attempted;
+    r.found = log.tracked;
+    r.ratio = log.attempted > 0 ? static_cast<double>(log.tracked) / log.attempted : 0.0;
+    r.keyframe = log.keyframe;
+    r.relocalised = log.relocalised;
+    if (log.keyframe) ++version_;
+    if (log.state == slam::TrackingState::kLost && last_state_ != slam::TrackingState::kLost)
+      ++losses_;
+    last_state_ = log.state;
+    ms_ += MsSince(t0);
+    return r;
+  }
+  uint64_t map_version() const override { return version_; }
+  Map MapSnapshot() const override {
+    Map m = slam_->MapCopy();
+    for (auto& [id, kf] : m.mutable_keyframes())
+      kf.cam_from_world = world_from_slam_.Pose(kf.cam_from_world).Inverse();
+    for (auto& [id, p] : m.mutable_points()) {
+      p.xyz = world_from_slam_.Point(p.xyz);
+      p.covariance.reset();
+    }
+    m.metadata().up = Eigen::Vector3d::UnitZ();
+    m.metadata().metric_scale = true;
+    m.metadata().source = "online orb slam (IMU-scaled)";
+    return m;
+  }
+  LocalizerStats Stats() const override {
+    const auto s = slam_->Summary();
+    LocalizerStats o;
+    o.frames = s.frames;
+    o.good = s.frames_good;
+    o.poor = s.frames_poor;
+    o.lost = s.frames_lost;
+    o.keyframes = s.keyframes;
+    o.points = s.points;
+    o.relocalisations = s.relocalisations;
+    o.losses = losses_;
+    o.ba_runs = s.ba_runs;
+    o.ms_total = ms_;
+    return o;
+  }
+
+ private:
+  slam::FrameLog Process(const LinkFrame& frame) {
+    if (frame.gray.empty())
+      throw InputError("--slam orb", "", "frames", "the link delivers no images");
+    const auto t = static_cast<timestamp_t>(std::llround(frame.capture_time * 1e9));
+    if (t <= last_t_) return slam::FrameLog{};  // out of order: skipped
+    last_t_ = t;
+    return slam_->ProcessFrame(frame.gray, t, static_cast<int64_t>(frame.index),
+                               "frame_" + std::to_string(frame.index));
+  }
+
+  std::unique_ptr<slam::SlamSystem> slam_;
+  std::map<int64_t, Rigid3d> priors_;
+  Similarity world_from_slam_;
+  bool initialised_ = false;
+  uint64_t version_ = 0;
+  int64_t losses_ = 0;
+  slam::TrackingState last_state_ = slam::TrackingState::kGood;
+  timestamp_t last_t_ = -1;
+  double ms_ = 0.0;
+};
+
+}  // namespace
+
+std::unique_ptr<Localizer> MakeLocalizer(const Camera& camera, const LocalizerOptions& options) {
+  if (options.kind == "features") return std::make_unique<FeatureLocalizer>(camera, options);
+  if (options.kind == "orb") return std::make_unique<OrbLocalizer>(camera, options);
+  throw InputError("--slam", "", "slam", "unknown back end '" + options.kind +
+                                             "' (features, orb)");
+}
+
+}  // namespace amloc::online

@@ -1,0 +1,284 @@
+// `amloc fly`: the online flight mode (lib/amloc/online, docs/online.md).
+//
+//   amloc fly --world lab --goals FILE [--link sim] [--seed N] [--slam features|orb]
+//             [--planner paper|naive] [--realtime] [--max-duration S] -o DIR
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "amloc/core/error.h"
+#include "amloc/core/parse.h"
+#include "amloc/map/pose_io.h"
+#include "amloc/online/flight_loop.h"
+#include "amloc/online/real_links.h"
+#include "amloc/online/sim_link.h"
+#include "amloc/sim/faults.h"
+#include "amloc/sim/world.h"
+#include "cli_util.h"
+#include "command.h"
+
+namespace amloc::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace amloc::online;
+
+struct FlyCliOptions {
+  std::string world = "lab";
+  std::string goals;
+  std::string link = "sim";
+  int64_t seed = 1;
+  std::string slam = "features";
+  std::string planner = "paper";
+  bool realtime = false;
+  double max_duration = 600.0;
+  std::string output;
+  std::string faults = "none";
+  std::string free_size = "1.2,1.6,2.0";
+  std::string start;
+  double replan_period = 10.0;
+  std::string init_direction = "left";
+  int snapshot_every = 5;
+  bool no_plots = false;
+  bool json = false;
+  // Real links.
+  std::string drone_host;
+  int drone_port = 0, local_port = 0, state_port = 0, video_port = 0;
+  bool dry_run = false;
+};
+
+Eigen::Vector3d ParseTriple(const std::string& text, const std::string& option) {
+  const auto f = SplitDelimited(text, ',');
+  if (f.size() != 3) throw InputError(option, "", option, "expected three numbers a,b,c");
+  const ParseContext ctx{option, ""};
+  return Eigen::Vector3d(ParseDouble(f[0], ctx, "1"), ParseDouble(f[1], ctx, "2"),
+                         ParseDouble(f[2], ctx, "3"));
+}
+
+std::string Quote(const std::string& x) {
+  std::string q = "'";
+  for (char c : x) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// tools/plot_flight.py next to the built-in worlds' source tree, or
+// $AMLOC_PLOT_FLIGHT.
+std::string PlotScript() {
+  if (const char* env = std::getenv("AMLOC_PLOT_FLIGHT")) return env;
+  const fs::path p = fs::path(sim::BuiltinWorldsDir()) / ".." / ".." / "tools" / "plot_flight.py";
+  return fs::exists(p) ? fs::weakly_canonical(p).string() : std::string();
+}
+
+void Run(const FlyCliOptions& o) {
+  if (o.output.empty()) throw InputError("-o", "", "output", "an output directory is required");
+  if (o.seed < 0) throw InputError("--seed", "", "seed", "must be >= 0");
+  if (!(o.max_duration > 0)) throw InputError("--max-duration", "", "max-duration", "must be > 0");
+  if (o.slam != "features" && o.slam != "orb")
+    throw InputError("--slam", "", "slam", "must be features or orb");
+  if (o.planner != "paper" && o.planner != "naive")
+    throw InputError("--planner", "", "planner", "must be paper or naive");
+  if (o.faults != "none" && o.faults != "all-on")
+    throw InputError("--faults", "", "faults", "must be none or all-on");
+  if (o.init_direction != "left" && o.init_direction != "right")
+    throw InputError("--init-direction", "", "init-direction", "must be left or right");
+  if (fs::exists(o.output) && !fs::is_directory(o.output))
+    throw InputError(o.output, "", "-o", "exists and is not a directory");
+
+  const bool sim_link = o.link == "sim";
+  std::unique_ptr<sim::World> world;
+  if (sim_link) world = std::make_unique<sim::World>(sim::LoadWorld(o.world, static_cast<uint64_t>(o.seed)));
+
+  std::vector<Goal> goals;
+  if (!o.goals.empty()) {
+    goals = GoalsFromPoses(ReadPosesCsv(o.goals));
+    if (goals.empty()) throw InputError(o.goals, "", "", "no goals in the file");
+  } else if (world) {
+    goals = BuiltinGoals(*world);
+  } else {
+    throw InputError("--goals", "", "goals", "required with a real link");
+  }
+
+  FlightOptions fo;
+  fo.localizer.kind = o.slam;
+  fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
+  fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
+  fo.planner = o.planner;
+  fo.planner_options.refine = RefineAlgorithm::kCobyla;
+  fo.planner_options.refine_max_evaluations = 60;
+  fo.planner_options.num_threads = 1;
+  fo.occupancy.initial_free_size = ParseTriple(o.free_size, "--free-size");
+  fo.max_duration_s = o.max_duration;
+  fo.replan_period_s = o.replan_period;
+  fo.init_direction = o.init_direction == "left" ? 1.0 : -1.0;
+  fo.snapshot_every = o.snapshot_every;
+  fo.realtime = o.realtime;
+  fo.progress = true;
+  fo.output_dir = o.output;
+
+  std::unique_ptr<DroneLink> link;
+  if (sim_link) {
+    SimLinkOptions so = DefaultSimLinkOptions(static_cast<uint64_t>(o.seed), o.slam == "features",
+                                              o.slam == "orb");
+    if (o.faults == "all-on") {
+      const uint64_t fault_seed = so.drone.faults.seed;
+      so.drone.faults = sim::FaultOptions::AllOn(fault_seed);
+    }
+    so.drone.faults.horizon_s = o.max_duration + 300.0;
+    fo.start_position = world->start_position;
+    fo.start_yaw = world->start_yaw;
+    fo.camera_offset = so.drone.vehicle.camera_offset;
+    link = std::make_unique<SimDroneLink>(*world, so);
+  } else {
+    RealLinkOptions ro;
+    ro.drone_host = o.drone_host;
+    ro.drone_port = o.drone_port;
+    ro.local_port = o.local_port;
+    ro.state_port = o.state_port;
+    ro.video_port = o.video_port;
+    ro.dry_run = o.dry_run;
+    link = MakeRealLink(o.link, ro);
+    link->set_dry_run(o.dry_run);
+    fo.start_position = Eigen::Vector3d(0, 0, 1.0);
+    fo.start_yaw = 0.0;
+    fo.camera_offset = Eigen::Vector3d(0.05, 0, 0);
+  }
+  if (!o.start.empty()) {
+    const auto f = SplitDelimited(o.start, ',');
+    if (f.size() != 4) throw InputError("--start", "", "start", "expected x,y,z,yaw_deg");
+    const ParseContext ctx{"--start", ""};
+    fo.start_position = Eigen::Vector3d(ParseDouble(f[0], ctx, "x"), ParseDouble(f[1], ctx, "y"),
+                                        ParseDouble(f[2], ctx, "z"));
+    fo.start_yaw = ParseDouble(f[3], ctx, "yaw_deg") * M_PI / 180.0;
+  }
+  const std::string problem = fo.Check();
+  if (!problem.empty()) throw InputError("amloc fly", "", "", problem);
+
+  fs::create_directories(o.output);
+  FlightLoop loop(link.get(), fo, world.get());
+  const FlightReport r = loop.Run(goals);
+
+  std::vector<std::string> plots;
+  if (!o.no_plots) {
+    const std::string script = PlotScript();
+    if (script.empty()) {
+      std::fprintf(stderr, "amloc fly: plots skipped: tools/plot_flight.py not found "
+                           "(set AMLOC_PLOT_FLIGHT)\n");
+    } else {
+      const std::string cmd = "/usr/bin/python3 " + Quote(script) + " " + Quote(o.output) + " 1>&2";
+      if (std::system(cmd.c_str()) != 0)
+        std::fprintf(stderr, "amloc fly: plots failed (/usr/bin/python3 %s %s)\n", script.c_str(),
+                     o.output.c_str());
+      else
+        for (const char* p : {"top_view.png", "modes.png", "quality.png"})
+          if (fs::exists(fs::path(o.output) / p)) plots.push_back((fs::path(o.output) / p).string());
+    }
+  }
+
+  if (o.json) {
+    std::ifstream in(fs::path(o.output) / "report.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    nlohmann::json j = nlohmann::json::parse(ss.str());
+    j["output"] = o.output;
+    j["plots"] = plots;
+    PrintJson(j);
+    return;
+  }
+  std::printf("flight %s: %zu of %zu goals in %.1f s (simulated), %s\n",
+              r.success ? "succeeded" : "failed", r.goals_reached, r.goals_total, r.duration_s,
+              r.end_reason.c_str());
+  std::printf("  collisions %llu, localization losses %lld (recoveries %lld, relocalised %lld), "
+              "exploration entries %lld, planner cycles %lld\n",
+              static_cast<unsigned long long>(r.collisions),
+              static_cast<long long>(r.localization_losses), static_cast<long long>(r.recoveries),
+              static_cast<long long>(r.relocalisations),
+              static_cast<long long>(r.exploration_entries),
+              static_cast<long long>(r.planner_cycles));
+  std::printf("  map %zu keyframes, %zu points", r.map_keyframes, r.map_points);
+  if (r.map_wall_rms_m) std::printf(", RMS to walls %.3f m", *r.map_wall_rms_m);
+  if (r.position_rmse_m) std::printf(", position RMSE %.3f m", *r.position_rmse_m);
+  std::printf("\n  link silences %lld (%.1f s), wall time %.1f s\n",
+              static_cast<long long>(r.link_silences), r.link_silence_s, r.wall_time_s);
+  std::printf("  written: %s/{report.json,ticks.csv,plans.csv,map.amap,octomap.bt,maps/}%s\n",
+              o.output.c_str(), plots.empty() ? "" : " + PNG plots");
+}
+
+void Setup(CLI::App& app) {
+  auto* sub = app.add_subcommand("fly", "Fly a drone (simulated by default) to goal poses");
+  sub->footer(
+      "The online flight mode (paper Sec. V-VI): frames -> SLAM -> map + OctoMap -> planner\n"
+      "(every 10 s and on any mode change) -> pose controller -> velocity commands. Take-off,\n"
+      "then a sideways initialisation manoeuvre gives the first two keyframes and the metric\n"
+      "scale. Modes, emergencies first: localization recovery (lost: back toward the closest\n"
+      "keyframe on IMU dead reckoning), collision avoidance, localization improvement,\n"
+      "strategic exploration, goal striving.\n\n"
+      "Goals: pose CSV (id,tx,ty,tz,qw,qx,qy,qz) of the body (x forward, z up) in the world's\n"
+      "z-up frame; position and yaw are used. Without --goals, a short built-in list.\n"
+      "DIR receives report.json, ticks.csv (per tick), plans.csv (per planning cycle),\n"
+      "map.amap + octomap.bt (final), maps/ (snapshots as the flight goes), keyframes.csv,\n"
+      "map_points.csv, scene.json and the plots top_view.png, modes.png, quality.png\n"
+      "(docs/online.md describes every field).\n\n"
+      "Examples:\n"
+      "  amloc fly --world lab -o out/fly\n"
+      "  amloc fly --world lab --goals datasets/goals/lab_360.csv --seed 3 -o out/lab360\n"
+      "  amloc fly --world stairs --goals datasets/goals/stairs_upper.csv --planner naive -o out/s\n"
+      "  amloc fly --world random --seed 17 --faults all-on --max-duration 300 -o out/r17\n"
+      "  amloc fly --world lab --slam orb --max-duration 120 -o out/orb\n"
+      "  amloc fly --link tello --goals goals.csv --dry-run -o out/tello");
+  auto o = std::make_shared<FlyCliOptions>();
+  sub->add_option("--world", o->world, "Built-in world (lab, stairs, random) or a world YAML file")
+      ->capture_default_str();
+  sub->add_option("--goals", o->goals, "Goal poses CSV (id,tx,ty,tz,qw,qx,qy,qz; body poses)");
+  sub->add_option("--link", o->link,
+                  "sim (in process), tello, or mavlink:udp://HOST:PORT")
+      ->capture_default_str();
+  sub->add_option("--seed", o->seed,
+                  "Seed of the simulated flight (sensors, faults, random world)")
+      ->capture_default_str();
+  sub->add_option("--slam", o->slam,
+                  "Localization: features (fast, feature-level frames) or orb (rendered images)")
+      ->capture_default_str();
+  sub->add_option("--planner", o->planner,
+                  "paper (perception-aware modes) or naive (straight to the goal)")
+      ->capture_default_str();
+  sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
+  sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")
+      ->capture_default_str();
+  sub->add_option("-o,--output", o->output, "Output directory")->required();
+  sub->add_option("--faults", o->faults,
+                  "Simulator faults: none or all-on (drops, lags, latency, occlusions, gusts)")
+      ->capture_default_str();
+  sub->add_option("--free-size", o->free_size,
+                  "Initial free cuboid FORWARD,SIDEWAYS,UP around the start (m)")
+      ->capture_default_str();
+  sub->add_option("--start", o->start,
+                  "Start body pose x,y,z,yaw_deg (default: the world's start; real links 0,0,1,0)");
+  sub->add_option("--replan-period", o->replan_period, "Planning period (s)")
+      ->capture_default_str();
+  sub->add_option("--init-direction", o->init_direction,
+                  "Sideways initialisation manoeuvre: left or right")
+      ->capture_default_str();
+  sub->add_option("--snapshot-every", o->snapshot_every,
+                  "Write a map + OctoMap snapshot every N keyframes")
+      ->capture_default_str();
+  sub->add_flag("--no-plots", o->no_plots, "Do not run tools/plot_flight.py");
+  sub->add_flag("--json", o->json, "Print the flight report as one JSON document on stdout");
+  sub->add_option("--drone-host", o->drone_host, "Real links: drone address (default: the link's)");
+  sub->add_option("--drone-port", o->drone_port, "Real links: drone port (0: default)");
+  sub->add_option("--local-port", o->local_port, "Real links: local port (0: default)");
+  sub->add_option("--state-port", o->state_port, "Tello: state port (0: 8890)");
+  sub->add_option("--video-port", o->video_port, "Tello: video port (0: 11111)");
+  sub->add_flag("--dry-run", o->dry_run,
+                "Real links: talk to the drone but never arm, take off or move");
+  sub->callback([o] { Run(*o); });
+}
+
+}  // namespace
+}  // namespace amloc::cli
+
+AMLOC_REGISTER_COMMAND(fly, 95, amloc::cli::Setup);
