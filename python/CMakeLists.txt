@@ -63,14 +63,13 @@ if(AMLOC_BUILD_TESTS)
       "AMLOC_BINARY=$<TARGET_FILE:amloc>"
       "AMLOC_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       "AMLOC_NO_PROGRESS=1"
-      "MPLBACKEND=Agg"
       "OMP_NUM_THREADS=1")
   add_test(NAME python.pytest
     COMMAND ${AMLOC_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
             ${PROJECT_SOURCE_DIR}/tests/python
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
-  set_tests_properties(python.pytest PROPERTIES ENVIRONMENT "${AMLOC_PYTHON_TEST_ENV}"
-                       TIMEOUT 600)
+  set_tests_properties(python.pytest PROPERTIES
+                       ENVIRONMENT "${AMLOC_PYTHON_TEST_ENV};MPLBACKEND=Agg" TIMEOUT 600)
   file(GLOB AMLOC_NOTEBOOKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/notebooks-data/*.ipynb)
   foreach(nb IN LISTS AMLOC_NOTEBOOKS)
     get_filename_component(nb_name ${nb} NAME_WE)
