@@ -135,6 +135,15 @@ Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
   for (const auto& [id, kf] : map.keyframes()) {
     keyframes_.emplace_back(id, kf.cam_from_world.Inverse());
   }
+  if (options.quality_source != QualitySource::kPaper) {
+    CriterionQualityOptions q;
+    q.source = options.quality_source;
+    CriterionCalibration calibration = DefaultCriterionCalibration(options.quality_source);
+    calibration.reference_quality = options.min_quality;
+    q.calibration = calibration;
+    owned_evaluator_ = std::make_shared<CriterionQualityEvaluator>(map, evaluator, q);
+    evaluator_ = owned_evaluator_.get();
+  }
 }
 
 PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,

@@ -59,6 +59,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -67,6 +68,7 @@
 #include "amloc/occupancy/occupancy_map.h"
 #include "amloc/planning/candidates.h"
 #include "amloc/planning/evaluator.h"
+#include "amloc/planning/quality_source.h"
 
 namespace amloc {
 
@@ -119,6 +121,15 @@ struct PlannerOptions {
   // Penalty weight of the penalty formulation (objective units per unit of
   // constraint violation).
   double refine_penalty = 100.0;
+  // What plays the role of Q(s) (baseline planners, quality_source.h):
+  // kPaper, the evaluator's localization quality (the paper's planner); or
+  // the calibrated D/E/T-optimal score of the pose's Fisher information from
+  // the map's points (the planner then wraps the evaluator: its likelihood and
+  // potential points are still used). Every Q in this file, PlanResult and
+  // the thresholds min_quality / improvement_quality then refer to that
+  // score, calibrated so that the criterion's ROC-optimal threshold maps to
+  // min_quality.
+  QualitySource quality_source = QualitySource::kPaper;
   // Threads for the batch evaluations (<= 0: all cores).
   int num_threads = 0;
   // Candidates listed in PlanResult::top.
@@ -216,6 +227,8 @@ class Planner {
   PlannerOptions options_;
   GravityFrame gravity_;
   const PlanningEvaluator* evaluator_;
+  // The criterion evaluator wrapping the caller's (quality_source != kPaper).
+  std::shared_ptr<const PlanningEvaluator> owned_evaluator_;
   const OccupancyMap* occupancy_;
   std::vector<std::pair<keyframe_t, Rigid3d>> keyframes_;  // world_from_cam
 };
