@@ -1,0 +1,70 @@
+# The flight experiments of issue 9 (paper Sec. VI-D, VI-E and the baselines,
+# robustness and determinism checks). Read by run.py, summarised by collect.py.
+#
+#   /usr/bin/python3 experiments/flight/run.py            # everything, resumable
+#   /usr/bin/python3 experiments/flight/run.py --quick    # smoke run
+#   /usr/bin/python3 experiments/flight/collect.py        # tables, summary, plots
+#
+# Each run is one `amloc fly` call:
+#   amloc fly --world W --goals G --seed S <common_args> <experiment args>
+#             <variant args> -o RUN_DIR
+# `goals` is a CSV path relative to this file, or `auto` (random worlds: a goal
+# chosen by goals.py from the world's geometry, written next to the run).
+# Seeds: a list, or {from: A, to: B} (inclusive).
+
+common_args: [--slam, features]
+
+# The planner variants of the baseline table (the first is the paper's).
+variants:
+  paper: [--planner, paper]
+  naive: [--planner, naive]
+  d-opt: [--planner, paper, --quality-source, d-opt]
+  e-opt: [--planner, paper, --quality-source, e-opt]
+  t-opt: [--planner, paper, --quality-source, t-opt]
+
+experiments:
+  # Sec. VI-D: turn 360 degrees in place in the barely textured lab, in four
+  # 90 degree steps. Paper: completed, 5 strategic-exploration entries.
+  lab360:
+    world: lab
+    goals: goals/lab_360.csv
+    seeds: [1, 2, 3]
+    variants: [paper, naive, d-opt, e-opt, t-opt]
+    args: [--max-duration, 600]
+
+  # Sec. VI-E: from the lower level up the stairs to the upper level, initial
+  # free cuboid 1.2 x 1.6 x 2 m. Paper (6 flights): 187.3 +- 68.7 s to the
+  # goal, 1.33 +- 1.03 exploration entries, no collision, no loss.
+  stairs:
+    world: stairs
+    goals: goals/stairs.csv
+    seeds: {from: 1, to: 6}
+    variants: [paper, naive, d-opt, e-opt, t-opt]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 900]
+
+  # 100 seeded random rooms with every fault on (dropped frames, link lags up
+  # to 20 s, latency, occlusions, gusts); every snapshot re-read afterwards.
+  robustness:
+    world: random
+    goals: auto
+    seeds: {from: 1, to: 100}
+    variants: [paper]
+    args: [--faults, all, --max-duration, 600]
+    check_snapshots: true
+
+  # One seed twice: report and logs must be identical.
+  determinism:
+    world: lab
+    goals: goals/lab_360.csv
+    seeds: [7]
+    variants: [paper]
+    repeat: 2
+    args: [--max-duration, 300]
+
+# --quick: one seed per experiment, shorter flights, the paper planner only
+# (plus naive in stairs), 3 random worlds.
+quick:
+  lab360: {seeds: [1], variants: [paper], args: [--max-duration, 200]}
+  stairs: {seeds: [1], variants: [paper, naive], args: [--free-size, "1.2,1.6,2", --max-duration, 300]}
+  robustness: {seeds: [1, 2, 3], args: [--faults, all, --max-duration, 200]}
+  determinism: {args: [--max-duration, 60]}

@@ -1,0 +1,107 @@
+#!/usr/bin/python3
+"""Goal poses for seeded random worlds (experiments/flight, `goals: auto`).
+
+The goal is a deterministic function of the world's geometry, read from
+`amloc sim world --world random --seed N --surfaces --json`:
+
+  candidates  centres on a 0.25 m grid over the room's floor plan, at the
+              start height (1.2 m);
+  kept        if every wall and obstacle rectangle is at least `clearance`
+              (0.9 m) away (point-to-rectangle distance; floor and ceiling
+              are not counted: the height is fixed) and the straight
+              distance from the start is at most `max_distance` (4 m);
+  chosen      the farthest kept candidate from the start (ties: the grid
+              order, x then y ascending); yaw = the direction from the start
+              to the goal.
+
+    /usr/bin/python3 experiments/flight/goals.py --seed 3 [-o goals.csv] [--amloc build/bin/amloc]
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+
+
+def rect_distance(p, origin, eu, ev):
+    """Distance of point p to the rectangle origin + a eu + b ev, (a, b) in [0, 1]^2."""
+    d = p - origin
+    uu, vv = eu @ eu, ev @ ev
+    a = np.clip((d @ eu) / uu, 0.0, 1.0) if uu > 0 else 0.0
+    b = np.clip((d @ ev) / vv, 0.0, 1.0) if vv > 0 else 0.0
+    return float(np.linalg.norm(d - a * eu - b * ev))
+
+
+def world_geometry(amloc, world, seed):
+    out = subprocess.run([amloc, "sim", "world", "--world", world, "--seed", str(seed),
+                          "--surfaces", "--json"], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25):
+    start = np.array(geometry["start_position"], float)
+    lo = np.array(geometry["bounds_min"], float)
+    hi = np.array(geometry["bounds_max"], float)
+    rects = []
+    for s in geometry["surfaces"]:
+        name = s["name"]
+        if name.endswith("/floor") or name.endswith("/ceiling"):
+            continue
+        rects.append((np.array(s["origin"], float), np.array(s["edge_u"], float),
+                      np.array(s["edge_v"], float)))
+    best = None
+    for x in np.arange(math.ceil(lo[0] / step) * step, hi[0] + 1e-9, step):
+        for y in np.arange(math.ceil(lo[1] / step) * step, hi[1] + 1e-9, step):
+            p = np.array([x, y, start[2]])
+            dist = float(np.linalg.norm(p - start))
+            if dist > max_distance:
+                continue
+            if any(rect_distance(p, *r) < clearance for r in rects):
+                continue
+            if best is None or dist > best[0] + 1e-12:
+                best = (dist, p)
+    if best is None:
+        return None
+    p = best[1]
+    yaw = math.atan2(p[1] - start[1], p[0] - start[0])
+    return p, yaw, best[0]
+
+
+def goal_csv(p, yaw):
+    return ("id,tx,ty,tz,qw,qx,qy,qz\n1,%.6f,%.6f,%.6f,%.17g,0,0,%.17g\n" %
+            (p[0], p[1], p[2], math.cos(yaw / 2), math.sin(yaw / 2)))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seed", type=int, required=True)
+    ap.add_argument("--world", default="random")
+    ap.add_argument("--amloc", default=os.path.join(ROOT, "build/bin/amloc"))
+    ap.add_argument("--clearance", type=float, default=0.9)
+    ap.add_argument("--max-distance", type=float, default=4.0)
+    ap.add_argument("-o", "--output", help="goal CSV (default: stdout)")
+    args = ap.parse_args()
+    g = choose_goal(world_geometry(args.amloc, args.world, args.seed), args.clearance,
+                    args.max_distance)
+    if g is None:
+        sys.exit("goals.py: no free goal in world %s seed %d" % (args.world, args.seed))
+    text = goal_csv(g[0], g[1])
+    if args.output:
+        with open(args.output + ".tmp", "w") as f:
+            f.write(text)
+        os.replace(args.output + ".tmp", args.output)
+    else:
+        sys.stdout.write(text)
+    print("goal (%.2f, %.2f, %.2f) yaw %.1f deg, %.2f m from the start" %
+          (g[0][0], g[0][1], g[0][2], math.degrees(g[1]), g[2]), file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
