@@ -117,13 +117,17 @@ def main():
     print(f"C++ CPU per visible point-pose pair: {out['cpp_ns_per_visible_pair_cpu']:.1f} ns")
     print(f"amloc.quality(map, poses) one shot (build + score): {out['one_shot_quality_ms']:.1f} ms")
     if a.bench_binary:
-        proc = subprocess.run([a.bench_binary, f"--benchmark_filter=BM_Quality/0/{max(a.threads, 1)}/1$",
+        proc = subprocess.run([a.bench_binary, f"--benchmark_filter=^BM_Quality/0/{max(a.threads, 1)}/1/",
+                               "--benchmark_repetitions=5",
                                "--benchmark_format=json"], capture_output=True, text=True)
         if proc.returncode == 0:
-            b = json.loads(proc.stdout)["benchmarks"][0]
+            runs = [b for b in json.loads(proc.stdout)["benchmarks"]
+                    if b.get("run_type") == "iteration"]
+            b = sorted(runs, key=lambda r: r["real_time"])[len(runs) // 2]  # median run
             out["bench_measures"] = {k: b[k] for k in ("real_time", "cpu_time", "grid_ms",
                                                        "map_points", "time_unit") if k in b}
-            print(f"bench_measures BM_Quality/0/{max(a.threads, 1)}/1: grid {b.get('grid_ms', 0):.2f} ms "
+            print(f"bench_measures BM_Quality/0/{max(a.threads, 1)}/1 (median of {len(runs)}): "
+                  f"grid {b.get('grid_ms', 0):.2f} ms "
                   f"(real {b['real_time']:.2f} {b['time_unit']}, CPU {b['cpu_time']:.2f} "
                   f"{b['time_unit']}, {int(b.get('map_points', 0))} points)")
         else:
