@@ -86,3 +86,9 @@ def poses_csv(room, workdir):
     amloc.write_poses(path, grid, ids=ids)
     read_ids, read_poses = amloc.read_poses(path)
     return path, read_ids, read_poses
+
+
+@pytest.fixture(scope="session")
+def truth_room():
+    """(noisy map, truth) of a seeded room with map noise."""
+    return amloc.synth_room(seed=4, point_noise=0.01, pose_noise_t=0.005, truth=True)

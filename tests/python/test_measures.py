@@ -250,3 +250,64 @@ def test_fit_breakpoints_recovers_a_trapezoid():
     fit = amloc.fit_breakpoints(s, p)
     np.testing.assert_allclose(fit["S"], S, rtol=0.02, atol=0.01)
     assert fit["rms"] < 1e-3
+
+
+def test_criteria_ceres_equals_t_opt_and_truth_map(room, truth_room, poses_csv):
+    _, ids, poses = poses_csv
+    few = poses[::200]
+    got = amloc.criteria(room, few, ceres=True)
+    # criteria/evaluator.h: t_opt_ceres is numerically t_opt (the literal
+    # ceres::Covariance path of the same information).
+    np.testing.assert_allclose(got.t_opt_ceres, got.t_opt, rtol=1e-6)
+    assert "ceres" in got.time_us
+    # Trials against a separate truth run (the map is the noisy estimate).
+    noisy, truth = truth_room
+    t = amloc.criteria(noisy, few, trials=2, truth=truth)
+    assert t.trial_success_rate.shape == (len(few),)
+    assert ((t.trial_success_rate >= 0) & (t.trial_success_rate <= 1)).all()
+
+
+def test_plan_goal_reached_and_explain(room):
+    pose = room.keyframe_poses()[room.num_keyframes // 2]
+    r = amloc.plan(room, pose, pose, threads=1)
+    # planner.h: within goal_tolerance of the goal, nothing is evaluated and
+    # the pose is the current pose.
+    assert r.status == "goal_reached"
+    np.testing.assert_allclose(r.pose, pose, atol=1e-12)
+    goal = pose.copy()
+    goal[0] += 2.0
+    e = amloc.plan(room, pose, goal, threads=1, explain=True)
+    assert e.candidates_evaluated == 5103
+    assert len(e.rejected) > 0 and all(c["rejection"] for c in e.rejected)
+
+
+def test_concurrent_calls_from_python_threads(room, poses_csv):
+    # The GIL is released inside evaluate(): two Python threads score at once
+    # and each gets exactly the single-threaded result.
+    import threading
+
+    _, _, poses = poses_csv
+    lq = amloc.LocalizationQuality(room)
+    expected = lq.evaluate(poses, threads=1)["quality"]
+    out = [None, None]
+
+    def work(k):
+        out[k] = lq.evaluate(poses, threads=1)["quality"]
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for o in out:
+        np.testing.assert_array_equal(o, expected)
+
+
+def test_exception_classes():
+    assert issubclass(amloc.NotFoundError, amloc.InputError)
+    assert issubclass(amloc.InputError, ValueError)
+    assert issubclass(amloc.InternalError, RuntimeError)
+    with pytest.raises(amloc.InputError) as e:
+        amloc.read_poses("/nonexistent/poses.csv")
+    assert e.value.source == "/nonexistent/poses.csv"
+    assert "amloc" == type(e.value).__module__
