@@ -1,7 +1,8 @@
 // `amloc fly`: the online flight mode (lib/amloc/online, docs/online.md).
 //
 //   amloc fly --world lab --goals FILE [--link sim] [--seed N] [--slam features|orb]
-//             [--planner paper|naive] [--realtime] [--max-duration S] -o DIR
+//             [--planner paper|naive] [--quality-source paper|d-opt|e-opt|t-opt]
+//             [--realtime] [--max-duration S] -o DIR
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/real_links.h"
 #include "amloc/online/sim_link.h"
+#include "amloc/planning/quality_source.h"
 #include "amloc/sim/faults.h"
 #include "amloc/sim/world.h"
 #include "cli_util.h"
@@ -35,6 +37,7 @@ struct FlyCliOptions {
   int64_t seed = 1;
   std::string slam = "features";
   std::string planner = "paper";
+  std::string quality_source = "paper";
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;
@@ -82,6 +85,10 @@ void Run(const FlyCliOptions& o) {
     throw InputError("--slam", "", "slam", "must be features or orb");
   if (o.planner != "paper" && o.planner != "naive")
     throw InputError("--planner", "", "planner", "must be paper or naive");
+  const auto quality_source = QualitySourceFromName(o.quality_source);
+  if (!quality_source)
+    throw InputError("--quality-source", "", "quality-source",
+                     "must be paper, d-opt, e-opt or t-opt");
   if (o.faults != "none" && o.faults != "all-on")
     throw InputError("--faults", "", "faults", "must be none or all-on");
   if (o.init_direction != "left" && o.init_direction != "right")
@@ -108,9 +115,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
   fo.planner = o.planner;
-  fo.planner_options.refine = RefineAlgorithm::kCobyla;
-  fo.planner_options.refine_max_evaluations = 60;
-  fo.planner_options.num_threads = 1;
+  fo.planner_options.quality_source = *quality_source;
   fo.occupancy.initial_free_size = ParseTriple(o.free_size, "--free-size");
   fo.max_duration_s = o.max_duration;
   fo.replan_period_s = o.replan_period;
@@ -245,6 +250,11 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--planner", o->planner,
                   "paper (perception-aware modes) or naive (straight to the goal)")
+      ->capture_default_str();
+  sub->add_option("--quality-source", o->quality_source,
+                  "What the planner uses as localization quality: paper, or the calibrated "
+                  "d-opt, e-opt, t-opt score of the pose's Fisher information (baselines, "
+                  "docs/planning.md)")
       ->capture_default_str();
   sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
   sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")
