@@ -8,12 +8,18 @@
 
 set(AMLOC_PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH
     "Python interpreter the bindings are built for and tested with")
-set(PYBIND11_FINDPYTHON ON)
+# The interpreter and its headers first (QUIET: a machine without
+# python3-dev still configures, without the bindings), then pybind11, which
+# reuses this Python (PYBIND11_FINDPYTHON).
 set(Python_EXECUTABLE ${AMLOC_PYTHON_EXECUTABLE})
-find_package(pybind11 2.6 CONFIG QUIET)
-if(NOT pybind11_FOUND)
-  message(STATUS "amloc: pybind11 not found (Debian: apt-get install pybind11-dev "
-                 "python3-dev); the Python bindings are not built")
+find_package(Python 3.7 COMPONENTS Interpreter Development.Module QUIET)
+if(Python_FOUND)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+if(NOT Python_FOUND OR NOT pybind11_FOUND)
+  message(STATUS "amloc: Python bindings not built: pybind11 or the Python headers are "
+                 "missing (Debian: apt-get install pybind11-dev python3-dev)")
   return()
 endif()
 
