@@ -1,13 +1,15 @@
 """amloc.Map: every format's round trip, arrays and back, validation errors
 with the CLI's messages, the synthetic room against `amloc map synth`."""
 
+import os
+import pathlib
 import pickle
 
 import numpy as np
 import pytest
 
 import amloc
-from conftest import cli_error
+from conftest import SOURCE_DIR, cli_error
 
 ARRAY_KEYS_COLMAP = ["keyframe_ids", "keyframe_camera_ids", "keyframe_cam_from_world",
                      "feature_keyframe_ids", "feature_xy", "feature_point_ids", "point_ids",
@@ -216,3 +218,26 @@ def test_pose_files_and_conversions(tmp_path):
     np.testing.assert_array_equal(amloc.parse_pose("1,2,3,1,0,0,0"), poses[0])
     with pytest.raises(amloc.InputError, match="unit quaternion|norm"):
         amloc.parse_pose("0,0,0,2,0,0,0")
+
+
+DATASETS = pathlib.Path(os.environ.get("AMLOC_DATASETS", SOURCE_DIR.parent / "shared" / "datasets"))
+
+
+@pytest.mark.parametrize("relative", ["colmap/ar-colmap-7", "colmap/table-14",
+                                      "bal/problem-49-7776-pre.txt"])
+def test_real_maps_match_map_info(relative, cli_json):
+    path = DATASETS / relative
+    if not path.exists():
+        pytest.skip(f"dataset not found: {path} (set AMLOC_DATASETS)")
+    info = cli_json("map", "info", path)
+    m = amloc.read_map(path)
+    assert amloc.detect_map_format(path) == info["format"]
+    s = m.stats()
+    for key in ["num_cameras", "num_keyframes", "num_points", "num_observations",
+                "num_unmapped_features", "mean_track_length", "reprojection_rmse_px",
+                "reprojection_median_px", "reprojection_max_px", "bbox_min", "bbox_max"]:
+        assert s[key] == info[key], key
+    assert m.cameras == info["cameras"]
+    # A real model survives the native round trip exactly.
+    back = amloc.Map.from_native_bytes(m.to_native_bytes())
+    np.testing.assert_array_equal(back.point_xyz, m.point_xyz)
