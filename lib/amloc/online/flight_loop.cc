@@ -53,6 +53,14 @@ std::vector<Goal> BuiltinGoals(const sim::World& world) {
   return {Goal{1, ahead, world.start_yaw}};
 }
 
+PlannerOptions FlightPlannerOptions() {
+  PlannerOptions o;
+  o.refine = RefineAlgorithm::kCobyla;
+  o.refine_max_evaluations = 60;
+  o.num_threads = 1;
+  return o;
+}
+
 std::string FlightOptions::Check() const {
   if (planner != "paper" && planner != "naive") return "planner must be paper or naive";
   if (!(tick_s > 0)) return "tick_s must be > 0";

@@ -91,11 +91,17 @@ std::vector<Goal> GoalsFromPoses(const std::vector<PoseRecord>& poses);
 // point 1 m ahead of the start).
 std::vector<Goal> BuiltinGoals(const sim::World& world);
 
+// PlannerOptions with the flight's defaults (see FlightOptions).
+PlannerOptions FlightPlannerOptions();
+
 struct FlightOptions {
   LocalizerOptions localizer;
   // "paper" (the planner of planning/planner.h) or "naive".
   std::string planner = "paper";
-  PlannerOptions planner_options;
+  // The paper's thresholds and grid; refinement by COBYLA (60 evaluations)
+  // so that the goal itself, off the 0.3 m lattice, can be reached; one
+  // thread (a seed reproduces a flight).
+  PlannerOptions planner_options = FlightPlannerOptions();
   MeasuresEvaluatorOptions measures;
   OccupancyOptions occupancy;
 

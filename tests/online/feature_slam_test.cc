@@ -1,0 +1,155 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "amloc/online/feature_slam.h"
+#include "amloc/online/sim_link.h"
+#include "amloc/sim/vehicle.h"
+#include "amloc/sim/world.h"
+
+namespace amloc::online {
+namespace {
+
+// A room whose +x wall is a checkerboard (many landmarks) and whose other
+// surfaces are uniform grey without landmarks ("blank").
+sim::World OneTexturedWall() {
+  return sim::WorldFromYamlString(R"(
+format: amloc-world
+version: 1
+name: one_wall
+start: {position: [0.0, 0.0, 1.2], yaw_deg: 0}
+textures:
+  checker: {type: checker, base: 0.5, contrast: 0.4, cell: 0.2}
+  blank: {type: uniform, base: 0.6}
+surfaces:
+  - {type: room, name: room, min: [-4.0, -4.0, 0.0], max: [4.0, 4.0, 3.0], texture: blank, floor_texture: blank, ceiling_texture: blank}
+  - {type: plane, name: wall, origin: [3.99, 3.9, 0.05], u: [0.0, -7.8, 0.0], v: [0.0, 0.0, 2.9], texture: checker}
+)",
+                                  "one_wall");
+}
+
+struct Rig {
+  explicit Rig(const sim::World& w) : world(w), link(world, Options()) {
+    std::string err;
+    EXPECT_TRUE(link.Connect(&err) && link.Takeoff(&err));
+  }
+  static SimLinkOptions Options() {
+    SimLinkOptions o = DefaultSimLinkOptions(5, true, false);
+    return o;
+  }
+  // Flies `c` for `seconds`, returning the frames that arrived.
+  std::vector<LinkFrame> Fly(const VelocityCommand& c, double seconds) {
+    std::vector<LinkFrame> out;
+    for (int i = 0; i < static_cast<int>(std::lround(seconds / 0.1)); ++i) {
+      link.SendVelocity(c);
+      link.Advance(0.1);
+      for (auto& f : link.PollFrames()) out.push_back(std::move(f));
+    }
+    return out;
+  }
+  const sim::World& world;
+  SimDroneLink link;
+};
+
+// Initialises on the true poses of a 0.5 m sideways manoeuvre.
+void Initialise(Rig* rig, FeatureSlam* slam) {
+  rig->link.Advance(0.05);
+  auto frames = rig->link.PollFrames();
+  ASSERT_FALSE(frames.empty());
+  slam->SetFirstKeyframe(frames.back(), frames.back().true_cam_from_world.Inverse());
+  VelocityCommand left;
+  left.velocity = Eigen::Vector3d(0, 0.25, 0);
+  frames = rig->Fly(left, 2.0);
+  ASSERT_FALSE(frames.empty());
+  std::string why;
+  ASSERT_TRUE(slam->TryInitialise(frames.back(), frames.back().true_cam_from_world.Inverse(), &why))
+      << why;
+  ASSERT_TRUE(slam->initialised());
+  EXPECT_TRUE(slam->map().metadata().metric_scale);
+  EXPECT_GE(slam->map().points().size(), 15u);
+}
+
+TEST(FeatureSlam, StraightFlightPoseErrorIsSmall) {
+  const sim::World world = sim::LoadWorld("stairs");
+  Rig rig(world);
+  FeatureSlam slam(rig.link.camera(), FeatureSlamOptions());
+  Initialise(&rig, &slam);
+  VelocityCommand fwd;
+  fwd.velocity = Eigen::Vector3d(0.3, 0, 0);
+  const auto frames = rig.Fly(fwd, 6.0);  // 1.8 m toward the stairs
+  double max_err = 0.0;
+  int good = 0;
+  for (const auto& f : frames) {
+    const auto r = slam.Track(f, std::nullopt);
+    ASSERT_TRUE(r.has_pose) << "frame " << f.index;
+    if (r.state == slam::TrackingState::kGood) ++good;
+    const Eigen::Vector3d truth = f.true_cam_from_world.CentreOfCamFromWorld();
+    max_err = std::max(max_err, (r.world_from_cam.translation - truth).norm());
+    EXPECT_LT(RotationAngleBetween(r.world_from_cam.rotation,
+                                   f.true_cam_from_world.Inverse().rotation),
+              0.02);
+  }
+  EXPECT_EQ(good, static_cast<int>(frames.size()));
+  // The true baseline fixes the scale: a few centimetres over 1.8 m.
+  EXPECT_LT(max_err, 0.06);
+  EXPECT_GT(slam.map().keyframes().size(), 3u);
+  EXPECT_GT(slam.stats().points_triangulated, slam.map().keyframes().begin()->second.features.size() / 4);
+  EXPECT_GT(slam.stats().ba_runs, 1);
+  slam.map().Validate("feature slam map");
+}
+
+TEST(FeatureSlam, LosesTrackingFacingABlankWallAndRelocalisesOnReturn) {
+  const sim::World world = OneTexturedWall();
+  Rig rig(world);
+  FeatureSlam slam(rig.link.camera(), FeatureSlamOptions());
+  Initialise(&rig, &slam);
+  // Turn 180 degrees toward the blank -x wall at 0.3 rad/s.
+  VelocityCommand turn;
+  turn.yaw_rate = 0.3;
+  bool lost = false;
+  for (const auto& f : rig.Fly(turn, M_PI / 0.3)) {
+    const auto r = slam.Track(f, std::nullopt);
+    if (r.state == slam::TrackingState::kLost) lost = true;
+  }
+  EXPECT_TRUE(lost);
+  EXPECT_EQ(slam.state(), slam::TrackingState::kLost);
+  EXPECT_GE(slam.stats().losses, 1);
+  // Turn back: the checkerboard's points come back and relocalise.
+  turn.yaw_rate = -0.3;
+  bool relocalised = false;
+  double err = 1e9;
+  for (const auto& f : rig.Fly(turn, M_PI / 0.3 + 1.0)) {
+    const auto r = slam.Track(f, std::nullopt);
+    relocalised = relocalised || r.relocalised;
+    if (r.has_pose)
+      err = (r.world_from_cam.translation - f.true_cam_from_world.CentreOfCamFromWorld()).norm();
+  }
+  EXPECT_TRUE(relocalised);
+  EXPECT_NE(slam.state(), slam::TrackingState::kLost);
+  EXPECT_LT(err, 0.1);
+  EXPECT_GE(slam.stats().relocalisations, 1);
+}
+
+TEST(FeatureSlam, InitialisationNeedsSharedLandmarks) {
+  const sim::World world = OneTexturedWall();
+  Rig rig(world);
+  FeatureSlam slam(rig.link.camera(), FeatureSlamOptions());
+  rig.link.Advance(0.05);
+  auto frames = rig.link.PollFrames();
+  // An empty frame (blank view) as the second keyframe: nothing to triangulate.
+  LinkFrame blank = frames.back();
+  slam.SetFirstKeyframe(frames.back(), frames.back().true_cam_from_world.Inverse());
+  blank.features.clear();
+  blank.index += 1;
+  Rigid3d moved = frames.back().true_cam_from_world.Inverse();
+  moved.translation += Eigen::Vector3d(0, 0.5, 0);
+  std::string why;
+  EXPECT_FALSE(slam.TryInitialise(blank, moved, &why));
+  EXPECT_NE(why.find("0 points"), std::string::npos) << why;
+  EXPECT_FALSE(slam.initialised());
+  EXPECT_EQ(slam.map().keyframes().size(), 1u);
+  EXPECT_TRUE(slam.map().points().empty());
+}
+
+}  // namespace
+}  // namespace amloc::online

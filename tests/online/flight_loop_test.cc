@@ -1,0 +1,330 @@
+// The flight loop's state machine on in-process links: the simulator, and a
+// scripted wrapper around it that blacks out the link or blanks the camera
+// on given time windows.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "amloc/online/flight_loop.h"
+#include "amloc/online/sim_link.h"
+#include "amloc/sim/world.h"
+#include "common/test_util.h"
+
+namespace amloc::online {
+namespace {
+
+// SimDroneLink with scripted faults: during a blackout nothing arrives,
+// commands and landing requests fail and State().connected is false; during a
+// blank window frames arrive without features (a covered lens).
+class ScriptedLink : public DroneLink {
+ public:
+  ScriptedLink(const sim::World& world, uint64_t seed)
+      : sim_(world, DefaultSimLinkOptions(seed, true, false)) {}
+  double blackout_from = 1e30, blackout_to = 1e30;
+  double blank_from = 1e30, blank_to = 1e30;
+  bool Dark() const { return Now() >= blackout_from && Now() < blackout_to; }
+
+  std::string Name() const override { return "scripted"; }
+  bool Simulated() const override { return true; }
+  Camera camera() const override { return sim_.camera(); }
+  bool Connect(std::string* e) override { return sim_.Connect(e); }
+  bool Takeoff(std::string* e) override { return !Dark() && sim_.Takeoff(e); }
+  bool Land(std::string* e) override {
+    if (Dark()) {
+      if (e) *e = "no reply";
+      return false;
+    }
+    return sim_.Land(e);
+  }
+  void EmergencyStop() override {
+    ++emergency_stops;
+    sim_.EmergencyStop();
+  }
+  bool SendVelocity(const VelocityCommand& c) override {
+    last_command = c;
+    return !Dark() && sim_.SendVelocity(c);
+  }
+  void Advance(double dt) override { sim_.Advance(dt); }
+  double Now() const override { return sim_.Now(); }
+  std::vector<LinkFrame> PollFrames() override {
+    auto frames = sim_.PollFrames();
+    if (Dark()) return {};
+    for (auto& f : frames)
+      if (f.capture_time >= blank_from && f.capture_time < blank_to) f.features.clear();
+    return frames;
+  }
+  std::vector<LinkImu> PollImu() override {
+    auto imu = sim_.PollImu();
+    if (Dark()) return {};
+    return imu;
+  }
+  LinkState State() const override {
+    LinkState s = sim_.State();
+    if (Dark()) s.connected = false;
+    return s;
+  }
+  int emergency_stops = 0;
+  VelocityCommand last_command;
+
+ private:
+  SimDroneLink sim_;
+};
+
+FlightOptions Options(const sim::World& world, double max_duration) {
+  FlightOptions o;
+  o.start_position = world.start_position;
+  o.start_yaw = world.start_yaw;
+  o.max_duration_s = max_duration;
+  return o;
+}
+
+std::vector<Goal> NearGoal() { return {Goal{1, Eigen::Vector3d(1.2, 0.0, 1.2), 0.0}}; }
+
+std::vector<std::string> PhaseSequence(const FlightReport& r) {
+  std::vector<std::string> out;
+  for (const auto& e : r.events)
+    if (e.kind == "phase") out.push_back(e.message.substr(0, e.message.find(':')));
+  return out;
+}
+
+TEST(FlightLoop, StartUpReachesANearGoalAndLands) {
+  const sim::World world = sim::LoadWorld("stairs");
+  SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
+  testing::TempDir dir;
+  FlightOptions o = Options(world, 120);
+  o.output_dir = dir.path();
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_TRUE(r.success) << r.end_reason;
+  EXPECT_EQ(r.goals_reached, 1u);
+  EXPECT_TRUE(r.initialised);
+  EXPECT_TRUE(r.landed);
+  EXPECT_EQ(r.collisions, 0u);
+  const std::vector<std::string> expected = {"settle", "init", "fly", "land"};
+  EXPECT_EQ(PhaseSequence(r), expected);
+  // The vehicle really is at the goal (truth of the last tick before landing).
+  const auto it = std::find_if(loop.ticks().begin(), loop.ticks().end(),
+                               [](const TickRecord& t) { return t.phase == "land"; });
+  ASSERT_NE(it, loop.ticks().end());
+  EXPECT_LT((it->true_position - NearGoal()[0].position).norm(), 0.4);
+  // The initialisation manoeuvre is sideways (left, +y at yaw 0).
+  const auto init = std::find_if(loop.ticks().begin(), loop.ticks().end(),
+                                 [](const TickRecord& t) { return t.phase == "fly"; });
+  ASSERT_NE(init, loop.ticks().end());
+  EXPECT_GT(init->true_position.y() - world.start_position.y(), 0.3);
+  EXPECT_LT(std::abs(init->true_position.x() - world.start_position.x()), 0.05);
+  // Outputs.
+  for (const char* f : {"report.json", "ticks.csv", "plans.csv", "map.amap", "octomap.bt",
+                        "keyframes.csv", "map_points.csv", "scene.json"})
+    EXPECT_TRUE(std::ifstream(dir.File(f)).good()) << f;
+  const std::string report = testing::ReadFile(dir.File("report.json"));
+  for (const char* k : {"\"success\"", "\"goals_reached\"", "\"collisions\"",
+                        "\"localization_losses\"", "\"exploration_entries\"", "\"duration_s\"",
+                        "\"map_wall_rms_m\""})
+    EXPECT_NE(report.find(k), std::string::npos) << k;
+  ASSERT_TRUE(r.map_wall_rms_m.has_value());
+  EXPECT_LT(*r.map_wall_rms_m, 0.15);
+  ASSERT_TRUE(r.position_rmse_m.has_value());
+  EXPECT_LT(*r.position_rmse_m, 0.15);
+}
+
+TEST(FlightLoop, ASeedReproducesTheFlight) {
+  const sim::World world = sim::LoadWorld("stairs");
+  std::string csv[2];
+  for (int k = 0; k < 2; ++k) {
+    SimDroneLink link(world, DefaultSimLinkOptions(7, true, false));
+    testing::TempDir dir;
+    FlightOptions o = Options(world, 20);
+    o.output_dir = dir.path();
+    FlightLoop loop(&link, o, &world);
+    loop.Run(NearGoal());
+    csv[k] = testing::ReadFile(dir.File("ticks.csv"));
+  }
+  EXPECT_GT(csv[0].size(), 1000u);
+  EXPECT_EQ(csv[0], csv[1]);
+  // Another seed flies differently (sensor noise).
+  SimDroneLink link(world, DefaultSimLinkOptions(8, true, false));
+  testing::TempDir dir;
+  FlightOptions o = Options(world, 20);
+  o.output_dir = dir.path();
+  FlightLoop loop(&link, o, &world);
+  loop.Run(NearGoal());
+  EXPECT_NE(testing::ReadFile(dir.File("ticks.csv")), csv[0]);
+}
+
+TEST(FlightLoop, ShortLinkSilenceHoldsThenResumes) {
+  const sim::World world = sim::LoadWorld("stairs");
+  ScriptedLink link(world, 2);
+  link.blackout_from = 6.0;
+  link.blackout_to = 9.0;
+  FlightOptions o = Options(world, 120);
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_EQ(r.link_silences, 1);
+  EXPECT_NEAR(r.link_silence_s, 3.0, 0.7);
+  int hold = 0;
+  for (const auto& t : loop.ticks()) {
+    if (t.time > 6.8 && t.time < 8.9) {
+      EXPECT_EQ(t.link, "down");
+      EXPECT_EQ(t.command.velocity.norm(), 0.0) << t.time;
+      EXPECT_EQ(t.command.yaw_rate, 0.0);
+      if (t.mode == "hold") ++hold;
+    }
+  }
+  EXPECT_GT(hold, 10);
+  EXPECT_TRUE(r.success) << r.end_reason;
+}
+
+TEST(FlightLoop, LongLinkSilenceLandsAndReportsIt) {
+  const sim::World world = sim::LoadWorld("stairs");
+  ScriptedLink link(world, 2);
+  link.blackout_from = 6.0;
+  link.blackout_to = 20.0;
+  FlightOptions o = Options(world, 120);
+  o.silence_land_s = 5.0;
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.end_reason, "link silent too long");
+  // Landing is refused while the link is down: the loop keeps asking, then
+  // lands once the link is back (before another silence_land_s passed it
+  // would have stopped the motors).
+  bool land_phase = false;
+  for (const auto& e : r.events) land_phase = land_phase || e.message.rfind("land: link silent", 0) == 0;
+  EXPECT_TRUE(land_phase);
+  const auto first_land = std::find_if(loop.ticks().begin(), loop.ticks().end(),
+                                       [](const TickRecord& t) { return t.phase == "land"; });
+  ASSERT_NE(first_land, loop.ticks().end());
+  EXPECT_NEAR(first_land->time, 6.0 + 0.5 + 5.0, 0.5);
+  EXPECT_EQ(link.emergency_stops, 1);  // the 2nd silence_land_s ran out at 16.5 s < 20 s
+}
+
+TEST(FlightLoop, LostTrackingStartsRecoveryAndRelocalises) {
+  const sim::World world = sim::LoadWorld("stairs");
+  ScriptedLink link(world, 4);
+  link.blank_from = 8.0;
+  link.blank_to = 11.0;
+  FlightOptions o = Options(world, 120);
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_GE(r.localization_losses, 1);
+  EXPECT_GE(r.recoveries, 1);
+  EXPECT_GE(r.recoveries_successful, 1);
+  EXPECT_GE(r.relocalisations, 1);
+  bool recover = false;
+  for (const auto& t : loop.ticks()) {
+    if (t.time > 8.5 && t.time < 10.9) {
+      EXPECT_EQ(t.tracking, "lost") << t.time;
+      recover = recover || t.mode == "recover";
+    }
+  }
+  EXPECT_TRUE(recover);
+  const auto seq = PhaseSequence(r);
+  EXPECT_NE(std::find(seq.begin(), seq.end(), "recover"), seq.end());
+  EXPECT_TRUE(r.success) << r.end_reason;
+}
+
+TEST(FlightLoop, LostForeverHoversThenLands) {
+  const sim::World world = sim::LoadWorld("stairs");
+  ScriptedLink link(world, 4);
+  link.blank_from = 8.0;
+  FlightOptions o = Options(world, 120);
+  o.recovery_timeout_s = 3.0;
+  o.lost_land_timeout_s = 6.0;
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.end_reason, "localization lost");
+  const auto seq = PhaseSequence(r);
+  const std::vector<std::string> tail = {"recover", "hover", "land"};
+  ASSERT_GE(seq.size(), 3u);
+  EXPECT_EQ(std::vector<std::string>(seq.end() - 3, seq.end()), tail);
+  EXPECT_TRUE(r.landed);
+}
+
+TEST(FlightLoop, HooksPauseTakeOverAndStop) {
+  const sim::World world = sim::LoadWorld("stairs");
+  SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
+  FlightOptions o = Options(world, 120);
+  FlightLoop loop(&link, o, &world);
+  VelocityCommand manual;
+  manual.velocity = Eigen::Vector3d(0, 0, 0.1);
+  loop.on_tick = [&](const TickRecord& t) {
+    if (t.time >= 5.0 && t.time < 5.05) loop.SetPaused(true);
+    if (t.time >= 6.0 && t.time < 6.05) loop.SetPaused(false);
+    if (t.time >= 6.5 && t.time < 6.55) loop.TakeOver(manual);
+    if (t.time >= 7.5 && t.time < 7.55) loop.ReleaseTakeOver();
+    if (t.time >= 8.0 && t.time < 8.05) loop.RequestStop();
+  };
+  const FlightReport r = loop.Run({Goal{1, Eigen::Vector3d(7.5, 0, 2.7), 0.0}});
+  EXPECT_EQ(r.end_reason, "stopped by the client");
+  EXPECT_TRUE(r.landed);
+  for (const auto& t : loop.ticks()) {
+    if (t.time > 5.15 && t.time < 5.95) {
+      EXPECT_EQ(t.mode, "paused");
+      EXPECT_EQ(t.command.velocity.norm(), 0.0);
+    }
+    if (t.time > 6.65 && t.time < 7.45) {
+      EXPECT_EQ(t.mode, "takeover");
+      EXPECT_EQ(t.command.velocity.z(), 0.1);
+    }
+    if (t.time > 8.2) EXPECT_TRUE(t.phase == "land" || t.phase == "done") << t.phase;
+  }
+}
+
+TEST(FlightLoop, NaivePlannerFliesStraightToTheGoal) {
+  const sim::World world = sim::LoadWorld("stairs");
+  SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
+  FlightOptions o = Options(world, 60);
+  o.planner = "naive";
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_TRUE(r.success) << r.end_reason;
+  EXPECT_EQ(r.exploration_entries, 0);
+  for (const auto& p : loop.plans()) EXPECT_EQ(p.mode, "goal");
+}
+
+TEST(FlightLoop, GoalsFromBodyPoses) {
+  PoseRecord p;
+  p.id = 4;
+  p.world_from_cam = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())),
+                             Eigen::Vector3d(1, 2, 3));
+  const auto g = GoalsFromPoses({p});
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_EQ(g[0].id, 4);
+  EXPECT_NEAR(g[0].yaw, M_PI / 2, 1e-12);
+  EXPECT_EQ(g[0].position, Eigen::Vector3d(1, 2, 3));
+}
+
+TEST(FlightLoop, MapWallRmsOfAPerfectMapIsZero) {
+  const sim::World world = sim::LoadWorld("lab");
+  Map m;
+  m.AddCamera(Camera::Pinhole(1, 640, 360, 560, 560, 320, 180));
+  std::map<keyframe_t, Eigen::Vector3d> truth;
+  for (keyframe_t k = 1; k <= 3; ++k) {
+    Keyframe kf;
+    kf.id = k;
+    kf.camera_id = 1;
+    const Eigen::Vector3d c(0.5 * k, 0.2 * k * k, 1.2);
+    kf.cam_from_world = Rigid3d(Eigen::Quaterniond::Identity(), -c);
+    m.AddKeyframe(kf);
+    truth[k] = c;
+  }
+  Point3D on_wall;
+  on_wall.xyz = Eigen::Vector3d(4.0, -1.0, 1.0);  // the +x wall of the lab
+  m.AddPoint(on_wall);
+  EXPECT_NEAR(*MapWallRms(m, truth, world), 0.0, 1e-9);
+  // A point 0.3 m in front of the wall, the map shifted by 1 m: the
+  // alignment removes the shift, not the offset.
+  Map shifted = m;
+  for (auto& [id, kf] : shifted.mutable_keyframes())
+    kf.cam_from_world.translation -= Eigen::Vector3d(1, 0, 0);
+  for (auto& [id, p] : shifted.mutable_points()) p.xyz = Eigen::Vector3d(4.7, -1.0, 1.0);
+  EXPECT_NEAR(*MapWallRms(shifted, truth, world), 0.3, 1e-6);
+  EXPECT_FALSE(MapWallRms(m, {{1, truth[1]}}, world).has_value());
+}
+
+}  // namespace
+}  // namespace amloc::online
