@@ -69,6 +69,7 @@ if(AMLOC_BUILD_TESTS)
       "AMLOC_BINARY=$<TARGET_FILE:amloc>"
       "AMLOC_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       "AMLOC_NO_PROGRESS=1"
+      "PYTHONDONTWRITEBYTECODE=1"
       "OMP_NUM_THREADS=1")
   add_test(NAME python.pytest
     COMMAND ${AMLOC_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
