@@ -270,6 +270,23 @@ bool MavlinkLink::Land(std::string* error) {
   }
   std::string e;
   if (!Command(kMavCmdNavLand, {0, 0, 0, std::numeric_limits<float>::quiet_NaN(), 0, 0, 0}, &e)) {
+    // A retry after a lost ACK can be refused by a vehicle that has landed
+    // and disarmed meanwhile: the next heartbeats tell.
+    const double deadline = Now() + options_.link_timeout_s;
+    while (Now() < deadline) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!state_.armed) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (state_.connected && !state_.armed) {
+      setpoint_mode_ = SetpointMode::kNone;
+      state_.flying = false;
+      state_.status = "landed (NAV_LAND: " + e + ", but the vehicle is disarmed)";
+      return true;
+    }
     if (error != nullptr) *error = e;
     return false;
   }
