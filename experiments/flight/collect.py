@@ -171,7 +171,8 @@ ROW_KEYS = ["id", "experiment", "variant", "world", "seed", "repetition", "exit_
 def is_timing_key(k):
     """Wall-clock measurements, which a seed cannot reproduce."""
     k = str(k)
-    return k == "ms" or k.endswith("_ms") or k.startswith("wall") or "cpu" in k
+    return (k == "ms" or k.endswith("_ms") or k.startswith("ms_") or k.startswith("wall") or
+            "cpu" in k)
 
 
 def strip_timing(v, dropped):

@@ -40,7 +40,7 @@ experiments:
     goals: goals/stairs.csv
     seeds: {from: 1, to: 6}
     variants: [paper, naive, d-opt, e-opt, t-opt]
-    args: [--free-size, "1.2,1.6,2", --max-duration, 900]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # 100 seeded random rooms with every fault on (dropped frames, link lags up
   # to 20 s, latency, occlusions, gusts); every snapshot re-read afterwards.
@@ -49,7 +49,7 @@ experiments:
     goals: auto
     seeds: {from: 1, to: 100}
     variants: [paper]
-    args: [--faults, all, --max-duration, 600]
+    args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
 
   # One seed twice: report and logs must be identical.
@@ -66,5 +66,5 @@ experiments:
 quick:
   lab360: {seeds: [1], variants: [paper], args: [--max-duration, 200]}
   stairs: {seeds: [1], variants: [paper, naive], args: [--free-size, "1.2,1.6,2", --max-duration, 300]}
-  robustness: {seeds: [1, 2, 3], args: [--faults, all, --max-duration, 200]}
+  robustness: {seeds: [1, 2, 3], args: [--faults, all-on, --max-duration, 200, --no-plots]}
   determinism: {args: [--max-duration, 60]}

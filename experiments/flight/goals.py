@@ -30,12 +30,13 @@ ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
 
 
 def rect_distance(p, origin, eu, ev):
-    """Distance of point p to the rectangle origin + a eu + b ev, (a, b) in [0, 1]^2."""
-    d = p - origin
+    """Distances of the points p (N x 3) to the rectangle origin + a eu + b ev,
+    (a, b) in [0, 1]^2."""
+    d = np.atleast_2d(p) - origin
     uu, vv = eu @ eu, ev @ ev
-    a = np.clip((d @ eu) / uu, 0.0, 1.0) if uu > 0 else 0.0
-    b = np.clip((d @ ev) / vv, 0.0, 1.0) if vv > 0 else 0.0
-    return float(np.linalg.norm(d - a * eu - b * ev))
+    a = np.clip((d @ eu) / uu, 0.0, 1.0) if uu > 0 else np.zeros(len(d))
+    b = np.clip((d @ ev) / vv, 0.0, 1.0) if vv > 0 else np.zeros(len(d))
+    return np.linalg.norm(d - a[:, None] * eu - b[:, None] * ev, axis=1)
 
 
 def world_geometry(amloc, world, seed):
@@ -55,19 +56,19 @@ def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25):
             continue
         rects.append((np.array(s["origin"], float), np.array(s["edge_u"], float),
                       np.array(s["edge_v"], float)))
-    best = None
-    for x in np.arange(math.ceil(lo[0] / step) * step, hi[0] + 1e-9, step):
-        for y in np.arange(math.ceil(lo[1] / step) * step, hi[1] + 1e-9, step):
-            p = np.array([x, y, start[2]])
-            dist = float(np.linalg.norm(p - start))
-            if dist > max_distance:
-                continue
-            if any(rect_distance(p, *r) < clearance for r in rects):
-                continue
-            if best is None or dist > best[0] + 1e-12:
-                best = (dist, p)
-    if best is None:
+    xs = np.arange(math.ceil(lo[0] / step) * step, hi[0] + 1e-9, step)
+    ys = np.arange(math.ceil(lo[1] / step) * step, hi[1] + 1e-9, step)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")  # x slowest: the grid order
+    pts = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, start[2])]
+    dist = np.linalg.norm(pts - start, axis=1)
+    keep = dist <= max_distance
+    for r in rects:
+        keep &= rect_distance(pts, *r) >= clearance
+    if not keep.any():
         return None
+    idx = np.flatnonzero(keep)
+    i = idx[np.argmax(dist[idx])]  # first maximum: grid order
+    best = (float(dist[i]), pts[i])
     p = best[1]
     yaw = math.atan2(p[1] - start[1], p[0] - start[0])
     return p, yaw, best[0]

@@ -12,6 +12,7 @@ stopped batch resumes where it stopped (--retry-errors reruns the runs whose
     /usr/bin/python3 experiments/flight/run.py                      # all runs
     /usr/bin/python3 experiments/flight/run.py --quick -o /tmp/fq   # smoke run
     /usr/bin/python3 experiments/flight/run.py --only stairs,lab360 -j 2
+    /usr/bin/python3 experiments/flight/run.py --only stairs --variants paper,naive
     /usr/bin/python3 experiments/flight/run.py --shard 0/4          # runs k with k % 4 == 0
     /usr/bin/python3 experiments/flight/run.py --stop-at 13:10      # start nothing after 13:10 UTC
     /usr/bin/python3 experiments/flight/run.py --list               # print the runs, run nothing
@@ -22,6 +23,7 @@ import argparse
 import concurrent.futures as futures
 import datetime
 import glob
+import hashlib
 import json
 import os
 import shutil
@@ -44,7 +46,7 @@ def expand_seeds(spec):
     return [int(s) for s in spec]
 
 
-def load_runs(definition, quick, only):
+def load_runs(definition, quick, only, only_variants=()):
     with open(definition) as f:
         d = yaml.safe_load(f)
     variants = d.get("variants", {})
@@ -57,6 +59,8 @@ def load_runs(definition, quick, only):
         if quick:
             exp.update((d.get("quick") or {}).get(name, {}))
         for variant in exp.get("variants", ["paper"]):
+            if only_variants and variant not in only_variants:
+                continue
             if variant not in variants:
                 sys.exit("run.py: %s: experiment %s: unknown variant %r" %
                          (definition, name, variant))
@@ -84,8 +88,8 @@ def check_snapshots(amloc, run_dir):
         if p.returncode == 0:
             try:
                 info = json.loads(p.stdout)
-                for k in ("num_points", "points", "num_keyframes", "keyframes"):
-                    if k in info:
+                for k in ("num_points", "num_keyframes"):
+                    if isinstance(info.get(k), int):
                         entry[k] = info[k]
             except ValueError:
                 entry["exit_code"] = -1
@@ -129,7 +133,7 @@ def do_run(run, args):
             if isinstance(e.stderr, bytes) else (e.stderr or "")
     wall = time.time() - t0
     os.makedirs(tmp, exist_ok=True)
-    record = dict(run, command=[os.path.relpath(c, ROOT) if os.path.isabs(c) and
+    record = dict(run, amloc_sha256=args.amloc_sha256, git_head=args.git_head, command=[os.path.relpath(c, ROOT) if os.path.isabs(c) and
                                 c.startswith(ROOT) else c for c in cmd],
                   exit_code=rc, wall_s=round(wall, 3),
                   stderr_tail=stderr.strip().splitlines()[-20:],
@@ -168,6 +172,7 @@ def main():
     ap.add_argument("--amloc", default=os.path.join(ROOT, "build/bin/amloc"))
     ap.add_argument("--quick", action="store_true", help="the smoke-run subset (see the YAML)")
     ap.add_argument("--only", default="", help="comma-separated experiment names")
+    ap.add_argument("--variants", default="", help="comma-separated planner variants")
     ap.add_argument("--shard", default="0/1", help="i/N: only runs k with k %% N == i")
     ap.add_argument("-j", "--jobs", type=int, default=1, help="parallel amloc fly processes")
     ap.add_argument("--timeout", type=float, default=3600, help="seconds per run")
@@ -180,7 +185,8 @@ def main():
     args.out = os.path.abspath(args.out)
     args.amloc = os.path.abspath(args.amloc)
     only = set(s for s in args.only.split(",") if s)
-    runs = load_runs(args.definition, args.quick, only)
+    runs = load_runs(args.definition, args.quick, only,
+                     set(s for s in args.variants.split(",") if s))
     i, n = (int(x) for x in args.shard.split("/"))
     runs = [r for k, r in enumerate(runs) if k % n == i]
 
@@ -207,6 +213,11 @@ def main():
         todo = todo[:args.max_runs]
     if not os.path.exists(args.amloc):
         sys.exit("run.py: %s does not exist (build the amloc target)" % args.amloc)
+    with open(args.amloc, "rb") as f:
+        args.amloc_sha256 = hashlib.sha256(f.read()).hexdigest()
+    head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    args.git_head = head.stdout.strip() if head.returncode == 0 else None
     stop_at = None
     if args.stop_at:
         hh, mm = (int(x) for x in args.stop_at.split(":"))
