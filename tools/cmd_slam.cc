@@ -20,6 +20,7 @@
 #include "amloc/core/timer.h"
 #include "amloc/map/map_io.h"
 #include "amloc/slam/evaluation.h"
+#include "amloc/slam/quality_trace.h"
 #include "amloc/slam/sequence.h"
 #include "amloc/slam/slam_system.h"
 #include "cli_util.h"
@@ -45,6 +46,7 @@ struct SlamCliOptions {
   double fps = 30.0;
   int num_features = 1500;
   uint64_t seed = 1;
+  bool log_quality = false;
   bool json = false;
 };
 
@@ -102,6 +104,11 @@ void RunSlam(const SlamCliOptions& o) {
   Map map;
   int64_t skipped = 0;
   std::vector<std::string> skipped_names;
+  // --log-quality: frame k is scored on the copy of the live map taken after
+  // the newest keyframe frame before k (quality_trace.h).
+  slam::LiveQuality live_quality;
+  std::vector<slam::QualityTraceRow> quality_rows;
+  std::vector<double> quality_build_ms, quality_eval_ms;
   {
     slam::SlamSystem system(seq.camera, opt);
     slam::FrameReader reader(seq);
@@ -113,6 +120,25 @@ void RunSlam(const SlamCliOptions& o) {
       auto frame = reader.Next();
       if (!frame) break;
       logs.push_back(system.ProcessFrame(frame->gray, frame->timestamp_ns, frame->index, frame->name));
+      if (o.log_quality) {
+        const FrameLog& l = logs.back();
+        slam::QualityTraceRow row;
+        row.id = l.index;
+        row.has_timestamp = true;
+        row.timestamp_ns = l.timestamp_ns;
+        row.state = slam::TrackingStateName(l.state);
+        row.attempted = l.attempted;
+        row.tracked = l.tracked;
+        Timer qt;
+        if (l.has_pose) live_quality.Evaluate(l.cam_from_world, &row);
+        if (row.evaluated) quality_eval_ms.push_back(qt.ElapsedMs());
+        quality_rows.push_back(std::move(row));
+        if (l.keyframe || l.initialised_here) {
+          qt.Restart();
+          live_quality.Update(system.MapCopy(), "live");
+          quality_build_ms.push_back(qt.ElapsedMs());
+        }
+      }
       progress.Advance();
     }
     progress.Finish();
@@ -131,9 +157,12 @@ void RunSlam(const SlamCliOptions& o) {
   {
     std::ostringstream csv;
     csv << "index,timestamp_s,name,state,has_pose,tx,ty,tz,qw,qx,qy,qz,features,attempted,"
-           "tracked,keyframe,relocalised,ms_features,ms_track,ms_mapping_inline,ms_total,cpu_ms_tracking,note\n";
+           "tracked,keyframe,relocalised,ms_features,ms_track,ms_mapping_inline,ms_total,cpu_ms_tracking,";
+    if (o.log_quality) csv << "quality,q0,q1,q2,q3,quality_visible,quality_map_keyframe,";
+    csv << "note\n";
     csv << std::setprecision(10);
-    for (const auto& l : logs) {
+    for (size_t li = 0; li < logs.size(); ++li) {
+      const FrameLog& l = logs[li];
       const Rigid3d w = l.cam_from_world.Inverse();
       csv << l.index << "," << std::fixed << std::setprecision(9) << slam::NsToSeconds(l.timestamp_ns)
           << std::defaultfloat << std::setprecision(10) << "," << l.name << ","
@@ -150,8 +179,20 @@ void RunSlam(const SlamCliOptions& o) {
       csv << "," << l.num_features << "," << l.attempted << "," << l.tracked << ","
           << (l.keyframe ? 1 : 0) << "," << (l.relocalised ? 1 : 0) << "," << l.ms_features
           << "," << l.ms_track << "," << l.ms_mapping_inline << "," << l.ms_total << ","
-          << l.cpu_ms_tracking << "," << note
-          << "\n";
+          << l.cpu_ms_tracking << ",";
+      if (o.log_quality) {
+        const slam::QualityTraceRow& q = quality_rows[li];
+        if (q.evaluated) {
+          csv << q.quality;
+          for (size_t k = 0; k < 4; ++k) csv << "," << (k < q.levels.size() ? q.levels[k] : 0.0);
+          csv << "," << q.visible_points << ",";
+        } else {
+          csv << ",,,,,,";
+        }
+        if (q.map_last_keyframe != kInvalidKeyframeId) csv << q.map_last_keyframe;
+        csv << ",";
+      }
+      csv << note << "\n";
     }
     WriteFileAtomically((fs::path(o.out_dir) / "frames.csv").string(), csv.str());
   }
@@ -187,6 +228,7 @@ void RunSlam(const SlamCliOptions& o) {
   j["points_culled"] = summary.points_culled;
   j["ba_runs"] = summary.ba_runs;
   j["ba_ms_mean"] = summary.ba_ms_mean;
+  j["ba_cpu_ms_mean"] = summary.ba_cpu_ms_mean;
   j["mapping"] = opt.mapping_thread ? "thread" : "inline";
   std::vector<double> track_ms, total_ms, cpu_ms;
   for (const auto& l : logs) {
@@ -202,6 +244,39 @@ void RunSlam(const SlamCliOptions& o) {
   j["ms_frame_p95"] = Percentile(total_ms, 0.95);
   j["frames_csv"] = (fs::path(o.out_dir) / "frames.csv").string();
   j["snapshots"] = snapshots.size();
+  if (o.log_quality) {
+    const slam::QualityTraceStats st = slam::SummariseQualityTrace(quality_rows);
+    auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+    nlohmann::json q;
+    q["map"] =
+        "copy of the live map taken after the newest keyframe frame before each frame "
+        "(with a mapping thread: what the mapper had finished then)";
+    q["frames_scored"] = st.evaluated;
+    q["quality_mean"] = num(st.quality_mean);
+    q["quality_min"] = num(st.quality_min);
+    q["quality_max"] = num(st.quality_max);
+    nlohmann::json by_state = nlohmann::json::object();
+    for (const auto& [state, mean] : st.mean_by_state) by_state[state] = mean;
+    q["quality_mean_by_state"] = by_state;
+    q["corr_quality_found_ratio"] = num(st.corr_quality_tracked_ratio);
+    q["corr_frames"] = st.corr_rows;
+    q["build_ms_mean"] = Mean(quality_build_ms);
+    q["eval_ms_mean"] = Mean(quality_eval_ms);
+    const std::string qcsv = (fs::path(o.out_dir) / "quality.csv").string();
+    slam::WriteQualityTraceCsv(qcsv, quality_rows);
+    q["csv"] = qcsv;
+    if (st.evaluated > 0) {
+      const std::string png = (fs::path(o.out_dir) / "quality.png").string();
+      char title[256];
+      std::snprintf(title, sizeof(title), "%s: localization quality on the live map (mean %.3f)",
+                    fs::path(o.input).filename().string().c_str(), st.quality_mean);
+      slam::PlotQualityTrace(quality_rows, png, title);
+      q["plot"] = png;
+    } else {
+      q["plot"] = nullptr;
+    }
+    j["quality"] = q;
+  }
   if (summary.initialised && !map.keyframes().empty()) {
     map.metadata().source = "amloc slam " + o.input;
     map.UpdateReprojectionErrors();
@@ -250,10 +325,12 @@ void SetupSlam(CLI::App& app) {
       "times.txt, calib.txt), a folder with a TUM rgb.txt/images.txt list, a folder of\n"
       "images (needs --camera) or a video file (needs --camera).\n"
       "Writes into OUTDIR: map.amap (final map), snapshots/kf_NNNNNN.amap,\n"
-      "trajectory.txt (TUM, world_from_cam), frames.csv (per-frame log), summary.json.\n"
+      "trajectory.txt (TUM, world_from_cam), frames.csv (per-frame log), summary.json;\n"
+      "with --log-quality also quality.csv and quality.png.\n"
       "Examples:\n"
       "  amloc slam ../shared/datasets/kitti-00-first200 -o out/kitti\n"
       "  amloc slam ../shared/datasets/ecd-slider-depth -o out/ecd --snapshot-every 5\n"
+      "  amloc slam ../shared/datasets/kitti-00-first200 -o out/kitti --threads 1 --log-quality\n"
       "  amloc slam video.mp4 --camera cam.yaml -o out/video --init-baseline 0.5\n"
       "  amloc slam-eval out/kitti/trajectory.txt ../shared/datasets/kitti-00-first200/"
       "groundtruth_tum.txt --plot out/kitti/ate.png");
@@ -279,6 +356,10 @@ void SetupSlam(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--features", o->num_features, "ORB features per frame")->capture_default_str();
   sub->add_option("--seed", o->seed, "Seed for every RANSAC")->capture_default_str();
+  sub->add_flag("--log-quality", o->log_quality,
+                "Localization quality (paper Sec. III) of every tracked frame on a copy of the "
+                "live map taken at the newest keyframe before it: columns in frames.csv, "
+                "OUTDIR/quality.csv and quality.png");
   sub->add_flag("--json", o->json, "Print the summary as JSON on stdout");
   sub->callback([o] { RunSlam(*o); });
 }

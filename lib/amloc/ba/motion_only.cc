@@ -42,15 +42,16 @@ Rigid3d FromPose7(const Pose7& p) {
 // analytic residual of reprojection.h, pose block only.
 class PoseOnlyCost final : public ceres::SizedCostFunction<2, 7> {
  public:
-  PoseOnlyCost(const Camera& camera, const MotionOnlyObservation& o)
-      : model_(camera.model), params_(camera.params), o_(o) {}
+  // `params` (the camera's) must outlive the cost function.
+  PoseOnlyCost(CameraModelId model, const double* params, const MotionOnlyObservation& o)
+      : model_(model), params_(params), o_(o) {}
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     double r[2];
     Eigen::Matrix<double, 2, 7, Eigen::RowMajor> J;
     const bool want_j = jacobians != nullptr && jacobians[0] != nullptr;
-    if (!EvaluateReprojection(model_, parameters[0], o_.point_in_world.data(), params_.data(),
+    if (!EvaluateReprojection(model_, parameters[0], o_.point_in_world.data(), params_,
                               o_.observed, r, want_j ? J.data() : nullptr)) {
       return false;
     }
@@ -65,21 +66,26 @@ class PoseOnlyCost final : public ceres::SizedCostFunction<2, 7> {
 
  private:
   CameraModelId model_;
-  std::vector<double> params_;
-  MotionOnlyObservation o_;
+  const double* params_;
+  const MotionOnlyObservation& o_;
 };
 
 }  // namespace
 
-double MotionOnlySquaredError(const Camera& camera, const Rigid3d& cam_from_world,
-                              const MotionOnlyObservation& o) {
-  const Pose7 pose = ToPose7(cam_from_world);
+namespace {
+double SquaredError(const Camera& camera, const Pose7& pose, const MotionOnlyObservation& o) {
   double r[2];
   if (!EvaluateReprojection(camera.model, pose.data(), o.point_in_world.data(),
                             camera.params.data(), o.observed, r)) {
     return std::numeric_limits<double>::infinity();
   }
   return (o.sqrt_information * Eigen::Vector2d(r[0], r[1])).squaredNorm();
+}
+}  // namespace
+
+double MotionOnlySquaredError(const Camera& camera, const Rigid3d& cam_from_world,
+                              const MotionOnlyObservation& o) {
+  return SquaredError(camera, ToPose7(cam_from_world), o);
 }
 
 MotionOnlySummary MotionOnlyBundleAdjust(const Camera& camera,
@@ -107,13 +113,14 @@ MotionOnlySummary MotionOnlyBundleAdjust(const Camera& camera,
     po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    const Rigid3d start = FromPose7(pose);
+    const Pose7 start = pose;
     int used = 0;
     for (size_t i = 0; i < observations.size(); ++i) {
       if (!summary.inlier[i]) continue;
-      if (!std::isfinite(MotionOnlySquaredError(camera, start, observations[i]))) continue;
-      problem.AddResidualBlock(new PoseOnlyCost(camera, observations[i]), loss.get(),
-                               pose.data());
+      if (!std::isfinite(SquaredError(camera, start, observations[i]))) continue;
+      problem.AddResidualBlock(
+          new PoseOnlyCost(camera.model, camera.params.data(), observations[i]), loss.get(),
+          pose.data());
       ++used;
     }
     if (used < options.min_observations) break;
@@ -134,14 +141,13 @@ MotionOnlySummary MotionOnlyBundleAdjust(const Camera& camera,
     summary.iterations += static_cast<int>(cs.iterations.size());
     ++summary.rounds_solved;
     if (!summary.usable) {
-      pose = ToPose7(start);
+      pose = start;
       break;
     }
     if (classify) {
-      const Rigid3d current = FromPose7(pose);
+      const Pose7 current = ToPose7(FromPose7(pose));  // normalised quaternion
       for (size_t i = 0; i < observations.size(); ++i) {
-        summary.inlier[i] =
-            MotionOnlySquaredError(camera, current, observations[i]) < options.outlier_chi2;
+        summary.inlier[i] = SquaredError(camera, current, observations[i]) < options.outlier_chi2;
       }
     }
   }

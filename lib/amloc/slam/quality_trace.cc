@@ -130,7 +130,7 @@ x0 = x[0] if x else 0.0
 x = [v - x0 for v in x] if use_t else x
 has_state = any(r["state"] for r in rows)
 has_ratio = any(r["attempted"] not in ("", "0") for r in rows)
-fig, ax = plt.subplots(2, 1, figsize=(12, 6.5), sharex=True,
+fig, ax = plt.subplots(2, 1, figsize=(13.5, 6.5), sharex=True,
                        gridspec_kw={"height_ratios": [3, 1.4]})
 colors = {"good": "#d8f0d8", "poor": "#fbeec1", "lost": "#f6c6c6", "not_initialised": "#e4e4e4"}
 if has_state and len(x) > 1:
@@ -153,12 +153,13 @@ if has_ratio:
 ax[0].set_ylim(-0.02, 1.02)
 ax[0].set_ylabel("localization quality")
 h, l = ax[0].get_legend_handles_labels()
-ax[0].legend(h + handles, l + [p.get_label() for p in handles], loc="upper right", fontsize=8, ncol=2)
+ax[0].legend(h + handles, l + [p.get_label() for p in handles], loc="upper left",
+             bbox_to_anchor=(1.005, 1.0), fontsize=8)
 ax[1].plot(x, series("visible_points"), "g-", label="visible map points")
 if has_ratio:
     ax[1].plot(x, [float(r["tracked"]) if r["tracked"] != "" else float("nan") for r in rows], "m-", lw=0.8, label="tracked")
 ax[1].set_ylabel("points")
-ax[1].legend(loc="upper right", fontsize=8)
+ax[1].legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8)
 ax[1].set_xlabel("time [s]" if use_t else "pose id")
 fig.suptitle(sys.argv[3])
 fig.tight_layout()
