@@ -18,51 +18,59 @@ using amloc::testing::TempDir;
 namespace fs = std::filesystem;
 
 // The slam module's synthetic sequence (40 frames, 640 x 480, 3 cm per frame)
-// as mono8 images plus a CameraInfo beside them.
-void WriteVideoBag(const std::string& path, bool compressed) {
-  slam::SyntheticVideoOptions vo;
-  vo.num_frames = 40;
-  const slam::SyntheticVideo v = slam::MakeSyntheticVideo(vo);
-  BagWriter w(path);
-  w.WriteCameraInfo("/cam/camera_info", 1000000000, "cam", v.camera);
-  for (size_t k = 0; k < v.cams_from_world.size(); ++k) {
-    const cv::Mat img = slam::RenderSyntheticFrame(vo, v.camera, v.cams_from_world[k], k);
-    const timestamp_t t = 1000000000 + v.timestamps_ns[k];
-    if (compressed) {
-      w.WriteCompressedImage("/cam/image_raw/compressed", t, "cam", img, "png");
-    } else {
+// as mono8 images and as png CompressedImages, plus a CameraInfo beside the
+// raw topic. Rendered once for the suite (ray casting 40 frames is the
+// expensive part).
+class RosbagCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    slam::SyntheticVideoOptions vo;
+    vo.num_frames = 40;
+    const slam::SyntheticVideo v = slam::MakeSyntheticVideo(vo);
+    BagWriter w(Bag());
+    w.WriteCameraInfo("/cam/camera_info", 1000000000, "cam", v.camera);
+    for (size_t k = 0; k < v.cams_from_world.size(); ++k) {
+      const cv::Mat img = slam::RenderSyntheticFrame(vo, v.camera, v.cams_from_world[k], k);
+      const timestamp_t t = 1000000000 + v.timestamps_ns[k];
       w.WriteImage("/cam/image_raw", t, "cam", img);
+      w.WriteCompressedImage("/cam/image_raw/compressed", t, "cam", img, "png");
     }
+    w.Close();
   }
-  w.Close();
-}
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string Bag() { return dir_->File("video.bag"); }
+  static TempDir* dir_;
+  TempDir tmp_;
+};
+TempDir* RosbagCli::dir_ = nullptr;
 
-TEST(RosbagCli, InfoListsTopics) {
-  TempDir tmp;
-  WriteVideoBag(tmp.File("v.bag"), false);
-  const auto r = RunAmloc("rosbag info " + tmp.File("v.bag") + " --json");
+TEST_F(RosbagCli, InfoListsTopics) {
+  const auto r = RunAmloc("rosbag info " + Bag() + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["messages"], 41);
-  ASSERT_EQ(j["topics"].size(), 2u);
+  EXPECT_EQ(j["messages"], 81);
+  ASSERT_EQ(j["topics"].size(), 3u);
   EXPECT_EQ(j["topics"][0]["topic"], "/cam/camera_info");
   EXPECT_EQ(j["topics"][1]["type"], "sensor_msgs/Image");
   EXPECT_EQ(j["topics"][1]["messages"], 40);
+  EXPECT_EQ(j["topics"][2]["type"], "sensor_msgs/CompressedImage");
 }
 
-TEST(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
-  TempDir tmp;
-  WriteVideoBag(tmp.File("v.bag"), false);
-  const std::string out = tmp.File("out");
+TEST_F(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
+  const std::string out = tmp_.File("out");
   // The camera comes from /cam/camera_info (beside the topic).
-  const auto r = RunAmloc("rosbag slam " + tmp.File("v.bag") + " --topic /cam/image_raw -o " +
-                          out + " --threads 1 --features 1000 --json");
+  const auto r = RunAmloc("rosbag slam " + Bag() + " --topic /cam/image_raw -o " + out +
+                          " --threads 1 --features 1000 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_TRUE(j["initialised"].get<bool>()) << j["status"];
   EXPECT_EQ(j["frames_processed"], 40);
   EXPECT_EQ(j["frames_lost"], 0);
-  EXPECT_EQ(j["camera"]["source"], tmp.File("v.bag") + ":/cam/camera_info");
+  EXPECT_EQ(j["camera"]["source"], Bag() + ":/cam/camera_info");
   const Map map = ReadMap(out + "/map.amap");
   EXPECT_GE(map.keyframes().size(), 3u);
   EXPECT_GT(map.points().size(), 200u);
@@ -81,15 +89,13 @@ TEST(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
   EXPECT_TRUE(fs::exists(out + "/summary.json"));
 }
 
-TEST(RosbagCli, SlamOnCompressedTopicWithCameraFile) {
-  TempDir tmp;
-  WriteVideoBag(tmp.File("c.bag"), true);
+TEST_F(RosbagCli, SlamOnCompressedTopicWithCameraFile) {
   // PINHOLE 640 x 480, f 420, principal point at the image centre (amloc convention).
-  std::ofstream(tmp.File("cam.yaml"))
+  std::ofstream(tmp_.File("cam.yaml"))
       << "model: PINHOLE\nwidth: 640\nheight: 480\nparams: [420, 420, 320, 240]\n";
-  const auto r = RunAmloc("rosbag slam " + tmp.File("c.bag") +
-                          " --topic /cam/image_raw/compressed --camera " + tmp.File("cam.yaml") +
-                          " -o " + tmp.File("out") + " --threads 1 --max-frames 20 --json");
+  const auto r = RunAmloc("rosbag slam " + Bag() + " --topic /cam/image_raw/compressed --camera " +
+                          tmp_.File("cam.yaml") + " -o " + tmp_.File("out") +
+                          " --threads 1 --max-frames 20 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["encoding"], "compressed");
@@ -97,18 +103,22 @@ TEST(RosbagCli, SlamOnCompressedTopicWithCameraFile) {
   EXPECT_TRUE(j["initialised"].get<bool>()) << j["status"];
 }
 
-TEST(RosbagCli, BadInputExitsTwoWithoutOutput) {
-  TempDir tmp;
-  WriteVideoBag(tmp.File("v.bag"), false);
-  auto r = RunAmloc("rosbag slam " + tmp.File("v.bag") + " --topic /nope -o " + tmp.File("out"));
+TEST_F(RosbagCli, BadInputExitsTwoWithoutOutput) {
+  auto r = RunAmloc("rosbag slam " + Bag() + " --topic /nope -o " + tmp_.File("out"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("no topic '/nope'"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(tmp.File("out")));
-  r = RunAmloc("rosbag info " + tmp.File("missing.bag"));
+  EXPECT_FALSE(fs::exists(tmp_.File("out")));
+  // The compressed topic has no CameraInfo beside it and no --camera was given.
+  r = RunAmloc("rosbag slam " + Bag() + " --topic /cam/image_raw/compressed -o " +
+               tmp_.File("out"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("CameraInfo"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp_.File("out")));
+  r = RunAmloc("rosbag info " + tmp_.File("missing.bag"));
   EXPECT_EQ(r.exit_code, 2);
 }
 
-TEST(RosbagCli, ExportMapAndPlan) {
+TEST(RosbagCliExport, MapAndPlan) {
   TempDir tmp;
   ASSERT_EQ(RunAmloc("map synth --seed 1 -o " + tmp.File("room.amap")).exit_code, 0);
   std::ofstream(tmp.File("plan.json"))

@@ -84,7 +84,7 @@ TEST(VizFigure, PlanRingAndPointColours) {
   const RgbImage img = RenderTopView(s, o);
   // The chosen pose: a magenta ring of radius 1.6 x 6 = 9.6 px around (800, 100).
   EXPECT_LT(MaxDiff(img.At(800, 100 + 10), Rgb{208, 0, 208}), 60);
-  EXPECT_EQ(img.At(805, 95), (Rgb{255, 255, 255}));  // the ring is hollow
+  EXPECT_EQ(img.At(803, 97), (Rgb{255, 255, 255}));  // the ring is hollow
   // The path from the start (8, 1) -> row 400 up to row 100, column 800.
   EXPECT_LT(MaxDiff(img.At(800, 250), Rgb{208, 0, 208}), 60);
   // The point in its own colour.

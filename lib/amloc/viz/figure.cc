@@ -201,7 +201,12 @@ RgbImage RenderTopView(const VizScene& s, const FigureOptions& o) {
     Ring(&img, pr, s.plan->next_world_from_cam.translation, o.pose_radius_px * 1.6, kPlanMagenta);
     if (s.plan->goal) Ring(&img, pr, s.plan->goal->translation, o.pose_radius_px * 1.6, kGoalCyan);
   }
-  // Colour bar: vertical, low at the bottom.
+  // Colour bar: vertical, low at the bottom, on a cleared strip (content outside
+  // the bounds does not run into it).
+  if (o.bar_px > 0) {
+    cv::rectangle(img, {o.width_px - o.bar_px, 0}, {o.width_px - 1, height - 1},
+                  cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_8);
+  }
   const bool has_scores = !s.score.empty() && (!s.poses.empty() || (s.plan && !s.plan->top.empty()));
   if (o.bar_px > 0 && has_scores) {
     const int x0 = o.width_px - o.bar_px + 10, x1 = x0 + 18;

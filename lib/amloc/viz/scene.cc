@@ -259,7 +259,6 @@ void ComputeMeasures(const Map& map, std::vector<ScoredPose>* poses, uint64_t se
 
 void ChooseScore(VizScene* scene, const std::string& score, std::optional<double> lo,
                  std::optional<double> hi) {
-  scene->score = score;
   double mn = std::numeric_limits<double>::infinity(), mx = -mn;
   auto visit = [&](const std::vector<ScoredPose>& v) {
     for (const auto& p : v) {
@@ -278,11 +277,13 @@ void ChooseScore(VizScene* scene, const std::string& score, std::optional<double
     mn = 0.0;
     mx = 1.0;
   }
-  scene->score_min = lo.value_or(mn);
-  scene->score_max = hi.value_or(mx);
-  if (!(scene->score_max >= scene->score_min)) {
-    throw InputError("--score-range", "", score, "the maximum is below the minimum");
+  const double score_min = lo.value_or(mn), score_max = hi.value_or(mx);
+  if (!(score_max >= score_min)) {
+    throw InputError("--score-max", "", score, "the maximum is below the minimum");
   }
+  scene->score = score;
+  scene->score_min = score_min;
+  scene->score_max = score_max;
 }
 
 std::vector<Eigen::Vector3d> OccupiedCells(const OccupancyMap& occupancy, size_t max_cells) {

@@ -105,7 +105,7 @@ void ComputeMeasures(const Map& map, std::vector<ScoredPose>* poses, uint64_t se
 // Sets scene->score and its range: [0, 1] for "quality" and "collision"
 // unless `lo`/`hi` are given, otherwise the finite minimum and maximum over
 // the poses (and the plan's top candidates). Throws InputError if no pose has
-// the score.
+// the score or max < min (the scene is then unchanged).
 void ChooseScore(VizScene* scene, const std::string& score, std::optional<double> lo = std::nullopt,
                  std::optional<double> hi = std::nullopt);
 

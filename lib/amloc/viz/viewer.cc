@@ -120,7 +120,7 @@ constexpr const char* kViewerJs = R"JS(
 
   // A pose: a small sphere at the centre and a stick along the viewing direction.
   var depth = S.frustum_depth > 0 ? S.frustum_depth : 0.1;
-  var sphere = new THREE.SphereBufferGeometry(depth * 0.25, 10, 8);
+  var sphere = new THREE.SphereBufferGeometry(depth * 0.15, 10, 8);
   function addPose(layer, p, colour, scale) {
     var c = poseCentre(p);
     var mesh = new THREE.Mesh(sphere, new THREE.MeshBasicMaterial({ color: colour }));
@@ -132,11 +132,23 @@ constexpr const char* kViewerJs = R"JS(
     addLayer(layer, new THREE.Line(lg, new THREE.LineBasicMaterial({ color: colour })));
     box.expandByPoint(c);
   }
-  S.poses.forEach(function (p) { addPose('poses', p.pose, rgbToColour(p.colour)); });
+  // Best score first: where poses share a position (several yaws), the depth
+  // test keeps the first drawn sphere, so the best one shows (as in the figure).
+  function byScoreDesc(list) {
+    var name = S.score.name;
+    function v(p) {
+      var x = name && p.scores[name];
+      return (typeof x === 'number') ? x : -Infinity;
+    }
+    return list.slice().sort(function (a, b) { return v(b) - v(a); });
+  }
+  byScoreDesc(S.poses).forEach(function (p) { addPose('poses', p.pose, rgbToColour(p.colour)); });
 
   // The plan: top candidates, the chosen pose, the straight path from the start.
   if (S.plan) {
-    S.plan.top.forEach(function (p) { addPose('plan', p.pose, rgbToColour(p.colour), 0.8); });
+    byScoreDesc(S.plan.top).forEach(function (p) {
+      addPose('plan', p.pose, rgbToColour(p.colour), 0.8);
+    });
     addPose('plan', S.plan.pose, new THREE.Color(0xd000d0), 1.6);
     if (S.plan.start) {
       addPose('plan', S.plan.start, new THREE.Color(0x000000), 1.2);
