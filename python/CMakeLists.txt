@@ -35,6 +35,7 @@ set_target_properties(amloc_python_ext PROPERTIES
   OUTPUT_NAME _amloc
   LIBRARY_OUTPUT_DIRECTORY ${AMLOC_PYTHON_PACKAGE_DIR})
 target_include_directories(amloc_python_ext PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+amloc_target_warnings(amloc_python_ext)
 target_link_libraries(amloc_python_ext PRIVATE
   amloc::map amloc::measures amloc::criteria amloc::recognition amloc::occupancy
   amloc::planning)
