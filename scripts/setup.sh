@@ -26,7 +26,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev libtbb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-matplotlib python3-numpy
-  pybind11-dev python3-pybind11 python3-pytest
+  python3-dev pybind11-dev python3-pybind11 python3-pytest
   jupyter-nbconvert python3-nbconvert python3-ipykernel
   libjs-three chromium
 )
