@@ -311,3 +311,27 @@ def test_exception_classes():
         amloc.read_poses("/nonexistent/poses.csv")
     assert e.value.source == "/nonexistent/poses.csv"
     assert "amloc" == type(e.value).__module__
+
+
+def test_plan_with_octomap_file_equals_cli(room_path, room, workdir, cli):
+    bt = workdir / "room.bt"
+    cli("octomap", room_path, "-o", bt)
+    pose = room.keyframe_poses()[room.num_keyframes // 2]
+    for dy in (1.5, -1.0):
+        goal = pose.copy()
+        goal[1] += dy
+        args = ["plan", room_path, "--pose", amloc.format_pose(pose), "--goal",
+                amloc.format_pose(goal), "--octomap", bt, "--mode", "goal", "--top", 3,
+                "--threads", 1, "--json"]
+        proc = cli(*args, check=False)
+        got = amloc.plan(room_path, pose, goal, octomap=bt, mode="goal", top=3, threads=1)
+        if proc.returncode == 4:
+            # The CLI's exit 4 "no safe pose" is a status in Python, with the same reason.
+            assert got.status == "no_safe_pose"
+            assert f"no safe pose (goal mode): {got.reason}" in proc.stderr
+        else:
+            assert proc.returncode == 0, proc.stderr
+            expected = json.loads(proc.stdout)
+            assert got.status == "ok" and got.mode == expected["mode"]
+            np.testing.assert_array_equal(got.pose, expected["pose"])
+            assert got.collision == expected["collision"] and got.quality == expected["quality"]
