@@ -121,9 +121,17 @@ void RunTrajectoryQuality(const QualityCliOptions& o, const QualityOptions& qo) 
     j["csv"] = o.csv;
   }
   if (!o.plot.empty()) {
-    const std::string title = fs::path(o.trajectory).filename().string() + " on " +
-                              (o.map.empty() ? "snapshots " + o.snapshots : o.map) + ": mean quality " +
-                              (std::isfinite(st.quality_mean) ? std::to_string(st.quality_mean) : "-");
+    auto tail2 = [](const std::string& path) {  // the last two path components
+      const fs::path p = fs::path(path).lexically_normal();
+      const fs::path leaf = p.has_filename() ? p : p.parent_path();
+      return (leaf.parent_path().filename() / leaf.filename()).string();
+    };
+    char mean[32];
+    std::snprintf(mean, sizeof(mean), "%.3f", st.quality_mean);
+    const std::string title = tail2(o.trajectory) + " on " +
+                              (o.map.empty() ? "the snapshots in " + tail2(o.snapshots)
+                                             : tail2(o.map)) +
+                              ": mean quality " + (std::isfinite(st.quality_mean) ? mean : "-");
     slam::PlotQualityTrace(rows, o.plot, title);
     j["plot"] = o.plot;
   }

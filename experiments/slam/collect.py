@@ -8,8 +8,8 @@ rows = []
 for name in sorted(os.listdir(out)):
     d = os.path.join(out, name)
     s_path = os.path.join(d, "summary.json")
-    if not os.path.isfile(s_path):
-        continue
+    if not os.path.isfile(s_path) or name.startswith("quality-"):
+        continue  # quality-* are quality_run.sh's (quality-summary.md)
     s = json.load(open(s_path))
     e_path = os.path.join(d, "eval.json")
     e = json.load(open(e_path)) if os.path.isfile(e_path) else {}

@@ -70,7 +70,23 @@ def analyse(folder):
                            "quality_last_5": before,
                            "quality_last": last,
                            "percentile_of_last_among_scored": pct})
+    # Low quality (< 0.1) against the tracking state of the same frame and
+    # of the next one (poor or lost).
+    low = [r for r in scored if float(r["quality"]) < 0.1]
+    nxt = [(float(rows[i]["quality"]), rows[i + 1]["state"]) for i in range(len(rows) - 1)
+           if rows[i]["evaluated"] == "1"]
+    bad = ("poor", "lost")
+    nlow = [s for v, s in nxt if v < 0.1]
+    nhigh = [s for v, s in nxt if v >= 0.1]
+    out_low = {
+        "frames_quality_below_0.1": len(low),
+        "poor_share_quality_below_0.1": (sum(r["state"] == "poor" for r in low) / len(low)) if low else None,
+        "poor_share_all_scored": (sum(r["state"] == "poor" for r in scored) / len(scored)) if scored else None,
+        "next_poor_or_lost_given_below_0.1": [sum(s in bad for s in nlow), len(nlow)],
+        "next_poor_or_lost_given_at_least_0.1": [sum(s in bad for s in nhigh), len(nhigh)],
+    }
     out = {
+        "low_quality": out_low,
         "frames": len(rows),
         "frames_scored": len(scored),
         "quality_mean": mean(q),
@@ -110,18 +126,23 @@ def main():
             res[d[len("quality-"):]] = analyse(os.path.join(root, d))
     json.dump(res, open(os.path.join(root, "quality-summary.json"), "w"), indent=2)
     lines = ["| run | frames | scored | quality mean (good / poor) | Pearson / Spearman vs found/attempted "
-             "| live / snapshots / final map mean | losses: frame, last quality (percentile) |",
-             "|---|---|---|---|---|---|---|"]
+             "| live / snapshots / final map mean | losses: frame, last quality (percentile) "
+             "| poor share: q < 0.1 / all | next frame poor or lost: q < 0.1 / q >= 0.1 |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, r in res.items():
         st = r["quality_mean_by_state"]
         loss = "; ".join("%d: %s (%s %%)" % (l["lost_at_frame"], fmt(l["quality_last"]),
                                              fmt(l["percentile_of_last_among_scored"], "%.0f"))
                          for l in r["losses"]) or "none"
-        lines.append("| %s | %d | %d | %s (%s / %s) | %s / %s | %s / %s / %s | %s |" % (
+        lo = r["low_quality"]
+        nl, nh = lo["next_poor_or_lost_given_below_0.1"], lo["next_poor_or_lost_given_at_least_0.1"]
+        lines.append("| %s | %d | %d | %s (%s / %s) | %s / %s | %s / %s / %s | %s | %s / %s | %d/%d / %d/%d |" % (
             name, r["frames"], r["frames_scored"], fmt(r["quality_mean"]), fmt(st.get("good")),
             fmt(st.get("poor")), fmt(r["pearson_quality_found_ratio"], "%.2f"),
             fmt(r["spearman_quality_found_ratio"], "%.2f"), fmt(r["quality_mean"]),
-            fmt(r.get("quality-snapshots_mean")), fmt(r.get("quality-final-map_mean")), loss))
+            fmt(r.get("quality-snapshots_mean")), fmt(r.get("quality-final-map_mean")), loss,
+            fmt(lo["poor_share_quality_below_0.1"], "%.2f"), fmt(lo["poor_share_all_scored"], "%.2f"),
+            nl[0], nl[1], nh[0], nh[1]))
     open(os.path.join(root, "quality-summary.md"), "w").write("\n".join(lines) + "\n")
     print("\n".join(lines))
 
