@@ -279,9 +279,74 @@ void RunExport(const ExportOptions& o) {
   for (const auto& [t, n] : counts) std::printf("  %-28s %zu msgs\n", t.c_str(), n);
 }
 
+// --- write ---------------------------------------------------------------------
+struct WriteOptions {
+  std::string input, camera_file, out;
+  std::string topic = "/cam0/image_raw";
+  std::string compressed;  // "", "png" or "jpeg"
+  double fps = 30.0;
+  int64_t max_frames = 0;
+  bool json = false;
+};
+
+void RunWrite(const WriteOptions& o) {
+  if (!o.compressed.empty() && o.compressed != "png" && o.compressed != "jpeg") {
+    throw InputError("--compressed", "", "", "expected png or jpeg");
+  }
+  if (o.max_frames < 0) throw InputError("--max-frames", "", "N", "must be >= 0");
+  slam::SequenceOptions so;
+  so.camera_file = o.camera_file;
+  so.fps = o.fps;
+  const slam::Sequence seq = slam::OpenSequence(o.input, so);
+  slam::FrameReader reader(seq);
+  const std::string info_topic = fs::path(o.topic).parent_path().string() + "/camera_info";
+  rosio::BagWriter bag(o.out);
+  const bool has_info = seq.camera.model == CameraModelId::kPinhole ||
+                        seq.camera.model == CameraModelId::kSimplePinhole ||
+                        seq.camera.model == CameraModelId::kOpenCV;
+  // ROS time 0 is invalid in a bag: sequences starting at t = 0 (image folders,
+  // videos) are shifted by 1 s.
+  timestamp_t shift = 0;
+  size_t written = 0;
+  ProgressBar progress("rosbag write", seq.frames.size());
+  while (o.max_frames == 0 || static_cast<int64_t>(written) < o.max_frames) {
+    auto f = reader.Next();
+    if (!f) break;
+    if (written == 0 && f->timestamp_ns < 1) shift = 1000000000;
+    const timestamp_t t = f->timestamp_ns + shift;
+    if (written == 0 && has_info) bag.WriteCameraInfo(info_topic, t, "camera", seq.camera);
+    if (o.compressed.empty()) {
+      bag.WriteImage(o.topic, t, "camera", f->gray);
+    } else {
+      bag.WriteCompressedImage(o.topic + "/compressed", t, "camera", f->gray, o.compressed);
+    }
+    ++written;
+    progress.Advance();
+  }
+  progress.Finish();
+  if (written == 0) throw InputError(o.input, "", "", "no readable frame");
+  bag.Close();
+  const std::string image_topic = o.compressed.empty() ? o.topic : o.topic + "/compressed";
+  if (o.json) {
+    nlohmann::json j;
+    j["bag"] = o.out;
+    j["input"] = o.input;
+    j["topic"] = image_topic;
+    j["camera_info"] = has_info ? nlohmann::json(info_topic) : nlohmann::json(nullptr);
+    j["frames"] = written;
+    j["time_shift_s"] = static_cast<double>(shift) * 1e-9;
+    PrintJson(j);
+    return;
+  }
+  std::printf("%s -> %s: %zu frames on %s%s%s\n", o.input.c_str(), o.out.c_str(), written,
+              image_topic.c_str(), has_info ? ", camera on " : "",
+              has_info ? info_topic.c_str() : "");
+  if (shift) std::printf("times shifted by +1 s (ROS bags cannot hold time 0)\n");
+}
+
 void Setup(CLI::App& app) {
   auto* sub = app.add_subcommand("rosbag", "ROS 1 bags: list topics, run SLAM on images, "
-                                           "export a map / trajectory / plan for rviz");
+                                           "write images, export a map / trajectory / plan");
   sub->require_subcommand(1);
   sub->footer("See docs/ros.md (message types, frames: ROS z-up vs the map's up).");
 
@@ -320,6 +385,29 @@ void Setup(CLI::App& app) {
   slam->add_option("--seed", so->seed, "Seed for every RANSAC")->capture_default_str();
   slam->add_flag("--json", so->json, "Print the summary as JSON on stdout");
   slam->callback([so] { RunSlam(*so); });
+
+  auto* wr = sub->add_subcommand(
+      "write", "Write the images of any `amloc slam` input (EuRoC, KITTI, TUM, folder, video) "
+               "to a bag");
+  wr->footer(
+      "Grey images (mono8, or CompressedImage with --compressed) on TOPIC and the camera\n"
+      "as sensor_msgs/CameraInfo on <TOPIC's namespace>/camera_info (PINHOLE / OPENCV).\n"
+      "Examples:\n"
+      "  amloc rosbag write ../shared/datasets/euroc-v1-01-micro -o euroc.bag\n"
+      "  amloc rosbag write video.mp4 --camera cam.yaml --compressed jpeg -o video.bag");
+  auto wo = std::make_shared<WriteOptions>();
+  wr->add_option("INPUT", wo->input, "Sequence folder or video (see amloc slam --help)")
+      ->required();
+  wr->add_option("-o,--out", wo->out, "Output bag")->required();
+  wr->add_option("--topic", wo->topic, "Image topic")->capture_default_str();
+  wr->add_option("--compressed", wo->compressed,
+                 "Write sensor_msgs/CompressedImage (png or jpeg) on TOPIC/compressed");
+  wr->add_option("--camera", wo->camera_file, "Camera file (folders and videos)");
+  wr->add_option("--fps", wo->fps, "Frame rate of folders and videos without times")
+      ->capture_default_str();
+  wr->add_option("--max-frames", wo->max_frames, "Stop after N frames (0 = all)");
+  wr->add_flag("--json", wo->json, "Print one JSON document on stdout");
+  wr->callback([wo] { RunWrite(*wo); });
 
   auto* ex = sub->add_subcommand("export", "Write a map, trajectory and plan to a bag for rviz");
   ex->footer(

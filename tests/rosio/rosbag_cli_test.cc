@@ -7,6 +7,7 @@
 
 #include "amloc/map/map_io.h"
 #include "amloc/rosio/bag_io.h"
+#include "amloc/slam/sequence.h"
 #include "amloc/slam/synthetic_video.h"
 #include "common/test_util.h"
 
@@ -116,6 +117,42 @@ TEST_F(RosbagCli, BadInputExitsTwoWithoutOutput) {
   EXPECT_FALSE(fs::exists(tmp_.File("out")));
   r = RunAmloc("rosbag info " + tmp_.File("missing.bag"));
   EXPECT_EQ(r.exit_code, 2);
+}
+
+// `amloc slam` on an image folder and `amloc rosbag slam` on the same frames
+// written to a bag by `amloc rosbag write` give the same trajectory (one
+// thread: bit-for-bit deterministic).
+TEST(RosbagCliWrite, SameTrajectoryAsTheFolder) {
+  TempDir tmp;
+  slam::SyntheticVideoOptions vo;
+  vo.num_frames = 30;
+  vo.width = 480;
+  vo.height = 360;
+  vo.focal = 315;
+  slam::WriteSyntheticSequence(slam::MakeSyntheticVideo(vo), tmp.File("seq"));
+  auto r = RunAmloc("rosbag write " + tmp.File("seq") + " -o " + tmp.File("seq.bag") + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto w = nlohmann::json::parse(r.out);
+  EXPECT_EQ(w["frames"], 30);
+  EXPECT_EQ(w["camera_info"], "/cam0/camera_info");
+  EXPECT_EQ(w["time_shift_s"], 1.0);  // the sequence starts at t = 0
+  r = RunAmloc("slam " + tmp.File("seq") + " -o " + tmp.File("a") + " --threads 1 --features 800");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunAmloc("rosbag slam " + tmp.File("seq.bag") + " --topic /cam0/image_raw -o " +
+               tmp.File("b") + " --threads 1 --features 800");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto a = slam::ReadTumTrajectory(tmp.File("a/trajectory.txt"));
+  const auto b = slam::ReadTumTrajectory(tmp.File("b/trajectory.txt"));
+  ASSERT_GT(a.size(), 20u);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(b[i].timestamp_ns, a[i].timestamp_ns + 1000000000) << i;
+    EXPECT_LT((a[i].world_from_cam.translation - b[i].world_from_cam.translation).norm(), 1e-12)
+        << i;
+    EXPECT_LT(a[i].world_from_cam.rotation.angularDistance(b[i].world_from_cam.rotation), 1e-12);
+  }
+  EXPECT_EQ(ReadMap(tmp.File("a/map.amap")).points().size(),
+            ReadMap(tmp.File("b/map.amap")).points().size());
 }
 
 TEST(RosbagCliExport, MapAndPlan) {
