@@ -47,6 +47,7 @@ struct FlyCliOptions {
   double replan_period = 10.0;
   std::string init_direction = "left";
   int snapshot_every = 5;
+  double resolution = 0.1;
   bool no_plots = false;
   bool json = false;
   // Real links.
@@ -117,6 +118,7 @@ void Run(const FlyCliOptions& o) {
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
   fo.occupancy.initial_free_size = ParseTriple(o.free_size, "--free-size");
+  fo.occupancy.resolution = o.resolution;
   fo.max_duration_s = o.max_duration;
   fo.replan_period_s = o.replan_period;
   fo.init_direction = o.init_direction == "left" ? 1.0 : -1.0;
@@ -276,6 +278,7 @@ void Setup(CLI::App& app) {
   sub->add_option("--snapshot-every", o->snapshot_every,
                   "Write a map + OctoMap snapshot every N keyframes")
       ->capture_default_str();
+  sub->add_option("--resolution", o->resolution, "OctoMap cell size (m)")->capture_default_str();
   sub->add_flag("--no-plots", o->no_plots, "Do not run tools/plot_flight.py");
   sub->add_flag("--json", o->json, "Print the flight report as one JSON document on stdout");
   sub->add_option("--drone-host", o->drone_host, "Real links: drone address (default: the link's)");

@@ -542,6 +542,13 @@ struct FlightLoop::Impl {
       rec.current_collision = collision;
       rec.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       plans_out->push_back(rec);
+      // A target where the vehicle already is (hover, or the same pose
+      // again): wait for the period or a mode change, do not replan on
+      // "target reached" every tick.
+      if (has_estimate && (target.position - cur.position).norm() <= o.target_tolerance_m &&
+          std::abs(WrapAngle(target.yaw - cur.yaw)) <= o.target_tolerance_rad &&
+          m != "improve" && m != "avoid")
+        last_plan_ok = false;
       SetTarget(target);
       EnterMode(m);
     };
@@ -566,10 +573,23 @@ struct FlightLoop::Impl {
     if (new_goal_pending && o.explore_on_new_goal && TriggerClass() == "normal")
       forced = PlanMode::kExploration;
     new_goal_pending = false;
+    // An improvement or avoidance target reached: that emergency is over
+    // (the vehicle is at a keyframe pose), go on with the lower levels even
+    // if Q at the reached pose falls short of the prediction (our choice).
+    const bool after_emergency =
+        trigger == "target reached" &&
+        (plan_mode == PlanMode::kImprovement || plan_mode == PlanMode::kAvoidance);
     PlanResult r;
     try {
       Planner planner(*snapshot, *evaluator, occupancy, o.planner_options);
-      r = planner.Plan(current_cam, goal_cam, forced);
+      if (after_emergency) {
+        r = planner.Plan(current_cam, goal_cam, PlanMode::kGoalStriving);
+        if (r.status == PlanStatus::kNoSafePose)
+          r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
+        r.reason = "after the " + PlanModeName(plan_mode) + " target: " + r.reason;
+      } else {
+        r = planner.Plan(current_cam, goal_cam, forced);
+      }
       if (r.status == PlanStatus::kGoalReached) {
         const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
         if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
@@ -577,15 +597,33 @@ struct FlightLoop::Impl {
           if (phase == Phase::kFly) Plan("next goal");
           return;
         }
-        // Turn toward the goal's yaw, one grid yaw range at a time.
-        const double range = o.planner_options.grid.range_yaw;
-        VehicleState s = StateOf(planner.gravity(), current_cam);
-        s[3] = WrapAngle(s[3] + std::clamp(yaw_err, -range, range));
-        const Rigid3d step = PoseOf(planner.gravity(), s);
-        const double q = evaluator->Quality(step.Inverse());
-        if (q >= o.planner_options.min_quality) {
-          rec.quality = q;
-          finish(BodyOf(step), "goal", "ok", "turning toward the goal's yaw");
+        // Turn toward the goal's yaw in place: the largest step of the
+        // grid's yaw steps (up to its yaw range) whose samples, every
+        // quality_sample_yaw, all keep Q >= q_min.
+        const auto& po = o.planner_options;
+        const VehicleState s0 = StateOf(planner.gravity(), current_cam);
+        const int max_steps = po.grid.NumYaws() / 2;
+        double tried = -1.0;
+        for (int k = max_steps; k >= 1; --k) {
+          const double step = std::min(std::abs(yaw_err), k * po.grid.step_yaw);
+          if (std::abs(step - tried) < 1e-9) continue;
+          tried = step;
+          bool ok = true;
+          double q_end = 0.0;
+          const int n = std::max(1, static_cast<int>(std::ceil(step / po.quality_sample_yaw)));
+          for (int i = 1; i <= n && ok; ++i) {
+            VehicleState si = s0;
+            si[3] = WrapAngle(s0[3] + std::copysign(step * i / n, yaw_err));
+            q_end = evaluator->Quality(PoseOf(planner.gravity(), si).Inverse());
+            ok = q_end >= po.min_quality;
+          }
+          if (!ok) continue;
+          VehicleState s1 = s0;
+          s1[3] = WrapAngle(s0[3] + std::copysign(step, yaw_err));
+          rec.quality = q_end;
+          finish(BodyOf(PoseOf(planner.gravity(), s1)), "goal", "ok",
+                 "turning toward the goal's yaw by " + Fixed(std::copysign(step, yaw_err), 2) +
+                     " rad");
           return;
         }
         r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);

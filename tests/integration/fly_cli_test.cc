@@ -1,0 +1,94 @@
+// End-to-end tests of `amloc fly` (short simulated flights).
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "common/test_util.h"
+
+namespace amloc::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string WriteGoals(const TempDir& dir, const std::string& rows) {
+  const std::string path = dir.File("goals.csv");
+  std::ofstream(path) << "id,tx,ty,tz,qw,qx,qy,qz\n" << rows;
+  return path;
+}
+
+TEST(FlyCli, ShortFlightWritesTheReportAndLogs) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir, "1,1.2,0,1.2,1,0,0,0\n");
+  const std::string out = dir.File("flight");
+  const CommandResult r = RunAmloc("fly --world stairs --goals " + goals +
+                                   " --seed 1 --max-duration 60 --no-plots --json -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* k : {"success", "goals_reached", "collisions", "localization_losses",
+                        "exploration_entries", "duration_s", "recoveries", "goal_times_s",
+                        "map_keyframes", "map_points", "map_wall_rms_m", "end_reason"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_TRUE(j["success"].get<bool>()) << j["end_reason"];
+  EXPECT_EQ(j["goals_reached"], 1);
+  EXPECT_EQ(j["goals_total"], 1);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_LE(j["duration_s"].get<double>(), 60.0 + 10.0);
+  EXPECT_GT(j["map_points"].get<int>(), 50);
+  EXPECT_LT(j["map_wall_rms_m"].get<double>(), 0.2);
+  // The same report on disk, the logs, the snapshots.
+  const auto disk = nlohmann::json::parse(ReadFile(out + "/report.json"));
+  EXPECT_EQ(disk["duration_s"], j["duration_s"]);
+  const std::string ticks = ReadFile(out + "/ticks.csv");
+  EXPECT_EQ(ticks.rfind("time,phase,mode,true_x,true_y,true_z,true_yaw,has_estimate,", 0), 0u);
+  EXPECT_GT(std::count(ticks.begin(), ticks.end(), '\n'), 100);
+  EXPECT_TRUE(fs::exists(out + "/map.amap"));
+  EXPECT_TRUE(fs::exists(out + "/octomap.bt"));
+  EXPECT_TRUE(fs::exists(out + "/plans.csv"));
+  // The final map reads back with the map tools.
+  const CommandResult info = RunAmloc("map info " + out + "/map.amap --json");
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_EQ(nlohmann::json::parse(info.out)["num_points"], j["map_points"]);
+}
+
+TEST(FlyCli, SameSeedSameFlight) {
+  TempDir dir;
+  for (const char* name : {"a", "b"}) {
+    const CommandResult r = RunAmloc("fly --world stairs --seed 5 --max-duration 8 --no-plots -o " +
+                                     dir.File(name));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  EXPECT_EQ(ReadFile(dir.File("a") + "/ticks.csv"), ReadFile(dir.File("b") + "/ticks.csv"));
+}
+
+TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
+  TempDir dir;
+  const std::string out = dir.File("flight");
+  CommandResult r = RunAmloc("fly --world lab --slam sift -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("amloc: error:"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  // A goal with a non-unit quaternion.
+  const std::string goals = WriteGoals(dir, "1,1,0,1.2,2,0,0,0\n");
+  r = RunAmloc("fly --world lab --goals " + goals + " -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("goals.csv"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world no_such_world -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --link carrier_pigeon -o " + out + " --goals " + goals);
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+TEST(FlyCli, HelpNamesTheOptions) {
+  const CommandResult r = RunAmloc("fly --help");
+  ASSERT_EQ(r.exit_code, 0);
+  for (const char* k : {"--world", "--goals", "--link", "--seed", "--slam", "--planner",
+                        "--realtime", "--max-duration", "--dry-run"})
+    EXPECT_NE(r.out.find(k), std::string::npos) << k;
+}
+
+}  // namespace
+}  // namespace amloc::testing
