@@ -24,6 +24,9 @@ if(NOT Python_FOUND OR NOT pybind11_FOUND)
 endif()
 
 set(AMLOC_PYTHON_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/amloc)
+# No LTO for the extension (pybind11's default): the work is in the static
+# module libraries, which are not LTO objects; LTO only lengthened the link.
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 
 pybind11_add_module(amloc_python_ext MODULE
   src/module.cc
