@@ -199,6 +199,17 @@ RgbImage RenderTopView(const VizScene& s, const FigureOptions& o) {
       Ring(&img, pr, s.plan->start->translation, o.pose_radius_px * 1.2, kBlack);
     }
     Ring(&img, pr, s.plan->next_world_from_cam.translation, o.pose_radius_px * 1.6, kPlanMagenta);
+    // Its viewing direction, a magenta tick from the ring outwards.
+    const Eigen::Vector3d dir = s.plan->next_world_from_cam.rotation * Eigen::Vector3d::UnitZ();
+    Eigen::Vector2d d(dir.dot(pr.a), -dir.dot(pr.b));
+    if (d.norm() > 1e-9) {
+      d.normalize();
+      const cv::Point2d c = pr.Pixel(s.plan->next_world_from_cam.translation);
+      const double r0 = o.pose_radius_px * 1.6, r1 = o.pose_radius_px * 3.4;
+      cv::line(img, Fixed({c.x + d.x() * r0, c.y + d.y() * r0}),
+               Fixed({c.x + d.x() * r1, c.y + d.y() * r1}), Bgr(kPlanMagenta), 3, cv::LINE_AA,
+               kShift);
+    }
     if (s.plan->goal) Ring(&img, pr, s.plan->goal->translation, o.pose_radius_px * 1.6, kGoalCyan);
   }
   // Colour bar: vertical, low at the bottom, on a cleared strip (content outside

@@ -18,7 +18,7 @@
 // polyline), keyframe frustums (blue lines), candidate poses (discs of the
 // score colour with a black outline and a black tick in the viewing
 // direction, in increasing score order so the best are on top), the plan (its
-// top candidates as smaller discs, the chosen pose as a magenta ring, the path
+// top candidates as smaller discs, the chosen pose as a magenta ring and tick, the path
 // from the start as a magenta line, the goal as a cyan ring), the colour bar
 // with its range on the right.
 #pragma once

@@ -205,8 +205,9 @@ constexpr const char* kViewerJs = R"JS(
     ['points', 'map points', S.points.count, null],
     ['keyframes', 'keyframe frustums', S.keyframes.length, '#1f4fff'],
     ['poses', 'candidate poses', S.poses.length, null],
-    ['plan', 'plan: chosen pose (magenta), path, top ' + (S.plan ? S.plan.top.length : 0),
-     S.plan ? 1 : 0, '#d000d0'],
+    ['plan', 'plan' + (S.plan && S.plan.mode ? ' (' + S.plan.mode + ')' : '') +
+     ': chosen pose, path from the start, top candidates', S.plan ? S.plan.top.length : 0,
+     '#d000d0'],
     ['trajectory', 'trajectory', S.trajectory.length, '#ff8000'],
     ['octomap', 'occupied cells (' + S.octomap.resolution + ' m)', S.octomap.count, '#8a8a8a']];
   rows.forEach(function (row) {
