@@ -423,6 +423,7 @@ void TelloLink::VideoLoop() {
                                      cv::CAP_PROP_READ_TIMEOUT_MSEC, 1000};
     if (!capture.open(url, cv::CAP_FFMPEG, params)) {
       LOG(INFO) << "tello: video not open yet on " << url;
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));  // no busy loop if open fails fast
       continue;
     }
     cv::Mat frame, gray;
