@@ -48,14 +48,27 @@ def time_to_goal(report):
     """Simulated time until the last goal was reached (None if not all were).
 
     `goal_times_s` holds the time to reach each goal since the previous one
-    (flight_loop.h), so their sum; it includes take-off and the
-    initialisation manoeuvre before the first goal."""
+    (the first since the end of the initialisation manoeuvre, flight_loop.cc),
+    so their sum: the time from the initialised map to the last goal."""
     if not report.get("success"):
         return None
     t = report.get("goal_times_s")
     if isinstance(t, list) and t:
         return float(sum(t))
     return None
+
+
+def plan_ms(run_dir):
+    """Median and number of the planning cycles' wall-clock ms (plans.csv)."""
+    path = os.path.join(run_dir, "plans.csv")
+    if not os.path.exists(path):
+        return None, 0
+    with open(path) as f:
+        ms = sorted(float(r["ms"]) for r in csv.DictReader(f) if r.get("ms"))
+    if not ms:
+        return None, 0
+    n = len(ms)
+    return (ms[n // 2] if n % 2 else 0.5 * (ms[n // 2 - 1] + ms[n // 2])), n
 
 
 def mean_std(values):
@@ -99,6 +112,7 @@ def load(out):
             snapshots_readable=(sum(1 for s in snaps if s["exit_code"] == 0)
                                 if snaps is not None else None),
             _dir=d)
+        row["plan_ms_median"], row["plan_cycles"] = plan_ms(d)
         if isinstance(row["map_points"], dict):
             row["map_points"] = None
         rows.append(row)
@@ -144,6 +158,7 @@ def group_stats(rows):
         exploration_entries_mean=ee[0], exploration_entries_std=ee[1],
         time_to_goal_mean_s=ttg[0], time_to_goal_std_s=ttg[1], time_to_goal_n=ttg[2],
         map_wall_rms_mean_m=mean_std([r["map_wall_rms_m"] for r in rows])[0],
+        plan_ms_median_mean=mean_std([r["plan_ms_median"] for r in rows])[0],
         seeds=sorted(set(r["seed"] for r in rows)))
 
 
@@ -165,7 +180,8 @@ def write_text(path, text):
 ROW_KEYS = ["id", "experiment", "variant", "world", "seed", "repetition", "exit_code", "wall_s",
             "has_report", "success", "goals_reached", "goals_total", "collisions",
             "localization_losses", "recoveries", "exploration_entries", "duration_s",
-            "time_to_goal_s", "map_wall_rms_m", "map_points", "snapshots", "snapshots_readable"]
+            "time_to_goal_s", "map_wall_rms_m", "map_points", "snapshots", "snapshots_readable",
+            "plan_cycles", "plan_ms_median"]
 
 
 def is_timing_key(k):
@@ -407,18 +423,21 @@ def main():
         keys = ["experiment", "variant", "flights", "successes", "success_rate",
                 "collisions_total", "flights_with_collision", "localization_losses_total",
                 "localization_losses_mean", "recoveries_total", "exploration_entries_mean",
-                "time_to_goal_mean_s", "time_to_goal_std_s", "time_to_goal_n"]
+                "time_to_goal_mean_s", "time_to_goal_std_s", "time_to_goal_n",
+                "plan_ms_median_mean"]
         write_csv(os.path.join(args.out, "baselines.csv"), base_rows, keys)
         t = ["| world | planner | flights | success rate | collisions (flights) | losses "
-             "(mean / flight) | exploration entries (mean) | time to goal (s) |",
-             "|---|---|---|---|---|---|---|---|"]
+             "(mean / flight) | exploration entries (mean) | time to goal (s) | planning cycle "
+             "(ms, wall, median) |",
+             "|---|---|---|---|---|---|---|---|---|"]
         for b in base_rows:
-            t.append("| %s | %s | %d | %s (%d/%d) | %s (%d) | %s | %s | %s |" % (
+            t.append("| %s | %s | %d | %s (%d/%d) | %s (%d) | %s | %s | %s | %s |" % (
                 b["experiment"], b["variant"], b["flights"], fmt(b["success_rate"]),
                 b["successes"], b["flights"], fmt(b["collisions_total"]),
                 b["flights_with_collision"], fmt(b["localization_losses_mean"]),
                 fmt(b["exploration_entries_mean"]),
-                pm(b["time_to_goal_mean_s"], b["time_to_goal_std_s"], 4)))
+                pm(b["time_to_goal_mean_s"], b["time_to_goal_std_s"], 4),
+                fmt(b["plan_ms_median_mean"])))
         write_text(os.path.join(args.out, "baselines.md"),
                    "# Baseline planners\n\nSame worlds and seeds for every planner; time to "
                    "goal over the successful flights (mean ± std, n - 1).\n\n" +

@@ -27,7 +27,7 @@ experiments:
   # 90 degree steps. Paper: completed, 5 strategic-exploration entries.
   lab360:
     world: lab
-    goals: goals/lab_360.csv
+    goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
     variants: [paper, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
@@ -37,7 +37,7 @@ experiments:
   # goal, 1.33 +- 1.03 exploration entries, no collision, no loss.
   stairs:
     world: stairs
-    goals: goals/stairs.csv
+    goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
     variants: [paper, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
@@ -55,7 +55,7 @@ experiments:
   # One seed twice: report and logs must be identical.
   determinism:
     world: lab
-    goals: goals/lab_360.csv
+    goals: ../../datasets/goals/lab_360.csv
     seeds: [7]
     variants: [paper]
     repeat: 2

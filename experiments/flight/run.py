@@ -133,14 +133,15 @@ def do_run(run, args):
             if isinstance(e.stderr, bytes) else (e.stderr or "")
     wall = time.time() - t0
     os.makedirs(tmp, exist_ok=True)
-    record = dict(run, amloc_sha256=args.amloc_sha256, git_head=args.git_head, command=[os.path.relpath(c, ROOT) if os.path.isabs(c) and
-                                c.startswith(ROOT) else c for c in cmd],
+    shown = ["RUN_DIR" if c == tmp else
+             os.path.relpath(c, ROOT) if os.path.isabs(c) and c.startswith(ROOT + os.sep) else c
+             for c in cmd]
+    record = dict(run, amloc_sha256=args.amloc_sha256, git_head=args.git_head, command=shown,
                   exit_code=rc, wall_s=round(wall, 3),
                   stderr_tail=stderr.strip().splitlines()[-20:],
                   report=os.path.exists(os.path.join(tmp, "report.json")),
                   started_utc=datetime.datetime.utcfromtimestamp(t0).strftime(
                       "%Y-%m-%dT%H:%M:%SZ"))
-    record["command"][record["command"].index(tmp)] = "RUN_DIR"
     if run["check_snapshots"]:
         record["snapshots"] = check_snapshots(args.amloc, tmp)
     with open(os.path.join(tmp, "run.json"), "w") as f:
@@ -235,7 +236,12 @@ def main():
             with lock:
                 skipped[0] += 1
             return None
-        rec = do_run(run, args)
+        try:
+            rec = do_run(run, args)
+        except Exception as e:  # one broken run must not stop the batch
+            with lock:
+                print("%s: runner error: %s" % (run["id"], e), file=sys.stderr, flush=True)
+            return None
         rec["_dir"] = os.path.join(args.out, "runs", run["id"])
         with lock:
             done[0] += 1
