@@ -208,10 +208,18 @@ TEST(VizScene, OccupiedCellOfOneRay) {
   OccupancyMap occ(oo);
   // One ray: the end cell is hit (0.7 > 0.5), the traversed cells are free.
   occ.InsertRay(Eigen::Vector3d(0.01, 0.02, 0.03), Eigen::Vector3d(1.03, 0.52, 0.27));
-  const auto cells = OccupiedCells(occ);
+  TempDir tmp;
+  occ.WriteBinary(tmp.File("one.bt"));
+  double res = 0;
+  const auto cells = ReadOccupiedCells(tmp.File("one.bt"), 1000, &res);
+  EXPECT_DOUBLE_EQ(res, 0.1);
   ASSERT_EQ(cells.size(), 1u);
-  // floor(p / 0.1) = (10, 5, 2): centre (1.05, 0.55, 0.25).
-  EXPECT_TRUE(cells[0].isApprox(Eigen::Vector3d(1.05, 0.55, 0.25), 1e-9)) << cells[0].transpose();
+  // floor(p / 0.1) = (10, 5, 2): centre (1.05, 0.55, 0.25), a finest cell.
+  EXPECT_TRUE(cells[0].centre.isApprox(Eigen::Vector3d(1.05, 0.55, 0.25), 1e-6))
+      << cells[0].centre.transpose();
+  EXPECT_NEAR(cells[0].size, 0.1, 1e-9);
+  std::ofstream(tmp.File("bad.bt")) << "# Octomap OcTree binary file\nnonsense";
+  EXPECT_THROW(ReadOccupiedCells(tmp.File("bad.bt")), InputError);
 }
 
 TEST(VizScene, AssembleComputesQualityAndReadsTrajectory) {

@@ -4,4 +4,5 @@
 amloc_add_module(NAME viz
   SOURCES colormap.cc scene.cc inputs.cc viewer.cc figure.cc
   PUBLIC_DEPS amloc::map amloc::occupancy
-  PRIVATE_DEPS amloc::planning amloc::slam amloc::opencv nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS amloc::planning amloc::slam amloc::opencv amloc::octomap
+               nlohmann_json::nlohmann_json)

@@ -153,9 +153,9 @@ RgbImage RenderTopView(const VizScene& s, const FigureOptions& o) {
 
   // Occupied cells.
   if (!s.occupied_cells.empty()) {
-    const double half = 0.5 * s.octomap_resolution * pr.scale;
     for (const auto& c : s.occupied_cells) {
-      const cv::Point2d q = pr.Pixel(c);
+      const double half = 0.5 * c.size * pr.scale;
+      const cv::Point2d q = pr.Pixel(c.centre);
       cv::rectangle(img, Fixed({q.x - half, q.y - half}), Fixed({q.x + half, q.y + half}),
                     Bgr(kCellGrey), cv::FILLED, cv::LINE_8, kShift);
     }

@@ -68,9 +68,8 @@ VizScene AssembleScene(const Map& map, const SceneInputs& in) {
     }
   }
   if (!in.octomap_file.empty()) {
-    const OccupancyMap occ = OccupancyMap::ReadBinary(in.octomap_file);
-    scene.octomap_resolution = occ.options().resolution;
-    scene.occupied_cells = OccupiedCells(occ, in.max_cells);
+    scene.occupied_cells =
+        ReadOccupiedCells(in.octomap_file, in.max_cells, &scene.octomap_resolution);
   }
   return scene;
 }

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include <octomap/OcTree.h>
 
 #include "amloc/core/error.h"
 #include "amloc/core/logging.h"
@@ -286,28 +287,26 @@ void ChooseScore(VizScene* scene, const std::string& score, std::optional<double
   scene->score_max = score_max;
 }
 
-std::vector<Eigen::Vector3d> OccupiedCells(const OccupancyMap& occupancy, size_t max_cells) {
-  std::vector<Eigen::Vector3d> out;
-  const OccupancyStats st = occupancy.Stats();
-  if (st.num_occupied_leaves == 0) return out;
-  const double res = occupancy.options().resolution;
-  const double thr = occupancy.options().occupancy_threshold;
-  const Eigen::Vector3i a = occupancy.CellIndex(st.bbox_min + Eigen::Vector3d::Constant(res / 4));
-  const Eigen::Vector3i b = occupancy.CellIndex(st.bbox_max - Eigen::Vector3d::Constant(res / 4));
-  for (int z = a.z(); z <= b.z(); ++z) {
-    for (int y = a.y(); y <= b.y(); ++y) {
-      for (int x = a.x(); x <= b.x(); ++x) {
-        const Eigen::Vector3i idx(x, y, z);
-        if (occupancy.CellOccupancy(idx) > thr) {
-          if (out.size() >= max_cells) {
-            LOG(WARNING) << "octomap: more than " << max_cells
-                         << " occupied cells; only the first are drawn";
-            return out;
-          }
-          out.push_back(occupancy.CellCentre(idx));
-        }
-      }
+std::vector<OccupiedCell> ReadOccupiedCells(const std::string& bt_path, size_t max_cells,
+                                            double* resolution) {
+  // Validates the file (and reports a bad one as InputError) the way every
+  // other command reads it; the leaves are then read with OctoMap directly,
+  // which OccupancyMap does not expose.
+  const OccupancyMap checked = OccupancyMap::ReadBinary(bt_path);
+  if (resolution) *resolution = checked.options().resolution;
+  std::ifstream in(bt_path, std::ios::binary);
+  octomap::OcTree tree(checked.options().resolution);
+  if (!in || !tree.readBinary(in)) throw InputError(bt_path, "", "", "cannot read the octree");
+  std::vector<OccupiedCell> out;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    if (out.size() >= max_cells) {
+      LOG(WARNING) << bt_path << ": more than " << max_cells
+                   << " occupied cells; only the first are drawn";
+      break;
     }
+    const octomap::point3d c = it.getCoordinate();
+    out.push_back({Eigen::Vector3d(c.x(), c.y(), c.z()), it.getSize()});
   }
   return out;
 }
@@ -359,13 +358,15 @@ std::string SceneToJson(const VizScene& s) {
   }
   j["trajectory"] = json::array();
   for (const auto& c : s.trajectory) j["trajectory"].push_back(Vec(c));
-  std::vector<double> cells;
+  std::vector<double> cells, sizes;
   for (const auto& c : s.occupied_cells) {
-    for (int k = 0; k < 3; ++k) cells.push_back(c[k]);
+    for (int k = 0; k < 3; ++k) cells.push_back(c.centre[k]);
+    sizes.push_back(c.size);
   }
   j["octomap"] = {{"resolution", s.octomap_resolution},
                   {"count", s.occupied_cells.size()},
-                  {"centres", cells}};
+                  {"centres", cells},
+                  {"sizes", sizes}};
   return j.dump();
 }
 

@@ -37,6 +37,12 @@ struct ScoredPose {
   std::map<std::string, double> scores;
 };
 
+// An occupied OctoMap leaf: centre and edge length (m).
+struct OccupiedCell {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  double size = 0.0;
+};
+
 struct KeyframeView {
   keyframe_t id = kInvalidKeyframeId;
   Rigid3d world_from_cam;
@@ -70,7 +76,7 @@ struct VizScene {
   std::optional<PlanView> plan;
   std::vector<Eigen::Vector3d> trajectory;  // camera centres in order
   double octomap_resolution = 0.0;
-  std::vector<Eigen::Vector3d> occupied_cells;  // cell centres
+  std::vector<OccupiedCell> occupied_cells;
 };
 
 struct VizSceneOptions {
@@ -109,11 +115,14 @@ void ComputeMeasures(const Map& map, std::vector<ScoredPose>* poses, uint64_t se
 void ChooseScore(VizScene* scene, const std::string& score, std::optional<double> lo = std::nullopt,
                  std::optional<double> hi = std::nullopt);
 
-// Centres of the occupied cells (probability > the map's threshold) at the
-// finest resolution, in index order, inside the tree's bounding box; at most
-// `max_cells` (a warning is logged when cut).
-std::vector<Eigen::Vector3d> OccupiedCells(const OccupancyMap& occupancy,
-                                           size_t max_cells = 200000);
+// The occupied leaves (probability > 0.5) of an OctoMap .bt file (as
+// `amloc octomap` and OccupancyMap::WriteBinary write them), in OctoMap's leaf
+// order: centre and edge length (the resolution, or a multiple after
+// pruning). At most `max_cells` (a warning is logged when cut). The file is
+// validated with OccupancyMap::ReadBinary first (InputError on a bad file);
+// `resolution` (if non-null) receives the tree's resolution.
+std::vector<OccupiedCell> ReadOccupiedCells(const std::string& bt_path, size_t max_cells = 200000,
+                                            double* resolution = nullptr);
 
 // The scene as one JSON document (the format is in docs/viz.md).
 std::string SceneToJson(const VizScene& scene);

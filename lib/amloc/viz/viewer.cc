@@ -175,9 +175,11 @@ constexpr const char* kViewerJs = R"JS(
                                              depthWrite: false });
     var inst = new THREE.InstancedMesh(cube, cm, S.octomap.count);
     var mat = new THREE.Matrix4();
+    var cc = S.octomap.centres;
     for (var ci = 0; ci < S.octomap.count; ++ci) {
-      var cc = S.octomap.centres;
-      mat.makeTranslation(cc[3 * ci], cc[3 * ci + 1], cc[3 * ci + 2]);
+      var k = S.octomap.sizes[ci] / r;  // pruned leaves are larger
+      mat.makeScale(k, k, k);
+      mat.setPosition(cc[3 * ci], cc[3 * ci + 1], cc[3 * ci + 2]);
       inst.setMatrixAt(ci, mat);
     }
     inst.instanceMatrix.needsUpdate = true;
