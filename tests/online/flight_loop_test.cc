@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "amloc/online/demo_flight.h"
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/sim_link.h"
 #include "amloc/sim/world.h"
@@ -324,6 +325,16 @@ TEST(FlightLoop, MapWallRmsOfAPerfectMapIsZero) {
   for (auto& [id, p] : shifted.mutable_points()) p.xyz = Eigen::Vector3d(4.7, -1.0, 1.0);
   EXPECT_NEAR(*MapWallRms(shifted, truth, world), 0.3, 1e-6);
   EXPECT_FALSE(MapWallRms(m, {{1, truth[1]}}, world).has_value());
+}
+
+TEST(FlightLoop, DemoFlightReachesItsGoals) {
+  testing::TempDir dir;
+  const FlightReport r = RunDemoFlight(dir.File("demo"));
+  EXPECT_TRUE(r.success) << r.end_reason;
+  EXPECT_EQ(r.goals_reached, 2u);
+  EXPECT_EQ(r.collisions, 0u);
+  EXPECT_LE(r.duration_s, 90.0 + 10.0);
+  EXPECT_TRUE(std::ifstream(dir.File("demo/report.json")).good());
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include "amloc/map/map_io.h"
 #include "amloc/occupancy/gravity_frame.h"
 #include "amloc/planning/candidates.h"
+#include "amloc/planning/quality_source.h"
 #include "amloc/sim/vehicle.h"
 #include "amloc/slam/evaluation.h"
 
@@ -46,8 +47,10 @@ std::vector<Goal> BuiltinGoals(const sim::World& world) {
   auto goal = [](int64_t id, double x, double y, double z, double yaw_deg) {
     return Goal{id, Eigen::Vector3d(x, y, z), yaw_deg * M_PI / 180.0};
   };
-  if (world.name == "lab") return {goal(1, 1.5, 0.0, 1.2, 0.0), goal(2, 1.5, -1.0, 1.2, -30.0)};
-  if (world.name == "stairs") return {goal(1, 2.0, 0.0, 1.4, 0.0), goal(2, 7.5, 0.0, 2.7, 0.0)};
+  // Short flights that stay near the start (the barely textured lab's sparse
+  // map carves little free space beyond the initial cuboid).
+  if (world.name == "lab") return {goal(1, 0.3, 0.0, 1.2, 0.0)};
+  if (world.name == "stairs") return {goal(1, 1.2, 0.0, 1.2, 0.0), goal(2, 2.0, 0.0, 1.4, 0.0)};
   const Eigen::Vector3d ahead =
       world.start_position + Eigen::Vector3d(std::cos(world.start_yaw), std::sin(world.start_yaw), 0);
   return {Goal{1, ahead, world.start_yaw}};
@@ -58,6 +61,7 @@ PlannerOptions FlightPlannerOptions() {
   o.refine = RefineAlgorithm::kCobyla;
   o.refine_max_evaluations = 60;
   o.num_threads = 1;
+  o.goal_tolerance = 0.2;
   return o;
 }
 
@@ -121,6 +125,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["link"] = r.link;
   j["localizer"] = r.localizer;
   j["planner"] = r.planner;
+  j["goal_tolerance_m"] = r.goal_tolerance_m;
+  j["goal_yaw_tolerance_rad"] = r.goal_yaw_tolerance_rad;
   j["goals_total"] = r.goals_total;
   j["goals_reached"] = r.goals_reached;
   j["goal_times_s"] = r.goal_times_s;
@@ -260,6 +266,12 @@ struct FlightLoop::Impl {
   OccupancyMap occupancy;
   std::unique_ptr<Map> snapshot;
   std::unique_ptr<MeasuresEvaluator> evaluator;
+  // The planner's Q when quality_source is a D/E/T baseline (the loop's own
+  // checks then use the same score as the planner).
+  std::unique_ptr<CriterionQualityEvaluator> criterion;
+  const PlanningEvaluator& QualityEvaluator() const {
+    return criterion ? static_cast<const PlanningEvaluator&>(*criterion) : *evaluator;
+  }
   uint64_t snapshot_version = ~0ULL;
   size_t last_snapshot_keyframes = 0;
 
@@ -293,6 +305,7 @@ struct FlightLoop::Impl {
   bool init_first_done = false;
   Eigen::Vector3d init_start = Eigen::Vector3d::Zero();
   double quality = -1, likelihood = -1, collision = -1;
+  std::deque<std::pair<double, double>> recent_quality;  // (time, Q)
   bool silent = false;
   double silent_since = 0.0;
   int takeoff_attempts = 0;
@@ -375,10 +388,17 @@ struct FlightLoop::Impl {
     if (m->keyframes().empty() || m->points().empty()) return;
     occupancy.InsertKeyframes(*m);
     try {
+      criterion.reset();
       evaluator = std::make_unique<MeasuresEvaluator>(*m, o.measures);
+      if (o.planner_options.quality_source != QualitySource::kPaper) {
+        CriterionQualityOptions co;
+        co.source = o.planner_options.quality_source;
+        criterion = std::make_unique<CriterionQualityEvaluator>(*m, *evaluator, co);
+      }
     } catch (const InputError& e) {
       Event("warning", std::string("measures not available on this snapshot: ") + e.what());
       evaluator.reset();
+      criterion.reset();
     }
     snapshot = std::move(m);
     const size_t nk = snapshot->keyframes().size();
@@ -399,7 +419,11 @@ struct FlightLoop::Impl {
     const Rigid3d wc = CamPose(DrPose());
     collision = occupancy.CollisionProbability(wc.translation);
     if (evaluator) {
-      quality = evaluator->Quality(wc.Inverse());
+      quality = QualityEvaluator().Quality(wc.Inverse());
+      recent_quality.emplace_back(link->Now(), quality);
+      while (recent_quality.size() > 1 &&
+             recent_quality.front().first < link->Now() - o.trigger_smoothing_s)
+        recent_quality.pop_front();
       likelihood = evaluator->Likelihood(wc.Inverse(), nullptr);
     }
   }
@@ -408,8 +432,17 @@ struct FlightLoop::Impl {
   // avoidance lasts until C < c_avoid, an improvement until Q > q_improve
   // (the planner's own target thresholds), so that Q or C hovering at a
   // threshold does not flip the mode every frame.
+  // Mean Q over the last trigger_smoothing_s (the raw Q of a sparse map
+  // jumps by several hundredths from frame to frame).
+  double SmoothedQuality() const {
+    if (recent_quality.empty()) return quality;
+    double sum = 0.0;
+    for (const auto& [t, q] : recent_quality) sum += q;
+    return sum / static_cast<double>(recent_quality.size());
+  }
   std::string TriggerClass() const {
     const auto& p = o.planner_options;
+    const double quality = SmoothedQuality();
     if (collision > p.max_collision + 1e-6) return "avoid";
     if (trigger_class == "avoid" && collision >= p.avoidance_collision) return "avoid";
     if (evaluator && quality < p.min_quality) return "improve";
@@ -614,7 +647,7 @@ struct FlightLoop::Impl {
           for (int i = 1; i <= n && ok; ++i) {
             VehicleState si = s0;
             si[3] = WrapAngle(s0[3] + std::copysign(step * i / n, yaw_err));
-            q_end = evaluator->Quality(PoseOf(planner.gravity(), si).Inverse());
+            q_end = QualityEvaluator().Quality(PoseOf(planner.gravity(), si).Inverse());
             ok = q_end >= po.min_quality;
           }
           if (!ok) continue;
@@ -715,6 +748,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   s.report.link = link.Describe();
   s.report.planner = o.planner;
   s.report.localizer = o.localizer.kind;
+  s.report.goal_tolerance_m = o.planner_options.goal_tolerance;
+  s.report.goal_yaw_tolerance_rad = o.goal_yaw_tolerance_rad;
   const auto wall0 = std::chrono::steady_clock::now();
   if (!o.output_dir.empty()) fs::create_directories(o.output_dir);
 

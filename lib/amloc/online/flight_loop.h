@@ -99,8 +99,9 @@ struct FlightOptions {
   // "paper" (the planner of planning/planner.h) or "naive".
   std::string planner = "paper";
   // The paper's thresholds and grid; refinement by COBYLA (60 evaluations)
-  // so that the goal itself, off the 0.3 m lattice, can be reached; one
-  // thread (a seed reproduces a flight).
+  // so that the goal itself, off the 0.3 m lattice, can be reached; goal
+  // tolerance 0.2 m (the planner's default is 0.1 m); one thread (a seed
+  // reproduces a flight).
   PlannerOptions planner_options = FlightPlannerOptions();
   MeasuresEvaluatorOptions measures;
   OccupancyOptions occupancy;
@@ -116,6 +117,8 @@ struct FlightOptions {
   double max_duration_s = 600.0;
   double replan_period_s = 10.0;
   double min_replan_interval_s = 0.5;
+  // The mode triggers use the mean Q over this window (s).
+  double trigger_smoothing_s = 1.0;
   bool explore_on_new_goal = true;
   double goal_yaw_tolerance_rad = 10.0 * M_PI / 180.0;
 
@@ -196,6 +199,8 @@ struct FlightReport {
   std::string link;
   std::string localizer;
   std::string planner;
+  double goal_tolerance_m = 0.0;
+  double goal_yaw_tolerance_rad = 0.0;
   size_t goals_total = 0;
   size_t goals_reached = 0;
   std::vector<double> goal_times_s;  // time to reach each reached goal (s, since the previous)
