@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "amloc/core/error.h"
 #include "amloc/online/fake_autopilot.h"
 
 namespace amloc::online {
@@ -240,6 +241,14 @@ TEST(MavlinkLink, DryRunNeverArms) {
   EXPECT_EQ(st.setpoints, 0u);
   EXPECT_GT(st.gcs_heartbeats, 0u);  // it did talk
   EXPECT_NE(rig.link->State().status.find("dry run"), std::string::npos);
+}
+
+TEST(MavlinkLink, SaysItHasNoCamera) {
+  MavlinkLinkOptions o;
+  MavlinkLink link(o);
+  EXPECT_THROW(link.camera(), InputError);
+  o.camera = Camera::Pinhole(1, 640, 480, 500, 500, 320, 240);
+  EXPECT_EQ(MavlinkLink(o).camera().width, 640);
 }
 
 TEST(MavlinkLink, ConnectFailsWithoutAnAutopilot) {

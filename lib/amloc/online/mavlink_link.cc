@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "amloc/core/error.h"
 #include "amloc/core/logging.h"
 
 namespace amloc::online {
@@ -55,6 +56,15 @@ std::string MavlinkLink::Describe() const {
          options_.autopilot_host + ":" +
          (options_.autopilot_port != 0 ? std::to_string(options_.autopilot_port) : "learnt") +
          " (" + AutopilotFlavourName(flavour()) + (dry_run_ ? ", dry run" : "") + ")";
+}
+
+Camera MavlinkLink::camera() const {
+  if (options_.camera.params.empty() || options_.camera.width <= 0) {
+    throw InputError("--link", "", "camera",
+                     "mavlink: this link carries no camera (no video over MAVLink is built); "
+                     "a flight needs one");
+  }
+  return options_.camera;
 }
 
 double MavlinkLink::Now() const { return start_ > 0 ? SteadySeconds() - start_ : 0.0; }

@@ -83,7 +83,9 @@ class MavlinkLink : public DroneLink {
 
   std::string Name() const override { return "mavlink"; }
   std::string Describe() const override;
-  Camera camera() const override { return options_.camera; }
+  // options.camera; throws InputError when none is set (the default): this
+  // link carries no video, and SLAM cannot run without a camera.
+  Camera camera() const override;
 
   bool Connect(std::string* error) override;
   bool Takeoff(std::string* error) override;
