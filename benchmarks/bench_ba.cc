@@ -15,16 +15,22 @@
 // (principal point constant: it is BAL's implicit 0), quaternion x translation
 // poses merged with the camera's f, k1, k2 into one block per keyframe, no
 // gauge fixing (as the baseline), explicit points-first Schur ordering, the
-// same iteration limit and tolerances; 1 and 2 threads; and our autodiff
-// variant.
+// same iteration limit and tolerances; 1 and 2 threads; our autodiff
+// variant; and DENSE_SCHUR (the reduced camera system of these problems is
+// only 21-49 cameras x 9: dense Cholesky beats SuiteSparse's overhead).
 //
 // Every solve runs in a forked child so that its peak RSS (growth over the
 // process at fork time) is its own. After the Google Benchmark table a
 // comparison is printed: medians over repetitions of total time, time until
 // the cost first reaches 1.001 x the larger of the two final costs (both
 // configurations reach it), iterations, final cost, peak RSS growth and Ceres'
-// phases. Environment: AMLOC_BA_BENCH_ITERATIONS (default 20),
-// AMLOC_BA_BENCH_REPS (default 3).
+// phases, and the CPU time of the child (user + system, all threads: the
+// work done, much less sensitive to other processes on a loaded machine than
+// the wall times). Environment: AMLOC_BA_BENCH_ITERATIONS (default 20),
+// AMLOC_BA_BENCH_REPS (default 3), AMLOC_BA_BENCH_INTERLEAVE=1: skip Google
+// Benchmark and run the configurations interleaved (rep 1 of every
+// configuration, then rep 2, ...), so that a change of the machine's load
+// during the run does not favour one configuration.
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -115,6 +121,7 @@ struct RunResult {
   long peak_rss_growth_kb = 0;
   double preprocessor_s = 0, residual_s = 0, jacobian_s = 0, linear_solver_s = 0,
          minimizer_s = 0;
+  double cpu_s = 0;  // user + system of the child while it ran fn()
   int num_trace = 0;
   double trace_cost[256] = {};
   double trace_time[256] = {};  // since the start of setup
@@ -135,7 +142,14 @@ RunResult InChild(Fn fn) {
   if (pid == 0) {
     close(fd[0]);
     const long rss0 = CurrentRssKb();
+    auto cpu = [] {
+      rusage u{};
+      getrusage(RUSAGE_SELF, &u);
+      return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+    };
+    const double cpu0 = cpu();
     RunResult r = fn();
+    r.cpu_s = cpu() - cpu0;
     rusage ru{};
     getrusage(RUSAGE_SELF, &ru);
     r.peak_rss_growth_kb = ru.ru_maxrss - rss0;
@@ -212,7 +226,8 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
   });
 }
 
-RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic) {
+RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic,
+                  amloc::BaLinearSolver solver = amloc::BaLinearSolver::kSparseSchur) {
   return InChild([&] {
     RunResult r;
     amloc::Map map = map_in;
@@ -224,6 +239,7 @@ RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic) {
     // block (pose + f, k1, k2, merged) has tangent size 9.
     o.gauge = amloc::BaGauge::kNone;
     o.num_threads = threads;
+    o.linear_solver = solver;
     o.max_iterations = IterationLimit();
     o.function_tolerance = o.gradient_tolerance = o.parameter_tolerance = 1e-16;
     const amloc::BundleAdjustmentSummary s =
@@ -271,6 +287,24 @@ Dataset* Load(const std::string& label) {
   return &d;
 }
 
+const std::vector<std::string>& Configs() {
+  static const std::vector<std::string> c = {"baseline-autodiff-1t", "baseline-autodiff-2t",
+                                             "ours-autodiff-1t", "ours-analytic-1t",
+                                             "ours-analytic-2t", "ours-analytic-dense-1t"};
+  return c;
+}
+
+RunResult RunConfig(const Dataset& d, const std::string& config) {
+  if (config == "baseline-autodiff-1t") return RunBaseline(d.bal, 1);
+  if (config == "baseline-autodiff-2t") return RunBaseline(d.bal, 2);
+  if (config == "ours-analytic-1t") return RunOurs(d.map, 1, true);
+  if (config == "ours-analytic-2t") return RunOurs(d.map, 2, true);
+  if (config == "ours-analytic-dense-1t") {
+    return RunOurs(d.map, 1, true, amloc::BaLinearSolver::kDenseSchur);
+  }
+  return RunOurs(d.map, 1, false);  // ours-autodiff-1t
+}
+
 void BM_Ba(benchmark::State& state, std::string label, std::string config) {
   Dataset* d = Load(label);
   if (!d) {
@@ -278,13 +312,9 @@ void BM_Ba(benchmark::State& state, std::string label, std::string config) {
     return;
   }
   for (auto _ : state) {
-    RunResult r;
-    if (config == "baseline-autodiff-1t") r = RunBaseline(d->bal, 1);
-    if (config == "baseline-autodiff-2t") r = RunBaseline(d->bal, 2);
-    if (config == "ours-analytic-1t") r = RunOurs(d->map, 1, true);
-    if (config == "ours-analytic-2t") r = RunOurs(d->map, 2, true);
-    if (config == "ours-autodiff-1t") r = RunOurs(d->map, 1, false);
+    const RunResult r = RunConfig(*d, config);
     state.SetIterationTime(r.total_s);
+    state.counters["cpu_s"] = r.cpu_s;
     state.counters["final_cost"] = r.final_cost;
     state.counters["iterations"] = r.iterations;
     state.counters["peak_rss_MB"] = r.peak_rss_growth_kb / 1024.0;
@@ -319,13 +349,14 @@ void PrintComparison() {
     }
     const double target = 1.001 * worst_final;
     std::printf("\n%s: target cost %.6g (1.001 x the larger final cost)\n", label.c_str(), target);
-    std::printf("%-22s %9s %9s %11s %13s %5s %8s %8s %8s %8s %8s %9s\n", "config", "total_s",
-                "to_tgt_s", "init_cost", "final_cost", "iter", "setup_s", "preproc", "resid_s",
-                "jac_s", "linsol_s", "peakMB");
-    double base_to_target = 0;
+    std::printf("%-22s %9s %9s %8s %11s %13s %5s %8s %8s %8s %8s %8s %9s\n", "config",
+                "total_s", "to_tgt_s", "cpu_s", "init_cost", "final_cost", "iter", "setup_s",
+                "preproc", "resid_s", "jac_s", "linsol_s", "peakMB");
+    double base_to_target = 0, base_cpu = 0;
     for (auto& [config, runs] : configs) {
-      std::vector<double> total, to_target, final_cost, setup, pre, res, jac, lin, rss;
+      std::vector<double> total, to_target, final_cost, setup, pre, res, jac, lin, rss, cpu;
       for (const RunResult& r : runs) {
+        cpu.push_back(r.cpu_s);
         total.push_back(r.total_s);
         to_target.push_back(TimeToCost(r, target));
         final_cost.push_back(r.final_cost);
@@ -336,19 +367,25 @@ void PrintComparison() {
         lin.push_back(r.linear_solver_s);
         rss.push_back(r.peak_rss_growth_kb / 1024.0);
       }
-      if (config == "baseline-autodiff-1t") base_to_target = Median(to_target);
-      std::printf("%-22s %9.3f %9.3f %11.6g %13.8g %5d %8.3f %8.3f %8.3f %8.3f %8.3f %9.1f\n",
-                  config.c_str(), Median(total), Median(to_target), runs[0].initial_cost,
+      if (config == "baseline-autodiff-1t") {
+        base_to_target = Median(to_target);
+        base_cpu = Median(cpu);
+      }
+      std::printf("%-22s %9.3f %9.3f %8.3f %11.6g %13.8g %5d %8.3f %8.3f %8.3f %8.3f %8.3f %9.1f\n",
+                  config.c_str(), Median(total), Median(to_target), Median(cpu), runs[0].initial_cost,
                   Median(final_cost), runs[0].iterations, Median(setup), Median(pre), Median(res),
                   Median(jac), Median(lin), Median(rss));
     }
     for (auto& [config, runs] : configs) {
-      std::vector<double> to_target;
-      for (const RunResult& r : runs) to_target.push_back(TimeToCost(r, target));
+      std::vector<double> to_target, cpu;
+      for (const RunResult& r : runs) {
+        to_target.push_back(TimeToCost(r, target));
+        cpu.push_back(r.cpu_s);
+      }
       const double t = Median(to_target);
       if (t > 0 && base_to_target > 0) {
-        std::printf("  speed-up to target vs baseline-autodiff-1t: %-22s %.2fx\n", config.c_str(),
-                    base_to_target / t);
+        std::printf("  vs baseline-autodiff-1t: %-22s wall to target %.2fx, CPU (whole run) %.2fx\n",
+                    config.c_str(), base_to_target / t, base_cpu / Median(cpu));
       }
     }
   }
@@ -358,8 +395,7 @@ void Register() {
   Datasets()["ladybug-49"].file = "problem-49-7776-pre.txt";
   Datasets()["trafalgar-21"].file = "problem-21-11315-pre.txt";
   for (const std::string label : {"ladybug-49", "trafalgar-21"}) {
-    for (const std::string config : {"baseline-autodiff-1t", "baseline-autodiff-2t",
-                                     "ours-autodiff-1t", "ours-analytic-1t", "ours-analytic-2t"}) {
+    for (const std::string& config : Configs()) {
       benchmark::RegisterBenchmark(("BM_Ba/" + label + "/" + config).c_str(), BM_Ba, label, config)
           ->UseManualTime()
           ->Unit(benchmark::kMillisecond)
@@ -375,8 +411,27 @@ void Register() {
 int main(int argc, char** argv) {
   amloc::InitLogging(argv[0], false);
   Register();
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
+  const char* interleave = std::getenv("AMLOC_BA_BENCH_INTERLEAVE");
+  if (interleave && std::string(interleave) == "1") {
+    for (int rep = 0; rep < Repetitions(); ++rep) {
+      for (const std::string label : {"ladybug-49", "trafalgar-21"}) {
+        const Dataset* d = Load(label);
+        if (!d) {
+          std::fprintf(stderr, "%s: BAL dataset not found (set AMLOC_DATASETS)\n", label.c_str());
+          continue;
+        }
+        for (const std::string& config : Configs()) {
+          const RunResult r = RunConfig(*d, config);
+          std::fprintf(stderr, "rep %d %s %s: %.3f s wall, %.3f s CPU, final cost %.8g\n", rep + 1,
+                       label.c_str(), config.c_str(), r.total_s, r.cpu_s, r.final_cost);
+          Results()[label][config].push_back(r);
+        }
+      }
+    }
+  } else {
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+  }
   PrintComparison();
   return 0;
 }
