@@ -200,6 +200,14 @@ TEST(MavlinkLink, RawCommandLongIsAcknowledged) {
   // DO_SET_MODE to PX4 AUTO.LOITER (main 4, sub 3): accepted, the fake holds.
   ASSERT_TRUE(rig.link->Command(kMavCmdDoSetMode, {1, 4, 3, 0, 0, 0, 0}, &error)) << error;
   EXPECT_EQ(rig.fake.status().mode, "HOLD");
+  // The next heartbeat shows the mode: the link says it lost OFFBOARD and
+  // refuses velocity commands.
+  ASSERT_TRUE(WaitFor([&] {
+    return rig.link->State().status.find("left OFFBOARD (now AUTO.LOITER)") != std::string::npos;
+  }, 2.0)) << rig.link->State().status;
+  VelocityCommand forward;
+  forward.velocity.x() = 0.5;
+  EXPECT_FALSE(rig.link->SendVelocity(forward));
   // An unknown command: the ACK says UNSUPPORTED and the error names it.
   EXPECT_FALSE(rig.link->Command(31000, {0, 0, 0, 0, 0, 0, 0}, &error));
   EXPECT_NE(error.find("UNSUPPORTED"), std::string::npos) << error;
@@ -241,6 +249,14 @@ TEST(MavlinkLink, DryRunNeverArms) {
   EXPECT_EQ(st.setpoints, 0u);
   EXPECT_GT(st.gcs_heartbeats, 0u);  // it did talk
   EXPECT_NE(rig.link->State().status.find("dry run"), std::string::npos);
+}
+
+TEST(MavlinkLink, NamesAutopilotModes) {
+  EXPECT_EQ(AutopilotModeName(AutopilotFlavour::kPx4, 6u << 16), "OFFBOARD");
+  EXPECT_EQ(AutopilotModeName(AutopilotFlavour::kPx4, (4u << 16) | (3u << 24)), "AUTO.LOITER");
+  EXPECT_EQ(AutopilotModeName(AutopilotFlavour::kPx4, (4u << 16) | (6u << 24)), "AUTO.LAND");
+  EXPECT_EQ(AutopilotModeName(AutopilotFlavour::kArduPilot, 4), "GUIDED");
+  EXPECT_EQ(AutopilotModeName(AutopilotFlavour::kArduPilot, 9), "LAND");
 }
 
 TEST(MavlinkLink, SaysItHasNoCamera) {

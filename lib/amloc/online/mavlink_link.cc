@@ -39,6 +39,33 @@ std::string CommandName(uint16_t c) {
 
 }  // namespace
 
+std::string AutopilotModeName(AutopilotFlavour flavour, uint32_t custom_mode) {
+  if (flavour == AutopilotFlavour::kPx4) {
+    const uint32_t main = (custom_mode >> 16) & 0xFF, sub = (custom_mode >> 24) & 0xFF;
+    static const char* kMain[] = {"?", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO", "OFFBOARD",
+                                  "STABILIZED", "RATTITUDE"};
+    static const char* kAuto[] = {"?", "READY", "TAKEOFF", "LOITER", "MISSION", "RTL", "LAND"};
+    std::string name = main < 9 ? kMain[main] : "MAIN_" + std::to_string(main);
+    if (main == 4) name += std::string(".") + (sub < 7 ? kAuto[sub] : std::to_string(sub).c_str());
+    return name;
+  }
+  if (flavour == AutopilotFlavour::kArduPilot) {
+    switch (custom_mode) {
+      case 0: return "STABILIZE";
+      case 2: return "ALT_HOLD";
+      case 3: return "AUTO";
+      case 4: return "GUIDED";
+      case 5: return "LOITER";
+      case 6: return "RTL";
+      case 9: return "LAND";
+      case 16: return "POSHOLD";
+      case 17: return "BRAKE";
+      default: return "MODE_" + std::to_string(custom_mode);
+    }
+  }
+  return "MODE_" + std::to_string(custom_mode);
+}
+
 std::string AutopilotFlavourName(AutopilotFlavour f) {
   switch (f) {
     case AutopilotFlavour::kPx4: return "PX4";
@@ -336,7 +363,7 @@ bool MavlinkLink::SendVelocity(const VelocityCommand& command) {
     state_.status = "not flying: velocity command ignored";
     return false;
   }
-  if (!state_.connected || failsafe_landing_) return false;
+  if (!state_.connected || failsafe_landing_ || mode_lost_) return false;
   // Body FLU -> MAV_FRAME_BODY_OFFSET_NED (FRD axes, yaw rate clockwise).
   const Eigen::Vector3d frd = FrdFromFlu(v.velocity);
   setpoint_.vx = static_cast<float>(frd.x());
@@ -395,6 +422,23 @@ void MavlinkLink::Handle(const Frame& frame, const UdpEndpoint& from, double now
                : hb.autopilot == kMavAutopilotArdupilotMega ? AutopilotFlavour::kArduPilot
                                                             : AutopilotFlavour::kUnknown;
     custom_mode_ = hb.custom_mode;
+    // The autopilot left the mode we fly in (PX4 OFFBOARD, ArduPilot GUIDED),
+    // e.g. its own failsafe or the pilot's switch: our setpoints are ignored.
+    const bool in_our_mode =
+        flavour_ == AutopilotFlavour::kPx4 ? ((hb.custom_mode >> 16) & 0xFF) == kPx4MainOffboard
+                                           : hb.custom_mode == kArduCopterGuided;
+    if (state_.flying && setpoint_mode_ == SetpointMode::kVelocity && !in_our_mode) {
+      if (!mode_lost_) {
+        state_.status = "autopilot left " +
+                        std::string(flavour_ == AutopilotFlavour::kPx4 ? "OFFBOARD" : "GUIDED") +
+                        " (now " + AutopilotModeName(flavour_, hb.custom_mode) +
+                        "): velocity commands are ignored by the autopilot";
+        LOG(WARNING) << "mavlink: " << state_.status;
+      }
+      mode_lost_ = true;
+    } else {
+      mode_lost_ = false;
+    }
     const bool was_armed = state_.armed;
     state_.armed = (hb.base_mode & kMavModeFlagSafetyArmed) != 0;
     if (was_armed && !state_.armed && state_.flying) {

@@ -25,6 +25,9 @@
 //     No SendVelocity for velocity_hold_s: zero velocity (hover), said so.
 //   Vision: SendVisionPose -> VISION_POSITION_ESTIMATE (NED position, FRD
 //     roll/pitch/yaw in NED, covariance unknown: NaN first element).
+//   Mode loss: a HEARTBEAT outside OFFBOARD (PX4) / GUIDED (ArduPilot) while
+//     flying -> status says so, SendVelocity returns false (the autopilot
+//     ignores setpoints now; it flies its own mode, e.g. HOLD).
 //   Link loss: no HEARTBEAT for link_timeout_s -> connected = false; we keep
 //     streaming zero velocity (the autopilot holds if it hears us) and, once
 //     the loss lasted failsafe_land_after_s while flying, send NAV_LAND every
@@ -54,6 +57,9 @@ namespace amloc::online {
 
 enum class AutopilotFlavour { kUnknown, kPx4, kArduPilot };
 std::string AutopilotFlavourName(AutopilotFlavour f);
+// HEARTBEAT custom_mode as a name: PX4 "OFFBOARD", "AUTO.LOITER", ...
+// (main mode in bits 16..23, sub mode in 24..31); ArduCopter "GUIDED", ...
+std::string AutopilotModeName(AutopilotFlavour flavour, uint32_t custom_mode);
 
 struct MavlinkLinkOptions {
   std::string autopilot_host = "127.0.0.1";
@@ -145,6 +151,7 @@ class MavlinkLink : public DroneLink {
   mavlink::SetPositionTargetLocalNed setpoint_;
   double last_velocity_time_ = -1.0;
   bool hover_ = false;
+  bool mode_lost_ = false;  // flying, but the autopilot left OFFBOARD / GUIDED
   uint64_t setpoints_sent_ = 0;
 };
 
