@@ -71,6 +71,36 @@ def plan_ms(run_dir):
     return (ms[n // 2] if n % 2 else 0.5 * (ms[n // 2 - 1] + ms[n // 2])), n
 
 
+def closest_approach(run_dir, rec):
+    """Smallest true distance (m) of the vehicle to the last goal over the
+    flight (ticks.csv true_x/y/z against the goal file's last position); None
+    when the goal lies within 1 m of the start."""
+    cmd = rec.get("command", [])
+    if "--goals" not in cmd or not os.path.exists(os.path.join(run_dir, "ticks.csv")):
+        return None
+    g = cmd[cmd.index("--goals") + 1]
+    g = g if os.path.isabs(g) else os.path.join(ROOT, g)
+    if not os.path.exists(g):
+        return None
+    with open(g) as f:
+        goals = list(csv.DictReader(f))
+    if not goals:
+        return None
+    gx, gy, gz = (float(goals[-1][k]) for k in ("tx", "ty", "tz"))
+    best = None
+    with open(os.path.join(run_dir, "ticks.csv")) as f:
+        for r in csv.DictReader(f):
+            try:
+                d = math.sqrt((float(r["true_x"]) - gx) ** 2 + (float(r["true_y"]) - gy) ** 2 +
+                              (float(r["true_z"]) - gz) ** 2)
+            except (KeyError, ValueError):
+                continue
+            if best is None and d < 1.0:
+                return None  # the goal is at the start (lab360): no approach to measure
+            best = d if best is None else min(best, d)
+    return best
+
+
 def mean_std(values):
     v = [float(x) for x in values if x is not None and not
          (isinstance(x, float) and math.isnan(x))]
@@ -113,6 +143,10 @@ def load(out):
                                 if snaps is not None else None),
             _dir=d)
         row["plan_ms_median"], row["plan_cycles"] = plan_ms(d)
+        row["closest_goal_distance_m"] = closest_approach(d, rec)
+        mt = report.get("mode_time_s") or {}
+        row["hover_share"] = (mt.get("hover", 0.0) / report["duration_s"]
+                              if report.get("duration_s") else None)
         if isinstance(row["map_points"], dict):
             row["map_points"] = None
         rows.append(row)
@@ -159,6 +193,8 @@ def group_stats(rows):
         time_to_goal_mean_s=ttg[0], time_to_goal_std_s=ttg[1], time_to_goal_n=ttg[2],
         map_wall_rms_mean_m=mean_std([r["map_wall_rms_m"] for r in rows])[0],
         plan_ms_median_mean=mean_std([r["plan_ms_median"] for r in rows])[0],
+        closest_goal_distance_mean_m=mean_std([r["closest_goal_distance_m"] for r in rows])[0],
+        hover_share_mean=mean_std([r["hover_share"] for r in rows])[0],
         seeds=sorted(set(r["seed"] for r in rows)))
 
 
@@ -181,7 +217,7 @@ ROW_KEYS = ["id", "experiment", "variant", "world", "seed", "repetition", "exit_
             "has_report", "success", "goals_reached", "goals_total", "collisions",
             "localization_losses", "recoveries", "exploration_entries", "duration_s",
             "time_to_goal_s", "map_wall_rms_m", "map_points", "snapshots", "snapshots_readable",
-            "plan_cycles", "plan_ms_median"]
+            "plan_cycles", "plan_ms_median", "closest_goal_distance_m", "hover_share"]
 
 
 def is_timing_key(k):
@@ -380,15 +416,17 @@ def main():
         summary["experiments"][name]["paper_planner"] = g
         md += ["## %s (paper planner)" % name, "",
                "| seed | success | goals reached | exploration entries | losses | recoveries "
-               "| collisions | time to goal (s) | duration (s) | map-to-walls RMS (m) |",
-               "|---|---|---|---|---|---|---|---|---|---|"]
+               "| collisions | time to goal (s) | duration (s) | closest to the last goal (m) "
+               "| hovering (share of the flight) | map points | map-to-walls RMS (m) |",
+               "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sorted(rs, key=lambda r: r["seed"]):
-            md.append("| %d | %s | %s%s | %s | %s | %s | %s | %s | %s | %s |" % (
+            md.append("| %d | %s | %s%s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
                 r["seed"], fmt(r["success"]), fmt(r["goals_reached"]),
                 "/" + fmt(r["goals_total"]) if r["goals_total"] is not None else "",
                 fmt(r["exploration_entries"]), fmt(r["localization_losses"]),
                 fmt(r["recoveries"]), fmt(r["collisions"]), fmt(r["time_to_goal_s"], 4),
-                fmt(r["duration_s"], 4), fmt(r["map_wall_rms_m"])))
+                fmt(r["duration_s"], 4), fmt(r["closest_goal_distance_m"]),
+                fmt(r["hover_share"], 2), fmt(r["map_points"]), fmt(r["map_wall_rms_m"])))
         p = PAPER[name]
         md += ["", "| | amloc | paper |", "|---|---|---|",
                "| flights reaching every goal | %d / %d | %s |" % (
@@ -424,19 +462,20 @@ def main():
                 "collisions_total", "flights_with_collision", "localization_losses_total",
                 "localization_losses_mean", "recoveries_total", "exploration_entries_mean",
                 "time_to_goal_mean_s", "time_to_goal_std_s", "time_to_goal_n",
-                "plan_ms_median_mean"]
+                "plan_ms_median_mean", "closest_goal_distance_mean_m", "hover_share_mean"]
         write_csv(os.path.join(args.out, "baselines.csv"), base_rows, keys)
         t = ["| world | planner | flights | success rate | collisions (flights) | losses "
-             "(mean / flight) | exploration entries (mean) | time to goal (s) | planning cycle "
-             "(ms, wall, median) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "(mean / flight) | exploration entries (mean) | time to goal (s) | closest to the "
+             "last goal (m, mean) | hovering (share, mean) | planning cycle (ms, wall, median) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
         for b in base_rows:
-            t.append("| %s | %s | %d | %s (%d/%d) | %s (%d) | %s | %s | %s | %s |" % (
+            t.append("| %s | %s | %d | %s (%d/%d) | %s (%d) | %s | %s | %s | %s | %s | %s |" % (
                 b["experiment"], b["variant"], b["flights"], fmt(b["success_rate"]),
                 b["successes"], b["flights"], fmt(b["collisions_total"]),
                 b["flights_with_collision"], fmt(b["localization_losses_mean"]),
                 fmt(b["exploration_entries_mean"]),
                 pm(b["time_to_goal_mean_s"], b["time_to_goal_std_s"], 4),
+                fmt(b["closest_goal_distance_mean_m"]), fmt(b["hover_share_mean"], 2),
                 fmt(b["plan_ms_median_mean"])))
         write_text(os.path.join(args.out, "baselines.md"),
                    "# Baseline planners\n\nSame worlds and seeds for every planner; time to "
