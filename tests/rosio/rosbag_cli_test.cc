@@ -18,16 +18,24 @@ using amloc::testing::RunAmloc;
 using amloc::testing::TempDir;
 namespace fs = std::filesystem;
 
-// The slam module's synthetic sequence (40 frames, 640 x 480, 3 cm per frame)
+// The slam module's synthetic sequence (30 frames, 320 x 240, 3 cm per frame)
 // as mono8 images and as png CompressedImages, plus a CameraInfo beside the
-// raw topic. Rendered once for the suite (ray casting 40 frames is the
-// expensive part).
+// raw topic. Rendered once per test process (ray casting is the expensive
+// part; ctest runs each test in its own process).
+slam::SyntheticVideoOptions SmallVideo() {
+  slam::SyntheticVideoOptions vo;
+  vo.num_frames = 30;
+  vo.width = 320;
+  vo.height = 240;
+  vo.focal = 210;
+  return vo;
+}
+
 class RosbagCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new TempDir();
-    slam::SyntheticVideoOptions vo;
-    vo.num_frames = 40;
+    const slam::SyntheticVideoOptions vo = SmallVideo();
     const slam::SyntheticVideo v = slam::MakeSyntheticVideo(vo);
     BagWriter w(Bag());
     w.WriteCameraInfo("/cam/camera_info", 1000000000, "cam", v.camera);
@@ -53,11 +61,11 @@ TEST_F(RosbagCli, InfoListsTopics) {
   const auto r = RunAmloc("rosbag info " + Bag() + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["messages"], 81);
+  EXPECT_EQ(j["messages"], 61);
   ASSERT_EQ(j["topics"].size(), 3u);
   EXPECT_EQ(j["topics"][0]["topic"], "/cam/camera_info");
   EXPECT_EQ(j["topics"][1]["type"], "sensor_msgs/Image");
-  EXPECT_EQ(j["topics"][1]["messages"], 40);
+  EXPECT_EQ(j["topics"][1]["messages"], 30);
   EXPECT_EQ(j["topics"][2]["type"], "sensor_msgs/CompressedImage");
 }
 
@@ -65,16 +73,16 @@ TEST_F(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
   const std::string out = tmp_.File("out");
   // The camera comes from /cam/camera_info (beside the topic).
   const auto r = RunAmloc("rosbag slam " + Bag() + " --topic /cam/image_raw -o " + out +
-                          " --threads 1 --features 1000 --json");
+                          " --threads 1 --features 500 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_TRUE(j["initialised"].get<bool>()) << j["status"];
-  EXPECT_EQ(j["frames_processed"], 40);
+  EXPECT_EQ(j["frames_processed"], 30);
   EXPECT_EQ(j["frames_lost"], 0);
   EXPECT_EQ(j["camera"]["source"], Bag() + ":/cam/camera_info");
   const Map map = ReadMap(out + "/map.amap");
   EXPECT_GE(map.keyframes().size(), 3u);
-  EXPECT_GT(map.points().size(), 200u);
+  EXPECT_GT(map.points().size(), 100u);
   // One TUM line per tracked frame, stamped with the bag's times (t >= 1 s).
   std::ifstream traj(out + "/trajectory.txt");
   std::string line;
@@ -91,12 +99,12 @@ TEST_F(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
 }
 
 TEST_F(RosbagCli, SlamOnCompressedTopicWithCameraFile) {
-  // PINHOLE 640 x 480, f 420, principal point at the image centre (amloc convention).
+  // PINHOLE 320 x 240, f 210, principal point at the image centre (amloc convention).
   std::ofstream(tmp_.File("cam.yaml"))
-      << "model: PINHOLE\nwidth: 640\nheight: 480\nparams: [420, 420, 320, 240]\n";
+      << "model: PINHOLE\nwidth: 320\nheight: 240\nparams: [210, 210, 160, 120]\n";
   const auto r = RunAmloc("rosbag slam " + Bag() + " --topic /cam/image_raw/compressed --camera " +
                           tmp_.File("cam.yaml") + " -o " + tmp_.File("out") +
-                          " --threads 1 --max-frames 20 --json");
+                          " --threads 1 --max-frames 20 --features 500 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["encoding"], "compressed");
@@ -124,11 +132,7 @@ TEST_F(RosbagCli, BadInputExitsTwoWithoutOutput) {
 // thread: bit-for-bit deterministic).
 TEST(RosbagCliWrite, SameTrajectoryAsTheFolder) {
   TempDir tmp;
-  slam::SyntheticVideoOptions vo;
-  vo.num_frames = 30;
-  vo.width = 480;
-  vo.height = 360;
-  vo.focal = 315;
+  const slam::SyntheticVideoOptions vo = SmallVideo();
   slam::WriteSyntheticSequence(slam::MakeSyntheticVideo(vo), tmp.File("seq"));
   auto r = RunAmloc("rosbag write " + tmp.File("seq") + " -o " + tmp.File("seq.bag") + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -136,10 +140,10 @@ TEST(RosbagCliWrite, SameTrajectoryAsTheFolder) {
   EXPECT_EQ(w["frames"], 30);
   EXPECT_EQ(w["camera_info"], "/cam0/camera_info");
   EXPECT_EQ(w["time_shift_s"], 1.0);  // the sequence starts at t = 0
-  r = RunAmloc("slam " + tmp.File("seq") + " -o " + tmp.File("a") + " --threads 1 --features 800");
+  r = RunAmloc("slam " + tmp.File("seq") + " -o " + tmp.File("a") + " --threads 1 --features 500");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   r = RunAmloc("rosbag slam " + tmp.File("seq.bag") + " --topic /cam0/image_raw -o " +
-               tmp.File("b") + " --threads 1 --features 800");
+               tmp.File("b") + " --threads 1 --features 500");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto a = slam::ReadTumTrajectory(tmp.File("a/trajectory.txt"));
   const auto b = slam::ReadTumTrajectory(tmp.File("b/trajectory.txt"));
