@@ -1,4 +1,6 @@
 // `amloc rosbag info|slam|export` end to end.
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -178,6 +180,68 @@ TEST(RosbagCliExport, MapAndPlan) {
   // Looking along +x with z up in a z-up map: the identity body orientation.
   EXPECT_NEAR(std::abs(next[0].orientation.w()), 1.0, 1e-9);
   EXPECT_TRUE(next[0].position.isApprox(Eigen::Vector3d(0.3, 0, 1.2)));
+}
+
+}  // namespace
+}  // namespace amloc::rosio
+
+namespace amloc::rosio {
+namespace {
+
+// The exported bag read by an independent implementation: ROS's Python
+// rosbag and sensor_msgs.point_cloud2 (Debian python3-rosbag,
+// python3-sensor-msgs). Skips when they are not installed.
+TEST(RosbagCliExport, ReadableByPythonRosbag) {
+  if (std::system("/usr/bin/python3 -c 'import rosbag, sensor_msgs.point_cloud2' >/dev/null 2>&1") !=
+      0) {
+    GTEST_SKIP() << "python3-rosbag / python3-sensor-msgs not installed";
+  }
+  TempDir tmp;
+  ASSERT_EQ(RunAmloc("map synth --seed 3 -o " + tmp.File("room.amap")).exit_code, 0);
+  ASSERT_EQ(RunAmloc("rosbag export " + tmp.File("room.amap") + " -o " + tmp.File("r.bag"))
+                .exit_code,
+            0);
+  std::ofstream(tmp.File("read.py")) << R"PY(
+import struct, sys, rosbag
+from sensor_msgs import point_cloud2
+bag = rosbag.Bag(sys.argv[1])
+with open(sys.argv[2], "w") as out:
+    for topic, msg, t in bag.read_messages(topics=["/amloc/map/points"]):
+        out.write("%s %d\n" % (msg.header.frame_id, msg.width))
+        for x, y, z, rgb in point_cloud2.read_points(msg, field_names=("x", "y", "z", "rgb")):
+            c = struct.unpack("I", struct.pack("f", rgb))[0]
+            out.write("%.9g %.9g %.9g %d %d %d\n" % (x, y, z, c >> 16 & 255, c >> 8 & 255, c & 255))
+    for topic, msg, t in bag.read_messages(topics=["/amloc/map/keyframes"]):
+        out.write("keyframes %d %s\n" % (len(msg.poses), msg._type))
+)PY";
+  ASSERT_EQ(std::system(("/usr/bin/python3 " + tmp.File("read.py") + " " + tmp.File("r.bag") +
+                         " " + tmp.File("out.txt"))
+                            .c_str()),
+            0);
+  std::ifstream in(tmp.File("out.txt"));
+  std::string frame;
+  size_t n = 0;
+  in >> frame >> n;
+  EXPECT_EQ(frame, "map");
+  const Map map = ReadMap(tmp.File("room.amap"));
+  ASSERT_EQ(n, map.points().size());
+  for (const auto& [id, p] : map.points()) {
+    double x, y, z;
+    int r, g, b;
+    ASSERT_TRUE(in >> x >> y >> z >> r >> g >> b);
+    EXPECT_NEAR(x, p.xyz.x(), 1e-6 * (1 + std::abs(p.xyz.x())));
+    EXPECT_NEAR(y, p.xyz.y(), 1e-6 * (1 + std::abs(p.xyz.y())));
+    EXPECT_NEAR(z, p.xyz.z(), 1e-6 * (1 + std::abs(p.xyz.z())));
+    EXPECT_EQ(r, p.color[0]);
+    EXPECT_EQ(g, p.color[1]);
+    EXPECT_EQ(b, p.color[2]);
+  }
+  std::string word, type;
+  size_t kfs = 0;
+  in >> word >> kfs >> type;
+  EXPECT_EQ(word, "keyframes");
+  EXPECT_EQ(kfs, map.keyframes().size());
+  EXPECT_EQ(type, "geometry_msgs/PoseArray");
 }
 
 }  // namespace
