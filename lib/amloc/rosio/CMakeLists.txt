@@ -4,6 +4,12 @@
 # Python module), which a plain CMake project does not need.
 # Packages: librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev
 #           libgeometry-msgs-dev libstd-msgs-dev
+option(AMLOC_WITH_ROS "Build the rosio module (ROS 1 bags) when Debian's ROS 1 packages are found" ON)
+if(NOT AMLOC_WITH_ROS)
+  message(STATUS "amloc: ROS 1 support off (AMLOC_WITH_ROS=OFF); the rosio module and "
+                 "`amloc rosbag` are not built.")
+  return()
+endif()
 find_path(AMLOC_ROSBAG_INCLUDE_DIR rosbag/bag.h)
 find_path(AMLOC_ROS_SENSOR_MSGS_INCLUDE_DIR sensor_msgs/Image.h)
 find_path(AMLOC_ROS_NAV_MSGS_INCLUDE_DIR nav_msgs/Path.h)
