@@ -33,7 +33,8 @@ pybind11_add_module(amloc_python_ext MODULE
   src/bind_map.cc
   src/bind_measures.cc
   src/bind_criteria.cc
-  src/bind_planning.cc)
+  src/bind_planning.cc
+  src/bind_slam.cc)
 set_target_properties(amloc_python_ext PROPERTIES
   OUTPUT_NAME _amloc
   LIBRARY_OUTPUT_DIRECTORY ${AMLOC_PYTHON_PACKAGE_DIR})
@@ -41,7 +42,7 @@ target_include_directories(amloc_python_ext PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/
 amloc_target_warnings(amloc_python_ext)
 target_link_libraries(amloc_python_ext PRIVATE
   amloc::map amloc::measures amloc::criteria amloc::recognition amloc::occupancy
-  amloc::planning)
+  amloc::planning amloc::slam)
 
 # The pure-Python part of the package, copied next to the extension.
 set(AMLOC_PYTHON_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/amloc/__init__.py)

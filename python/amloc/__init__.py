@@ -92,6 +92,7 @@ quality = _result(_amloc.quality)
 likelihood = _result(_amloc.likelihood)
 criteria = _result(_amloc.criteria)
 plan = _result(_amloc.plan)
+quality_trajectory = _result(_amloc.quality_trajectory)
 fit_recognition_model = _result(_amloc.fit_recognition_model)
 
 
@@ -134,7 +135,7 @@ __all__ = [
     "matrices_to_poses", "invert_poses", "look_at", "grid_poses",
     "RecognitionModel", "read_recognition_model", "piecewise_linear_scale",
     "read_measurements", "fit_recognition_model", "fit_breakpoints",
-    "LocalizationQuality", "quality", "PotentialPointMap", "likelihood",
+    "LocalizationQuality", "quality", "quality_trajectory", "PotentialPointMap", "likelihood",
     "criteria", "criterion_names", "criterion_higher_is_better",
     "default_true_recognition_model", "mix_seed", "TrialScene",
     "Planner", "plan", "set_verbose",

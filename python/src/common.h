@@ -70,5 +70,6 @@ void BindMap(py::module_& m);
 void BindMeasures(py::module_& m);
 void BindCriteria(py::module_& m);
 void BindPlanning(py::module_& m);
+void BindSlam(py::module_& m);
 
 }  // namespace amloc::python

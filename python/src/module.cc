@@ -249,4 +249,5 @@ PYBIND11_MODULE(_amloc, m) {
   BindMeasures(m);
   BindCriteria(m);
   BindPlanning(m);
+  BindSlam(m);
 }

@@ -335,3 +335,62 @@ def test_plan_with_octomap_file_equals_cli(room_path, room, workdir, cli):
             assert got.status == "ok" and got.mode == expected["mode"]
             np.testing.assert_array_equal(got.pose, expected["pose"])
             assert got.collision == expected["collision"] and got.quality == expected["quality"]
+
+
+def test_quality_trajectory_equals_cli(room_path, room, poses_csv, cli_json):
+    path, ids, poses = poses_csv
+    expected = cli_json("quality", room_path, "--trajectory", path)
+    got = amloc.quality_trajectory(path, room_path)
+    assert got.trajectory_format == expected["trajectory_format"]
+    assert got.poses_evaluated == expected["poses_evaluated"] == len(poses)
+    exp = expected["per_pose"]
+    np.testing.assert_array_equal(got.ids, [p["id"] for p in exp])
+    np.testing.assert_array_equal(got.quality, [p["quality"] for p in exp])
+    np.testing.assert_array_equal(got.levels, [p["levels"] for p in exp])
+    # The default reference is the newest keyframe, as amloc.quality's.
+    np.testing.assert_array_equal(got.quality, amloc.quality(room, poses).quality)
+    with pytest.raises(amloc.InputError, match="exactly one of MAP or --snapshots"):
+        amloc.quality_trajectory(path)
+
+
+def test_quality_trajectory_on_snapshots(room, workdir, cli_json):
+    # Two snapshots of one room: the first three keyframes (newest at 3 s) and
+    # all six (newest at 6 s). A pose at time t is scored on the newest
+    # snapshot whose newest keyframe is older than t, none before 3 s.
+    arrays = room.to_arrays()
+    arrays["keyframe_timestamps_ns"] = (np.arange(1, room.num_keyframes + 1) * 1e9).astype(np.int64)
+    arrays["keyframe_has_timestamp"] = np.ones(room.num_keyframes, bool)
+    full = amloc.Map.from_arrays(arrays)
+    early = {k: v for k, v in arrays.items() if not k.startswith("track_")}
+    keep_kf = arrays["keyframe_ids"][:3]
+    kf_sel = np.isin(arrays["keyframe_ids"], keep_kf)
+    f_sel = np.isin(arrays["feature_keyframe_ids"], keep_kf)
+    for k in ["keyframe_ids", "keyframe_camera_ids", "keyframe_cam_from_world",
+              "keyframe_timestamps_ns", "keyframe_has_timestamp", "keyframe_pose_covariances"]:
+        early[k] = arrays[k][kf_sel]
+    early["keyframe_names"] = [n for n, s in zip(arrays["keyframe_names"], kf_sel) if s]
+    for k in ["feature_keyframe_ids", "feature_xy", "feature_levels", "feature_scales",
+              "feature_orientations", "feature_point_ids"]:
+        early[k] = arrays[k][f_sel]
+    seen = np.unique(early["feature_point_ids"][early["feature_point_ids"] >= 0])
+    p_sel = np.isin(arrays["point_ids"].astype(np.int64), seen)
+    for k in ["point_ids", "point_xyz", "point_colors", "point_errors", "point_covariances"]:
+        early[k] = arrays[k][p_sel]
+    early_map = amloc.Map.from_arrays(early)
+    snaps = workdir / "snapshots"
+    snaps.mkdir()
+    amloc.write_map(early_map, snaps / "kf_000003.amap")
+    amloc.write_map(full, snaps / "kf_000006.amap")
+    pose = room.keyframe_poses()[2]
+    tum = workdir / "traj.txt"
+    q = pose  # tx ty tz qw qx qy qz -> TUM: t tx ty tz qx qy qz qw
+    line = lambda t: f"{t} {q[0]!r} {q[1]!r} {q[2]!r} {q[4]!r} {q[5]!r} {q[6]!r} {q[3]!r}\n"
+    tum.write_text(line(2.5) + line(4.0) + line(7.0))
+    got = amloc.quality_trajectory(tum, snapshots=snaps)
+    np.testing.assert_array_equal(got.evaluated, [False, True, True])
+    np.testing.assert_array_equal(got.map_keyframes, [0, 3, 6])
+    assert got.quality[1] == amloc.quality(early_map, pose).quality[0]
+    assert got.quality[2] == amloc.quality(full, pose).quality[0]
+    expected = cli_json("quality", "--trajectory", tum, "--snapshots", snaps)
+    np.testing.assert_array_equal(got.quality[1:], [p["quality"] for p in expected["per_pose"][1:]])
+    assert expected["per_pose"][0]["quality"] is None
