@@ -6,10 +6,9 @@
 #include <csignal>
 #include <cstdio>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "amloc/core/error.h"
 #include "amloc/online/fake_autopilot.h"
@@ -26,8 +25,8 @@ void OnSignal(int) { g_stop = true; }
 struct FakeDroneCliOptions {
   std::string kind;
   std::string bind = "127.0.0.1";
-  int port = -1;        // -1: the kind's default
-  int client_port = -1; // tello: state port; mavlink: GCS port
+  int port = -1;         // -1: the kind's default
+  int client_port = -1;  // tello: state port; mavlink: GCS port
   double drop = 0.0;
   uint64_t seed = 1;
   double silent_after = -1.0;
@@ -89,7 +88,10 @@ void Run(const FakeDroneCliOptions& o) {
     if (!autopilot->Start(&error)) throw InputError("--port", "", "port", error);
     port = autopilot->port();
   }
-  PrintLine({{"event", "listening"}, {"kind", o.kind}, {"host", o.bind}, {"port", port},
+  PrintLine({{"event", "listening"},
+             {"kind", o.kind},
+             {"host", o.bind},
+             {"port", port},
              {"flavour", o.kind == "mavlink" ? o.flavour : "tello"}});
   g_stop = false;
   std::signal(SIGINT, OnSignal);
@@ -182,15 +184,19 @@ void Setup(CLI::App& app) {
   sub->add_option("--flavour", o->flavour, "mavlink: px4 or ardupilot")->capture_default_str();
   sub->add_option("--heading", o->heading, "mavlink: initial heading (rad, clockwise from north)")
       ->capture_default_str();
-  sub->add_option("--drop", o->drop, "Fraction of packets dropped, both ways")->capture_default_str();
-  sub->add_option("--seed", o->seed, "Seed of the packet drops")->capture_default_str();
-  sub->add_option("--auto-land", o->auto_land, "tello: auto-land after this long without commands (s)")
+  sub->add_option("--drop", o->drop, "Fraction of packets dropped, both ways")
       ->capture_default_str();
-  sub->add_option("--silent-after", o->silent_after, "Go silent after this many seconds (<0: never)");
+  sub->add_option("--seed", o->seed, "Seed of the packet drops")->capture_default_str();
+  sub->add_option("--auto-land", o->auto_land,
+                  "tello: auto-land after this long without commands (s)")
+      ->capture_default_str();
+  sub->add_option("--silent-after", o->silent_after,
+                  "Go silent after this many seconds (<0: never)");
   sub->add_option("--silent-for", o->silent_for, "Stay silent this long (s; <0: for good)");
   sub->add_option("--duration", o->duration, "Stop after this many seconds (0: until Ctrl-C)")
       ->capture_default_str();
-  sub->add_option("--status-every", o->status_every, "Status line period (s)")->capture_default_str();
+  sub->add_option("--status-every", o->status_every, "Status line period (s)")
+      ->capture_default_str();
   sub->callback([o] { Run(*o); });
 }
 

@@ -3,15 +3,15 @@
 // the parser against garbage, truncation and corruption.
 #include "amloc/online/mavlink_codec.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 namespace amloc::online::mavlink {
 namespace {
@@ -336,11 +336,11 @@ TEST(MavlinkVectors, GeneratorReproducesTheCommittedFile) {
   }
   std::ifstream probe(prefix + "/node_modules/node-mavlink/package.json");
   if (!probe.good()) {
-    GTEST_SKIP() << "node-mavlink not installed under " << prefix
-                 << " (npm install --prefix " << prefix << " node-mavlink)";
+    GTEST_SKIP() << "node-mavlink not installed under " << prefix << " (npm install --prefix "
+                 << prefix << " node-mavlink)";
   }
-  const std::string cmd = "node " + std::string(AMLOC_SOURCE_DIR) +
-                          "/tests/online/mavlink_vectors.mjs " + prefix;
+  const std::string cmd =
+      "node " + std::string(AMLOC_SOURCE_DIR) + "/tests/online/mavlink_vectors.mjs " + prefix;
   FILE* pipe = popen(cmd.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string output;

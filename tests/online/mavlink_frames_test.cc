@@ -2,9 +2,9 @@
 // derivations.
 #include "amloc/online/mavlink_frames.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace amloc::online {
 namespace {
@@ -31,7 +31,8 @@ TEST(Frames, BodyRotationsAcrossConventions) {
   EXPECT_LT((ned_from_frd - Eigen::Matrix3d::Identity()).norm(), 1e-12);
   EXPECT_LT((EnuFluFromNedFrd(ned_from_frd) - enu_from_flu).norm(), 1e-12);
   // Facing east in ENU (identity) is NED yaw +90 deg (clockwise from north).
-  const Eigen::Vector3d rpy = RollPitchYawFromRotation(NedFrdFromEnuFlu(Eigen::Matrix3d::Identity()));
+  const Eigen::Vector3d rpy =
+      RollPitchYawFromRotation(NedFrdFromEnuFlu(Eigen::Matrix3d::Identity()));
   EXPECT_NEAR(rpy.x(), 0, 1e-12);
   EXPECT_NEAR(rpy.y(), 0, 1e-12);
   EXPECT_NEAR(rpy.z(), M_PI / 2, 1e-12);
@@ -73,7 +74,8 @@ TEST(TakeoffFrame, RotationsAgreeWithYaw) {
   const Eigen::Vector3d rpy = RollPitchYawFromRotation(f.NedFrdFromWorldFlu(world_from_flu));
   EXPECT_NEAR(rpy.z(), 0.1, 1e-12);
   EXPECT_NEAR(rpy.x(), 0.0, 1e-12);
-  EXPECT_LT((f.WorldFluFromNedFrd(f.NedFrdFromWorldFlu(world_from_flu)) - world_from_flu).norm(), 1e-12);
+  EXPECT_LT((f.WorldFluFromNedFrd(f.NedFrdFromWorldFlu(world_from_flu)) - world_from_flu).norm(),
+            1e-12);
 }
 
 }  // namespace

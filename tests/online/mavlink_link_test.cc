@@ -2,11 +2,11 @@
 // 127.0.0.1 with ephemeral ports.
 #include "amloc/online/mavlink_link.h"
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <functional>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "amloc/core/error.h"
 #include "amloc/online/fake_autopilot.h"
@@ -202,9 +202,13 @@ TEST(MavlinkLink, RawCommandLongIsAcknowledged) {
   EXPECT_EQ(rig.fake.status().mode, "HOLD");
   // The next heartbeat shows the mode: the link says it lost OFFBOARD and
   // refuses velocity commands.
-  ASSERT_TRUE(WaitFor([&] {
-    return rig.link->State().status.find("left OFFBOARD (now AUTO.LOITER)") != std::string::npos;
-  }, 2.0)) << rig.link->State().status;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        return rig.link->State().status.find("left OFFBOARD (now AUTO.LOITER)") !=
+               std::string::npos;
+      },
+      2.0))
+      << rig.link->State().status;
   VelocityCommand forward;
   forward.velocity.x() = 0.5;
   EXPECT_FALSE(rig.link->SendVelocity(forward));
@@ -227,9 +231,9 @@ TEST(MavlinkLink, SendsVisionPoseInNed) {
   ASSERT_TRUE(WaitFor([&] { return rig.fake.status().vision_estimates > 0; }, 2.0));
   const std::vector<float> v = rig.fake.status().last_vision;
   ASSERT_EQ(v.size(), 6u);
-  EXPECT_NEAR(v[0], 2.0, 1e-5);   // north
-  EXPECT_NEAR(v[1], 1.0, 1e-5);   // east
-  EXPECT_NEAR(v[2], -3.0, 1e-5);  // down
+  EXPECT_NEAR(v[0], 2.0, 1e-5);             // north
+  EXPECT_NEAR(v[1], 1.0, 1e-5);             // east
+  EXPECT_NEAR(v[2], -3.0, 1e-5);            // down
   EXPECT_NEAR(v[5], M_PI / 2 - 0.5, 1e-5);  // NED yaw, clockwise
 }
 

@@ -1,14 +1,14 @@
 // TelloLink against the fake Tello on 127.0.0.1 (ephemeral ports).
 #include "amloc/online/tello_link.h"
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <functional>
 #include <thread>
 
-#include <gtest/gtest.h>
-
-#include "amloc/online/fake_tello.h"
 #include "amloc/core/error.h"
+#include "amloc/online/fake_tello.h"
 #include "amloc/online/real_links.h"
 
 namespace amloc::online {
@@ -75,10 +75,12 @@ TEST(TelloLink, ConnectsWithCommandFirstAndReceivesState) {
   EXPECT_FALSE(s.flying);
   // IMU from the state stream: at rest agz = -1000 mg -> +9.80665 m/s^2 up (FLU).
   ASSERT_TRUE(WaitFor([&] { return !rig.link->PollImu().empty(); }, 2.0));
-  ASSERT_TRUE(WaitFor([&] {
-    const auto imu = rig.link->PollImu();
-    return !imu.empty() && std::abs(imu.back().accel.z() - 9.80665) < 1e-9;
-  }, 2.0));
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        const auto imu = rig.link->PollImu();
+        return !imu.empty() && std::abs(imu.back().accel.z() - 9.80665) < 1e-9;
+      },
+      2.0));
 }
 
 TEST(TelloLink, TakesOffFliesAVelocityCommandAndLands) {

@@ -1,9 +1,9 @@
 // The Tello SDK text protocol: state parsing, rc mapping, go ranges.
 #include "amloc/online/tello_protocol.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace amloc::online {
 namespace {
@@ -12,7 +12,8 @@ TEST(TelloState, ParsesTheSdkExampleLine) {
   TelloState s;
   ASSERT_TRUE(ParseTelloState(
       "mid:-1;x:-100;y:-100;z:-100;mpry:-1,-1,-1;pitch:0;roll:0;yaw:-3;vgx:0;vgy:0;vgz:1;"
-      "templ:58;temph:60;tof:71;h:50;bat:82;baro:-57.14;time:14;agx:17.00;agy:-4.00;agz:-956.00;\r\n",
+      "templ:58;temph:60;tof:71;h:50;bat:82;baro:-57.14;time:14;agx:17.00;agy:-4.00;agz:-956.00;"
+      "\r\n",
       &s));
   EXPECT_EQ(s.Number("yaw"), -3.0);
   EXPECT_EQ(s.Number("h"), 50.0);

@@ -2,14 +2,14 @@
 // cv::VideoWriter through FFmpeg/libx264, as the Tello sends raw H.264 over
 // UDP) is sent in 1460-byte datagrams to the link's video port and must come
 // out of PollFrames as gray images with the content that went in.
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <fstream>
 #include <iterator>
-#include <thread>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
+#include <thread>
 
 #include "amloc/online/fake_tello.h"
 #include "amloc/online/tello_link.h"
@@ -47,7 +47,8 @@ TEST(TelloVideo, DecodesAnH264StreamFromUdp) {
   const std::string h264 = dir.File("stream.h264");
   if (!WriteH264(h264, 60)) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   std::ifstream in(h264, std::ios::binary);
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
   ASSERT_GT(bytes.size(), 1000u);
   // Raw H.264 starts with an Annex B start code, as the Tello's stream.
   EXPECT_EQ(bytes[0], 0);

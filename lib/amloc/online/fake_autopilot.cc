@@ -69,12 +69,18 @@ FakeAutopilotStatus FakeAutopilot::status() const {
 
 std::string FakeAutopilot::ModeName() const {
   switch (mode_) {
-    case Mode::kManual: return options_.px4 ? "MANUAL" : "STABILIZE";
-    case Mode::kOffboard: return "OFFBOARD";
-    case Mode::kHold: return options_.px4 ? "HOLD" : "LOITER";
-    case Mode::kTakeoff: return "TAKEOFF";
-    case Mode::kLand: return "LAND";
-    case Mode::kGuided: return "GUIDED";
+    case Mode::kManual:
+      return options_.px4 ? "MANUAL" : "STABILIZE";
+    case Mode::kOffboard:
+      return "OFFBOARD";
+    case Mode::kHold:
+      return options_.px4 ? "HOLD" : "LOITER";
+    case Mode::kTakeoff:
+      return "TAKEOFF";
+    case Mode::kLand:
+      return "LAND";
+    case Mode::kGuided:
+      return "GUIDED";
   }
   return "?";
 }
@@ -82,18 +88,27 @@ std::string FakeAutopilot::ModeName() const {
 uint32_t FakeAutopilot::CustomMode() const {
   if (options_.px4) {
     switch (mode_) {
-      case Mode::kOffboard: return Px4Mode(kPx4Offboard, 0);
-      case Mode::kHold: return Px4Mode(kPx4Auto, kPx4AutoLoiter);
-      case Mode::kTakeoff: return Px4Mode(kPx4Auto, kPx4AutoTakeoff);
-      case Mode::kLand: return Px4Mode(kPx4Auto, kPx4AutoLand);
-      default: return Px4Mode(kPx4Manual, 0);
+      case Mode::kOffboard:
+        return Px4Mode(kPx4Offboard, 0);
+      case Mode::kHold:
+        return Px4Mode(kPx4Auto, kPx4AutoLoiter);
+      case Mode::kTakeoff:
+        return Px4Mode(kPx4Auto, kPx4AutoTakeoff);
+      case Mode::kLand:
+        return Px4Mode(kPx4Auto, kPx4AutoLand);
+      default:
+        return Px4Mode(kPx4Manual, 0);
     }
   }
   switch (mode_) {
-    case Mode::kGuided: return kApGuided;
-    case Mode::kHold: return kApLoiter;
-    case Mode::kLand: return kApLand;
-    default: return kApStabilize;
+    case Mode::kGuided:
+      return kApGuided;
+    case Mode::kHold:
+      return kApLoiter;
+    case Mode::kLand:
+      return kApLand;
+    default:
+      return kApStabilize;
   }
 }
 
@@ -144,11 +159,16 @@ void FakeAutopilot::HandleCommand(const CommandLong& c, double now) {
           result = kMavResultUnsupported;
         }
       } else {
-        if (custom == kApGuided) mode_ = Mode::kGuided;
-        else if (custom == kApLoiter) mode_ = Mode::kHold;
-        else if (custom == kApLand) mode_ = Mode::kLand;
-        else if (custom == kApStabilize) mode_ = Mode::kManual;
-        else result = kMavResultUnsupported;
+        if (custom == kApGuided)
+          mode_ = Mode::kGuided;
+        else if (custom == kApLoiter)
+          mode_ = Mode::kHold;
+        else if (custom == kApLand)
+          mode_ = Mode::kLand;
+        else if (custom == kApStabilize)
+          mode_ = Mode::kManual;
+        else
+          result = kMavResultUnsupported;
       }
       break;
     }
@@ -176,8 +196,10 @@ void FakeAutopilot::HandleCommand(const CommandLong& c, double now) {
       }
       break;
     case kMavCmdNavLand:
-      if (!armed_) result = kMavResultDenied;
-      else mode_ = Mode::kLand;
+      if (!armed_)
+        result = kMavResultDenied;
+      else
+        mode_ = Mode::kLand;
       break;
     default:
       result = kMavResultUnsupported;
@@ -241,7 +263,8 @@ void FakeAutopilot::Step(double dt, double now) {
       const SetPositionTargetLocalNed& s = setpoint_;
       if ((s.type_mask & kIgnoreVelocity) == 0) {
         Eigen::Vector3d sv(s.vx, s.vy, s.vz);
-        if (s.coordinate_frame == kMavFrameBodyOffsetNed || s.coordinate_frame == kMavFrameBodyNed) {
+        if (s.coordinate_frame == kMavFrameBodyOffsetNed ||
+            s.coordinate_frame == kMavFrameBodyNed) {
           const double c = std::cos(yaw_), sn = std::sin(yaw_);
           sv = Eigen::Vector3d(c * s.vx - sn * s.vy, sn * s.vx + c * s.vy, s.vz);
         }

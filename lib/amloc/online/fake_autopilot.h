@@ -12,6 +12,7 @@
 // of packets both ways, goes silent on demand (still hears and acts).
 #pragma once
 
+#include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
 #include <map>
@@ -21,8 +22,6 @@
 #include <thread>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "amloc/online/mavlink_codec.h"
 #include "amloc/online/udp_socket.h"
 
@@ -30,16 +29,16 @@ namespace amloc::online {
 
 struct FakeAutopilotOptions {
   std::string bind_host = "127.0.0.1";
-  int port = 0;       // 0: ephemeral (see port())
-  int gcs_port = 0;   // also send to 127.0.0.1:gcs_port (0: only to who talks to us)
-  bool px4 = true;    // false: ArduPilot (ArduCopter)
+  int port = 0;      // 0: ephemeral (see port())
+  int gcs_port = 0;  // also send to 127.0.0.1:gcs_port (0: only to who talks to us)
+  bool px4 = true;   // false: ArduPilot (ArduCopter)
   uint8_t sysid = 1, compid = 1;
   double heartbeat_hz = 1.0;
   double telemetry_hz = 30.0;
   double offboard_loss_s = 0.5;  // PX4: setpoints below 2 Hz leave OFFBOARD
   double drop_fraction = 0.0;
   uint64_t seed = 1;
-  double yaw0_ned = 0.0;  // initial heading (rad, clockwise from north)
+  double yaw0_ned = 0.0;         // initial heading (rad, clockwise from north)
   double climb_speed_mps = 1.0;  // take-off climb and position-setpoint speed limit
   double land_speed_mps = 0.7;
   Eigen::Vector3d start_ned = Eigen::Vector3d::Zero();
@@ -51,12 +50,12 @@ struct FakeAutopilotStatus {
   std::string mode;  // "STABILIZED", "OFFBOARD", "HOLD", "TAKEOFF", "LAND" / "GUIDED", ...
   Eigen::Vector3d position_ned = Eigen::Vector3d::Zero();
   double yaw_ned = 0.0;
-  uint64_t setpoints = 0;       // SET_POSITION_TARGET_LOCAL_NED received
+  uint64_t setpoints = 0;  // SET_POSITION_TARGET_LOCAL_NED received
   uint64_t vision_estimates = 0;
   uint64_t gcs_heartbeats = 0;
   uint64_t offboard_losses = 0;
   std::map<uint16_t, uint64_t> commands;  // COMMAND_LONG received by command id
-  std::vector<float> last_vision;  // x, y, z, roll, pitch, yaw of the last estimate
+  std::vector<float> last_vision;         // x, y, z, roll, pitch, yaw of the last estimate
 };
 
 class FakeAutopilot {

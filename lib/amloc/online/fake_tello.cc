@@ -15,7 +15,8 @@ double SteadySeconds() {
 
 }  // namespace
 
-FakeTello::FakeTello(FakeTelloOptions options) : options_(std::move(options)), rng_(options_.seed) {}
+FakeTello::FakeTello(FakeTelloOptions options)
+    : options_(std::move(options)), rng_(options_.seed) {}
 
 FakeTello::~FakeTello() { Stop(); }
 
@@ -177,7 +178,8 @@ void FakeTello::Loop() {
     if (sdk_mode_ && options_.state_port > 0 && options_.state_rate_hz > 0 &&
         (last_state_time_ < 0 || now - last_state_time_ >= 1.0 / options_.state_rate_hz)) {
       last_state_time_ = now;
-      const VelocityCommand v = pose_.flying ? VelocityFromRc(rc_, options_.rc_scale) : VelocityCommand{};
+      const VelocityCommand v =
+          pose_.flying ? VelocityFromRc(rc_, options_.rc_scale) : VelocityCommand{};
       const double c = std::cos(pose_.yaw), s = std::sin(pose_.yaw);
       // Take-off frame velocity (x forward, y left, z up) -> vg* (dm/s,
       // x forward, y right, z down).
@@ -193,8 +195,7 @@ void FakeTello::Loop() {
                     static_cast<int>(std::lround(-v.velocity.z() * 10)),
                     static_cast<int>(std::lround(pose_.position.z() * 100 + 10)),
                     static_cast<int>(std::lround(pose_.position.z() * 100)),
-                    static_cast<int>(std::lround(options_.battery * 100)),
-                    pose_.position.z(),
+                    static_cast<int>(std::lround(options_.battery * 100)), pose_.position.z(),
                     pose_.flying ? static_cast<int>(now - flight_start_) : 0);
       if (!silent_) ++state_sent_;
       Send(UdpEndpoint{client_.host, options_.state_port}, line);

@@ -8,6 +8,7 @@
 // like a drone whose downlink died). No video.
 #pragma once
 
+#include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
 #include <mutex>
@@ -16,8 +17,6 @@
 #include <thread>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "amloc/online/tello_protocol.h"
 #include "amloc/online/udp_socket.h"
 
@@ -25,8 +24,8 @@ namespace amloc::online {
 
 struct FakeTelloOptions {
   std::string bind_host = "127.0.0.1";
-  int command_port = 0;        // 0: ephemeral (see command_port())
-  int state_port = 8890;       // where state goes (host: the `command` sender); 0: none
+  int command_port = 0;   // 0: ephemeral (see command_port())
+  int state_port = 8890;  // where state goes (host: the `command` sender); 0: none
   double state_rate_hz = 10.0;
   double drop_fraction = 0.0;  // of received commands and of sent packets
   uint64_t seed = 1;
@@ -39,7 +38,7 @@ struct FakeTelloOptions {
 
 struct FakeTelloPose {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // take-off frame, z up, m
-  double yaw = 0.0;                                      // rad, CCW
+  double yaw = 0.0;                                    // rad, CCW
   bool flying = false;
 };
 

@@ -30,7 +30,9 @@ class Writer {
   }
   Writer& U16(uint16_t v) { return U8(v & 0xFF).U8(v >> 8); }
   Writer& U32(uint32_t v) { return U16(v & 0xFFFF).U16(v >> 16); }
-  Writer& U64(uint64_t v) { return U32(static_cast<uint32_t>(v)).U32(static_cast<uint32_t>(v >> 32)); }
+  Writer& U64(uint64_t v) {
+    return U32(static_cast<uint32_t>(v)).U32(static_cast<uint32_t>(v >> 32));
+  }
   Writer& I32(int32_t v) { return U32(static_cast<uint32_t>(v)); }
   Writer& F32(float v) {
     uint32_t bits;
@@ -44,7 +46,8 @@ class Writer {
 
  private:
   void THROW_IF_SHORT() const {
-    if (pos_ != bytes_.size()) throw InternalError("mavlink: payload layout does not fill the message");
+    if (pos_ != bytes_.size())
+      throw InternalError("mavlink: payload layout does not fill the message");
   }
   std::vector<uint8_t> bytes_;
   size_t pos_ = 0;
@@ -104,13 +107,20 @@ const MessageInfo* FindMessage(uint32_t msgid) {
 
 std::string MavResultName(uint8_t result) {
   switch (result) {
-    case kMavResultAccepted: return "ACCEPTED";
-    case kMavResultTemporarilyRejected: return "TEMPORARILY_REJECTED";
-    case kMavResultDenied: return "DENIED";
-    case kMavResultUnsupported: return "UNSUPPORTED";
-    case kMavResultFailed: return "FAILED";
-    case kMavResultInProgress: return "IN_PROGRESS";
-    default: return "RESULT_" + std::to_string(result);
+    case kMavResultAccepted:
+      return "ACCEPTED";
+    case kMavResultTemporarilyRejected:
+      return "TEMPORARILY_REJECTED";
+    case kMavResultDenied:
+      return "DENIED";
+    case kMavResultUnsupported:
+      return "UNSUPPORTED";
+    case kMavResultFailed:
+      return "FAILED";
+    case kMavResultInProgress:
+      return "IN_PROGRESS";
+    default:
+      return "RESULT_" + std::to_string(result);
   }
 }
 
@@ -150,9 +160,7 @@ void Parser::Feed(const uint8_t* data, size_t size) {
 
 bool Parser::Next(Frame* frame) {
   size_t start = 0;
-  auto drop = [&](size_t n) {
-    start += n;
-  };
+  auto drop = [&](size_t n) { start += n; };
   bool found = false;
   while (true) {
     // Resynchronise on the start byte.
@@ -164,7 +172,8 @@ bool Parser::Next(Frame* frame) {
     const uint8_t* h = buffer_.data() + start;
     const uint8_t length = h[1];
     const uint8_t incompat = h[2];
-    const uint32_t msgid = h[7] | (static_cast<uint32_t>(h[8]) << 8) | (static_cast<uint32_t>(h[9]) << 16);
+    const uint32_t msgid =
+        h[7] | (static_cast<uint32_t>(h[8]) << 8) | (static_cast<uint32_t>(h[9]) << 16);
     const MessageInfo* info = FindMessage(msgid);
     if ((incompat & ~kIncompatSigned) != 0 || info == nullptr || length > info->max_length) {
       // Unknown incompatibility flag or id (or an impossible length): we
@@ -179,8 +188,8 @@ bool Parser::Next(Frame* frame) {
     if (buffer_.size() - start < total) break;  // truncated so far: wait
     uint16_t crc = Crc16Mcrf4xx(h + 1, kHeaderSize - 1 + length);
     crc = CrcAccumulate(info->crc_extra, crc);
-    const uint16_t wire_crc = static_cast<uint16_t>(h[kHeaderSize + length] |
-                                                    (h[kHeaderSize + length + 1] << 8));
+    const uint16_t wire_crc =
+        static_cast<uint16_t>(h[kHeaderSize + length] | (h[kHeaderSize + length + 1] << 8));
     if (crc != wire_crc) {
       ++stats_.crc_errors;
       ++stats_.bytes_skipped;
@@ -201,15 +210,22 @@ bool Parser::Next(Frame* frame) {
     found = true;
     break;
   }
-  buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<long>(std::min(start, buffer_.size())));
+  buffer_.erase(buffer_.begin(),
+                buffer_.begin() + static_cast<long>(std::min(start, buffer_.size())));
   return found;
 }
 
 // ---- messages -------------------------------------------------------------
 
 std::vector<uint8_t> Heartbeat::Pack() const {
-  return Writer(9).U32(custom_mode).U8(type).U8(autopilot).U8(base_mode).U8(system_status)
-      .U8(mavlink_version).Done();
+  return Writer(9)
+      .U32(custom_mode)
+      .U8(type)
+      .U8(autopilot)
+      .U8(base_mode)
+      .U8(system_status)
+      .U8(mavlink_version)
+      .Done();
 }
 Heartbeat Heartbeat::Unpack(const std::vector<uint8_t>& payload) {
   Reader r(payload, 9);
@@ -224,8 +240,15 @@ Heartbeat Heartbeat::Unpack(const std::vector<uint8_t>& payload) {
 }
 
 std::vector<uint8_t> Attitude::Pack() const {
-  return Writer(28).U32(time_boot_ms).F32(roll).F32(pitch).F32(yaw).F32(rollspeed)
-      .F32(pitchspeed).F32(yawspeed).Done();
+  return Writer(28)
+      .U32(time_boot_ms)
+      .F32(roll)
+      .F32(pitch)
+      .F32(yaw)
+      .F32(rollspeed)
+      .F32(pitchspeed)
+      .F32(yawspeed)
+      .Done();
 }
 Attitude Attitude::Unpack(const std::vector<uint8_t>& payload) {
   Reader r(payload, 28);
@@ -273,8 +296,14 @@ CommandLong CommandLong::Unpack(const std::vector<uint8_t>& payload) {
 }
 
 std::vector<uint8_t> CommandAck::Pack() const {
-  return Writer(10).U16(command).U8(result).U8(progress).I32(result_param2).U8(target_system)
-      .U8(target_component).Done();
+  return Writer(10)
+      .U16(command)
+      .U8(result)
+      .U8(progress)
+      .I32(result_param2)
+      .U8(target_system)
+      .U8(target_component)
+      .Done();
 }
 CommandAck CommandAck::Unpack(const std::vector<uint8_t>& payload) {
   Reader r(payload, 10);
@@ -289,9 +318,24 @@ CommandAck CommandAck::Unpack(const std::vector<uint8_t>& payload) {
 }
 
 std::vector<uint8_t> SetPositionTargetLocalNed::Pack() const {
-  return Writer(53).U32(time_boot_ms).F32(x).F32(y).F32(z).F32(vx).F32(vy).F32(vz).F32(afx)
-      .F32(afy).F32(afz).F32(yaw).F32(yaw_rate).U16(type_mask).U8(target_system)
-      .U8(target_component).U8(coordinate_frame).Done();
+  return Writer(53)
+      .U32(time_boot_ms)
+      .F32(x)
+      .F32(y)
+      .F32(z)
+      .F32(vx)
+      .F32(vy)
+      .F32(vz)
+      .F32(afx)
+      .F32(afy)
+      .F32(afz)
+      .F32(yaw)
+      .F32(yaw_rate)
+      .U16(type_mask)
+      .U8(target_system)
+      .U8(target_component)
+      .U8(coordinate_frame)
+      .Done();
 }
 SetPositionTargetLocalNed SetPositionTargetLocalNed::Unpack(const std::vector<uint8_t>& payload) {
   Reader r(payload, 53);

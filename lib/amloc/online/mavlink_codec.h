@@ -77,10 +77,10 @@ std::vector<uint8_t> EncodeFrame(const Frame& frame);
 class Parser {
  public:
   struct Stats {
-    uint64_t frames = 0;          // good frames returned
-    uint64_t crc_errors = 0;      // known id, checksum mismatch
-    uint64_t unknown_ids = 0;     // start byte + header with an id we do not know
-    uint64_t bytes_skipped = 0;   // bytes dropped while resynchronising
+    uint64_t frames = 0;         // good frames returned
+    uint64_t crc_errors = 0;     // known id, checksum mismatch
+    uint64_t unknown_ids = 0;    // start byte + header with an id we do not know
+    uint64_t bytes_skipped = 0;  // bytes dropped while resynchronising
   };
   void Feed(const uint8_t* data, size_t size);
   void Feed(const std::vector<uint8_t>& data) { Feed(data.data(), data.size()); }
@@ -155,7 +155,7 @@ struct Heartbeat {
 struct Attitude {
   static constexpr uint32_t kId = 30;
   uint32_t time_boot_ms = 0;
-  float roll = 0, pitch = 0, yaw = 0;                // rad, FRD body in NED
+  float roll = 0, pitch = 0, yaw = 0;                 // rad, FRD body in NED
   float rollspeed = 0, pitchspeed = 0, yawspeed = 0;  // rad/s
   std::vector<uint8_t> Pack() const;
   static Attitude Unpack(const std::vector<uint8_t>& payload);

@@ -29,11 +29,16 @@ constexpr uint16_t kPositionYawMask = kIgnoreVelocity | kIgnoreAcceleration | kI
 
 std::string CommandName(uint16_t c) {
   switch (c) {
-    case kMavCmdNavLand: return "NAV_LAND";
-    case kMavCmdNavTakeoff: return "NAV_TAKEOFF";
-    case kMavCmdDoSetMode: return "DO_SET_MODE";
-    case kMavCmdComponentArmDisarm: return "COMPONENT_ARM_DISARM";
-    default: return "MAV_CMD " + std::to_string(c);
+    case kMavCmdNavLand:
+      return "NAV_LAND";
+    case kMavCmdNavTakeoff:
+      return "NAV_TAKEOFF";
+    case kMavCmdDoSetMode:
+      return "DO_SET_MODE";
+    case kMavCmdComponentArmDisarm:
+      return "COMPONENT_ARM_DISARM";
+    default:
+      return "MAV_CMD " + std::to_string(c);
   }
 }
 
@@ -42,8 +47,8 @@ std::string CommandName(uint16_t c) {
 std::string AutopilotModeName(AutopilotFlavour flavour, uint32_t custom_mode) {
   if (flavour == AutopilotFlavour::kPx4) {
     const uint32_t main = (custom_mode >> 16) & 0xFF, sub = (custom_mode >> 24) & 0xFF;
-    static const char* kMain[] = {"?", "MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO", "OFFBOARD",
-                                  "STABILIZED", "RATTITUDE"};
+    static const char* kMain[] = {"?",    "MANUAL",   "ALTCTL",     "POSCTL",   "AUTO",
+                                  "ACRO", "OFFBOARD", "STABILIZED", "RATTITUDE"};
     static const char* kAuto[] = {"?", "READY", "TAKEOFF", "LOITER", "MISSION", "RTL", "LAND"};
     std::string name = main < 9 ? kMain[main] : "MAIN_" + std::to_string(main);
     if (main == 4) name += std::string(".") + (sub < 7 ? kAuto[sub] : std::to_string(sub).c_str());
@@ -51,16 +56,26 @@ std::string AutopilotModeName(AutopilotFlavour flavour, uint32_t custom_mode) {
   }
   if (flavour == AutopilotFlavour::kArduPilot) {
     switch (custom_mode) {
-      case 0: return "STABILIZE";
-      case 2: return "ALT_HOLD";
-      case 3: return "AUTO";
-      case 4: return "GUIDED";
-      case 5: return "LOITER";
-      case 6: return "RTL";
-      case 9: return "LAND";
-      case 16: return "POSHOLD";
-      case 17: return "BRAKE";
-      default: return "MODE_" + std::to_string(custom_mode);
+      case 0:
+        return "STABILIZE";
+      case 2:
+        return "ALT_HOLD";
+      case 3:
+        return "AUTO";
+      case 4:
+        return "GUIDED";
+      case 5:
+        return "LOITER";
+      case 6:
+        return "RTL";
+      case 9:
+        return "LAND";
+      case 16:
+        return "POSHOLD";
+      case 17:
+        return "BRAKE";
+      default:
+        return "MODE_" + std::to_string(custom_mode);
     }
   }
   return "MODE_" + std::to_string(custom_mode);
@@ -68,9 +83,12 @@ std::string AutopilotModeName(AutopilotFlavour flavour, uint32_t custom_mode) {
 
 std::string AutopilotFlavourName(AutopilotFlavour f) {
   switch (f) {
-    case AutopilotFlavour::kPx4: return "PX4";
-    case AutopilotFlavour::kArduPilot: return "ArduPilot";
-    default: return "unknown";
+    case AutopilotFlavour::kPx4:
+      return "PX4";
+    case AutopilotFlavour::kArduPilot:
+      return "ArduPilot";
+    default:
+      return "unknown";
   }
 }
 
@@ -154,13 +172,15 @@ bool MavlinkLink::Connect(std::string* error) {
   }
   if (error != nullptr) {
     *error = "mavlink: no HEARTBEAT from an autopilot on UDP port " +
-             std::to_string(socket_.local_port()) + " within " + Fmt(options_.connect_timeout_s) + " s";
+             std::to_string(socket_.local_port()) + " within " + Fmt(options_.connect_timeout_s) +
+             " s";
   }
   Shutdown();
   return false;
 }
 
-bool MavlinkLink::Command(uint16_t command, const std::array<float, 7>& params, std::string* error) {
+bool MavlinkLink::Command(uint16_t command, const std::array<float, 7>& params,
+                          std::string* error) {
   std::lock_guard<std::mutex> one(command_mutex_);
   CommandLong c;
   c.param = params;
@@ -179,7 +199,8 @@ bool MavlinkLink::Command(uint16_t command, const std::array<float, 7>& params, 
     std::unique_lock<std::mutex> lock(mutex_);
     double wait = options_.ack_timeout_s;
     while (true) {
-      const bool got = ack_cv_.wait_for(lock, std::chrono::duration<double>(wait), [&] { return got_ack_; });
+      const bool got =
+          ack_cv_.wait_for(lock, std::chrono::duration<double>(wait), [&] { return got_ack_; });
       if (!got) break;
       if (ack_.result == kMavResultInProgress) {  // keep waiting for the final result
         got_ack_ = false;
@@ -236,7 +257,8 @@ bool MavlinkLink::Takeoff(std::string* error) {
       return false;
     }
     if (!have_local_) {
-      if (error != nullptr) *error = "mavlink: takeoff: no LOCAL_POSITION_NED from the autopilot yet";
+      if (error != nullptr)
+        *error = "mavlink: takeoff: no LOCAL_POSITION_NED from the autopilot yet";
       return false;
     }
     flavour = flavour_;
@@ -262,7 +284,8 @@ bool MavlinkLink::Takeoff(std::string* error) {
       state_.status = "streaming setpoints before OFFBOARD";
     }
     std::this_thread::sleep_for(std::chrono::duration<double>(options_.pre_stream_s));
-    if (!Command(kMavCmdDoSetMode, {kMavModeFlagCustomModeEnabled, kPx4MainOffboard, 0, 0, 0, 0, 0}, &e) ||
+    if (!Command(kMavCmdDoSetMode, {kMavModeFlagCustomModeEnabled, kPx4MainOffboard, 0, 0, 0, 0, 0},
+                 &e) ||
         !Command(kMavCmdComponentArmDisarm, {1, 0, 0, 0, 0, 0, 0}, &e)) {
       std::lock_guard<std::mutex> lock(mutex_);
       setpoint_mode_ = SetpointMode::kNone;
@@ -270,14 +293,16 @@ bool MavlinkLink::Takeoff(std::string* error) {
       return false;
     }
   } else if (flavour == AutopilotFlavour::kArduPilot) {
-    if (!Command(kMavCmdDoSetMode, {kMavModeFlagCustomModeEnabled, kArduCopterGuided, 0, 0, 0, 0, 0}, &e) ||
+    if (!Command(kMavCmdDoSetMode,
+                 {kMavModeFlagCustomModeEnabled, kArduCopterGuided, 0, 0, 0, 0, 0}, &e) ||
         !Command(kMavCmdComponentArmDisarm, {1, 0, 0, 0, 0, 0, 0}, &e) ||
         !Command(kMavCmdNavTakeoff, {0, 0, 0, nan, nan, nan, alt}, &e)) {
       if (error != nullptr) *error = e;
       return false;
     }
   } else {
-    if (error != nullptr) *error = "mavlink: takeoff: unknown autopilot (neither PX4 nor ArduPilot)";
+    if (error != nullptr)
+      *error = "mavlink: takeoff: unknown autopilot (neither PX4 nor ArduPilot)";
     return false;
   }
   {
@@ -381,8 +406,8 @@ void MavlinkLink::SendVisionPose(double time, const Rigid3d& world_from_body) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!frame_set_ || dry_run_) return;
     const Eigen::Vector3d p = frame_.NedFromWorld(world_from_body.translation);
-    const Eigen::Vector3d rpy =
-        RollPitchYawFromRotation(frame_.NedFrdFromWorldFlu(world_from_body.rotation.toRotationMatrix()));
+    const Eigen::Vector3d rpy = RollPitchYawFromRotation(
+        frame_.NedFrdFromWorldFlu(world_from_body.rotation.toRotationMatrix()));
     m.usec = static_cast<uint64_t>(std::max(0.0, time) * 1e6);
     m.x = static_cast<float>(p.x());
     m.y = static_cast<float>(p.y());
@@ -418,15 +443,15 @@ void MavlinkLink::Handle(const Frame& frame, const UdpEndpoint& from, double now
     }
     target_system_ = frame.sysid;
     target_component_ = frame.compid;
-    flavour_ = hb.autopilot == kMavAutopilotPx4 ? AutopilotFlavour::kPx4
+    flavour_ = hb.autopilot == kMavAutopilotPx4             ? AutopilotFlavour::kPx4
                : hb.autopilot == kMavAutopilotArdupilotMega ? AutopilotFlavour::kArduPilot
                                                             : AutopilotFlavour::kUnknown;
     custom_mode_ = hb.custom_mode;
     // The autopilot left the mode we fly in (PX4 OFFBOARD, ArduPilot GUIDED),
     // e.g. its own failsafe or the pilot's switch: our setpoints are ignored.
-    const bool in_our_mode =
-        flavour_ == AutopilotFlavour::kPx4 ? ((hb.custom_mode >> 16) & 0xFF) == kPx4MainOffboard
-                                           : hb.custom_mode == kArduCopterGuided;
+    const bool in_our_mode = flavour_ == AutopilotFlavour::kPx4
+                                 ? ((hb.custom_mode >> 16) & 0xFF) == kPx4MainOffboard
+                                 : hb.custom_mode == kArduCopterGuided;
     if (state_.flying && setpoint_mode_ == SetpointMode::kVelocity && !in_our_mode) {
       if (!mode_lost_) {
         state_.status = "autopilot left " +
@@ -513,7 +538,8 @@ void MavlinkLink::IoLoop() {
         lost_since_ = last_heartbeat_rx_;
         state_.status = "link lost: no HEARTBEAT for " + Fmt(now - last_heartbeat_rx_) + " s";
         if (state_.flying && !dry_run_) {
-          state_.status += "; streaming hover, land after " + Fmt(options_.failsafe_land_after_s) + " s";
+          state_.status +=
+              "; streaming hover, land after " + Fmt(options_.failsafe_land_after_s) + " s";
         }
         LOG(WARNING) << "mavlink: " << state_.status;
       }
@@ -528,7 +554,8 @@ void MavlinkLink::IoLoop() {
           last_land_sent_ = now;
           if (!failsafe_landing_) {
             failsafe_landing_ = true;
-            state_.status = "link lost for " + Fmt(now - lost_since_) + " s: fail-safe landing (NAV_LAND sent)";
+            state_.status =
+                "link lost for " + Fmt(now - lost_since_) + " s: fail-safe landing (NAV_LAND sent)";
             LOG(WARNING) << "mavlink: " << state_.status;
           }
         }

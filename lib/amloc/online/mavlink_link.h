@@ -75,7 +75,7 @@ struct MavlinkLinkOptions {
   double link_timeout_s = 1.5;     // no HEARTBEAT this long: link lost
   double failsafe_land_after_s = 3.0;
   double velocity_hold_s = 1.0;
-  double pre_stream_s = 1.0;       // PX4: setpoints before the mode switch
+  double pre_stream_s = 1.0;  // PX4: setpoints before the mode switch
   double takeoff_altitude_m = 1.5;
   double takeoff_timeout_s = 20.0;
   double max_speed = 2.0, max_vertical_speed = 1.0, max_yaw_rate = 1.0;  // clamp

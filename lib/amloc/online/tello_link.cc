@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -102,10 +101,11 @@ bool TelloLink::Exchange(const std::string& text, double timeout_s, int attempts
   std::lock_guard<std::mutex> exchange(exchange_mutex_);
   std::unique_lock<std::mutex> lock(mutex_);
   // A keep-alive's "ok" may still be on its way: let it arrive first.
-  reply_cv_.wait_until(lock,
-                       std::chrono::steady_clock::now() +
-                           std::chrono::duration<double>(std::max(0.0, keepalive_reply_until_ - Now())),
-                       [&] { return keepalive_reply_until_ < 0 || Now() >= keepalive_reply_until_; });
+  reply_cv_.wait_until(
+      lock,
+      std::chrono::steady_clock::now() +
+          std::chrono::duration<double>(std::max(0.0, keepalive_reply_until_ - Now())),
+      [&] { return keepalive_reply_until_ < 0 || Now() >= keepalive_reply_until_; });
   keepalive_reply_until_ = -1.0;
   awaiting_reply_ = true;
   for (int attempt = 0; attempt < std::max(1, attempts); ++attempt) {
@@ -225,7 +225,8 @@ bool TelloLink::Go(int x_cm, int y_cm, int z_cm, int speed_cm_s, std::string* er
     return true;
   }
   // Not retried: a lost "ok" may mean the move was flown.
-  const double distance = std::sqrt(double(x_cm) * x_cm + double(y_cm) * y_cm + double(z_cm) * z_cm);
+  const double distance =
+      std::sqrt(double(x_cm) * x_cm + double(y_cm) * y_cm + double(z_cm) * z_cm);
   std::string reply;
   if (!Exchange(text, options_.command_timeout_s + distance / speed_cm_s, 1, &reply, &e)) {
     if (error != nullptr) *error = "tello: " + e;
@@ -376,8 +377,8 @@ void TelloLink::IoLoop() {
         if (state_.flying && !dry_run_) {
           to_send.push_back("rc 0 0 0 0");
           current_rc_ = "rc 0 0 0 0";
-          state_.status += "; sent hover (rc 0 0 0 0), land after " +
-                           Fmt(options_.failsafe_land_after_s) + " s";
+          state_.status +=
+              "; sent hover (rc 0 0 0 0), land after " + Fmt(options_.failsafe_land_after_s) + " s";
         }
         LOG(WARNING) << "tello: " << state_.status;
       }
@@ -388,7 +389,8 @@ void TelloLink::IoLoop() {
         last_land_sent_ = now;
         if (!failsafe_landing_) {
           failsafe_landing_ = true;
-          state_.status = "link lost for " + Fmt(now - lost_since_) + " s: fail-safe landing (land sent)";
+          state_.status =
+              "link lost for " + Fmt(now - lost_since_) + " s: fail-safe landing (land sent)";
           LOG(WARNING) << "tello: " << state_.status;
         }
       }
@@ -423,7 +425,8 @@ void TelloLink::VideoLoop() {
                                      cv::CAP_PROP_READ_TIMEOUT_MSEC, 1000};
     if (!capture.open(url, cv::CAP_FFMPEG, params)) {
       LOG(INFO) << "tello: video not open yet on " << url;
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));  // no busy loop if open fails fast
+      std::this_thread::sleep_for(
+          std::chrono::milliseconds(500));  // no busy loop if open fails fast
       continue;
     }
     cv::Mat frame, gray;

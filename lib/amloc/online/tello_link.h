@@ -52,10 +52,10 @@ struct TelloLinkOptions {
   bool video = true;
   double command_timeout_s = 7.0;
   int command_attempts = 3;
-  double state_timeout_s = 1.0;       // no state this long: link lost
-  double failsafe_land_after_s = 3.0; // lost this long while flying: send land
+  double state_timeout_s = 1.0;        // no state this long: link lost
+  double failsafe_land_after_s = 3.0;  // lost this long while flying: send land
   double keepalive_s = 5.0;
-  double velocity_hold_s = 1.0;       // no SendVelocity this long: hover
+  double velocity_hold_s = 1.0;  // no SendVelocity this long: hover
   TelloRcScale rc_scale;
   // Forward camera: 960x720, focal length from the 82.6 deg diagonal field
   // of view of the spec sheet (f = 600 / tan(41.3 deg) = 683 px); not a

@@ -86,8 +86,8 @@ bool UdpSocket::Open(const std::string& bind_host, int port, std::string* error)
   }
   if (::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
     if (error != nullptr) {
-      *error = "cannot bind UDP " + bind_host + ":" + std::to_string(port) + ": " +
-               std::strerror(errno);
+      *error =
+          "cannot bind UDP " + bind_host + ":" + std::to_string(port) + ": " + std::strerror(errno);
     }
     ::close(fd);
     return false;
