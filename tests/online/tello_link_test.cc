@@ -176,7 +176,9 @@ TEST(TelloLink, DetectsSilenceHoversThenLands) {
   EXPECT_NE(rig.link->State().status.find("fail-safe landing"), std::string::npos);
   rig.fake.set_silent(false);
   ASSERT_TRUE(WaitFor([&] { return rig.link->State().connected; }, 2.0));
-  EXPECT_NE(rig.link->State().status.find("link back"), std::string::npos);
+  // Back on the ground: the state's height ends the flight.
+  ASSERT_TRUE(WaitFor([&] { return !rig.link->State().flying; }, 2.0));
+  EXPECT_NE(rig.link->State().status.find("fail-safe landing done"), std::string::npos);
 }
 
 TEST(TelloLink, KeepAlivePreventsTheAutoLand) {

@@ -316,6 +316,13 @@ void TelloLink::HandleState(const std::string& text, double now) {
   if (auto h = ts.Number("h")) {
     state_.position.z() = *h / 100.0;
     state_.has_position = true;
+    if (failsafe_landing_ && state_.flying && *h < 10.0) {
+      // The fail-safe `land` was flown (its "ok" may have been lost).
+      state_.flying = false;
+      state_.armed = false;
+      state_.status = "fail-safe landing done (height " + Fmt(*h / 100.0) + " m)";
+      LOG(WARNING) << "tello: " << state_.status;
+    }
   }
   auto agx = ts.Number("agx"), agy = ts.Number("agy"), agz = ts.Number("agz");
   auto roll = ts.Number("roll"), pitch = ts.Number("pitch"), yaw = ts.Number("yaw");

@@ -18,8 +18,8 @@
 //   * Link loss: no state for state_timeout_s -> connected = false; while
 //     flying the link sends hover (`rc 0 0 0 0`) at once and `land` every
 //     second once the loss lasted failsafe_land_after_s; State().status
-//     says so. When state returns the link is connected again (still
-//     landing if it decided to land).
+//     says so. When state returns the link is connected again; a height
+//     below 10 cm after a fail-safe landing ends the flight (flying false).
 //   * Dry run: `command` (and `streamon`) and the state stream as usual;
 //     takeoff, land, rc and go are never sent (logged, acknowledged true).
 //   * Odometry: height from `h`, yaw from `yaw` (turned CCW), x/y dead-
