@@ -308,7 +308,9 @@ TEST(FlightLoop, MapWallRmsOfAPerfectMapIsZero) {
     Keyframe kf;
     kf.id = k;
     kf.camera_id = 1;
-    const Eigen::Vector3d c(0.5 * k, 0.2 * k * k, 1.2);
+    const Eigen::Vector3d c = k == 1 ? Eigen::Vector3d(0.5, 0.0, 1.2)
+                              : k == 2 ? Eigen::Vector3d(1.0, 1.0, 1.2)
+                                       : Eigen::Vector3d(0.0, 1.0, 1.5);
     kf.cam_from_world = Rigid3d(Eigen::Quaterniond::Identity(), -c);
     m.AddKeyframe(kf);
     truth[k] = c;
@@ -325,6 +327,12 @@ TEST(FlightLoop, MapWallRmsOfAPerfectMapIsZero) {
   for (auto& [id, p] : shifted.mutable_points()) p.xyz = Eigen::Vector3d(4.7, -1.0, 1.0);
   EXPECT_NEAR(*MapWallRms(shifted, truth, world), 0.3, 1e-6);
   EXPECT_FALSE(MapWallRms(m, {{1, truth[1]}}, world).has_value());
+  // Without alignment the shifted map's point is where it is (0.7 m out).
+  EXPECT_NEAR(*MapWallRms(shifted, truth, world, false), 0.7, 1e-6);
+  // Collinear keyframes: no alignment.
+  std::map<keyframe_t, Eigen::Vector3d> line;
+  for (keyframe_t k = 1; k <= 3; ++k) line[k] = Eigen::Vector3d(0.5 * k, 0, 1.2);
+  EXPECT_FALSE(MapWallRms(m, line, world).has_value());
 }
 
 TEST(FlightLoop, DemoFlightReachesItsGoals) {

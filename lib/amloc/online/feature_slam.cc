@@ -163,7 +163,13 @@ bool FeatureSlam::TryInitialise(const LinkFrame& frame, const Rigid3d& world_fro
   ba.max_iterations = 30;
   ba.outlier_threshold_px = options_.ba_outlier_px;
   ba.linear_solver = BaLinearSolver::kDenseSchur;
-  const auto summary = BundleAdjust(ba, BundleAdjustmentConfig::Global(map_), &map_);
+  // Points only: the two poses (known start, IMU-dead-reckoned second) are
+  // better than what two views of a roughly fronto-parallel scene tell (yaw
+  // of the second view and the common depth trade off there).
+  BundleAdjustmentConfig config;
+  for (const auto& [id, p] : map_.points()) config.variable_points.insert(id);
+  config.constant_keyframes = {first, second};
+  const auto summary = BundleAdjust(ba, config, &map_);
   ++stats_.ba_runs;
   if (!summary.success) return fail("initial bundle adjustment failed: " + summary.message);
   if (static_cast<int>(map_.points().size()) < options_.init_min_points)
@@ -289,7 +295,7 @@ void FeatureSlam::LocalBundle() {
   BundleAdjustmentOptions ba;
   ba.loss = BaLoss::kHuber;
   ba.loss_scale_px = options_.ba_huber_px;
-  ba.gauge = BaGauge::kFirstAndBaseline;
+  ba.gauge = BaGauge::kFixTwoKeyframes;
   ba.max_iterations = options_.ba_max_iterations;
   ba.outlier_threshold_px = options_.ba_outlier_px;
   ba.resolve_after_outlier_removal = false;

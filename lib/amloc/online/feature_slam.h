@@ -8,10 +8,14 @@
 //     from the IMU. The landmarks seen in both are triangulated (DLT,
 //     geometry/triangulation.h; kept when in front of both, under at least
 //     `init_min_angle_deg` and reprojecting within `max_reprojection_px`),
-//     then a bundle adjustment (lib/amloc/ba, gauge kFirstAndBaseline: the
-//     first keyframe and the distance between the two keyframe centres are
-//     held, so the IMU baseline fixes the metric scale) refines the second
-//     pose and the points. At least `init_min_points` points must survive.
+//     then a bundle adjustment of the points only (lib/amloc/ba; both poses
+//     held: the known start and the IMU's second pose are better than what
+//     two views of a roughly fronto-parallel scene tell, where the second
+//     view's yaw and the common depth trade off). At least
+//     `init_min_points` points must survive. Later local BAs hold the two
+//     initial keyframes (gauge kFixTwoKeyframes: the same trade-off would
+//     otherwise bend the map; with kFirstAndBaseline the second keyframe
+//     sank 5 cm and the lab's wall points came 0.4 m short).
 //   Tracking, per frame: the prior pose (the caller's IMU-propagated
 //     estimate, else the last pose) is refined against the frame's features
 //     whose landmark is a map point (slam::RefinePose: Ceres motion-only,
@@ -37,7 +41,7 @@
 //     that reproject within max_reprojection_px join its track.
 //     Then a local BA (lib/amloc/ba: BundleAdjustmentConfig::LocalWindow of
 //     `ba_window` keyframes, Huber loss, outlier removal at
-//     `ba_outlier_px`, gauge kFirstAndBaseline) refines the window.
+//     `ba_outlier_px`, the two initial keyframes held) refines the window.
 //   Relocalisation (lost): first the prior, then EPnP RANSAC (OpenCV,
 //     seeded) on the frame's mapped features, each refined as in tracking and
 //     accepted when the state would be good or poor and found >=

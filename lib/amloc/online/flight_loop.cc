@@ -10,6 +10,7 @@
 #include <sstream>
 #include <thread>
 
+#include <Eigen/Eigenvalues>
 #include <glog/logging.h>
 #include <nlohmann/json.hpp>
 
@@ -91,7 +92,7 @@ std::string FlightOptions::Check() const {
 
 std::optional<double> MapWallRms(const Map& map,
                                  const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
-                                 const sim::World& world) {
+                                 const sim::World& world, bool aligned) {
   std::vector<Eigen::Vector3d> est, truth;
   for (const auto& [id, kf] : map.keyframes()) {
     const auto it = true_centres.find(id);
@@ -99,12 +100,25 @@ std::optional<double> MapWallRms(const Map& map,
     est.push_back(kf.Centre());
     truth.push_back(it->second);
   }
-  if (est.size() < 3 || map.points().empty()) return std::nullopt;
-  const auto align = slam::UmeyamaAlignment(est, truth, true);
-  if (!align) return std::nullopt;
+  if (map.points().empty()) return std::nullopt;
+  std::optional<slam::Sim3d> align;
+  if (aligned) {
+    if (est.size() < 3) return std::nullopt;
+    // Keyframe centres on (nearly) a line leave the rotation about it free.
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& t : truth) mean += t;
+    mean /= static_cast<double>(truth.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& t : truth) cov += (t - mean) * (t - mean).transpose();
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues();
+    const double n = static_cast<double>(truth.size());
+    if (std::sqrt(std::max(0.0, ev[1]) / n) < 0.05) return std::nullopt;
+    align = slam::UmeyamaAlignment(est, truth, true);
+    if (!align) return std::nullopt;
+  }
   double sum = 0.0;
   for (const auto& [id, p] : map.points()) {
-    const Eigen::Vector3d x = *align * p.xyz;
+    const Eigen::Vector3d x = align ? *align * p.xyz : p.xyz;
     double best = 1e30;
     for (const auto& s : world.surfaces) best = std::min(best, sim::DistanceToSurface(s, x));
     sum += best * best;
@@ -149,6 +163,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["map_keyframes"] = r.map_keyframes;
   j["map_points"] = r.map_points;
   j["map_wall_rms_m"] = Opt(r.map_wall_rms_m);
+  j["map_wall_rms_unaligned_m"] = Opt(r.map_wall_rms_unaligned_m);
   j["position_rmse_m"] = Opt(r.position_rmse_m);
   j["position_max_error_m"] = Opt(r.position_max_error_m);
   const auto& s = r.localizer_stats;
@@ -1046,7 +1061,10 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     const auto it = s.true_centre_of_frame.find(std::stoll(kf.name.substr(6)));
     if (it != s.true_centre_of_frame.end()) true_centres[id] = it->second;
   }
-  if (s.world) r.map_wall_rms_m = MapWallRms(final_map, true_centres, *s.world);
+  if (s.world) {
+    r.map_wall_rms_m = MapWallRms(final_map, true_centres, *s.world);
+    r.map_wall_rms_unaligned_m = MapWallRms(final_map, true_centres, *s.world, false);
+  }
   double se = 0.0, emax = 0.0;
   int n = 0;
   for (const auto& t : ticks_) {

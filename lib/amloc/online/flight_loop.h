@@ -222,6 +222,7 @@ struct FlightReport {
   double wall_time_s = 0.0;
   size_t map_keyframes = 0, map_points = 0;
   std::optional<double> map_wall_rms_m;
+  std::optional<double> map_wall_rms_unaligned_m;
   std::optional<double> position_rmse_m;  // estimate vs truth over the ticks
   std::optional<double> position_max_error_m;
   LocalizerStats localizer_stats;
@@ -232,10 +233,14 @@ struct FlightReport {
 
 // RMS distance (m) of the map's points to the nearest world surface after
 // aligning the keyframe centres to their true positions (similarity,
-// Umeyama); nullopt with fewer than 3 keyframes or no points.
+// Umeyama); nullopt without points, with fewer than 3 keyframes with a true
+// centre, or when those centres lie on a line (the second principal
+// standard deviation below 5 cm: the rotation about it is free). With
+// aligned = false the points are taken as they are (the flight's world
+// frame is the true one by construction).
 std::optional<double> MapWallRms(const Map& map,
                                  const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
-                                 const sim::World& world);
+                                 const sim::World& world, bool aligned = true);
 
 // The report as JSON text (the fields above; null for absent optionals).
 std::string FlightReportJson(const FlightReport& report);
