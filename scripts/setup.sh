@@ -49,6 +49,15 @@ else
   echo "setup: all Debian packages present"
 fi
 
+# The MAVLink codec's test vectors are checked against the npm package
+# node-mavlink (issue 10 names it), when Node.js and npm are there.
+if command -v npm >/dev/null 2>&1 && [ ! -f build/npm/node_modules/node-mavlink/package.json ]; then
+  echo "setup: npm install node-mavlink@2.3.0 (MAVLink test vectors) into build/npm"
+  mkdir -p build/npm
+  npm install --prefix build/npm --no-audit --no-fund --loglevel=error node-mavlink@2.3.0 \
+    || echo "setup: npm install failed; the live vector test will skip"
+fi
+
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j"$jobs"

@@ -330,7 +330,9 @@ TEST(MavlinkParser, SkipsSignedFramesSignature) {
 // checks the committed file is what it prints.
 TEST(MavlinkVectors, GeneratorReproducesTheCommittedFile) {
   const char* env = std::getenv("AMLOC_NODE_MAVLINK_PREFIX");
-  const std::string prefix = env != nullptr ? env : "/work/npm-mavlink";
+  // scripts/setup.sh installs it under the source tree's build/npm.
+  const std::string prefix =
+      env != nullptr ? env : std::string(AMLOC_SOURCE_DIR) + "/build/npm";
   if (std::system("node --version > /dev/null 2>&1") != 0) {
     GTEST_SKIP() << "node is not installed; vectors not regenerated";
   }
