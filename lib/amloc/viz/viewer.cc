@@ -132,21 +132,22 @@ constexpr const char* kViewerJs = R"JS(
     addLayer(layer, new THREE.Line(lg, new THREE.LineBasicMaterial({ color: colour })));
     box.expandByPoint(c);
   }
-  // Best score first: where poses share a position (several yaws), the depth
-  // test keeps the first drawn sphere, so the best one shows (as in the figure).
-  function byScoreDesc(list) {
+  // Lowest score first: where poses share a position (several yaws), three.js's
+  // depth test (LessEqual) lets the last drawn sphere win, so the best one shows
+  // (as in the figure).
+  function byScoreAsc(list) {
     var name = S.score.name;
     function v(p) {
       var x = name && p.scores[name];
       return (typeof x === 'number') ? x : -Infinity;
     }
-    return list.slice().sort(function (a, b) { return v(b) - v(a); });
+    return list.slice().sort(function (a, b) { return v(a) - v(b); });
   }
-  byScoreDesc(S.poses).forEach(function (p) { addPose('poses', p.pose, rgbToColour(p.colour)); });
+  byScoreAsc(S.poses).forEach(function (p) { addPose('poses', p.pose, rgbToColour(p.colour)); });
 
   // The plan: top candidates, the chosen pose, the straight path from the start.
   if (S.plan) {
-    byScoreDesc(S.plan.top).forEach(function (p) {
+    byScoreAsc(S.plan.top).forEach(function (p) {
       addPose('plan', p.pose, rgbToColour(p.colour), 0.8);
     });
     addPose('plan', S.plan.pose, new THREE.Color(0xd000d0), 1.6);
