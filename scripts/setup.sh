@@ -29,6 +29,8 @@ packages=(
   python3-dev pybind11-dev python3-pybind11 python3-pytest
   jupyter-nbconvert python3-nbconvert python3-ipykernel
   libjs-three chromium
+  librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev libstd-msgs-dev
+  python3-rosbag python3-sensor-msgs
 )
 
 missing=()
