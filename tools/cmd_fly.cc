@@ -46,6 +46,7 @@ struct FlyCliOptions {
   std::string start;
   double replan_period = 10.0;
   std::string init_direction = "left";
+  std::string commands;
   int snapshot_every = 5;
   double resolution = 0.1;
   bool no_plots = false;
@@ -167,6 +168,43 @@ void Run(const FlyCliOptions& o) {
 
   fs::create_directories(o.output);
   FlightLoop loop(link.get(), fo, world.get());
+  // --commands FILE: lines appended while flying are read once per tick.
+  std::streamoff commands_offset = 0;
+  int64_t next_goal_id = 1000;
+  if (!o.commands.empty()) {
+    loop.on_tick = [&](const TickRecord&) {
+      std::ifstream in(o.commands);
+      if (!in) return;
+      in.seekg(commands_offset);
+      std::string line;
+      while (in.good() && std::getline(in, line)) {
+        if (in.eof()) break;  // an incomplete last line: read it next time
+        commands_offset = in.tellg();
+        const std::string cmd = line.substr(0, line.find(' '));
+        if (cmd == "pause") {
+          loop.SetPaused(true);
+        } else if (cmd == "resume") {
+          loop.SetPaused(false);
+        } else if (cmd == "stop") {
+          loop.RequestStop();
+        } else if (cmd == "estop") {
+          loop.EmergencyStop();
+        } else if (cmd == "release") {
+          loop.ReleaseTakeOver();
+        } else if (cmd == "goal" && line.size() > 5) {
+          try {
+            loop.AddGoal(GoalsFromPoses({PoseRecord{next_goal_id++,
+                                                    ParsePoseString(line.substr(5), o.commands)}})[0]);
+          } catch (const InputError& e) {
+            std::fprintf(stderr, "amloc fly: %s: ignored: %s\n", o.commands.c_str(), e.what());
+          }
+        } else if (!line.empty() && line[0] != '#') {
+          std::fprintf(stderr, "amloc fly: %s: unknown command '%s' ignored\n", o.commands.c_str(),
+                       line.c_str());
+        }
+      }
+    };
+  }
   const FlightReport r = loop.Run(goals);
 
   std::vector<std::string> plots;
@@ -275,6 +313,10 @@ void Setup(CLI::App& app) {
   sub->add_option("--init-direction", o->init_direction,
                   "Sideways initialisation manoeuvre: left or right")
       ->capture_default_str();
+  sub->add_option("--commands", o->commands,
+                  "Client commands file, read as it grows (one per line): pause, resume, "
+                  "stop (land), estop (motors off), release (end a take-over), "
+                  "goal tx,ty,tz,qw,qx,qy,qz (append a body-pose goal)");
   sub->add_option("--snapshot-every", o->snapshot_every,
                   "Write a map + OctoMap snapshot every N keyframes")
       ->capture_default_str();

@@ -82,11 +82,33 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
 }
 
+TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir, "1,1.2,0,1.2,1,0,0,0\n");
+  const std::string cmds = dir.File("commands.txt");
+  std::ofstream(cmds) << "# client\ngoal 2.0,0,1.4,1,0,0,0\n";
+  CommandResult r = RunAmloc("fly --world stairs --goals " + goals + " --commands " + cmds +
+                             " --max-duration 90 --no-plots --json -o " + dir.File("a"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["goals_total"], 2);
+  EXPECT_EQ(j["goals_reached"], 2);
+  std::ofstream(cmds) << "stop\n";
+  r = RunAmloc("fly --world stairs --goals " + goals + " --commands " + cmds +
+               " --max-duration 90 --no-plots --json -o " + dir.File("b"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["end_reason"], "stopped by the client");
+  EXPECT_FALSE(j["success"].get<bool>());
+  EXPECT_LT(j["duration_s"].get<double>(), 10.0);
+}
+
 TEST(FlyCli, HelpNamesTheOptions) {
   const CommandResult r = RunAmloc("fly --help");
   ASSERT_EQ(r.exit_code, 0);
   for (const char* k : {"--world", "--goals", "--link", "--seed", "--slam", "--planner",
-                        "--realtime", "--max-duration", "--dry-run"})
+                        "--realtime", "--max-duration", "--dry-run", "--commands",
+                        "--quality-source"})
     EXPECT_NE(r.out.find(k), std::string::npos) << k;
 }
 

@@ -752,6 +752,10 @@ void FlightLoop::TakeOver(const VelocityCommand& command) {
   takeover_ = true;
 }
 void FlightLoop::ReleaseTakeOver() { takeover_ = false; }
+void FlightLoop::AddGoal(const Goal& goal) {
+  std::lock_guard<std::mutex> lock(takeover_mutex_);
+  pending_goals_.push_back(goal);
+}
 
 FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   Impl& s = *impl_;
@@ -802,6 +806,19 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       s.SetPhase(Phase::kLand, "max duration");
     }
 
+    {
+      std::lock_guard<std::mutex> lock(takeover_mutex_);
+      for (const Goal& g : pending_goals_) {
+        if (s.phase == Phase::kLand || s.phase == Phase::kDone) {
+          s.Event("goal", "goal " + std::to_string(g.id) + " ignored: landing");
+          continue;
+        }
+        s.goals.push_back(g);
+        ++s.report.goals_total;
+        s.Event("goal", "goal " + std::to_string(g.id) + " received");
+      }
+      pending_goals_.clear();
+    }
     const auto wall_tick = std::chrono::steady_clock::now();
     link.Advance(o.tick_s);
     const double now = link.Now();

@@ -55,7 +55,7 @@
 //
 // Hooks (thread-safe, callable from another thread): RequestStop (land),
 // EmergencyStop, SetPaused (hover, no planning), TakeOver / ReleaseTakeOver
-// (the given velocity is sent instead of the controller's).
+// (the given velocity is sent instead of the controller's), AddGoal.
 #pragma once
 
 #include <atomic>
@@ -260,6 +260,10 @@ class FlightLoop {
   void SetPaused(bool paused);
   void TakeOver(const VelocityCommand& command);
   void ReleaseTakeOver();
+  // Appends a goal to the list being flown (taken at the next tick; a goal
+  // that arrives after the last one was reached and the landing began is
+  // not flown).
+  void AddGoal(const Goal& goal);
   // Called after every tick (tests, progress).
   std::function<void(const TickRecord&)> on_tick;
 
@@ -274,6 +278,7 @@ class FlightLoop {
   std::atomic<bool> stop_{false}, estop_{false}, paused_{false}, takeover_{false};
   std::mutex takeover_mutex_;
   VelocityCommand takeover_command_;
+  std::vector<Goal> pending_goals_;  // guarded by takeover_mutex_
 };
 
 // Writes ticks.csv (TickRecord columns, docs/online.md).
