@@ -87,7 +87,7 @@ def top_view(d, ticks, scene, points, keyframes):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("top view: %s" % scene.get("name", "flight"))
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, ncol=4)
     ax.grid(alpha=0.3)
     save(fig, os.path.join(d, "top_view.png"))
 
@@ -128,14 +128,23 @@ def quality(d, ticks):
         return [num(r, key) if num(r, key) >= 0 else math.nan for r in ticks]
 
     ax.plot(t, series("quality"), label="quality Q", color="#2ca02c")
-    ax.plot(t, series("likelihood"), label="likelihood L", color="#1f77b4", alpha=0.7)
     ax.plot(t, series("collision"), label="collision C", color="#d62728", alpha=0.7)
     ax.axhline(0.35, color="#2ca02c", ls=":", lw=1, label="q_min 0.35")
     ax.axhline(0.4, color="#d62728", ls=":", lw=1, label="c_max 0.4")
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("time (s)")
-    ax.set_title("current pose: quality, likelihood, collision probability")
-    ax.legend(loc="upper right", fontsize=8, ncol=3)
+    ax.set_ylabel("Q, C")
+    # The point generation likelihood is an expected count, not in [0, 1].
+    ax2 = ax.twinx()
+    ax2.plot(t, series("likelihood"), label="likelihood L (right axis)", color="#1f77b4",
+             alpha=0.6)
+    ax2.set_ylabel("L")
+    ax2.set_ylim(bottom=0)
+    ax.set_title("current pose: quality, collision probability, likelihood")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.15), fontsize=8,
+              ncol=5)
     ax.grid(alpha=0.3)
     save(fig, os.path.join(d, "quality.png"))
 
