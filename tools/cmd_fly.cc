@@ -166,6 +166,7 @@ void Run(const FlyCliOptions& o) {
   const std::string problem = fo.Check();
   if (!problem.empty()) throw InputError("amloc fly", "", "", problem);
 
+  const bool created_output = !fs::exists(o.output);
   fs::create_directories(o.output);
   FlightLoop loop(link.get(), fo, world.get());
   // --commands FILE: lines appended while flying are read once per tick.
@@ -205,7 +206,15 @@ void Run(const FlyCliOptions& o) {
       }
     };
   }
-  const FlightReport r = loop.Run(goals);
+  FlightReport r;
+  try {
+    r = loop.Run(goals);
+  } catch (...) {
+    // No flight (e.g. the drone did not answer): leave no empty directory.
+    std::error_code ec;
+    if (created_output && fs::is_empty(o.output, ec)) fs::remove(o.output, ec);
+    throw;
+  }
 
   std::vector<std::string> plots;
   if (!o.no_plots) {
