@@ -318,6 +318,7 @@ struct FlightLoop::Impl {
   double goal_start_time = 0.0;
   double lost_since = -1.0;
   bool init_first_done = false;
+  std::string last_init_note;
   Eigen::Vector3d init_start = Eigen::Vector3d::Zero();
   double quality = -1, likelihood = -1, collision = -1;
   std::deque<std::pair<double, double>> recent_quality;  // (time, Q)
@@ -485,7 +486,9 @@ struct FlightLoop::Impl {
       }
       const BodyPose prior = DrPoseAt(f.capture_time);
       std::string note;
-      if (localizer->Initialise(f, CamPose(prior), false, &note)) {
+      const bool ok = localizer->Initialise(f, CamPose(prior), false, &note);
+      last_init_note = note;
+      if (ok) {
         report.initialised = true;
         report.init_time_s = link->Now();
         tracking = TrackingState::kGood;
@@ -898,7 +901,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           if (s.dr && (s.dr->position() - s.init_start).norm() > o.init_max_baseline_m) {
             s.report.end_reason = "initialisation failed";
             s.Event("error", "no initialisation within " + Fixed(o.init_max_baseline_m, 2) +
-                                 " m of sideways flight");
+                                 " m of sideways flight (last attempt: " + s.last_init_note +
+                                 ")");
             s.SetPhase(Phase::kLand, "initialisation failed");
           }
         }
