@@ -311,7 +311,7 @@ def plots(out, summary, rows):
     base = summary["baselines"]
     worlds = sorted(set(b["experiment"] for b in base))
     if base:
-        fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+        fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
         width = 0.8 / max(1, len(worlds))
         for k, w in enumerate(worlds):
             bs = [b for b in base if b["experiment"] == w]
@@ -320,11 +320,16 @@ def plots(out, summary, rows):
             x = [VARIANT_ORDER.index(b["variant"]) + (k - (len(worlds) - 1) / 2) * width
                  for b in bs]
             axes[0].bar(x, [b["success_rate"] or 0 for b in bs], width, label=w)
+            for xi, b in zip(x, bs):
+                axes[0].text(xi, (b["success_rate"] or 0) + 0.02,
+                             "%d/%d" % (b["successes"], b["flights"]), ha="center", fontsize=7)
+            axes[3].bar(x, [b["closest_goal_distance_mean_m"] or 0 for b in bs], width, label=w)
             axes[1].bar(x, [b["localization_losses_mean"] or 0 for b in bs], width, label=w)
             axes[2].bar(x, [b["time_to_goal_mean_s"] or 0 for b in bs], width,
                         yerr=[b["time_to_goal_std_s"] or 0 for b in bs], label=w, capsize=3)
         for ax, title in zip(axes, ["success rate", "localization losses / flight",
-                                    "time to goal (s, successful flights)"]):
+                                    "time to goal (s, successful flights)",
+                                    "closest approach to the goal (m, mean)"]):
             ax.set_xticks(range(len(VARIANT_ORDER)))
             ax.set_xticklabels(VARIANT_ORDER)
             ax.set_title(title)
@@ -345,12 +350,13 @@ def plots(out, summary, rows):
         fail = [r for r in st if not r["success"]]
         if fail:
             ax.bar([r["seed"] for r in fail], [r["duration_s"] or 0 for r in fail], color="C3",
-                   label="amloc (not reached: flight duration)")
+                   alpha=0.7,
+                   label="amloc, goal not reached: flight duration")
         p = PAPER["stairs"]
         ax.axhspan(p["time_to_goal_mean_s"] - p["time_to_goal_std_s"],
-                   p["time_to_goal_mean_s"] + p["time_to_goal_std_s"], color="0.85",
-                   label="paper mean ± std")
-        ax.axhline(p["time_to_goal_mean_s"], color="0.4")
+                   p["time_to_goal_mean_s"] + p["time_to_goal_std_s"], color="0.5", alpha=0.35,
+                   zorder=3, label="paper: 187.3 ± 68.7 s")
+        ax.axhline(p["time_to_goal_mean_s"], color="0.2", zorder=4)
         ax.set_xlabel("seed")
         ax.set_ylabel("simulated time to goal (s)")
         ax.set_title("stairs: time to goal")
