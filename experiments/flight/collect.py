@@ -133,6 +133,8 @@ def load(out):
             collisions=first(report, "collisions"),
             localization_losses=first(report, "localization_losses"),
             recoveries=first(report, "recoveries", "localization_recoveries"),
+            recoveries_successful=first(report, "recoveries_successful"),
+            end_reason=first(report, "end_reason"),
             exploration_entries=first(report, "exploration_entries"),
             duration_s=first(report, "duration_s"),
             time_to_goal_s=time_to_goal(report) if report else None,
@@ -215,7 +217,8 @@ def write_text(path, text):
 
 ROW_KEYS = ["id", "experiment", "variant", "world", "seed", "repetition", "exit_code", "wall_s",
             "has_report", "success", "goals_reached", "goals_total", "collisions",
-            "localization_losses", "recoveries", "exploration_entries", "duration_s",
+            "localization_losses", "recoveries", "recoveries_successful", "end_reason",
+            "exploration_entries", "duration_s",
             "time_to_goal_s", "map_wall_rms_m", "map_points", "snapshots", "snapshots_readable",
             "plan_cycles", "plan_ms_median", "closest_goal_distance_m", "hover_share"]
 
@@ -506,11 +509,20 @@ def main():
                "| collisions (total / flights with one) | %s / %d (goal: 0) |" % (
                    fmt(g["collisions_total"]), g["flights_with_collision"]),
                "| localization losses (total) | %s |" % fmt(g["localization_losses_total"]),
-               "| recoveries (total) | %s |" % fmt(g["recoveries_total"]),
+               "| recoveries (total / relocalised within the recovery) | %s / %s |" % (
+                   fmt(g["recoveries_total"]), fmt(total(rb, "recoveries_successful"))),
                "| snapshots readable by `amloc map info` | %d / %d |" % (
                    g["snapshots_readable"], g["snapshots_total"]),
                "| flights where amloc fly failed (no report) | %d |" %
                g["flights_without_report"], ""]
+        reasons = {}
+        for r in rb:
+            reasons[r["end_reason"] or "(no report)"] = reasons.get(
+                r["end_reason"] or "(no report)", 0) + 1
+        g["end_reasons"] = reasons
+        g["recoveries_successful_total"] = total(rb, "recoveries_successful")
+        md += ["| how the flights ended | flights |", "|---|---|"] + [
+            "| %s | %d |" % (k, v) for k, v in sorted(reasons.items(), key=lambda kv: -kv[1])] + [""]
 
     det = determinism(rows)
     summary["determinism"] = det
