@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
+#include "amloc/ba/motion_only.h"
 #include "amloc/core/check.h"
 #include "amloc/core/logging.h"
 #include "amloc/criteria/camera_model_t.h"
@@ -213,28 +214,34 @@ MotionOnlyRefineSummary RefinePoseMotionOnly(const Camera& camera,
   THROW_CHECK_MSG(problems.empty(), problems);
   MotionOnlyRefineSummary summary;
   if (observations.empty()) return summary;
-  PoseBlocks blocks = BlocksFromPose(*world_from_cam);
-  ceres::Problem problem;
-  BuildProblem(camera, observations, options.loss, options.loss_scale, &blocks, &problem);
-  ceres::Solver::Options sopts;
-  sopts.linear_solver_type = ceres::DENSE_QR;
-  sopts.max_num_iterations = options.max_iterations;
-  sopts.function_tolerance = options.function_tolerance;
-  sopts.gradient_tolerance = options.gradient_tolerance;
-  sopts.parameter_tolerance = options.parameter_tolerance;
-  sopts.num_threads = 1;
-  sopts.logging_type = ceres::SILENT;
-  ceres::Solver::Summary csum;
-  ceres::Solve(sopts, &problem, &csum);
-  summary.converged = csum.IsSolutionUsable();
-  summary.iterations = static_cast<int>(csum.iterations.size());
-  summary.initial_cost = csum.initial_cost;
-  summary.final_cost = csum.final_cost;
-  if (summary.converged) {
-    world_from_cam->rotation =
-        Eigen::Quaterniond(blocks.q[3], blocks.q[0], blocks.q[1], blocks.q[2]).normalized();
-    world_from_cam->translation = Eigen::Vector3d(blocks.c[0], blocks.c[1], blocks.c[2]);
+  // The project's one motion-only refinement (ba/motion_only.h), on
+  // cam_from_world; the whitening W = L^T of information = L L^T is the one
+  // of the covariance problem above.
+  std::vector<MotionOnlyObservation> mo(observations.size());
+  for (size_t i = 0; i < observations.size(); ++i) {
+    mo[i].point_in_world = observations[i].point_in_world;
+    mo[i].observed = observations[i].pixel;
+    const Eigen::LLT<Eigen::Matrix2d> llt(observations[i].information);
+    mo[i].sqrt_information = Eigen::Matrix2d(llt.matrixL()).transpose();
   }
+  MotionOnlyOptions mopt;
+  switch (options.loss) {
+    case MotionOnlyRefineOptions::Loss::kNone: mopt.loss = BaLoss::kTrivial; break;
+    case MotionOnlyRefineOptions::Loss::kHuber: mopt.loss = BaLoss::kHuber; break;
+    case MotionOnlyRefineOptions::Loss::kCauchy: mopt.loss = BaLoss::kCauchy; break;
+  }
+  if (options.loss != MotionOnlyRefineOptions::Loss::kNone) mopt.loss_scale = options.loss_scale;
+  mopt.max_iterations = options.max_iterations;
+  mopt.function_tolerance = options.function_tolerance;
+  mopt.gradient_tolerance = options.gradient_tolerance;
+  mopt.parameter_tolerance = options.parameter_tolerance;
+  Rigid3d cam_from_world = world_from_cam->Inverse();
+  const MotionOnlySummary s = MotionOnlyBundleAdjust(camera, mo, mopt, &cam_from_world);
+  summary.converged = s.usable;
+  summary.iterations = s.iterations;
+  summary.initial_cost = s.initial_cost;
+  summary.final_cost = s.final_cost;
+  if (s.usable) *world_from_cam = cam_from_world.Inverse();
   return summary;
 }
 
