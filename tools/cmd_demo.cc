@@ -16,6 +16,7 @@
 #include "amloc/measures/localization_quality.h"
 #include "amloc/measures/point_generation.h"
 #include "amloc/occupancy/occupancy_map.h"
+#include "amloc/online/demo_flight.h"
 #include "amloc/planning/evaluator.h"
 #include "amloc/planning/planner.h"
 #include "cli_util.h"
@@ -124,9 +125,30 @@ void RunDemo(const DemoOptions& o) {
                {"collision", plan.collision},
                {"goal_distance", plan.goal_distance},
                {"candidates_evaluated", plan.candidates_evaluated}};
+  // A short simulated flight (paper Sec. V-VI): the built-in stairs world,
+  // feature-level SLAM, the planner's modes, the pose controller.
+  t.Restart();
+  const std::string flight_dir = (fs::path(o.out_dir) / "flight").string();
+  const online::FlightReport fr = online::RunDemoFlight(flight_dir, o.seed);
+  const double flight_ms = t.ElapsedMs();
+  j["flight"] = {{"world", "stairs"},
+                 {"output", flight_dir},
+                 {"success", fr.success},
+                 {"end_reason", fr.end_reason},
+                 {"goals_reached", fr.goals_reached},
+                 {"goals_total", fr.goals_total},
+                 {"duration_s", fr.duration_s},
+                 {"collisions", fr.collisions},
+                 {"localization_losses", fr.localization_losses},
+                 {"exploration_entries", fr.exploration_entries},
+                 {"map_keyframes", fr.map_keyframes},
+                 {"map_points", fr.map_points}};
+  if (fr.position_rmse_m) j["flight"]["position_rmse_m"] = *fr.position_rmse_m;
+  if (fr.map_wall_rms_m) j["flight"]["map_wall_rms_m"] = *fr.map_wall_rms_m;
   j["timing_ms"] = {{"synthesize", synth_ms},     {"write", write_ms},
                     {"read", read_ms},            {"measures_build", measures_build_ms},
-                    {"yaw_sweep", sweep_ms},      {"plan", plan_ms}};
+                    {"yaw_sweep", sweep_ms},      {"plan", plan_ms},
+                    {"flight", flight_ms}};
   j["total_ms"] = total.ElapsedMs();
   const std::string results_path = (fs::path(o.out_dir) / "demo.json").string();
   WriteJsonFile(results_path, j);
@@ -165,9 +187,20 @@ void RunDemo(const DemoOptions& o) {
                 p.translation.x(), p.translation.y(), p.translation.z(), plan.quality,
                 plan.collision, plan.goal_distance, plan.candidates_evaluated);
   }
+  std::printf("\nA short simulated flight (paper Sec. V-VI, `amloc fly --world stairs`):\n");
+  std::printf("  %s: %zu of %zu goals in %.1f s simulated (%s)\n",
+              fr.success ? "succeeded" : "failed", fr.goals_reached, fr.goals_total,
+              fr.duration_s, fr.end_reason.c_str());
+  std::printf("  collisions %llu, localization losses %lld, exploration entries %lld,"
+              " map %zu keyframes / %zu points",
+              static_cast<unsigned long long>(fr.collisions),
+              static_cast<long long>(fr.localization_losses),
+              static_cast<long long>(fr.exploration_entries), fr.map_keyframes, fr.map_points);
+  if (fr.position_rmse_m) std::printf(", position RMSE %.3f m", *fr.position_rmse_m);
+  std::printf("\n  report, logs, plots %s/\n", flight_dir.c_str());
   std::printf("\n  timings           synthesize %.1f ms, write %.1f ms, read+validate %.1f ms,\n"
-              "                    measures %.1f ms, sweep %.1f ms, plan %.1f ms\n",
-              synth_ms, write_ms, read_ms, measures_build_ms, sweep_ms, plan_ms);
+              "                    measures %.1f ms, sweep %.1f ms, plan %.1f ms, flight %.0f ms\n",
+              synth_ms, write_ms, read_ms, measures_build_ms, sweep_ms, plan_ms, flight_ms);
   std::printf("  results           %s\n", results_path.c_str());
 }
 
@@ -178,7 +211,8 @@ void Setup(CLI::App& app) {
   sub->footer(
       "Generates a seeded synthetic room, writes it as a native snapshot, reads it back,\n"
       "validates and summarises it, scores the localization quality and point generation\n"
-      "likelihood along a yaw sweep, and runs one planning cycle. Results: DIR/demo.json.\n\n"
+      "likelihood along a yaw sweep, runs one planning cycle, then flies a short simulated\n"
+      "flight in the built-in stairs world (DIR/flight/). Results: DIR/demo.json.\n\n"
       "Examples:\n"
       "  amloc demo\n"
       "  amloc demo --seed 7 --texture sparse -o /tmp/demo --json");

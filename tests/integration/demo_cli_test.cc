@@ -33,6 +33,15 @@ TEST(DemoCli, RunsOnEmbeddedDefaultAndWritesResults) {
   EXPECT_EQ(sweep.back().at("visible_points").get<int>(), 0);
   EXPECT_EQ(sweep.back().at("quality").get<double>(), 0.0);
   EXPECT_TRUE(j.at("plan").at("status_ok").get<bool>());
+  // The short simulated flight in `stairs` (two built-in goals) reaches both
+  // goals without a collision and leaves its report beside the snapshot.
+  const auto& flight = j.at("flight");
+  EXPECT_TRUE(flight.at("success").get<bool>()) << flight.dump();
+  EXPECT_EQ(flight.at("goals_total").get<int>(), 2);
+  EXPECT_EQ(flight.at("goals_reached").get<int>(), 2);
+  EXPECT_EQ(flight.at("collisions").get<int>(), 0);
+  EXPECT_GT(flight.at("map_points").get<int>(), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir.File("demo/flight/report.json")));
 }
 
 TEST(DemoCli, SameSeedSameNumbers) {
@@ -45,6 +54,10 @@ TEST(DemoCli, SameSeedSameNumbers) {
   EXPECT_EQ(ja.at("num_points"), jb.at("num_points"));
   EXPECT_EQ(ja.at("yaw_sweep"), jb.at("yaw_sweep"));
   EXPECT_EQ(ja.at("plan").at("pose"), jb.at("plan").at("pose"));
+  for (const char* key : {"success", "goals_reached", "duration_s", "map_points",
+                          "exploration_entries", "localization_losses"}) {
+    EXPECT_EQ(ja.at("flight").at(key), jb.at("flight").at(key)) << key;
+  }
 }
 
 TEST(DemoCli, UnwritableOutputIsOneLineExit2) {
