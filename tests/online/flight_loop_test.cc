@@ -271,7 +271,9 @@ TEST(FlightLoop, HooksPauseTakeOverAndStop) {
       EXPECT_EQ(t.mode, "takeover");
       EXPECT_EQ(t.command.velocity.z(), 0.1);
     }
-    if (t.time > 8.2) EXPECT_TRUE(t.phase == "land" || t.phase == "done") << t.phase;
+    if (t.time > 8.2) {
+      EXPECT_TRUE(t.phase == "land" || t.phase == "done") << t.phase;
+    }
   }
 }
 
