@@ -642,23 +642,30 @@ Map ReadNativeMap(const std::string& path) {
   } closer{fd};
   struct stat st;
   if (::fstat(fd, &st) != 0) throw InputError(path, "", "", "cannot stat file");
+  auto read_some = [&](char* dst, size_t want) -> size_t {
+    for (;;) {
+      const ssize_t n = ::read(fd, dst, want);
+      if (n >= 0) return static_cast<size_t>(n);
+      if (errno != EINTR) {
+        throw InputError(path, "", "", std::string("read failed: ") + std::strerror(errno));
+      }
+    }
+  };
   if (!S_ISREG(st.st_mode)) {
-    // Pipes, character devices: stream it.
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(path, "", "", "cannot open file");
-    return ReadNativeMap(in, path);
+    // Pipes, character devices: read the same descriptor until end of file
+    // (opening a FIFO a second time would wait for a new writer).
+    std::string buffer;
+    char chunk[1 << 16];
+    for (size_t n; (n = read_some(chunk, sizeof(chunk))) > 0;) buffer.append(chunk, n);
+    return DecodeNative(buffer.data(), buffer.size(), path);
   }
   const size_t size = static_cast<size_t>(st.st_size);
   std::unique_ptr<char[]> data(new char[size + 1]);
   size_t got = 0;
   while (got < size) {
-    const ssize_t n = ::read(fd, data.get() + got, size - got);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw InputError(path, "", "", std::string("read failed: ") + std::strerror(errno));
-    }
+    const size_t n = read_some(data.get() + got, size - got);
     if (n == 0) break;  // the file shrank while we read it: decode what is there
-    got += static_cast<size_t>(n);
+    got += n;
   }
   return DecodeNative(data.get(), got, path);
 }
