@@ -1,10 +1,13 @@
 #include "cli_util.h"
+#include "slam_output.h"
 
+#include <filesystem>
 #include <iostream>
 
 #include "amloc/core/atomic_file.h"
 #include "amloc/core/error.h"
 #include "amloc/core/logging.h"
+#include "amloc/slam/sequence.h"
 
 namespace amloc::cli {
 
@@ -54,6 +57,34 @@ void AddPoseOptions(CLI::App* sub, std::string* pose_text, std::string* poses_fi
                   "camera-to-world rotation)");
   sub->add_option("--poses", *poses_file,
                   "CSV of query poses with header id,tx,ty,tz,qw,qx,qy,qz (world_from_cam)");
+}
+
+void WriteSlamOutputs(Map& map, const std::vector<slam::FrameLog>& logs,
+                      const slam::SlamSummary& summary, const std::string& out_dir,
+                      const std::string& map_path,
+                      const std::optional<std::string>& map_format, const std::string& source,
+                      const std::string& label, const std::string& input, nlohmann::json* j) {
+  if (!summary.initialised || map.keyframes().empty()) {
+    (*j)["map"] = nullptr;
+    (*j)["trajectory"] = nullptr;
+    LOG(WARNING) << input << ": " << summary.status << "; no map written";
+    return;
+  }
+  map.metadata().source = source;
+  map.UpdateReprojectionErrors();
+  SaveMap(map, map_path, map_format);
+  std::vector<slam::TimedPose> traj;
+  for (const auto& l : logs) {
+    if (l.has_pose) traj.push_back({l.timestamp_ns, l.cam_from_world.Inverse()});
+  }
+  const std::string traj_path = (std::filesystem::path(out_dir) / "trajectory.txt").string();
+  slam::WriteTumTrajectory(
+      traj_path, traj,
+      {label + " trajectory: timestamp[s] tx ty tz qx qy qz qw (world_from_cam, world = "
+               "first keyframe's camera frame)",
+       std::string("metric_scale: ") + (summary.metric_scale ? "true" : "false")});
+  (*j)["map"] = map_path;
+  (*j)["trajectory"] = traj_path;
 }
 
 }  // namespace amloc::cli

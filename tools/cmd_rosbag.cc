@@ -11,6 +11,7 @@
 
 #include "amloc/core/error.h"
 #include "cli_util.h"
+#include "slam_output.h"
 #include "command.h"
 
 #ifdef AMLOC_HAVE_ROSIO
@@ -182,27 +183,8 @@ void RunSlam(const SlamOptionsCli& o) {
   j["keyframes"] = summary.keyframes;
   j["points"] = summary.points;
   j["relocalisations"] = summary.relocalisations;
-  if (summary.initialised && !map.keyframes().empty()) {
-    map.metadata().source = "amloc rosbag slam " + o.bag + " " + o.topic;
-    map.UpdateReprojectionErrors();
-    SaveMap(map, map_path, map_format);
-    std::vector<slam::TimedPose> traj;
-    for (const auto& l : logs) {
-      if (l.has_pose) traj.push_back({l.timestamp_ns, l.cam_from_world.Inverse()});
-    }
-    const std::string traj_path = (fs::path(o.out_dir) / "trajectory.txt").string();
-    slam::WriteTumTrajectory(
-        traj_path, traj,
-        {"amloc rosbag slam trajectory: timestamp[s] tx ty tz qx qy qz qw (world_from_cam, "
-         "world = first keyframe's camera frame)",
-         std::string("metric_scale: ") + (summary.metric_scale ? "true" : "false")});
-    j["map"] = map_path;
-    j["trajectory"] = traj_path;
-  } else {
-    j["map"] = nullptr;
-    j["trajectory"] = nullptr;
-    LOG(WARNING) << o.bag << ": " << summary.status << "; no map written";
-  }
+  WriteSlamOutputs(map, logs, summary, o.out_dir, map_path, map_format,
+                   "amloc rosbag slam " + o.bag + " " + o.topic, "amloc rosbag slam", o.bag, &j);
   j["wall_s"] = wall.ElapsedSeconds();
   WriteJsonFile((fs::path(o.out_dir) / "summary.json").string(), j);
   if (o.json) {

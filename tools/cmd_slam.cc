@@ -24,6 +24,7 @@
 #include "amloc/slam/sequence.h"
 #include "amloc/slam/slam_system.h"
 #include "cli_util.h"
+#include "slam_output.h"
 #include "command.h"
 
 namespace amloc::cli {
@@ -277,27 +278,8 @@ void RunSlam(const SlamCliOptions& o) {
     }
     j["quality"] = q;
   }
-  if (summary.initialised && !map.keyframes().empty()) {
-    map.metadata().source = "amloc slam " + o.input;
-    map.UpdateReprojectionErrors();
-    SaveMap(map, map_path, map_format);
-    std::vector<slam::TimedPose> traj;
-    for (const auto& l : logs) {
-      if (l.has_pose) traj.push_back({l.timestamp_ns, l.cam_from_world.Inverse()});
-    }
-    const std::string traj_path = (fs::path(o.out_dir) / "trajectory.txt").string();
-    slam::WriteTumTrajectory(
-        traj_path, traj,
-        {"amloc slam trajectory: timestamp[s] tx ty tz qx qy qz qw (world_from_cam, world = "
-         "first keyframe's camera frame)",
-         std::string("metric_scale: ") + (summary.metric_scale ? "true" : "false")});
-    j["map"] = map_path;
-    j["trajectory"] = traj_path;
-  } else {
-    j["map"] = nullptr;
-    j["trajectory"] = nullptr;
-    LOG(WARNING) << o.input << ": " << summary.status << "; no map written";
-  }
+  WriteSlamOutputs(map, logs, summary, o.out_dir, map_path, map_format, "amloc slam " + o.input,
+                   "amloc slam", o.input, &j);
   j["wall_s"] = wall.ElapsedSeconds();
   WriteJsonFile((fs::path(o.out_dir) / "summary.json").string(), j);
   if (o.json) {

@@ -1,0 +1,27 @@
+// The outputs every command that runs the SLAM front end writes at the end
+// (`amloc slam`, `amloc rosbag slam`); defined in cli_util.cc.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "amloc/map/map.h"
+#include "amloc/slam/slam_system.h"
+
+namespace amloc::cli {
+
+// If the run initialised: stamps `source` into the map's metadata, refreshes
+// its reprojection errors, saves it (SaveMap rule, `map_format`), writes the
+// tracked poses as a TUM trajectory DIR/trajectory.txt whose header starts
+// with `label`, and sets j["map"], j["trajectory"] to the paths. Otherwise
+// sets both to null and logs a warning naming `input`.
+void WriteSlamOutputs(Map& map, const std::vector<slam::FrameLog>& logs,
+                      const slam::SlamSummary& summary, const std::string& out_dir,
+                      const std::string& map_path,
+                      const std::optional<std::string>& map_format, const std::string& source,
+                      const std::string& label, const std::string& input, nlohmann::json* j);
+
+}  // namespace amloc::cli
