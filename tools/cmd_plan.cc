@@ -13,6 +13,7 @@
 #include "amloc/core/timer.h"
 #include "amloc/occupancy/occupancy_map.h"
 #include "amloc/planning/planner.h"
+#include "amloc/planning/quality_source.h"
 #include "cli_util.h"
 #include "command.h"
 
@@ -23,6 +24,7 @@ struct PlanCliOptions {
   std::string map, pose, goal, octomap;
   std::string mode = "auto";
   std::string refine = "none";
+  std::string quality_source = "paper";
   double resolution = 0.1;
   double radius = 0.3;
   int top = 5;
@@ -85,6 +87,10 @@ void Run(const PlanCliOptions& o) {
   if (!refine) {
     throw InputError("--refine", "", "", "expected none, cobyla, bobyqa, neldermead or sbplx");
   }
+  const auto quality_source = QualitySourceFromName(o.quality_source);
+  if (!quality_source) {
+    throw InputError("--quality-source", "", "", "expected paper, d-opt, e-opt or t-opt");
+  }
 
   OccupancyOptions oo;
   oo.resolution = o.resolution;
@@ -103,6 +109,7 @@ void Run(const PlanCliOptions& o) {
 
   PlannerOptions po = o.planner;
   po.refine = *refine;
+  po.quality_source = *quality_source;
   po.top_k = o.top;
   po.num_threads = o.threads;
   po.record_rejections = o.explain;
@@ -203,6 +210,11 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--octomap", o->octomap,
                   "Free space from this .bt file instead of building it from MAP");
+  sub->add_option("--quality-source", o->quality_source,
+                  "What the planner uses as localization quality: paper, or the calibrated d-opt, "
+                  "e-opt, t-opt score of the pose's Fisher information (baselines, docs/planning.md)")
+      ->check(CLI::IsMember({"paper", "d-opt", "e-opt", "t-opt"}))
+      ->capture_default_str();
   sub->add_option("--refine", o->refine,
                   "NLopt refinement beyond the grid: none, cobyla, bobyqa, neldermead, sbplx")
       ->check(CLI::IsMember({"none", "cobyla", "bobyqa", "neldermead", "sbplx"}))

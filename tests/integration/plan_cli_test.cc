@@ -94,6 +94,26 @@ TEST_F(PlanCli, PlanPrintsExactlyTheIssuesKeysAndASafePose) {
   }
 }
 
+TEST_F(PlanCli, QualitySourceSwapsTheQualityForACriterionScore) {
+  // docs/planning.md: a criterion source replaces Q by a score clamped to
+  // [0, 1]; on this room the paper's Q of the chosen pose is below 1 while the
+  // calibrated D-opt score of the well-observed poses saturates.
+  const Rigid3d goal = Shifted({2.0, 0.0, 0.0});
+  const std::string base = "plan " + map_path_ + " --pose " + PoseArg(current_) + " --goal " +
+                           PoseArg(goal) + " --mode goal --threads 1 --json";
+  const auto paper = RunAmloc(base);
+  const auto dopt = RunAmloc(base + " --quality-source d-opt");
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  ASSERT_EQ(dopt.exit_code, 0) << dopt.err;
+  const auto jp = nlohmann::json::parse(paper.out), jd = nlohmann::json::parse(dopt.out);
+  EXPECT_LT(jp["quality"].get<double>(), 1.0);
+  EXPECT_GE(jd["quality"].get<double>(), 0.0);
+  EXPECT_LE(jd["quality"].get<double>(), 1.0);
+  EXPECT_NE(jp["quality"].get<double>(), jd["quality"].get<double>());
+  const auto bad = RunAmloc(base + " --quality-source x");
+  EXPECT_EQ(bad.exit_code, 2);
+}
+
 TEST_F(PlanCli, RefineExplainAndForcedModes) {
   const Rigid3d goal = Shifted({1.5, 0.4, 0.1});
   const std::string base =
