@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <iostream>
 
+#include <opencv2/core.hpp>
+
 #include "amloc/core/atomic_file.h"
 #include "amloc/core/error.h"
 #include "amloc/core/logging.h"
@@ -57,6 +59,28 @@ void AddPoseOptions(CLI::App* sub, std::string* pose_text, std::string* poses_fi
                   "camera-to-world rotation)");
   sub->add_option("--poses", *poses_file,
                   "CSV of query poses with header id,tx,ty,tz,qw,qx,qy,qz (world_from_cam)");
+}
+
+SlamRunSetup PrepareSlamRun(const std::string& out_dir, const std::string& map_path,
+                            const std::string& map_format, int num_features,
+                            double init_baseline, int threads, int snapshot_every,
+                            uint64_t seed) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw InputError(out_dir, "", "", "cannot create output directory: " + ec.message());
+  SlamRunSetup r;
+  r.map_path = map_path.empty() ? (fs::path(out_dir) / "map.amap").string() : map_path;
+  if (!map_format.empty()) r.map_format = map_format;
+  OutputMapFormat(r.map_path, r.map_format);  // validate before the long run
+  cv::setNumThreads(threads <= 1 ? 0 : threads);
+  r.options.orb.num_features = num_features;
+  r.options.init_baseline_m = init_baseline;
+  r.options.mapping_thread = threads >= 2;
+  r.options.snapshot_every = snapshot_every;
+  r.options.snapshot_dir = (fs::path(out_dir) / "snapshots").string();
+  r.options.seed = seed;
+  return r;
 }
 
 void WriteSlamOutputs(Map& map, const std::vector<slam::FrameLog>& logs,

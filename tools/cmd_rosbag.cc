@@ -111,23 +111,11 @@ void RunSlam(const SlamOptionsCli& o) {
                          std::to_string(camera.height) + ", images are " +
                          std::to_string(first->gray.cols) + "x" + std::to_string(first->gray.rows));
   }
-  std::error_code ec;
-  fs::create_directories(o.out_dir, ec);
-  if (ec) throw InputError(o.out_dir, "", "", "cannot create output directory: " + ec.message());
-  const std::string map_path =
-      o.map_path.empty() ? (fs::path(o.out_dir) / "map.amap").string() : o.map_path;
-  const std::optional<std::string> map_format =
-      o.map_format.empty() ? std::nullopt : std::optional<std::string>(o.map_format);
-  OutputMapFormat(map_path, map_format);  // validate before the long run
-
-  cv::setNumThreads(o.threads <= 1 ? 0 : o.threads);
-  slam::SlamOptions opt;
-  opt.orb.num_features = o.num_features;
-  opt.init_baseline_m = o.init_baseline;
-  opt.mapping_thread = o.threads >= 2;
-  opt.snapshot_every = o.snapshot_every;
-  opt.snapshot_dir = (fs::path(o.out_dir) / "snapshots").string();
-  opt.seed = o.seed;
+  SlamRunSetup setup = PrepareSlamRun(o.out_dir, o.map_path, o.map_format, o.num_features,
+                                      o.init_baseline, o.threads, o.snapshot_every, o.seed);
+  const std::string& map_path = setup.map_path;
+  const std::optional<std::string>& map_format = setup.map_format;
+  slam::SlamOptions& opt = setup.options;
   std::vector<slam::FrameLog> logs;
   slam::SlamSummary summary;
   Map map;

@@ -2,6 +2,7 @@
 // (`amloc slam`, `amloc rosbag slam`); defined in cli_util.cc.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,6 +13,20 @@
 #include "amloc/slam/slam_system.h"
 
 namespace amloc::cli {
+
+// The start every command that runs the SLAM front end shares: creates
+// out_dir, resolves and validates the output map path and format (before
+// the long run), sets OpenCV's threads, and fills the SlamOptions the
+// commands' common options name (threads >= 2: mapping thread).
+struct SlamRunSetup {
+  std::string map_path;
+  std::optional<std::string> map_format;
+  slam::SlamOptions options;
+};
+SlamRunSetup PrepareSlamRun(const std::string& out_dir, const std::string& map_path,
+                            const std::string& map_format, int num_features,
+                            double init_baseline, int threads, int snapshot_every,
+                            uint64_t seed);
 
 // If the run initialised: stamps `source` into the map's metadata, refreshes
 // its reprojection errors, saves it (SaveMap rule, `map_format`), writes the
