@@ -100,16 +100,27 @@ std::string MavlinkLink::Describe() const {
   return "mavlink udp listen :" + std::to_string(options_.local_port) + " autopilot " +
          options_.autopilot_host + ":" +
          (options_.autopilot_port != 0 ? std::to_string(options_.autopilot_port) : "learnt") +
-         " (" + AutopilotFlavourName(flavour()) + (dry_run_ ? ", dry run" : "") + ")";
+         " (" + AutopilotFlavourName(flavour()) +
+         (options_.video_url.empty() ? ", no video" : ", video " + options_.video_url) +
+         (dry_run_ ? ", dry run" : "") + ")";
 }
 
 Camera MavlinkLink::camera() const {
   if (options_.camera.params.empty() || options_.camera.width <= 0) {
     throw InputError("--link", "", "camera",
-                     "mavlink: this link carries no camera (no video over MAVLink is built); "
-                     "a flight needs one");
+                     "mavlink: this link carries no camera (MAVLink has no video): give the "
+                     "vehicle's video stream with --video URL and its intrinsics with "
+                     "--camera FILE; a flight needs both");
   }
   return options_.camera;
+}
+
+std::vector<LinkFrame> MavlinkLink::PollFrames() {
+  return video_ ? video_->Poll() : std::vector<LinkFrame>{};
+}
+
+VideoSourceStats MavlinkLink::video_stats() const {
+  return video_ ? video_->stats() : VideoSourceStats{};
 }
 
 double MavlinkLink::Now() const { return start_ > 0 ? SteadySeconds() - start_ : 0.0; }
@@ -120,6 +131,7 @@ AutopilotFlavour MavlinkLink::flavour() const {
 }
 
 void MavlinkLink::Shutdown() {
+  if (video_) video_->Stop();
   running_ = false;
   if (io_thread_.joinable()) io_thread_.join();
   socket_.Close();
@@ -158,17 +170,37 @@ bool MavlinkLink::Connect(std::string* error) {
   running_ = true;
   io_thread_ = std::thread([this] { IoLoop(); });
   const double deadline = Now() + options_.connect_timeout_s;
-  while (Now() < deadline) {
+  bool connected = false;
+  while (!connected && Now() < deadline) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       if (state_.connected) {
         state_.status = "connected to " + AutopilotFlavourName(flavour_) + " system " +
                         std::to_string(target_system_) + (dry_run_ ? " (dry run: never arms)" : "");
         LOG(INFO) << "mavlink: " << state_.status;
-        return true;
+        connected = true;
+        break;
       }
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (connected) {
+    if (!options_.video_url.empty()) {
+      VideoSourceOptions v;
+      v.url = options_.video_url;
+      v.name = "mavlink video";
+      if (!options_.camera.params.empty() && options_.camera.width > 0) {
+        v.width = options_.camera.width;
+        v.height = options_.camera.height;
+      }
+      v.open_timeout_s = options_.video_open_timeout_s;
+      v.read_timeout_s = options_.video_read_timeout_s;
+      v.reopen_delay_s = options_.video_reopen_delay_s;
+      v.queue_size = options_.video_queue_size;
+      video_ = std::make_unique<StreamVideoSource>(v, [this] { return Now(); });
+      video_->Start();
+    }
+    return true;
   }
   if (error != nullptr) {
     *error = "mavlink: no HEARTBEAT from an autopilot on UDP port " +

@@ -37,12 +37,19 @@
 //   takeoff, land or setpoint.
 // Telemetry: LOCAL_POSITION_NED -> position (world frame, see TakeoffFrame;
 // set at the first position received, reset at Takeoff), ATTITUDE -> yaw.
-// No camera and no IMU samples on this link (PollFrames / PollImu are
-// empty): the camera must come from elsewhere.
+// Camera: MAVLink carries none; the vehicle's video comes on a separate
+// stream (PX4 SITL / companion computers: H.264 over UDP or RTSP, an SDP file
+// for RTP, a local V4L2 device). With video_url set, a StreamVideoSource
+// (video_source.h) decodes it from Connect() on, resized to the camera's
+// size, and PollFrames returns its frames, stamped on this link's clock when
+// decoded (no pose, no autopilot time). A missing or dead stream only means
+// no frames: telemetry and commands go on. No IMU samples on this link
+// (PollImu is empty).
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -52,6 +59,7 @@
 #include "amloc/online/mavlink_codec.h"
 #include "amloc/online/mavlink_frames.h"
 #include "amloc/online/udp_socket.h"
+#include "amloc/online/video_source.h"
 
 namespace amloc::online {
 
@@ -79,7 +87,16 @@ struct MavlinkLinkOptions {
   double takeoff_altitude_m = 1.5;
   double takeoff_timeout_s = 20.0;
   double max_speed = 2.0, max_vertical_speed = 1.0, max_yaw_rate = 1.0;  // clamp
-  Camera camera;  // none by default (no video on this link)
+  // The vehicle's video stream (video_source.h for the URLs); empty: no
+  // video, PollFrames stays empty.
+  std::string video_url;
+  // Intrinsics of that camera; none by default. Frames are resized to its
+  // width x height when the stream differs.
+  Camera camera;
+  double video_open_timeout_s = 2.0;  // FFmpeg open timeout per attempt
+  double video_read_timeout_s = 1.0;  // a stream silent this long is reopened
+  double video_reopen_delay_s = 0.5;
+  size_t video_queue_size = 30;  // newest frames kept between PollFrames
 };
 
 class MavlinkLink : public DroneLink {
@@ -89,8 +106,8 @@ class MavlinkLink : public DroneLink {
 
   std::string Name() const override { return "mavlink"; }
   std::string Describe() const override;
-  // options.camera; throws InputError when none is set (the default): this
-  // link carries no video, and SLAM cannot run without a camera.
+  // options.camera; throws InputError when none is set (the default), naming
+  // the --video and --camera options: SLAM cannot run without a camera.
   Camera camera() const override;
 
   bool Connect(std::string* error) override;
@@ -102,12 +119,16 @@ class MavlinkLink : public DroneLink {
 
   void Advance(double dt) override;
   double Now() const override;
-  std::vector<LinkFrame> PollFrames() override { return {}; }
+  // The decoded frames since the last call (empty without video_url).
+  std::vector<LinkFrame> PollFrames() override;
   std::vector<LinkImu> PollImu() override { return {}; }
   LinkState State() const override;
 
   int local_port() const { return socket_.local_port(); }
   AutopilotFlavour flavour() const;
+  // The video source's counters (all zero without video_url or before
+  // Connect).
+  VideoSourceStats video_stats() const;
   // Sends COMMAND_LONG and waits for its COMMAND_ACK; true if ACCEPTED.
   bool Command(uint16_t command, const std::array<float, 7>& params, std::string* error);
 
@@ -123,6 +144,7 @@ class MavlinkLink : public DroneLink {
   MavlinkLinkOptions options_;
   UdpSocket socket_;
   std::thread io_thread_;
+  std::unique_ptr<StreamVideoSource> video_;  // from Connect, with video_url
   std::atomic<bool> running_{false};
   double start_ = 0.0;
 

@@ -60,6 +60,12 @@ std::unique_ptr<DroneLink> MakeRealLink(const std::string& spec, const RealLinkO
     if (options.video_port != 0) o.video_port = options.video_port;
     o.video = options.video;
     o.command_timeout_s = options.command_timeout_s;
+    if (!options.video_url.empty()) {
+      throw InputError("--video", "", "video",
+                       "tello: its video is the H.264 stream on --video-port; --video URL is "
+                       "for mavlink links");
+    }
+    if (options.camera) o.camera = *options.camera;
     link = std::make_unique<TelloLink>(o);
   } else if (spec == "mavlink" || spec.rfind("mavlink:", 0) == 0) {
     MavlinkLinkOptions o;
@@ -80,6 +86,8 @@ std::unique_ptr<DroneLink> MakeRealLink(const std::string& spec, const RealLinkO
     o.setpoint_rate_hz = options.setpoint_rate_hz;
     // The command timeout covers all attempts of one COMMAND_LONG.
     o.ack_timeout_s = options.command_timeout_s / o.command_attempts;
+    o.video_url = options.video_url;
+    if (options.camera) o.camera = *options.camera;
     link = std::make_unique<MavlinkLink>(o);
   } else {
     throw InputError("--link", "", "link",

@@ -2,12 +2,14 @@
 // tests can open any of them from a spec string:
 //   "tello"                          Tello SDK 2.0 over UDP (defaults below)
 //   "mavlink:udp://HOST:PORT"        MAVLink v2 over UDP (PX4 offboard /
-//                                    ArduPilot guided; default 127.0.0.1:14540)
+//                                    ArduPilot guided; default 127.0.0.1:14540),
+//                                    video from RealLinkOptions::video_url
 // The simulator ("sim") is not built here: the flight loop makes it from the
 // world and seed (sim_link.h).
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,14 @@ struct RealLinkOptions {
   double setpoint_rate_hz = 20.0;
   // Video decoding (Tello H.264 on video_port); off: feature-less, state only.
   bool video = true;
+  // MAVLink: the vehicle's video stream, any URL StreamVideoSource opens
+  // (video_source.h: udp://@0.0.0.0:5600, rtsp://..., FILE.sdp, /dev/video0,
+  // a video file); empty: no video (the link then has no camera). Tello: must
+  // be empty (its video is the H.264 stream on video_port).
+  std::string video_url;
+  // The camera's intrinsics. MAVLink: required for a flight (with
+  // video_url); Tello: replaces the spec-sheet default (tello_link.h).
+  std::optional<Camera> camera;
 };
 
 // The link kinds this build has ("tello", "mavlink").

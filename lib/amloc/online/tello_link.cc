@@ -2,8 +2,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "amloc/core/logging.h"
 
@@ -43,7 +41,7 @@ double TelloLink::Now() const { return start_ > 0 ? SteadySeconds() - start_ : 0
 void TelloLink::Shutdown() {
   running_ = false;
   if (io_thread_.joinable()) io_thread_.join();
-  if (video_thread_.joinable()) video_thread_.join();
+  if (video_) video_->Stop();
   command_socket_.Close();
   state_socket_.Close();
 }
@@ -88,7 +86,12 @@ bool TelloLink::Connect(std::string* error) {
       LOG(WARNING) << "tello: streamon not acknowledged (" << (e.empty() ? reply : e)
                    << "); continuing without video";
     } else {
-      video_thread_ = std::thread([this] { VideoLoop(); });
+      VideoSourceOptions v;
+      v.url = UdpVideoUrl(options_.video_port);
+      v.name = "tello video";
+      v.queue_size = 30;  // the newest second at 30 fps
+      video_ = std::make_unique<StreamVideoSource>(v, [this] { return Now(); });
+      video_->Start();
     }
   }
   std::lock_guard<std::mutex> lock(mutex_);
@@ -267,10 +270,9 @@ void TelloLink::Advance(double dt) {
 }
 
 std::vector<LinkFrame> TelloLink::PollFrames() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  std::vector<LinkFrame> out;
-  out.swap(frames_);
-  return out;
+  // The Tello stream carries no capture time: frames are stamped when
+  // decoded, on this link's clock (video_source.h).
+  return video_ ? video_->Poll() : std::vector<LinkFrame>{};
 }
 
 std::vector<LinkImu> TelloLink::PollImu() {
@@ -420,39 +422,6 @@ void TelloLink::IoLoop() {
       }
     }
     for (const std::string& t : to_send) SendRaw(t);
-  }
-}
-
-void TelloLink::VideoLoop() {
-  const std::string url = "udp://@0.0.0.0:" + std::to_string(options_.video_port) +
-                          "?overrun_nonfatal=1&fifo_size=50000000";
-  while (running_) {
-    cv::VideoCapture capture;
-    const std::vector<int> params = {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, 2000,
-                                     cv::CAP_PROP_READ_TIMEOUT_MSEC, 1000};
-    if (!capture.open(url, cv::CAP_FFMPEG, params)) {
-      LOG(INFO) << "tello: video not open yet on " << url;
-      std::this_thread::sleep_for(
-          std::chrono::milliseconds(500));  // no busy loop if open fails fast
-      continue;
-    }
-    cv::Mat frame, gray;
-    while (running_ && capture.read(frame)) {
-      if (frame.empty()) continue;
-      if (frame.channels() == 3) {
-        cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
-      } else {
-        gray = frame.clone();
-      }
-      std::lock_guard<std::mutex> lock(mutex_);
-      LinkFrame f;
-      f.index = frame_index_++;
-      f.capture_time = Now();  // the Tello stream carries no capture time
-      f.arrival_time = f.capture_time;
-      f.gray = gray.clone();
-      frames_.push_back(std::move(f));
-      if (frames_.size() > 30) frames_.erase(frames_.begin());  // keep the newest second
-    }
   }
 }
 

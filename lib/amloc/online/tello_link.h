@@ -1,7 +1,8 @@
 // DroneLink over the Tello SDK 2.0 (tello_protocol.h for the protocol and its
 // conventions). One I/O thread receives replies and the 10 Hz state stream,
-// watches the link and sends the keep-alive; a second thread decodes the
-// H.264 video (port 11111) through OpenCV's FFmpeg backend.
+// watches the link and sends the keep-alive; a StreamVideoSource
+// (video_source.h) decodes the H.264 video (udp://@0.0.0.0:11111) through
+// OpenCV's FFmpeg backend in its own thread.
 //
 // Behaviour:
 //   * Connect: `command` (with retries) must be answered "ok"; then
@@ -32,6 +33,7 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -40,6 +42,7 @@
 #include "amloc/online/drone_link.h"
 #include "amloc/online/tello_protocol.h"
 #include "amloc/online/udp_socket.h"
+#include "amloc/online/video_source.h"
 
 namespace amloc::online {
 
@@ -100,14 +103,14 @@ class TelloLink : public DroneLink {
   // Whether the height of the next state packet passes test.
   bool StateHeightIs(const std::function<bool(double)>& test);
   void IoLoop();
-  void VideoLoop();
   void HandleState(const std::string& text, double now);
   void Shutdown();
 
   TelloLinkOptions options_;
   UdpEndpoint drone_;
   UdpSocket command_socket_, state_socket_;
-  std::thread io_thread_, video_thread_;
+  std::thread io_thread_;
+  std::unique_ptr<StreamVideoSource> video_;  // after streamon, if video is on
   std::atomic<bool> running_{false};
   double start_ = 0.0;  // steady clock seconds at Connect
 
@@ -129,8 +132,6 @@ class TelloLink : public DroneLink {
   double last_att_time_ = -1.0;
   Eigen::Vector3d last_att_ = Eigen::Vector3d::Zero();  // roll, pitch, yaw (rad, FLU)
   std::vector<LinkImu> imu_;
-  std::vector<LinkFrame> frames_;
-  uint64_t frame_index_ = 0;
   std::atomic<uint64_t> garbage_{0};
 };
 
