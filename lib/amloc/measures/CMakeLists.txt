@@ -3,3 +3,6 @@ amloc_add_module(NAME measures
           localization_quality.cc point_generation.cc
   PUBLIC_DEPS amloc::map
   PRIVATE_DEPS TBB::tbb nlohmann_json::nlohmann_json)
+# The quality kernel takes square roots of sums of squares (never negative):
+# without errno handling the compiler can vectorise them. Values unchanged.
+set_source_files_properties(localization_quality.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <utility>
 
 #include <tbb/blocked_range.h>
@@ -127,6 +128,136 @@ std::vector<double> PyramidLevels(const std::vector<double>& q_b, int bins,
   return levels;
 }
 
+namespace {
+
+// ---------------------------------------------------------------------------
+// The per-point kernel of Eq. (5)-(7) for one source keyframe per point.
+//
+// Pass 1 (ViewBlock, branch-free, four points per step in GCC vector types,
+// which the compiler maps to SSE2 or AVX2 instructions): for a block of at
+// most kBlock consecutive points, project, test visibility, compute
+// max(0, p_alpha p_s) q_f and the flat bin index; an invisible point gets the
+// index B*B of a spill bin that is never read. Pass 2 (scalar):
+// scores[bin] += value in point order, i.e. the visible points of each bin
+// are summed in the same order as by a per-point loop with branches. Every
+// lane operation is the same IEEE operation, in the same order, as that
+// scalar loop (no fused multiply-adds: the default build has none and the
+// AVX2 clone is built without FMA; std::max(a, b) = (a < b) ? b : a and
+// std::min(a, b) = (b < a) ? b : a lane by lane), so the scores are identical
+// bit for bit to the scalar loop's (tested against AccumulateMulti, the
+// per-point loop, on random poses).
+//
+// Bins: for a visible point t = u B / W >= 0 and trunc(min(t, B-1)) =
+// min(trunc(t), B-1) (trunc is monotone and B-1 an integer), so the clamp is
+// done on doubles before the conversion.
+
+// 32-byte vector types are passed only between inlined helpers; GCC still
+// warns about their ABI (at the end of the file, hence no pop).
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+typedef double D4 __attribute__((vector_size(32)));
+typedef int64_t M4 __attribute__((vector_size(32)));  // lane masks: 0 or -1
+typedef int32_t I4 __attribute__((vector_size(16)));
+
+#define AMLOC_LANE_INLINE inline __attribute__((always_inline))
+
+AMLOC_LANE_INLINE D4 Load4(const double* p) {
+  D4 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+AMLOC_LANE_INLINE D4 Max4(D4 a, D4 b) { return a < b ? b : a; }  // std::max per lane
+AMLOC_LANE_INLINE D4 Min4(D4 a, D4 b) { return b < a ? b : a; }  // std::min per lane
+AMLOC_LANE_INLINE D4 Sqrt4(D4 a) {
+  // Four scalar square roots (IEEE, correctly rounded); with -fno-math-errno
+  // (set for this file) the compiler emits one packed sqrtpd.
+  return D4{std::sqrt(a[0]), std::sqrt(a[1]), std::sqrt(a[2]), std::sqrt(a[3])};
+}
+
+// Points per pass-1 block (stack arrays); a multiple of 4.
+constexpr int kBlock = 128;
+// The SoA arrays are padded by this many entries so that a 4-lane load at
+// the last point stays inside the allocation.
+constexpr size_t kPad = 3;
+
+struct PointArrays {
+  const double *x, *y, *z, *qf;
+  const double *nx, *ny, *nz, *b0, *b3, *rise, *fall;
+};
+
+struct ViewConstants {
+  double r00, r01, r02, r10, r11, r12, r20, r21, r22;
+  double t0, t1, t2;
+  double cx, cy, cz;
+  double fx, fy, ppx, ppy, W, H, bin_u, bin_v;
+  int B;
+};
+
+// Runtime-dispatched clones: the x86-64 baseline (SSE2, the vector types
+// split into two 2-lane halves) and AVX2 (one 4-lane register; no FMA, so the
+// results are identical). AMLOC_MEASURES_NO_CLONES builds the baseline only.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX2__) && \
+    !defined(AMLOC_MEASURES_NO_CLONES)
+#define AMLOC_VIEW_CLONES __attribute__((target_clones("default", "avx2")))
+#else
+#define AMLOC_VIEW_CLONES
+#endif
+
+// Pass 1 over points [begin, begin + n), n <= kBlock. Writes value[k] =
+// max(0, p_alpha p_s) q_f (with_angle = false) or value[k] = p_s and
+// angle[k] = max(cos alpha, 0) (with_angle = true: the caller applies the
+// angle power), bin[k] = flat bin index or B*B (invisible). Lanes past n are
+// invisible. Returns the number of visible points.
+AMLOC_VIEW_CLONES int ViewBlock(const PointArrays& P, const ViewConstants& V, uint32_t begin,
+                                int n, bool with_angle, double* __restrict value,
+                                double* __restrict angle, int32_t* __restrict bin) {
+  const D4 zero = {0, 0, 0, 0};
+  const D4 last = zero + static_cast<double>(V.B - 1);
+  const D4 spill_row = zero + static_cast<double>(V.B);
+  const M4 lane = {0, 1, 2, 3};
+  int vis = 0;
+  for (int k = 0; k < n; k += 4) {
+    const uint32_t i = begin + static_cast<uint32_t>(k);
+    const D4 X = Load4(P.x + i), Y = Load4(P.y + i), Z = Load4(P.z + i);
+    const D4 z = V.r20 * X + V.r21 * Y + V.r22 * Z + V.t2;
+    const D4 iz = 1.0 / z;
+    const D4 x = V.r00 * X + V.r01 * Y + V.r02 * Z + V.t0;
+    const D4 y = V.r10 * X + V.r11 * Y + V.r12 * Z + V.t1;
+    const D4 u = V.fx * (x * iz) + V.ppx;
+    const D4 v = V.fy * (y * iz) + V.ppy;
+    const M4 in = (z > 0.0) & (u >= 0.0) & (u < V.W) & (v >= 0.0) & (v < V.H) &
+                  ((lane + k) < static_cast<int64_t>(n));
+    // Query ray and distance (Eq. 5, 6).
+    const D4 dx = V.cx - X, dy = V.cy - Y, dz = V.cz - Z;
+    const D4 d2 = dx * dx + dy * dy + dz * dz;
+    const D4 inv_dist = 1.0 / Sqrt4(d2);
+    const D4 dist = d2 * inv_dist;
+    const D4 cos_alpha = (Load4(P.nx + i) * dx + Load4(P.ny + i) * dy + Load4(P.nz + i) * dz) *
+                         inv_dist;
+    const D4 pa = Max4(cos_alpha, zero);  // p_alpha = 0 for alpha >= pi/2
+    const D4 ps = Min4(Max4(Min4((dist - Load4(P.b0 + i)) * Load4(P.rise + i),
+                                 (Load4(P.b3 + i) - dist) * Load4(P.fall + i)),
+                            zero),
+                       zero + 1.0);
+    if (with_angle) {
+      std::memcpy(value + k, &ps, sizeof(ps));
+      std::memcpy(angle + k, &pa, sizeof(pa));
+    } else {
+      const D4 pf_qf = Max4(zero, pa * ps) * Load4(P.qf + i);  // Eq. (7) term
+      std::memcpy(value + k, &pf_qf, sizeof(pf_qf));
+    }
+    const D4 bu = in ? Min4(u * V.bin_u, last) : zero;
+    const D4 bv = in ? Min4(v * V.bin_v, last) : spill_row;  // invisible: index B*B
+    const I4 flat = __builtin_convertvector(bv, I4) * V.B + __builtin_convertvector(bu, I4);
+    std::memcpy(bin + k, &flat, sizeof(flat));
+    const M4 count = -in;
+    vis += static_cast<int>(count[0] + count[1] + count[2] + count[3]);
+  }
+  return vis;
+}
+
+}  // namespace
+
 struct LocalizationQuality::Impl {
   QualityOptions options;
   Camera camera;
@@ -140,74 +271,114 @@ struct LocalizationQuality::Impl {
   std::vector<point3D_t> ids;
   std::vector<double> qf_map;
 
-  // Structure of arrays in index order.
-  struct PointRec {
-    double x, y, z, qf;
-  };
-  // One source keyframe candidate of a point: patch normal n, and Eq. (6) in
-  // distance units, p_s = clamp(min((d - b0) r, (b3 - d) f), 0, 1) with
-  // b_i = S_l[i] ||X - c_k||, r = 1 / (b1 - b0), f = 1 / (b3 - b2): on
-  // [b0, b1] the rise is <= 1 < the fall term, on [b1, b2] both are >= 1, on
-  // [b2, b3] the fall is the smaller, outside both are <= 0 -- exactly Eq. (6).
+  // Per point, in index order (structure of arrays): position and q_f.
+  std::vector<double> px, py, pz, qf;
+  // Source keyframe terms, one per point (single-source mode), in index
+  // order: patch normal n, and Eq. (6) in distance units,
+  // p_s = clamp(min((d - b0) r, (b3 - d) f), 0, 1) with b_i = S_l[i] ||X - c_k||,
+  // r = 1 / (b1 - b0), f = 1 / (b3 - b2): on [b0, b1] the rise is <= 1 < the
+  // fall term, on [b1, b2] both are >= 1, on [b2, b3] the fall is the
+  // smaller, outside both are <= 0 -- exactly Eq. (6).
+  std::vector<double> nx, ny, nz, b0, b3, rise, fall;
+  // Multi-source mode (kLargestRecognition): the candidates of point i are
+  // cands[cand_begin[i] .. cand_begin[i+1]).
   struct CandRec {
     double nx, ny, nz, b0, b3, rise, fall, pad;
   };
-  std::vector<PointRec> pts;
-  // Candidates of point i: [cand_begin[i], cand_begin[i+1]) (multi mode) or
-  // just cands[i] (one source keyframe per point).
   std::vector<uint32_t> cand_begin;
   std::vector<CandRec> cands;
   internal::FrustumIndex index;
 
-  template <bool kMulti, bool kCosPower>
-  void Accumulate(const Rigid3d& cam_from_world, uint32_t begin, uint32_t end, double* scores,
-                  size_t* visible) const;
+  PointArrays Arrays() const {
+    return {px.data(), py.data(), pz.data(), qf.data(), nx.data(), ny.data(),
+            nz.data(), b0.data(), b3.data(), rise.data(), fall.data()};
+  }
+  ViewConstants View(const Rigid3d& cam_from_world) const;
+  // Single source keyframe per point: the two-pass block kernel.
+  template <bool kCosPower>
+  void AccumulateSingle(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
+                        size_t* visible) const;
+  // Several candidates per point: the per-point loop.
+  template <bool kCosPower>
+  void AccumulateMulti(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
+                       size_t* visible) const;
   void Scores(const Rigid3d& cam_from_world, double* scores, size_t* visible) const;
   QualityResult Finish(const std::vector<double>& scores, size_t visible, bool with_bins) const;
 };
 
-template <bool kMulti, bool kCosPower>
-void LocalizationQuality::Impl::Accumulate(const Rigid3d& cam_from_world, uint32_t begin,
-                                           uint32_t end, double* scores,
-                                           size_t* visible) const {
+ViewConstants LocalizationQuality::Impl::View(const Rigid3d& cam_from_world) const {
   const Eigen::Matrix3d R = cam_from_world.rotation.toRotationMatrix();
   const Eigen::Vector3d t = cam_from_world.translation;
   const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();
-  const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2);
-  const double r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2);
-  const double r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
-  const double t0 = t.x(), t1 = t.y(), t2 = t.z();
-  const double cx = c.x(), cy = c.y(), cz = c.z();
-  const double fx = fcam.fx, fy = fcam.fy, ppx = fcam.cx, ppy = fcam.cy;
-  const double W = fcam.width, H = fcam.height;
-  const int B = options.bins;
-  const double bin_u = B / W, bin_v = B / H;
+  ViewConstants V;
+  V.r00 = R(0, 0), V.r01 = R(0, 1), V.r02 = R(0, 2);
+  V.r10 = R(1, 0), V.r11 = R(1, 1), V.r12 = R(1, 2);
+  V.r20 = R(2, 0), V.r21 = R(2, 1), V.r22 = R(2, 2);
+  V.t0 = t.x(), V.t1 = t.y(), V.t2 = t.z();
+  V.cx = c.x(), V.cy = c.y(), V.cz = c.z();
+  V.fx = fcam.fx, V.fy = fcam.fy, V.ppx = fcam.cx, V.ppy = fcam.cy;
+  V.W = fcam.width, V.H = fcam.height;
+  V.B = options.bins;
+  V.bin_u = V.B / V.W, V.bin_v = V.B / V.H;
+  return V;
+}
+
+template <bool kCosPower>
+void LocalizationQuality::Impl::AccumulateSingle(const ViewConstants& V, uint32_t begin,
+                                                 uint32_t end, double* scores,
+                                                 size_t* visible) const {
+  const PointArrays P = Arrays();
   const double exponent = options.recognition.AngleExponent();
-  const PointRec* P = pts.data();
+  const int32_t spill = V.B * V.B;
+  alignas(64) double value[kBlock];
+  alignas(64) double angle[kBlock];
+  alignas(64) int32_t bin[kBlock];
+  size_t vis = 0;
+  for (uint32_t b = begin; b < end; b += kBlock) {
+    const int n = static_cast<int>(std::min<uint32_t>(kBlock, end - b));
+    vis += ViewBlock(P, V, b, n, kCosPower, value, angle, bin);
+    if (kCosPower) {
+      for (int k = 0; k < n; ++k) {
+        if (bin[k] == spill) continue;
+        const double pa = angle[k] > 0 ? std::pow(angle[k], exponent) : 0.0;
+        scores[bin[k]] += std::max(0.0, pa * value[k]) * qf[b + k];  // Eq. (7)
+      }
+    } else {
+      // Invisible points land in the spill bin scores[B*B].
+      for (int k = 0; k < n; ++k) scores[bin[k]] += value[k];  // Eq. (7)
+    }
+  }
+  *visible += vis;
+}
+
+template <bool kCosPower>
+void LocalizationQuality::Impl::AccumulateMulti(const ViewConstants& V, uint32_t begin,
+                                                uint32_t end, double* scores,
+                                                size_t* visible) const {
+  const int B = V.B;
+  const double exponent = options.recognition.AngleExponent();
   const CandRec* C = cands.data();
   size_t vis = 0;
   for (uint32_t i = begin; i < end; ++i) {
-    const PointRec& p = P[i];
-    const double z = r20 * p.x + r21 * p.y + r22 * p.z + t2;
+    const double X = px[i], Y = py[i], Z = pz[i];
+    const double z = V.r20 * X + V.r21 * Y + V.r22 * Z + V.t2;
     if (!(z > 0)) continue;
     const double iz = 1.0 / z;
-    const double x = r00 * p.x + r01 * p.y + r02 * p.z + t0;
-    const double y = r10 * p.x + r11 * p.y + r12 * p.z + t1;
-    const double u = fx * (x * iz) + ppx;
-    const double v = fy * (y * iz) + ppy;
-    if (!(u >= 0 && u < W && v >= 0 && v < H)) continue;
+    const double x = V.r00 * X + V.r01 * Y + V.r02 * Z + V.t0;
+    const double y = V.r10 * X + V.r11 * Y + V.r12 * Z + V.t1;
+    const double u = V.fx * (x * iz) + V.ppx;
+    const double v = V.fy * (y * iz) + V.ppy;
+    if (!(u >= 0 && u < V.W && v >= 0 && v < V.H)) continue;
     ++vis;
-    const int bi = std::min(static_cast<int>(u * bin_u), B - 1);
-    const int bj = std::min(static_cast<int>(v * bin_v), B - 1);
+    const int bi = std::min(static_cast<int>(u * V.bin_u), B - 1);
+    const int bj = std::min(static_cast<int>(v * V.bin_v), B - 1);
     // Query ray and distance (Eq. 5, 6).
-    const double dx = cx - p.x, dy = cy - p.y, dz = cz - p.z;
+    const double dx = V.cx - X, dy = V.cy - Y, dz = V.cz - Z;
     const double d2 = dx * dx + dy * dy + dz * dz;
     const double inv_dist = 1.0 / std::sqrt(d2);
     const double dist = d2 * inv_dist;
     double pf = 0.0;
-    const uint32_t k_begin = kMulti ? cand_begin[i] : i;
-    const uint32_t k_end = kMulti ? cand_begin[i + 1] : i + 1;
-    for (uint32_t k = k_begin; k < k_end; ++k) {
+    for (uint32_t k = cand_begin[i]; k < cand_begin[i + 1]; ++k) {
       const CandRec& q = C[k];
       const double cos_alpha = (q.nx * dx + q.ny * dy + q.nz * dz) * inv_dist;
       double pa = std::max(cos_alpha, 0.0);  // p_alpha = 0 for alpha >= pi/2
@@ -216,7 +387,7 @@ void LocalizationQuality::Impl::Accumulate(const Rigid3d& cam_from_world, uint32
           std::min(std::max(std::min((dist - q.b0) * q.rise, (q.b3 - dist) * q.fall), 0.0), 1.0);
       pf = std::max(pf, pa * ps);
     }
-    scores[bj * B + bi] += pf * p.qf;  // Eq. (7)
+    scores[bj * B + bi] += pf * qf[i];  // Eq. (7)
   }
   *visible += vis;
 }
@@ -225,17 +396,18 @@ void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* sc
                                        size_t* visible) const {
   const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
   const bool pow = options.recognition.angle_model == RecognitionModel::AngleModel::kCosPower;
+  const ViewConstants V = View(cam_from_world);
   auto run = [&](uint32_t b, uint32_t e) {
     if (multi) {
-      pow ? Accumulate<true, true>(cam_from_world, b, e, scores, visible)
-          : Accumulate<true, false>(cam_from_world, b, e, scores, visible);
+      pow ? AccumulateMulti<true>(V, b, e, scores, visible)
+          : AccumulateMulti<false>(V, b, e, scores, visible);
     } else {
-      pow ? Accumulate<false, true>(cam_from_world, b, e, scores, visible)
-          : Accumulate<false, false>(cam_from_world, b, e, scores, visible);
+      pow ? AccumulateSingle<true>(V, b, e, scores, visible)
+          : AccumulateSingle<false>(V, b, e, scores, visible);
     }
   };
   if (!options.use_spatial_index) {
-    run(0, static_cast<uint32_t>(pts.size()));
+    run(0, static_cast<uint32_t>(ids.size()));
     return;
   }
   std::vector<std::pair<uint32_t, uint32_t>> ranges;
@@ -332,9 +504,15 @@ LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& o
     for (size_t k = 0; k < n; ++k) order[k] = static_cast<uint32_t>(k);
   }
   const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
-  im.pts.resize(n);
+  // Padded with zeros for the 4-lane loads of ViewBlock.
+  for (auto* a : {&im.px, &im.py, &im.pz, &im.qf}) a->assign(n + kPad, 0.0);
+  if (!multi) {
+    for (auto* a : {&im.nx, &im.ny, &im.nz, &im.b0, &im.b3, &im.rise, &im.fall}) {
+      a->assign(n + kPad, 0.0);
+    }
+  }
   im.cand_begin.assign(1, 0);
-  auto push_candidate = [&](const Eigen::Vector3d& X, const Candidate* c) {
+  auto make_candidate = [&](const Eigen::Vector3d& X, const Candidate* c) {
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
     std::array<double, 4> S = {0, 0, 0, 0};
     double dk = 0.0;
@@ -359,17 +537,28 @@ LocalizationQuality::LocalizationQuality(const Map& map, const QualityOptions& o
     q.rise = dk > 0 ? 1.0 / ((S[1] - S[0]) * dk) : 0.0;
     q.fall = dk > 0 ? 1.0 / ((S[3] - S[2]) * dk) : 0.0;
     q.pad = 0.0;
-    im.cands.push_back(q);
+    return q;
   };
   for (size_t k = 0; k < n; ++k) {
     const uint32_t src = order[k];
     const Eigen::Vector3d& X = positions[src];
-    im.pts[k] = {X.x(), X.y(), X.z(), im.qf_map[src]};
+    im.px[k] = X.x();
+    im.py[k] = X.y();
+    im.pz[k] = X.z();
+    im.qf[k] = im.qf_map[src];
     if (multi) {
-      for (const Candidate& c : candidates[src]) push_candidate(X, &c);
+      for (const Candidate& c : candidates[src]) im.cands.push_back(make_candidate(X, &c));
       im.cand_begin.push_back(static_cast<uint32_t>(im.cands.size()));
     } else {
-      push_candidate(X, candidates[src].empty() ? nullptr : &candidates[src][0]);
+      const Impl::CandRec q =
+          make_candidate(X, candidates[src].empty() ? nullptr : &candidates[src][0]);
+      im.nx[k] = q.nx;
+      im.ny[k] = q.ny;
+      im.nz[k] = q.nz;
+      im.b0[k] = q.b0;
+      im.b3[k] = q.b3;
+      im.rise[k] = q.rise;
+      im.fall[k] = q.fall;
     }
   }
   if (options.s0_max) {
@@ -412,9 +601,11 @@ point3D_t LocalizationQuality::PointIdOf(size_t i) const { return impl_->ids.at(
 std::vector<double> LocalizationQuality::BinScores(const Rigid3d& cam_from_world,
                                                    size_t* visible_points) const {
   const int B = impl_->options.bins;
-  std::vector<double> scores(static_cast<size_t>(B) * B, 0.0);
+  // One extra entry: the spill bin of the invisible points (see ViewBlock).
+  std::vector<double> scores(static_cast<size_t>(B) * B + 1, 0.0);
   size_t visible = 0;
   impl_->Scores(cam_from_world, scores.data(), &visible);
+  scores.pop_back();
   if (visible_points) *visible_points = visible;
   return scores;
 }
