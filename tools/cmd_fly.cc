@@ -3,11 +3,14 @@
 //   amloc fly --world lab --goals FILE [--link sim] [--seed N] [--slam features|orb]
 //             [--planner paper|naive] [--quality-source paper|d-opt|e-opt|t-opt]
 //             [--realtime] [--max-duration S] -o DIR
+//   amloc fly --link mavlink:udp://HOST:PORT --video URL --camera FILE|fx,fy,cx,cy,w,h
+//             --goals FILE [--dry-run] -o DIR
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -18,9 +21,11 @@
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/real_links.h"
 #include "amloc/online/sim_link.h"
+#include "amloc/online/video_source.h"
 #include "amloc/planning/quality_source.h"
 #include "amloc/sim/faults.h"
 #include "amloc/sim/world.h"
+#include "amloc/slam/sequence.h"
 #include "cli_util.h"
 #include "command.h"
 
@@ -55,6 +60,8 @@ struct FlyCliOptions {
   std::string drone_host;
   int drone_port = 0, local_port = 0, state_port = 0, video_port = 0;
   bool dry_run = false;
+  std::string video;   // MAVLink: the vehicle's video stream URL
+  std::string camera;  // camera file or fx,fy,cx,cy,w,h
 };
 
 Eigen::Vector3d ParseTriple(const std::string& text, const std::string& option) {
@@ -63,6 +70,31 @@ Eigen::Vector3d ParseTriple(const std::string& text, const std::string& option) 
   const ParseContext ctx{option, ""};
   return Eigen::Vector3d(ParseDouble(f[0], ctx, "1"), ParseDouble(f[1], ctx, "2"),
                          ParseDouble(f[2], ctx, "3"));
+}
+
+// --camera: a camera file (amloc slam's formats, slam/sequence.h) or inline
+// "fx,fy,cx,cy,w,h" (pinhole, no distortion; cx, cy in OpenCV's convention,
+// the centre of the top-left pixel at (0, 0), as in the text calib files:
+// 0.5 is added to follow amloc's).
+Camera ParseFlyCamera(const std::string& value) {
+  if (fs::exists(value)) return slam::ReadCameraFile(value);
+  const auto f = SplitDelimited(value, ',');
+  if (f.size() != 6) {
+    throw InputError("--camera", "", "camera",
+                     "'" + value + "' is neither a camera file nor fx,fy,cx,cy,w,h");
+  }
+  const ParseContext ctx{"--camera", ""};
+  const double fx = ParseDouble(f[0], ctx, "fx"), fy = ParseDouble(f[1], ctx, "fy");
+  const double cx = ParseDouble(f[2], ctx, "cx"), cy = ParseDouble(f[3], ctx, "cy");
+  const int64_t w = ParseInt(f[4], ctx, "w"), h = ParseInt(f[5], ctx, "h");
+  if (w <= 0 || h <= 0 || w > 100000 || h > 100000)
+    throw InputError("--camera", "", "w,h", "image size must be positive");
+  Camera camera = Camera::Pinhole(1, static_cast<int>(w), static_cast<int>(h), fx, fy, cx + 0.5,
+                                  cy + 0.5);
+  std::string field;
+  const std::string why = camera.Check(&field);
+  if (!why.empty()) throw InputError("--camera", "", field, why);
+  return camera;
 }
 
 std::string Quote(const std::string& x) {
@@ -99,6 +131,26 @@ void Run(const FlyCliOptions& o) {
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
   const bool sim_link = o.link == "sim";
+  const bool mavlink_link = o.link == "mavlink" || o.link.rfind("mavlink:", 0) == 0;
+  if (sim_link && (!o.video.empty() || !o.camera.empty()))
+    throw InputError(o.video.empty() ? "--camera" : "--video", "", "link",
+                     "--video and --camera are for real links (the simulator has its camera)");
+  if (!o.video.empty() && !mavlink_link)
+    throw InputError("--video", "", "video",
+                     "--video URL is for mavlink links (the Tello's video is on --video-port)");
+  if (mavlink_link && !o.video.empty() && o.camera.empty())
+    throw InputError("--camera", "", "camera",
+                     "--video needs the camera's intrinsics: --camera FILE or fx,fy,cx,cy,w,h");
+  if (mavlink_link && o.video.empty() && !o.camera.empty())
+    throw InputError("--video", "", "video",
+                     "--camera given without --video URL: the mavlink link carries no video "
+                     "of its own");
+  if (!o.video.empty() && ClassifyVideoUrl(o.video) == VideoUrlKind::kFile &&
+      !fs::is_regular_file(o.video))
+    throw InputError(o.video, "", "video", "no such video file (and not a URL: udp://, rtsp://, "
+                                           "FILE.sdp, /dev/videoN)");
+  std::optional<Camera> camera;
+  if (!o.camera.empty()) camera = ParseFlyCamera(o.camera);
   std::unique_ptr<sim::World> world;
   if (sim_link) world = std::make_unique<sim::World>(sim::LoadWorld(o.world, static_cast<uint64_t>(o.seed)));
 
@@ -149,6 +201,8 @@ void Run(const FlyCliOptions& o) {
     ro.state_port = o.state_port;
     ro.video_port = o.video_port;
     ro.dry_run = o.dry_run;
+    ro.video_url = o.video;
+    ro.camera = camera;
     link = MakeRealLink(o.link, ro);
     link->set_dry_run(o.dry_run);
     fo.start_position = Eigen::Vector3d(0, 0, 1.0);
@@ -283,7 +337,17 @@ void Setup(CLI::App& app) {
       "  amloc fly --world stairs --goals datasets/goals/stairs_upper.csv --planner naive -o out/s\n"
       "  amloc fly --world random --seed 17 --faults all-on --max-duration 300 -o out/r17\n"
       "  amloc fly --world lab --slam orb --max-duration 120 -o out/orb\n"
-      "  amloc fly --link tello --goals goals.csv --dry-run -o out/tello");
+      "  amloc fly --link tello --goals goals.csv --dry-run -o out/tello\n"
+      "  amloc fly --link mavlink:udp://:14540 --video udp://@0.0.0.0:5600 --camera cam.yaml \\\n"
+      "      --goals goals.csv --dry-run -o out/px4\n"
+      "  amloc fly --link mavlink:udp://:14540 --video px4.sdp --camera 277,277,160,120,320,240 \\\n"
+      "      --goals goals.csv -o out/px4\n\n"
+      "MAVLink carries no video: --video URL names the vehicle's stream (raw H.264 datagrams\n"
+      "udp://@0.0.0.0:PORT, rtsp://..., an SDP file for RTP such as PX4 SITL's UDP 5600,\n"
+      "/dev/videoN, or a video file played in real time; docs/links.md) and --camera its\n"
+      "intrinsics: a camera file as for amloc slam (YAML model/width/height/params, EuRoC\n"
+      "sensor.yaml) or fx,fy,cx,cy,w,h (pinhole, OpenCV pixel convention). Frames are resized\n"
+      "to w x h. A mavlink flight without --video stops after connecting: no camera.");
   auto o = std::make_shared<FlyCliOptions>();
   sub->add_option("--world", o->world, "Built-in world (lab, stairs, random) or a world YAML file")
       ->capture_default_str();
@@ -337,6 +401,13 @@ void Setup(CLI::App& app) {
   sub->add_option("--local-port", o->local_port, "Real links: local port (0: default)");
   sub->add_option("--state-port", o->state_port, "Tello: state port (0: 8890)");
   sub->add_option("--video-port", o->video_port, "Tello: video port (0: 11111)");
+  sub->add_option("--video", o->video,
+                  "MAVLink: the vehicle's video stream (udp://@0.0.0.0:5600, rtsp://..., FILE.sdp, "
+                  "/dev/video0, a video file); needs --camera");
+  sub->add_option("--camera", o->camera,
+                  "Real links: camera intrinsics, a camera file (amloc slam --help) or "
+                  "fx,fy,cx,cy,w,h (pinhole, OpenCV pixel convention); MAVLink: required with "
+                  "--video; Tello: replaces the spec-sheet 960x720 f=683");
   sub->add_flag("--dry-run", o->dry_run,
                 "Real links: talk to the drone but never arm, take off or move");
   sub->callback([o] { Run(*o); });
