@@ -344,8 +344,19 @@ void LocalizationQuality::Impl::AccumulateSingle(const ViewConstants& V, uint32_
         scores[bin[k]] += std::max(0.0, pa * value[k]) * qf[b + k];  // Eq. (7)
       }
     } else {
-      // Invisible points land in the spill bin scores[B*B].
-      for (int k = 0; k < n; ++k) scores[bin[k]] += value[k];  // Eq. (7)
+      // Invisible points land in the spill bin scores[B*B]. Runs of points
+      // in one bin are summed in a register (the same additions in the same
+      // order as scores[bin[k]] += value[k], without the store-to-load
+      // latency of that chain).
+      for (int k = 0; k < n;) {
+        const int32_t b = bin[k];
+        double sum = scores[b];
+        do {
+          sum += value[k];  // Eq. (7)
+          ++k;
+        } while (k < n && bin[k] == b);
+        scores[b] = sum;
+      }
     }
   }
   *visible += vis;
