@@ -30,8 +30,11 @@ bool AllDigits(const std::string& s) {
 
 int Millis(double seconds) { return static_cast<int>(std::lround(std::max(0.0, seconds) * 1000.0)); }
 
-// The whitelist FFmpeg needs to follow an SDP file to its RTP/UDP stream.
-constexpr const char* kSdpCaptureOptions = "protocol_whitelist;file,udp,rtp";
+// The whitelist FFmpeg needs to follow an SDP file to its RTP/UDP stream
+// (key;value pairs separated by '|', as OpenCV parses the variable). OpenCV
+// sets rtsp_transport=tcp only when the variable is unset: keep it.
+constexpr const char* kSdpCaptureOptions =
+    "protocol_whitelist;file,crypto,data,udp,rtp,rtsp,tcp|rtsp_transport;tcp";
 std::mutex g_env_mutex;
 
 }  // namespace

@@ -17,9 +17,11 @@
 //                            refuses the rtp/udp protocols behind an SDP file
 //                            unless they are whitelisted: for a URL ending in
 //                            .sdp the source sets OPENCV_FFMPEG_CAPTURE_OPTIONS
-//                            to "protocol_whitelist;file,udp,rtp" when that
-//                            variable is unset (it is process-wide; set it
-//                            yourself to override).
+//                            to "protocol_whitelist;file,crypto,data,udp,rtp,
+//                            rtsp,tcp|rtsp_transport;tcp" when that variable
+//                            is unset (it is process-wide, and OpenCV's own
+//                            default, RTSP over TCP, is kept; set it yourself
+//                            to override).
 //   /dev/videoN, N           a V4L2 device (path or index; V4L2 backend).
 //   any other path           a video file (FFmpeg backend): played at the
 //                            file's frame rate (CAP_PROP_FPS, 30 if unknown) as

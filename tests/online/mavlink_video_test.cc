@@ -1,0 +1,318 @@
+// The MAVLink link's camera: while the fake autopilot runs, an H.264 stream
+// (made here with cv::VideoWriter through FFmpeg/libx264) is sent to the
+// link's video URL, as raw datagrams (udp://) and as RTP described by an SDP
+// file (the way PX4 SITL's gazebo camera sends it to UDP 5600), and must come
+// out of PollFrames as grey frames of the camera's size with the content that
+// went in. A stream that never comes leaves the link working.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <iterator>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+#include "amloc/core/error.h"
+#include "amloc/online/fake_autopilot.h"
+#include "amloc/online/mavlink_link.h"
+#include "common/test_util.h"
+
+namespace amloc::online {
+namespace {
+
+// Left half bright (200), right half dark (50), a moving white bar.
+cv::Mat TestFrame(int i) {
+  cv::Mat m(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
+  m(cv::Rect(0, 0, 160, 240)).setTo(cv::Scalar(200, 200, 200));
+  m(cv::Rect(0, (i * 7) % 200, 320, 10)).setTo(cv::Scalar(255, 255, 255));
+  return m;
+}
+
+// A raw H.264 (Annex B) stream of `frames` frames, or empty if this OpenCV
+// cannot encode H.264.
+std::vector<uint8_t> H264Stream(const amloc::testing::TempDir& dir, int frames) {
+  const std::string path = dir.File("stream.h264");
+  {
+    cv::VideoWriter w(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 30,
+                      cv::Size(320, 240));
+    if (!w.isOpened()) return {};
+    for (int i = 0; i < frames; ++i) w.write(TestFrame(i));
+  }
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
+}
+
+int FreeUdpPort() {
+  UdpSocket s;
+  std::string error;
+  if (!s.Open("127.0.0.1", 0, &error)) return 0;
+  return s.local_port();  // closed again when s goes; FFmpeg binds it next
+}
+
+// The NAL units of an Annex B stream (start codes removed).
+std::vector<std::vector<uint8_t>> NalUnits(const std::vector<uint8_t>& b) {
+  std::vector<size_t> starts;  // first byte after each start code
+  for (size_t i = 0; i + 3 <= b.size(); ++i) {
+    if (b[i] == 0 && b[i + 1] == 0 && b[i + 2] == 1) {
+      starts.push_back(i + 3);
+      i += 2;
+    }
+  }
+  std::vector<std::vector<uint8_t>> nals;
+  for (size_t k = 0; k < starts.size(); ++k) {
+    size_t end = k + 1 < starts.size() ? starts[k + 1] - 3 : b.size();
+    while (end > starts[k] && b[end - 1] == 0) --end;  // the 4-byte start code's zero
+    nals.emplace_back(b.begin() + starts[k], b.begin() + end);
+  }
+  return nals;
+}
+
+// RTP/H.264 packets (RFC 6184: single NAL unit packets, FU-A above 1200
+// bytes), payload type 96, 90 kHz clock, the marker bit on the last packet of
+// each picture (one slice per picture, as x264 writes by default).
+std::vector<std::vector<uint8_t>> RtpPackets(const std::vector<uint8_t>& annexb, uint16_t* seq,
+                                             uint32_t* timestamp) {
+  constexpr size_t kMax = 1200;
+  std::vector<std::vector<uint8_t>> packets;
+  auto header = [&](bool marker) {
+    std::vector<uint8_t> h = {0x80, static_cast<uint8_t>(96 | (marker ? 0x80 : 0)),
+                              static_cast<uint8_t>(*seq >> 8), static_cast<uint8_t>(*seq & 0xFF),
+                              static_cast<uint8_t>(*timestamp >> 24),
+                              static_cast<uint8_t>(*timestamp >> 16),
+                              static_cast<uint8_t>(*timestamp >> 8),
+                              static_cast<uint8_t>(*timestamp),
+                              0x12, 0x34, 0x56, 0x78};  // SSRC
+    ++*seq;
+    return h;
+  };
+  for (const auto& nal : NalUnits(annexb)) {
+    if (nal.empty()) continue;
+    const int type = nal[0] & 0x1F;
+    const bool picture = type == 1 || type == 5;
+    if (nal.size() <= kMax) {
+      auto p = header(picture);
+      p.insert(p.end(), nal.begin(), nal.end());
+      packets.push_back(std::move(p));
+    } else {
+      for (size_t off = 1; off < nal.size(); off += kMax) {
+        const size_t n = std::min(kMax, nal.size() - off);
+        const bool first = off == 1, last = off + n == nal.size();
+        auto p = header(picture && last);
+        p.push_back(static_cast<uint8_t>((nal[0] & 0xE0) | 28));  // FU indicator
+        p.push_back(static_cast<uint8_t>((first ? 0x80 : 0) | (last ? 0x40 : 0) | type));
+        p.insert(p.end(), nal.begin() + off, nal.begin() + off + n);
+        packets.push_back(std::move(p));
+      }
+    }
+    if (picture) *timestamp += 3000;  // 30 fps at 90 kHz
+  }
+  return packets;
+}
+
+struct Rig {
+  explicit Rig(const std::string& video_url, Camera camera) {
+    FakeAutopilotOptions f;
+    f.heartbeat_hz = 5.0;
+    std::string error;
+    EXPECT_TRUE(fake.Start(&error)) << error;
+    MavlinkLinkOptions o;
+    o.autopilot_host = "127.0.0.1";
+    o.autopilot_port = fake.port();
+    o.local_port = 0;
+    o.heartbeat_rate_hz = 5.0;
+    o.connect_timeout_s = 3.0;
+    o.video_url = video_url;
+    o.camera = camera;
+    o.video_open_timeout_s = 1.0;
+    o.video_read_timeout_s = 1.0;
+    o.video_reopen_delay_s = 0.2;
+    link = std::make_unique<MavlinkLink>(o);
+  }
+  FakeAutopilot fake;
+  std::unique_ptr<MavlinkLink> link;
+};
+
+// Sends datagrams to 127.0.0.1:port in rounds (FFmpeg probes the first
+// packets, so one pass may be spent opening), polling the link after each
+// round, until `want` frames arrived or the rounds are used up.
+std::vector<LinkFrame> SendAndCollect(MavlinkLink& link, int port,
+                                      const std::vector<std::vector<uint8_t>>& datagrams,
+                                      size_t want) {
+  UdpSocket sender;
+  std::string error;
+  EXPECT_TRUE(sender.Open("127.0.0.1", 0, &error)) << error;
+  const UdpEndpoint to{"127.0.0.1", port};
+  std::vector<LinkFrame> frames;
+  for (int round = 0; round < 10 && frames.size() < want; ++round) {
+    for (const auto& d : datagrams) {
+      sender.SendTo(to, d.data(), d.size());
+      std::this_thread::sleep_for(std::chrono::microseconds(300));  // loopback buffer
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    for (LinkFrame& f : link.PollFrames()) frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+std::vector<std::vector<uint8_t>> Chunks(const std::vector<uint8_t>& bytes, size_t size) {
+  std::vector<std::vector<uint8_t>> out;
+  for (size_t off = 0; off < bytes.size(); off += size)
+    out.emplace_back(bytes.begin() + off, bytes.begin() + std::min(bytes.size(), off + size));
+  return out;
+}
+
+// Bright left, dark right, wherever the bar is (means over wide columns).
+void ExpectContent(const cv::Mat& g) {
+  ASSERT_EQ(g.type(), CV_8UC1);
+  const int w = g.cols, h = g.rows;
+  const double left = cv::mean(g(cv::Rect(w / 16, 0, w * 6 / 16, h)))[0];
+  const double right = cv::mean(g(cv::Rect(w * 9 / 16, 0, w * 6 / 16, h)))[0];
+  EXPECT_GT(left, 170);
+  EXPECT_LT(right, 90);
+}
+
+TEST(MavlinkVideo, DecodesRawH264FromUdpWhileTelemetryFlows) {
+  amloc::testing::TempDir dir;
+  const auto h264 = H264Stream(dir, 60);
+  if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
+  const int port = FreeUdpPort();
+  ASSERT_GT(port, 0);
+  Rig rig(UdpVideoUrl(port), Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
+  std::string error;
+  ASSERT_TRUE(rig.link->Connect(&error)) << error;
+  EXPECT_NE(rig.link->Describe().find("video udp://@0.0.0.0:" + std::to_string(port)),
+            std::string::npos)
+      << rig.link->Describe();
+  const auto frames = SendAndCollect(*rig.link, port, Chunks(h264, 1460), 10);
+  ASSERT_GE(frames.size(), 10u) << "decoded frames";
+  const double now = rig.link->Now();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_EQ(frames[i].gray.cols, 320);
+    ASSERT_EQ(frames[i].gray.rows, 240);
+    EXPECT_FALSE(frames[i].has_truth);  // no pose on a real link
+    EXPECT_GT(frames[i].capture_time, 0.0);
+    EXPECT_LE(frames[i].capture_time, now);
+    if (i > 0) {
+      EXPECT_GT(frames[i].index, frames[i - 1].index);
+      EXPECT_GE(frames[i].capture_time, frames[i - 1].capture_time);
+    }
+  }
+  ExpectContent(frames.back().gray);
+  // The autopilot's telemetry went on meanwhile.
+  const LinkState s = rig.link->State();
+  EXPECT_TRUE(s.connected);
+  EXPECT_TRUE(s.has_position);
+  EXPECT_EQ(rig.link->camera().width, 320);
+  EXPECT_GE(rig.link->video_stats().opens, 1u);
+}
+
+TEST(MavlinkVideo, ResizesFramesToTheCamera) {
+  amloc::testing::TempDir dir;
+  const auto h264 = H264Stream(dir, 60);
+  if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
+  const int port = FreeUdpPort();
+  ASSERT_GT(port, 0);
+  Rig rig(UdpVideoUrl(port), Camera::Pinhole(1, 160, 120, 150, 150, 80, 60));
+  std::string error;
+  ASSERT_TRUE(rig.link->Connect(&error)) << error;
+  const auto frames = SendAndCollect(*rig.link, port, Chunks(h264, 1460), 5);
+  ASSERT_GE(frames.size(), 5u);
+  ASSERT_EQ(frames.back().gray.cols, 160);
+  ASSERT_EQ(frames.back().gray.rows, 120);
+  ExpectContent(frames.back().gray);
+  EXPECT_EQ(rig.link->video_stats().decoded_width, 320);
+}
+
+TEST(MavlinkVideo, DecodesRtpH264ThroughAnSdpFile) {
+  amloc::testing::TempDir dir;
+  const auto h264 = H264Stream(dir, 60);
+  if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
+  const int port = FreeUdpPort();
+  ASSERT_GT(port, 0);
+  // The SDP file PX4's documentation gives for its gazebo camera (port 5600
+  // there), with our port.
+  const std::string sdp = dir.File("stream.sdp");
+  std::ofstream(sdp) << "v=0\n"
+                     << "o=- 0 0 IN IP4 127.0.0.1\n"
+                     << "s=amloc test\n"
+                     << "c=IN IP4 127.0.0.1\n"
+                     << "t=0 0\n"
+                     << "m=video " << port << " RTP/AVP 96\n"
+                     << "a=rtpmap:96 H264/90000\n"
+                     << "a=fmtp:96 packetization-mode=1\n";
+  Rig rig(sdp, Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
+  std::string error;
+  ASSERT_TRUE(rig.link->Connect(&error)) << error;
+  uint16_t seq = 1;
+  uint32_t timestamp = 0;
+  std::vector<std::vector<uint8_t>> packets;
+  // Several passes with continuing sequence numbers and timestamps, as one
+  // live stream.
+  for (int pass = 0; pass < 10; ++pass) {
+    auto p = RtpPackets(h264, &seq, &timestamp);
+    packets.insert(packets.end(), p.begin(), p.end());
+  }
+  std::vector<LinkFrame> frames;
+  UdpSocket sender;
+  ASSERT_TRUE(sender.Open("127.0.0.1", 0, &error)) << error;
+  const UdpEndpoint to{"127.0.0.1", port};
+  for (size_t k = 0; k < packets.size() && frames.size() < 10; ++k) {
+    sender.SendTo(to, packets[k].data(), packets[k].size());
+    std::this_thread::sleep_for(std::chrono::microseconds(400));
+    if (k % 200 == 199)
+      for (LinkFrame& f : rig.link->PollFrames()) frames.push_back(std::move(f));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  for (LinkFrame& f : rig.link->PollFrames()) frames.push_back(std::move(f));
+  ASSERT_GE(frames.size(), 10u) << "decoded RTP frames";
+  ASSERT_EQ(frames.back().gray.cols, 320);
+  ASSERT_EQ(frames.back().gray.rows, 240);
+  ExpectContent(frames.back().gray);
+  EXPECT_TRUE(rig.link->State().connected);
+}
+
+TEST(MavlinkVideo, MissingStreamLeavesTheLinkWorking) {
+  const int port = FreeUdpPort();
+  ASSERT_GT(port, 0);
+  auto rig = std::make_unique<Rig>(UdpVideoUrl(port), Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
+  std::string error;
+  ASSERT_TRUE(rig->link->Connect(&error)) << error;
+  // Telemetry arrives, frames do not, for longer than the video timeouts.
+  size_t frames = 0;
+  for (int i = 0; i < 15; ++i) {
+    rig->link->Advance(0.1);
+    frames += rig->link->PollFrames().size();
+  }
+  EXPECT_EQ(frames, 0u);
+  const LinkState s = rig->link->State();
+  EXPECT_TRUE(s.connected);
+  EXPECT_TRUE(s.has_position);
+  EXPECT_EQ(rig->link->video_stats().decoded, 0u);
+  EXPECT_EQ(rig->link->camera().width, 320);
+  // Our heartbeats reach the autopilot.
+  EXPECT_TRUE(rig->fake.status().gcs_heartbeats > 0);
+  // Shutting down does not hang on the decoder (the bound is a safety net).
+  const auto t0 = std::chrono::steady_clock::now();
+  rig.reset();
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+}
+
+TEST(MavlinkVideo, WithoutVideoTheCameraErrorNamesTheOptions) {
+  MavlinkLinkOptions o;
+  MavlinkLink link(o);
+  EXPECT_TRUE(link.PollFrames().empty());
+  try {
+    link.camera();
+    FAIL() << "no camera expected";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("--video"), std::string::npos) << what;
+    EXPECT_NE(what.find("--camera"), std::string::npos) << what;
+  }
+  EXPECT_NE(link.Describe().find("no video"), std::string::npos) << link.Describe();
+}
+
+}  // namespace
+}  // namespace amloc::online
