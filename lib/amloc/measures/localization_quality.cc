@@ -176,6 +176,10 @@ AMLOC_LANE_INLINE D4 Sqrt4(D4 a) {
 
 // Points per pass-1 block (stack arrays); a multiple of 4.
 constexpr int kBlock = 128;
+// EvaluateMany: poses scored together, and points per cache tile (2048
+// points of 11 doubles = 176 KB, well inside a 512 KB - 1 MB L2 cache).
+constexpr int kGroup = 8;
+constexpr uint32_t kTile = 2048;
 // The SoA arrays are padded by this many entries so that a 4-lane load at
 // the last point stays inside the allocation.
 constexpr size_t kPad = 3;
@@ -302,7 +306,17 @@ struct LocalizationQuality::Impl {
   template <bool kCosPower>
   void AccumulateMulti(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
                        size_t* visible) const;
+  // Accumulates points [begin, end) of one view into scores (B*B + 1).
+  void Run(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
+           size_t* visible) const;
+  // The index ranges a view has to test (all points without the index).
+  void Ranges(const Rigid3d& cam_from_world,
+              std::vector<std::pair<uint32_t, uint32_t>>* ranges) const;
+  // Bin scores (B*B + 1 entries, the last one the spill bin) of one view.
   void Scores(const Rigid3d& cam_from_world, double* scores, size_t* visible) const;
+  // The same for `count` <= kGroup views at once, cache-blocked.
+  void ScoresGroup(const Rigid3d* cams_from_world, int count, double* const* scores,
+                   size_t* visible) const;
   QualityResult Finish(const std::vector<double>& scores, size_t visible, bool with_bins) const;
 };
 
@@ -403,27 +417,69 @@ void LocalizationQuality::Impl::AccumulateMulti(const ViewConstants& V, uint32_t
   *visible += vis;
 }
 
-void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* scores,
-                                       size_t* visible) const {
+void LocalizationQuality::Impl::Run(const ViewConstants& V, uint32_t begin, uint32_t end,
+                                    double* scores, size_t* visible) const {
   const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
   const bool pow = options.recognition.angle_model == RecognitionModel::AngleModel::kCosPower;
-  const ViewConstants V = View(cam_from_world);
-  auto run = [&](uint32_t b, uint32_t e) {
-    if (multi) {
-      pow ? AccumulateMulti<true>(V, b, e, scores, visible)
-          : AccumulateMulti<false>(V, b, e, scores, visible);
-    } else {
-      pow ? AccumulateSingle<true>(V, b, e, scores, visible)
-          : AccumulateSingle<false>(V, b, e, scores, visible);
-    }
-  };
-  if (!options.use_spatial_index) {
-    run(0, static_cast<uint32_t>(ids.size()));
-    return;
+  if (multi) {
+    pow ? AccumulateMulti<true>(V, begin, end, scores, visible)
+        : AccumulateMulti<false>(V, begin, end, scores, visible);
+  } else {
+    pow ? AccumulateSingle<true>(V, begin, end, scores, visible)
+        : AccumulateSingle<false>(V, begin, end, scores, visible);
   }
+}
+
+void LocalizationQuality::Impl::Ranges(const Rigid3d& cam_from_world,
+                                       std::vector<std::pair<uint32_t, uint32_t>>* ranges) const {
+  ranges->clear();
+  if (!options.use_spatial_index) {
+    ranges->emplace_back(0, static_cast<uint32_t>(ids.size()));
+  } else {
+    index.Query(cam_from_world, fcam, ranges);
+  }
+}
+
+void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* scores,
+                                       size_t* visible) const {
+  const ViewConstants V = View(cam_from_world);
   std::vector<std::pair<uint32_t, uint32_t>> ranges;
-  index.Query(cam_from_world, fcam, &ranges);
-  for (const auto& [b, e] : ranges) run(b, e);
+  Ranges(cam_from_world, &ranges);
+  for (const auto& [b, e] : ranges) Run(V, b, e, scores, visible);
+}
+
+void LocalizationQuality::Impl::ScoresGroup(const Rigid3d* cams_from_world, int count,
+                                            double* const* scores, size_t* visible) const {
+  // Cache blocking: walk the point arrays tile by tile and run every pose of
+  // the group on its part of the tile while the tile is in cache. Each pose
+  // still sees its ranges in ascending point order, so its scores are the
+  // same additions in the same order as Scores' (bit for bit).
+  THROW_CHECK_LE(count, kGroup);
+  ViewConstants V[kGroup];
+  std::vector<std::pair<uint32_t, uint32_t>> ranges[kGroup];
+  size_t cursor[kGroup] = {};
+  uint32_t first = UINT32_MAX, last = 0;
+  for (int g = 0; g < count; ++g) {
+    V[g] = View(cams_from_world[g]);
+    Ranges(cams_from_world[g], &ranges[g]);
+    if (!ranges[g].empty()) {
+      first = std::min(first, ranges[g].front().first);
+      last = std::max(last, ranges[g].back().second);
+    }
+  }
+  for (uint32_t t0 = first; t0 < last; t0 += kTile) {
+    const uint32_t t1 = std::min(last, t0 + kTile);
+    for (int g = 0; g < count; ++g) {
+      auto& r = ranges[g];
+      while (cursor[g] < r.size() && r[cursor[g]].first < t1) {
+        const uint32_t b = std::max(r[cursor[g]].first, t0);
+        const uint32_t e = std::min(r[cursor[g]].second, t1);
+        Run(V[g], b, e, scores[g], &visible[g]);
+        if (r[cursor[g]].second > t1) break;
+        ++cursor[g];
+      }
+    }
+  }
 }
 
 QualityResult LocalizationQuality::Impl::Finish(const std::vector<double>& scores,
@@ -631,14 +687,28 @@ QualityResult LocalizationQuality::Evaluate(const Rigid3d& cam_from_world,
 std::vector<QualityResult> LocalizationQuality::EvaluateMany(
     const std::vector<Rigid3d>& cams_from_world, int num_threads, bool with_bins) const {
   std::vector<QualityResult> results(cams_from_world.size());
+  const size_t n = cams_from_world.size();
+  const size_t bins = static_cast<size_t>(impl_->options.bins) * impl_->options.bins;
   tbb::task_arena arena(num_threads > 0 ? num_threads : tbb::task_arena::automatic);
   arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, cams_from_world.size(), 4),
-                      [&](const tbb::blocked_range<size_t>& r) {
-                        for (size_t k = r.begin(); k < r.end(); ++k) {
-                          results[k] = Evaluate(cams_from_world[k], with_bins);
-                        }
-                      });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, (n + kGroup - 1) / kGroup, 1),
+        [&](const tbb::blocked_range<size_t>& r) {
+          std::vector<double> buffer(kGroup * (bins + 1));
+          for (size_t group = r.begin(); group < r.end(); ++group) {
+            const size_t k0 = group * kGroup;
+            const int count = static_cast<int>(std::min<size_t>(kGroup, n - k0));
+            std::fill(buffer.begin(), buffer.end(), 0.0);
+            double* scores[kGroup];
+            size_t visible[kGroup] = {};
+            for (int g = 0; g < count; ++g) scores[g] = buffer.data() + g * (bins + 1);
+            impl_->ScoresGroup(cams_from_world.data() + k0, count, scores, visible);
+            for (int g = 0; g < count; ++g) {
+              const std::vector<double> s(scores[g], scores[g] + bins);
+              results[k0 + g] = impl_->Finish(s, visible[g], with_bins);
+            }
+          }
+        });
   });
   return results;
 }
