@@ -27,7 +27,8 @@
 // phases, and the CPU time of the child (user + system, all threads: the
 // work done, much less sensitive to other processes on a loaded machine than
 // the wall times). Environment: AMLOC_BA_BENCH_ITERATIONS (default 20),
-// AMLOC_BA_BENCH_REPS (default 3), AMLOC_BA_BENCH_INTERLEAVE=1: skip Google
+// AMLOC_BA_BENCH_REPS (default 3), AMLOC_BA_BENCH_CSV=FILE (every run as a
+// CSV row), AMLOC_BA_BENCH_INTERLEAVE=1: skip Google
 // Benchmark and run the configurations interleaved (rep 1 of every
 // configuration, then rep 2, ...), so that a change of the machine's load
 // during the run does not favour one configuration.
@@ -227,7 +228,7 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
 }
 
 RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic,
-                  amloc::BaLinearSolver solver = amloc::BaLinearSolver::kSparseSchur) {
+                  amloc::BaLinearSolver solver, bool rotation_vector = true) {
   return InChild([&] {
     RunResult r;
     amloc::Map map = map_in;
@@ -235,6 +236,7 @@ RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic,
     o.refine_focal = true;
     o.refine_distortion = true;
     o.analytic_jacobians = analytic;
+    o.rotation_vector_camera_blocks = rotation_vector;
     // No gauge fixing, like the baseline: the same problem, and every camera
     // block (pose + f, k1, k2, merged) has tangent size 9.
     o.gauge = amloc::BaGauge::kNone;
@@ -288,21 +290,32 @@ Dataset* Load(const std::string& label) {
 }
 
 const std::vector<std::string>& Configs() {
-  static const std::vector<std::string> c = {"baseline-autodiff-1t", "baseline-autodiff-2t",
-                                             "ours-autodiff-1t", "ours-analytic-1t",
-                                             "ours-analytic-2t", "ours-analytic-dense-1t"};
+  static const std::vector<std::string> c = {
+      "baseline-autodiff-1t", "baseline-autodiff-2t", "ours-auto-1t",     "ours-auto-2t",
+      "ours-sparse-1t",       "ours-iterative-1t",    "ours-quat-sparse-1t", "ours-autodiff-1t"};
   return c;
 }
 
+// ours-*: analytic Jacobians, rotation-vector camera blocks (the defaults)
+// unless named: auto = BaLinearSolver::kAuto (DENSE_SCHUR here: 21 and 49
+// camera blocks), sparse = SPARSE_SCHUR, iterative = ITERATIVE_SCHUR +
+// SCHUR_JACOBI, quat-sparse = the [quaternion | t | params] block on a
+// product manifold with SPARSE_SCHUR (the previous path), autodiff = the
+// autodiff variant (quaternion block), SPARSE_SCHUR.
 RunResult RunConfig(const Dataset& d, const std::string& config) {
+  using amloc::BaLinearSolver;
   if (config == "baseline-autodiff-1t") return RunBaseline(d.bal, 1);
   if (config == "baseline-autodiff-2t") return RunBaseline(d.bal, 2);
-  if (config == "ours-analytic-1t") return RunOurs(d.map, 1, true);
-  if (config == "ours-analytic-2t") return RunOurs(d.map, 2, true);
-  if (config == "ours-analytic-dense-1t") {
-    return RunOurs(d.map, 1, true, amloc::BaLinearSolver::kDenseSchur);
+  if (config == "ours-auto-1t") return RunOurs(d.map, 1, true, BaLinearSolver::kAuto);
+  if (config == "ours-auto-2t") return RunOurs(d.map, 2, true, BaLinearSolver::kAuto);
+  if (config == "ours-sparse-1t") return RunOurs(d.map, 1, true, BaLinearSolver::kSparseSchur);
+  if (config == "ours-iterative-1t") {
+    return RunOurs(d.map, 1, true, BaLinearSolver::kIterativeSchur);
   }
-  return RunOurs(d.map, 1, false);  // ours-autodiff-1t
+  if (config == "ours-quat-sparse-1t") {
+    return RunOurs(d.map, 1, true, BaLinearSolver::kSparseSchur, /*rotation_vector=*/false);
+  }
+  return RunOurs(d.map, 1, false, BaLinearSolver::kSparseSchur);  // ours-autodiff-1t
 }
 
 void BM_Ba(benchmark::State& state, std::string label, std::string config) {
@@ -329,6 +342,10 @@ double Median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
+double Min(const std::vector<double>& v) {
+  return v.empty() ? 0 : *std::min_element(v.begin(), v.end());
+}
+
 double TimeToCost(const RunResult& r, double target) {
   for (int i = 0; i < r.num_trace; ++i) {
     if (r.trace_cost[i] <= target) return r.trace_time[i];
@@ -336,29 +353,82 @@ double TimeToCost(const RunResult& r, double target) {
   return -1;
 }
 
-void PrintComparison() {
-  std::printf("\nBA comparison (medians over repetitions; iteration limit %d, tolerances 1e-16)\n",
-              IterationLimit());
+int IterationsToCost(const RunResult& r, double target) {
+  for (int i = 0; i < r.num_trace; ++i) {
+    if (r.trace_cost[i] <= target) return i;
+  }
+  return -1;
+}
+
+std::string LoadAverage() {
+  double l[3] = {0, 0, 0};
+  if (getloadavg(l, 3) != 3) return "?";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.2f %.2f %.2f", l[0], l[1], l[2]);
+  return buf;
+}
+
+// Every run as CSV (AMLOC_BA_BENCH_CSV=FILE): one row per run.
+void WriteCsv(const std::string& path) {
+  std::ofstream out(path);
+  out << "problem,config,rep,total_s,to_target_s,iterations_to_target,cpu_s,initial_cost,"
+         "final_cost,iterations,setup_s,preprocessor_s,residual_s,jacobian_s,linear_solver_s,"
+         "minimizer_s,peak_rss_growth_MB\n";
+  char buf[512];
+  for (auto& [label, configs] : Results()) {
+    double worst_final = 0;
+    for (const char* c : {"baseline-autodiff-1t", "ours-auto-1t"}) {
+      for (const RunResult& r : configs[c]) worst_final = std::max(worst_final, r.final_cost);
+    }
+    const double target = 1.001 * worst_final;
+    for (auto& [config, runs] : configs) {
+      for (size_t k = 0; k < runs.size(); ++k) {
+        const RunResult& r = runs[k];
+        std::snprintf(buf, sizeof(buf),
+                      "%s,%s,%zu,%.6f,%.6f,%d,%.6f,%.10g,%.10g,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f\n",
+                      label.c_str(), config.c_str(), k + 1, r.total_s, TimeToCost(r, target),
+                      IterationsToCost(r, target), r.cpu_s, r.initial_cost, r.final_cost,
+                      r.iterations, r.setup_s, r.preprocessor_s, r.residual_s, r.jacobian_s,
+                      r.linear_solver_s, r.minimizer_s, r.peak_rss_growth_kb / 1024.0);
+        out << buf;
+      }
+    }
+  }
+}
+
+void PrintComparison(const std::string& load_before) {
+  std::printf(
+      "\nBA comparison (medians over %d repetitions, min in []; iteration limit %d, tolerances "
+      "1e-16; load average before %s, after %s)\n",
+      Repetitions(), IterationLimit(), load_before.c_str(), LoadAverage().c_str());
   for (auto& [label, configs] : Results()) {
     const auto& base = configs["baseline-autodiff-1t"];
-    const auto& ours = configs["ours-analytic-2t"];
+    const auto& ours = configs["ours-auto-1t"];
     if (base.empty() || ours.empty()) continue;
     double worst_final = 0;
     for (const auto* runs : {&base, &ours}) {
       for (const RunResult& r : *runs) worst_final = std::max(worst_final, r.final_cost);
     }
     const double target = 1.001 * worst_final;
-    std::printf("\n%s: target cost %.6g (1.001 x the larger final cost)\n", label.c_str(), target);
-    std::printf("%-22s %9s %9s %8s %11s %13s %5s %8s %8s %8s %8s %8s %9s\n", "config",
-                "total_s", "to_tgt_s", "cpu_s", "init_cost", "final_cost", "iter", "setup_s",
-                "preproc", "resid_s", "jac_s", "linsol_s", "peakMB");
-    double base_to_target = 0, base_cpu = 0;
+    const double base_final = Median([&] {
+      std::vector<double> v;
+      for (const RunResult& r : base) v.push_back(r.final_cost);
+      return v;
+    }());
+    std::printf("\n%s: target cost %.8g (1.001 x the larger final cost of baseline-autodiff-1t "
+                "and ours-auto-1t)\n",
+                label.c_str(), target);
+    std::printf("%-21s %7s %7s %7s %7s %7s %7s %3s %13s %9s %4s %6s %6s %6s %6s %6s %6s\n",
+                "config", "total", "to_tgt", "[min]", "cpu", "[min]", "it_tgt", "", "final_cost",
+                "vs_base", "iter", "setup", "preprc", "resid", "jacob", "linsol", "peakMB");
+    double base_to_target = 0, base_cpu = 0, base_to_target_min = 0, base_cpu_min = 0;
     for (auto& [config, runs] : configs) {
-      std::vector<double> total, to_target, final_cost, setup, pre, res, jac, lin, rss, cpu;
+      std::vector<double> total, to_target, final_cost, setup, pre, res, jac, lin, rss, cpu, itt;
       for (const RunResult& r : runs) {
         cpu.push_back(r.cpu_s);
         total.push_back(r.total_s);
         to_target.push_back(TimeToCost(r, target));
+        itt.push_back(IterationsToCost(r, target));
         final_cost.push_back(r.final_cost);
         setup.push_back(r.setup_s);
         pre.push_back(r.preprocessor_s);
@@ -370,11 +440,16 @@ void PrintComparison() {
       if (config == "baseline-autodiff-1t") {
         base_to_target = Median(to_target);
         base_cpu = Median(cpu);
+        base_to_target_min = Min(to_target);
+        base_cpu_min = Min(cpu);
       }
-      std::printf("%-22s %9.3f %9.3f %8.3f %11.6g %13.8g %5d %8.3f %8.3f %8.3f %8.3f %8.3f %9.1f\n",
-                  config.c_str(), Median(total), Median(to_target), Median(cpu), runs[0].initial_cost,
-                  Median(final_cost), runs[0].iterations, Median(setup), Median(pre), Median(res),
-                  Median(jac), Median(lin), Median(rss));
+      std::printf(
+          "%-21s %7.3f %7.3f %7.3f %7.3f %7.3f %7.0f %3s %13.8g %+9.1e %4d %6.3f %6.3f %6.3f %6.3f "
+          "%6.3f %6.1f\n",
+          config.c_str(), Median(total), Median(to_target), Min(to_target), Median(cpu), Min(cpu),
+          Median(itt), "", Median(final_cost), Median(final_cost) / base_final - 1,
+          runs[0].iterations, Median(setup), Median(pre), Median(res), Median(jac), Median(lin),
+          Median(rss));
     }
     for (auto& [config, runs] : configs) {
       std::vector<double> to_target, cpu;
@@ -384,8 +459,14 @@ void PrintComparison() {
       }
       const double t = Median(to_target);
       if (t > 0 && base_to_target > 0) {
-        std::printf("  vs baseline-autodiff-1t: %-22s wall to target %.2fx, CPU (whole run) %.2fx\n",
-                    config.c_str(), base_to_target / t, base_cpu / Median(cpu));
+        std::printf(
+            "  vs baseline-autodiff-1t: %-21s wall to target %.2fx (min %.2fx), CPU of the whole "
+            "run %.2fx (min %.2fx)\n",
+            config.c_str(), base_to_target / t, base_to_target_min / Min(to_target),
+            base_cpu / Median(cpu), base_cpu_min / Min(cpu));
+      } else {
+        std::printf("  vs baseline-autodiff-1t: %-21s does not reach the target cost\n",
+                    config.c_str());
       }
     }
   }
@@ -411,6 +492,7 @@ void Register() {
 int main(int argc, char** argv) {
   amloc::InitLogging(argv[0], false);
   Register();
+  const std::string load_before = LoadAverage();
   const char* interleave = std::getenv("AMLOC_BA_BENCH_INTERLEAVE");
   if (interleave && std::string(interleave) == "1") {
     for (int rep = 0; rep < Repetitions(); ++rep) {
@@ -432,6 +514,7 @@ int main(int argc, char** argv) {
     benchmark::Initialize(&argc, argv);
     benchmark::RunSpecifiedBenchmarks();
   }
-  PrintComparison();
+  PrintComparison(load_before);
+  if (const char* csv = std::getenv("AMLOC_BA_BENCH_CSV")) WriteCsv(csv);
   return 0;
 }

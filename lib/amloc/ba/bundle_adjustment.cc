@@ -8,6 +8,7 @@
 #include <memory>
 #include <memory_resource>
 #include <sstream>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <ceres/ceres.h>
@@ -36,6 +37,7 @@ std::string BaLinearSolverName(BaLinearSolver solver) {
     case BaLinearSolver::kSparseSchur: return "SPARSE_SCHUR";
     case BaLinearSolver::kDenseSchur: return "DENSE_SCHUR";
     case BaLinearSolver::kIterativeSchur: return "ITERATIVE_SCHUR";
+    case BaLinearSolver::kAuto: return "AUTO";
   }
   return "unknown";
 }
@@ -74,7 +76,7 @@ std::optional<BaLinearSolver> BaLinearSolverFromName(const std::string& name) {
   std::transform(n.begin(), n.end(), n.begin(),
                  [](unsigned char c) { return c == '-' ? '_' : std::toupper(c); });
   for (auto s : {BaLinearSolver::kSparseSchur, BaLinearSolver::kDenseSchur,
-                 BaLinearSolver::kIterativeSchur}) {
+                 BaLinearSolver::kIterativeSchur, BaLinearSolver::kAuto}) {
     if (BaLinearSolverName(s) == n) return s;
   }
   return std::nullopt;
@@ -234,12 +236,21 @@ class BaProblem {
     double sum = 0;
     int n = 0;
     for (const Observation& o : observations_) {
+      double r[2];
+      const auto rv = rv_blocks_.find(o.keyframe_id);
+      if (rv != rv_blocks_.end()) {
+        if (EvaluateRotationVectorReprojection(*rv_cameras_.at(o.keyframe_id), rv->second.data(),
+                                               points_.at(o.point_id).data(), o.xy, r)) {
+          sum += r[0] * r[0] + r[1] * r[1];
+          ++n;
+        }
+        continue;
+      }
       const Camera& cam = map_.camera(map_.keyframe(o.keyframe_id).camera_id);
       const auto c = combined_.find(o.keyframe_id);
       const double* pose = c != combined_.end() ? c->second.data() : poses_.at(o.keyframe_id).data();
       const double* params =
           c != combined_.end() ? c->second.data() + 7 : intrinsics_.at(cam.id).data();
-      double r[2];
       if (EvaluateReprojection(cam.model, pose, points_.at(o.point_id).data(), params, o.xy, r)) {
         sum += r[0] * r[0] + r[1] * r[1];
         ++n;
@@ -252,7 +263,8 @@ class BaProblem {
     ceres::Solver::Options so;
     so.minimizer_type = ceres::TRUST_REGION;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    switch (options_.linear_solver) {
+    switch (ResolvedLinearSolver()) {
+      case BaLinearSolver::kAuto:  // resolved above
       case BaLinearSolver::kSparseSchur: so.linear_solver_type = ceres::SPARSE_SCHUR; break;
       case BaLinearSolver::kDenseSchur: so.linear_solver_type = ceres::DENSE_SCHUR; break;
       case BaLinearSolver::kIterativeSchur:
@@ -272,16 +284,32 @@ class BaProblem {
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     for (auto& [id, p] : points_) ordering->AddElementToGroup(p.data(), 0);
     for (auto& [id, p] : poses_) {
-      if (!combined_.count(id)) ordering->AddElementToGroup(p.data(), 1);
+      if (!Merged(id)) ordering->AddElementToGroup(p.data(), 1);
     }
     for (auto& [id, c] : intrinsics_) {
       if (!merged_cameras_.count(id)) ordering->AddElementToGroup(c.data(), 1);
     }
     for (auto& [id, c] : combined_) ordering->AddElementToGroup(c.data(), 1);
+    for (auto& [id, x] : rv_blocks_) ordering->AddElementToGroup(x.data(), 1);
     so.linear_solver_ordering = ordering;
     ceres::Solver::Summary s;
     ceres::Solve(so, problem_.get(), &s);
     return s;
+  }
+
+  // options.linear_solver with kAuto resolved on this problem.
+  BaLinearSolver ResolvedLinearSolver() const {
+    if (options_.linear_solver != BaLinearSolver::kAuto) return options_.linear_solver;
+    // Variable non-point blocks: the blocks of the reduced camera system.
+    size_t blocks = rv_blocks_.size() + combined_.size();
+    for (const auto& [id, p] : poses_) {
+      if (!Merged(id) && variable_keyframes_.count(id)) ++blocks;
+    }
+    for (camera_t id : variable_cameras_) {
+      if (!merged_cameras_.count(id)) ++blocks;
+    }
+    return blocks <= static_cast<size_t>(kBaDenseSchurMaxBlocks) ? BaLinearSolver::kDenseSchur
+                                                                 : BaLinearSolver::kSparseSchur;
   }
 
   // Computes the requested covariances into `point_cov` / `pose_cov`.
@@ -301,7 +329,9 @@ class BaProblem {
     }
     if (want_poses) {
       for (keyframe_t id : variable_keyframes_) {
-        const double* x = combined_.count(id) ? combined_[id].data() : poses_[id].data();
+        const double* x = rv_blocks_.count(id)    ? rv_blocks_[id].data()
+                          : combined_.count(id) ? combined_[id].data()
+                                                : poses_[id].data();
         blocks.emplace_back(x, x);
       }
     }
@@ -331,6 +361,23 @@ class BaProblem {
       for (keyframe_t id : variable_keyframes_) {
         Matrix6d c6;
         double* x = poses_[id].data();
+        if (rv_blocks_.count(id)) {
+          // Rotation-vector block [w, t, c]: no manifold, tangent = ambient;
+          // the left rotation vector is J_l(w) dw (reprojection.h), in rad.
+          double* xr = rv_blocks_[id].data();
+          const int n = rv_cameras_.at(id)->BlockSize();
+          Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(n, n);
+          if (!covariance.GetCovarianceBlockInTangentSpace(xr, xr, c.data())) {
+            *message = "GetCovarianceBlockInTangentSpace failed for keyframe " + std::to_string(id);
+            return CovarianceStatus::kFailed;
+          }
+          Eigen::Matrix3d rotation, left_jacobian;
+          So3ExpAndLeftJacobian(xr, &rotation, &left_jacobian);
+          Matrix6d T = Matrix6d::Identity();
+          T.topLeftCorner<3, 3>() = left_jacobian;
+          (*pose_cov)[id] = T * c.topLeftCorner(6, 6) * T.transpose();
+          continue;
+        }
         if (combined_.count(id)) {
           // Pose + intrinsics block: the pose is the leading 6 of the tangent.
           double* xc = combined_[id].data();
@@ -366,6 +413,15 @@ class BaProblem {
   // Writes the parameter copies back into `map`.
   void WriteBack(Map* map) const {
     for (keyframe_t id : variable_keyframes_) {
+      const auto rv = rv_blocks_.find(id);
+      if (rv != rv_blocks_.end()) {
+        const RotationVectorCamera& cam = *rv_cameras_.at(id);
+        const double* x = rv->second.data();
+        map->keyframe(id).cam_from_world = Rigid3d(Eigen::Quaterniond(cam.Rotation(x)).normalized(),
+                                                   Eigen::Vector3d(x[3], x[4], x[5]));
+        map->camera(map->keyframe(id).camera_id).params = cam.Params(x);
+        continue;
+      }
       const auto c = combined_.find(id);
       if (c == combined_.end()) {
         map->keyframe(id).cam_from_world = FromPose7(poses_.at(id));
@@ -385,6 +441,8 @@ class BaProblem {
   }
 
   const std::vector<Observation>& observations() const { return observations_; }
+  // Pose in a merged pose+camera block (quaternion or rotation vector).
+  bool Merged(keyframe_t id) const { return combined_.count(id) > 0 || rv_blocks_.count(id) > 0; }
   const std::set<keyframe_t>& variable_keyframes() const { return variable_keyframes_; }
   const std::set<point3D_t>& variable_points() const { return variable_points_; }
   const std::set<keyframe_t>& gauge_fixed() const { return gauge_fixed_; }
@@ -399,13 +457,28 @@ class BaProblem {
     auto keyframe_varies = [&](keyframe_t id) {
       return config.variable_keyframes.count(id) > 0 && config.constant_keyframes.count(id) == 0;
     };
-    // Gather observations.
+    // Gather observations (keyframe lookups cached: there are few keyframes
+    // and many observations).
+    struct KeyframeInfo {
+      const Keyframe* keyframe;
+      bool varies;
+    };
+    std::unordered_map<keyframe_t, KeyframeInfo> keyframe_info;
+    keyframe_info.reserve(map_.keyframes().size());
+    for (const auto& [id, kf] : map_.keyframes()) keyframe_info[id] = {&kf, keyframe_varies(id)};
+    {
+      size_t track_elements = 0;
+      for (point3D_t pid : config.variable_points) track_elements += map_.point(pid).track.size();
+      for (point3D_t pid : config.constant_points) track_elements += map_.point(pid).track.size();
+      observations_.reserve(track_elements);
+    }
     auto add_point_observations = [&](point3D_t pid, bool point_varies) {
       const Point3D& p = map_.point(pid);
       for (const TrackElement& e : p.track) {
-        const bool kf_varies = keyframe_varies(e.keyframe_id);
+        const KeyframeInfo& info = keyframe_info.at(e.keyframe_id);
+        const bool kf_varies = info.varies;
         if (!point_varies && !kf_varies) continue;
-        const Keyframe& kf = map_.keyframe(e.keyframe_id);
+        const Keyframe& kf = *info.keyframe;
         if ((kf.cam_from_world * p.xyz).z() < kBaMinDepth) {
           ++summary->observations_skipped;
           continue;
@@ -423,7 +496,8 @@ class BaProblem {
     }
     for (point3D_t pid : config.constant_points) add_point_observations(pid, false);
 
-    // Parameter copies.
+    // Parameter copies (observations are grouped by point).
+    point3D_t last_point = kInvalidPoint3DId;
     for (const Observation& o : observations_) {
       if (!poses_.count(o.keyframe_id)) {
         const Keyframe& kf = map_.keyframe(o.keyframe_id);
@@ -433,7 +507,8 @@ class BaProblem {
           intrinsics_[kf.camera_id].assign(map_.camera(kf.camera_id).params.begin(),
                                            map_.camera(kf.camera_id).params.end());
       }
-      if (!points_.count(o.point_id)) {
+      if (o.point_id != last_point && !points_.count(o.point_id)) {
+        last_point = o.point_id;
         points_[o.point_id] = map_.point(o.point_id).xyz;
         if (!config.constant_points.count(o.point_id)) variable_points_.insert(o.point_id);
       }
@@ -493,16 +568,33 @@ class BaProblem {
       const camera_t cid = map_.keyframe(id).camera_id;
       if (!variable_cameras_.count(cid) || camera_users[cid] != 1) continue;
       if (gauge_manifold_ && id == gauge_second_) continue;
+      merged_cameras_.insert(cid);
+      if (options_.analytic_jacobians && options_.rotation_vector_camera_blocks) {
+        auto cam = std::make_unique<RotationVectorCamera>();
+        cam->model = map_.camera(cid).model;
+        cam->rotation0 = FromPose7(poses_[id]).rotation.toRotationMatrix();
+        cam->params.assign(intrinsics_[cid].begin(), intrinsics_[cid].end());
+        cam->varying = camera_varying_[cid];
+        const Pose7& pose = poses_[id];
+        const std::vector<double> x = cam->InitialBlock(Eigen::Vector3d(pose[4], pose[5], pose[6]));
+        rv_blocks_[id].assign(x.begin(), x.end());
+        rv_cameras_[id] = std::move(cam);
+        continue;
+      }
       std::vector<double> block(poses_[id].begin(), poses_[id].end());
       block.insert(block.end(), intrinsics_[cid].begin(), intrinsics_[cid].end());
       combined_[id].assign(block.begin(), block.end());
-      merged_cameras_.insert(cid);
+    }
+    for (auto& [id, x] : rv_blocks_) {
+      rv_cameras_[id]->UpdateCache(x.data());
+      rv_cache_.Add(rv_cameras_[id].get(), x.data());
     }
 
     // The Ceres problem.
     ceres::Problem::Options po;
     po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    if (!rv_cache_.empty()) po.evaluation_callback = &rv_cache_;
     problem_ = std::make_unique<ceres::Problem>(po);
     switch (options_.loss) {
       case BaLoss::kTrivial: break;
@@ -510,7 +602,21 @@ class BaProblem {
       case BaLoss::kCauchy: loss_ = std::make_unique<ceres::CauchyLoss>(options_.loss_scale_px); break;
     }
     pose_manifold_ = CreatePoseManifold();
+    point3D_t last_point_id = kInvalidPoint3DId;
+    double* last_point_block = nullptr;
     for (const Observation& o : observations_) {
+      if (o.point_id != last_point_id) {
+        last_point_id = o.point_id;
+        last_point_block = points_[o.point_id].data();
+      }
+      const auto rv = rv_blocks_.find(o.keyframe_id);
+      if (rv != rv_blocks_.end()) {
+        problem_->AddResidualBlock(
+            Whitened(CreateRotationVectorReprojectionCost(rv_cameras_[o.keyframe_id].get(), o.xy),
+                     o.sigma_px),
+            loss_.get(), rv->second.data(), last_point_block);
+        continue;
+      }
       const camera_t cid = map_.keyframe(o.keyframe_id).camera_id;
       const auto c = combined_.find(o.keyframe_id);
       if (c != combined_.end()) {
@@ -528,7 +634,7 @@ class BaProblem {
           intrinsics_[cid].data());
     }
     for (auto& [id, p] : poses_) {
-      if (combined_.count(id)) continue;
+      if (Merged(id)) continue;
       if (!variable_keyframes_.count(id)) {
         problem_->SetParameterBlockConstant(p.data());
       } else if (gauge_manifold_ && id == gauge_second_) {
@@ -607,6 +713,11 @@ class BaProblem {
   std::map<camera_t, std::vector<int>> camera_varying_;
   // Keyframes whose pose and (sole-user) camera share one block.
   std::pmr::map<keyframe_t, std::pmr::vector<double>> combined_{&arena_};
+  // Keyframes whose pose and (sole-user) camera share one rotation-vector
+  // block (options.rotation_vector_camera_blocks), and their cameras.
+  std::pmr::map<keyframe_t, std::pmr::vector<double>> rv_blocks_{&arena_};
+  std::map<keyframe_t, std::unique_ptr<RotationVectorCamera>> rv_cameras_;
+  RotationVectorCache rv_cache_;
   std::set<camera_t> merged_cameras_;
   keyframe_t gauge_second_ = kInvalidKeyframeId;
   std::unique_ptr<ceres::LossFunction> loss_;

@@ -29,7 +29,13 @@
 namespace amloc {
 
 enum class BaLoss { kTrivial, kHuber, kCauchy };
-enum class BaLinearSolver { kSparseSchur, kDenseSchur, kIterativeSchur };
+// kAuto: DENSE_SCHUR when the reduced camera system has at most
+// kBaDenseSchurMaxBlocks variable non-point parameter blocks (Ceres'
+// guidance: DENSE_SCHUR for bundle adjustment with up to about a hundred
+// cameras; on the BAL problems of docs/ba.md it is 1.1-1.5x faster than
+// SPARSE_SCHUR), else SPARSE_SCHUR.
+enum class BaLinearSolver { kSparseSchur, kDenseSchur, kIterativeSchur, kAuto };
+inline constexpr int kBaDenseSchurMaxBlocks = 100;
 enum class BaGauge {
   // Fix the first keyframe (lowest id) and the distance between the first two
   // keyframe centres, exactly (gauge_manifold.h). Removes exactly the 7 gauge
@@ -45,7 +51,7 @@ enum class BaGauge {
 enum class BaCovariance { kNone, kPoints, kPoses, kAll };
 
 std::string BaLossName(BaLoss loss);
-std::string BaLinearSolverName(BaLinearSolver solver);  // Ceres' names
+std::string BaLinearSolverName(BaLinearSolver solver);  // Ceres' names; "AUTO"
 std::string BaGaugeName(BaGauge gauge);
 std::string BaCovarianceName(BaCovariance covariance);
 // Parsers for the CLI; nullopt on an unknown name.
@@ -69,6 +75,16 @@ struct BundleAdjustmentOptions {
   // Jacobians: hand-derived (true, default) or automatic differentiation of
   // the same residual (false; slower, kept as a check and baseline).
   bool analytic_jacobians = true;
+
+  // A refined camera used by exactly one keyframe of the problem (BAL: one
+  // camera per image) shares one parameter block with that keyframe's pose.
+  // true (default; analytic Jacobians only): the rotation-vector block
+  // [w, t, refined intrinsics] of reprojection.h, Euclidean, exactly the
+  // tangent size (no Ceres manifold), with R and J_l computed once per camera
+  // per evaluation point. false (and always with autodiff): [quaternion, t,
+  // all intrinsics] on a quaternion x R^3 x subset manifold. Both solve the
+  // same problem; the first is faster (docs/ba.md, Performance).
+  bool rotation_vector_camera_blocks = true;
 
   // Intrinsics refinement (per camera, all keyframes of a camera share it).
   // Constant by default; the principal point stays fixed unless

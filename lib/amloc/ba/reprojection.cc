@@ -1,5 +1,8 @@
 #include "amloc/ba/reprojection.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <Eigen/Geometry>
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/product_manifold.h>
@@ -358,6 +361,219 @@ std::vector<int> DistortionParamIndices(CameraModelId model) {
     case M::kOpenCV: return {4, 5, 6, 7};
   }
   return {};
+}
+
+// ------------------------------------------------------ rotation-vector block
+
+void So3ExpAndLeftJacobian(const double* w, Eigen::Matrix3d* rotation,
+                           Eigen::Matrix3d* left_jacobian) {
+  const Eigen::Map<const Eigen::Vector3d> v(w);
+  Eigen::Matrix3d W;
+  W << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  const Eigen::Matrix3d W2 = W * W;
+  const double a2 = v.squaredNorm();
+  double s, c, j;  // R = I + s W + c W^2,  J_l = I + c W + j W^2
+  if (a2 < 1e-12) {
+    s = 1.0 - a2 / 6.0;
+    c = 0.5 - a2 / 24.0;
+    j = 1.0 / 6.0 - a2 / 120.0;
+  } else {
+    const double a = std::sqrt(a2);
+    const double sin_a = std::sin(a), cos_a = std::cos(a);
+    s = sin_a / a;
+    c = (1.0 - cos_a) / a2;
+    j = (a - sin_a) / (a2 * a);
+  }
+  *rotation = Eigen::Matrix3d::Identity() + s * W + c * W2;
+  if (left_jacobian) *left_jacobian = Eigen::Matrix3d::Identity() + c * W + j * W2;
+}
+
+void RotationVectorCamera::UpdateCache(const double* block) {
+  std::copy(block, block + 3, cached_w);
+  Eigen::Matrix3d exp_w;
+  So3ExpAndLeftJacobian(block, &exp_w, &cached_left_jacobian);
+  cached_rotation = exp_w * rotation0;
+}
+
+std::vector<double> RotationVectorCamera::InitialBlock(const Eigen::Vector3d& translation) const {
+  std::vector<double> x = {0, 0, 0, translation.x(), translation.y(), translation.z()};
+  for (int i : varying) x.push_back(params.at(i));
+  return x;
+}
+
+Eigen::Matrix3d RotationVectorCamera::Rotation(const double* block) const {
+  Eigen::Matrix3d exp_w;
+  So3ExpAndLeftJacobian(block, &exp_w);
+  return exp_w * rotation0;
+}
+
+std::vector<double> RotationVectorCamera::Params(const double* block) const {
+  std::vector<double> p = params;
+  for (size_t i = 0; i < varying.size(); ++i) p[varying[i]] = block[6 + i];
+  return p;
+}
+
+void RotationVectorCache::PrepareForEvaluation(bool /*evaluate_jacobians*/,
+                                               bool new_evaluation_point) {
+  if (new_evaluation_point) UpdateAll();
+}
+
+void RotationVectorCache::UpdateAll() {
+  for (const Entry& e : entries_) e.camera->UpdateCache(e.block);
+}
+
+namespace {
+
+// Residual and Jacobians for model kModel with V refined intrinsics.
+template <M kModel, int V>
+bool EvaluateRotationVectorT(const RotationVectorCamera& cam, const double* x,
+                             const double* point, const Eigen::Vector2d& observed,
+                             double* residual, double* d_res_d_block, double* d_res_d_point) {
+  constexpr int N = ModelTraits<kModel>::kNumParams;
+  const bool jacobians = d_res_d_block || d_res_d_point;
+  Eigen::Matrix3d local_rotation, local_left_jacobian;
+  const Eigen::Matrix3d* R = &cam.cached_rotation;
+  const Eigen::Matrix3d* Jl = &cam.cached_left_jacobian;
+  if (x[0] != cam.cached_w[0] || x[1] != cam.cached_w[1] || x[2] != cam.cached_w[2]) {
+    Eigen::Matrix3d exp_w;
+    So3ExpAndLeftJacobian(x, &exp_w, jacobians ? &local_left_jacobian : nullptr);
+    local_rotation = exp_w * cam.rotation0;
+    R = &local_rotation;
+    Jl = &local_left_jacobian;
+  }
+  const Eigen::Map<const Eigen::Vector3d> p(point);
+  const Eigen::Vector3d Rp = *R * p;
+  const Eigen::Vector3d X = Rp + Eigen::Map<const Eigen::Vector3d>(x + 3);
+  if (!(X.z() >= kBaMinDepth)) return false;
+  const double inv_z = 1.0 / X.z();
+  const double u = X.x() * inv_z, v = X.y() * inv_z;
+  double params[N];
+  std::copy(cam.params.begin(), cam.params.end(), params);
+  for (int i = 0; i < V; ++i) params[cam.varying[i]] = x[6 + i];
+  double px[2];
+  Eigen::Matrix2d d_px_d_uv;
+  double d_px_d_params[2 * N];
+  ImgFromCamJacobian<kModel>(params, u, v, px, &d_px_d_uv,
+                             d_res_d_block ? d_px_d_params : nullptr);
+  residual[0] = px[0] - observed.x();
+  residual[1] = px[1] - observed.y();
+  if (!jacobians) return true;
+
+  Eigen::Matrix<double, 2, 3> d_uv_d_X;
+  d_uv_d_X << inv_z, 0, -u * inv_z, 0, inv_z, -v * inv_z;
+  const Eigen::Matrix<double, 2, 3> d_res_d_X = d_px_d_uv * d_uv_d_X;
+  if (d_res_d_point) {
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(d_res_d_point);
+    J = d_res_d_X * *R;
+  }
+  if (d_res_d_block) {
+    // d_res_d_X * (-[Rp]x): row i is Rp x d_res_d_X.row(i).
+    Eigen::Matrix<double, 2, 3> d_res_d_rot;
+    d_res_d_rot.row(0) = Rp.cross(d_res_d_X.row(0).transpose()).transpose();
+    d_res_d_rot.row(1) = Rp.cross(d_res_d_X.row(1).transpose()).transpose();
+    Eigen::Map<Eigen::Matrix<double, 2, 6 + V, Eigen::RowMajor>> J(d_res_d_block);
+    J.template leftCols<3>() = d_res_d_rot * *Jl;
+    J.template middleCols<3>(3) = d_res_d_X;
+    for (int i = 0; i < V; ++i) {
+      J(0, 6 + i) = d_px_d_params[cam.varying[i]];
+      J(1, 6 + i) = d_px_d_params[N + cam.varying[i]];
+    }
+  }
+  return true;
+}
+
+template <M kModel, int V>
+class RotationVectorReprojectionCost : public ceres::SizedCostFunction<2, 6 + V, 3> {
+ public:
+  RotationVectorReprojectionCost(const RotationVectorCamera* camera, const Eigen::Vector2d& observed)
+      : camera_(camera), observed_(observed) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    return EvaluateRotationVectorT<kModel, V>(*camera_, parameters[0], parameters[1], observed_,
+                                              residuals, jacobians ? jacobians[0] : nullptr,
+                                              jacobians ? jacobians[1] : nullptr);
+  }
+
+ private:
+  const RotationVectorCamera* camera_;
+  Eigen::Vector2d observed_;
+};
+
+// Dispatch on the number of refined intrinsics V = 0..N.
+template <M kModel, int V = 0>
+bool DispatchRotationVectorEvaluate(const RotationVectorCamera& cam, const double* x,
+                                    const double* point, const Eigen::Vector2d& observed,
+                                    double* residual, double* d_block, double* d_point) {
+  if constexpr (V > ModelTraits<kModel>::kNumParams) {
+    THROW_CHECK_MSG(false, "too many refined intrinsics: " << cam.varying.size());
+    return false;
+  } else {
+    if (static_cast<int>(cam.varying.size()) == V) {
+      return EvaluateRotationVectorT<kModel, V>(cam, x, point, observed, residual, d_block,
+                                                d_point);
+    }
+    return DispatchRotationVectorEvaluate<kModel, V + 1>(cam, x, point, observed, residual,
+                                                         d_block, d_point);
+  }
+}
+
+template <M kModel, int V = 0>
+std::unique_ptr<ceres::CostFunction> MakeRotationVectorCost(const RotationVectorCamera* cam,
+                                                            const Eigen::Vector2d& observed) {
+  if constexpr (V > ModelTraits<kModel>::kNumParams) {
+    THROW_CHECK_MSG(false, "too many refined intrinsics: " << cam->varying.size());
+    return nullptr;
+  } else {
+    if (static_cast<int>(cam->varying.size()) == V) {
+      return std::make_unique<RotationVectorReprojectionCost<kModel, V>>(cam, observed);
+    }
+    return MakeRotationVectorCost<kModel, V + 1>(cam, observed);
+  }
+}
+
+}  // namespace
+
+bool EvaluateRotationVectorReprojection(const RotationVectorCamera& camera, const double* block,
+                                        const double* point, const Eigen::Vector2d& observed,
+                                        double* residual, double* d_res_d_block,
+                                        double* d_res_d_point) {
+  THROW_CHECK_EQ(camera.params.size(), CameraModelNumParams(camera.model));
+  switch (camera.model) {
+    case M::kSimplePinhole:
+      return DispatchRotationVectorEvaluate<M::kSimplePinhole>(camera, block, point, observed,
+                                                               residual, d_res_d_block,
+                                                               d_res_d_point);
+    case M::kPinhole:
+      return DispatchRotationVectorEvaluate<M::kPinhole>(camera, block, point, observed, residual,
+                                                         d_res_d_block, d_res_d_point);
+    case M::kSimpleRadial:
+      return DispatchRotationVectorEvaluate<M::kSimpleRadial>(camera, block, point, observed,
+                                                              residual, d_res_d_block,
+                                                              d_res_d_point);
+    case M::kRadial:
+      return DispatchRotationVectorEvaluate<M::kRadial>(camera, block, point, observed, residual,
+                                                        d_res_d_block, d_res_d_point);
+    case M::kOpenCV:
+      return DispatchRotationVectorEvaluate<M::kOpenCV>(camera, block, point, observed, residual,
+                                                        d_res_d_block, d_res_d_point);
+  }
+  THROW_CHECK_MSG(false, "unknown camera model " << static_cast<int>(camera.model));
+  return false;
+}
+
+std::unique_ptr<ceres::CostFunction> CreateRotationVectorReprojectionCost(
+    const RotationVectorCamera* camera, const Eigen::Vector2d& observed) {
+  THROW_CHECK(camera != nullptr);
+  THROW_CHECK_EQ(camera->params.size(), CameraModelNumParams(camera->model));
+  switch (camera->model) {
+    case M::kSimplePinhole: return MakeRotationVectorCost<M::kSimplePinhole>(camera, observed);
+    case M::kPinhole: return MakeRotationVectorCost<M::kPinhole>(camera, observed);
+    case M::kSimpleRadial: return MakeRotationVectorCost<M::kSimpleRadial>(camera, observed);
+    case M::kRadial: return MakeRotationVectorCost<M::kRadial>(camera, observed);
+    case M::kOpenCV: return MakeRotationVectorCost<M::kOpenCV>(camera, observed);
+  }
+  THROW_CHECK_MSG(false, "unknown camera model " << static_cast<int>(camera->model));
+  return nullptr;
 }
 
 }  // namespace amloc

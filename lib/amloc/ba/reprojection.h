@@ -35,9 +35,11 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include <Eigen/Core>
 #include <ceres/cost_function.h>
+#include <ceres/evaluation_callback.h>
 #include <ceres/manifold.h>
 
 #include "amloc/geometry/camera.h"
@@ -86,5 +88,91 @@ std::unique_ptr<ceres::Manifold> CreatePoseManifold();
 std::vector<int> FocalParamIndices(CameraModelId model);
 std::vector<int> PrincipalPointParamIndices(CameraModelId model);
 std::vector<int> DistortionParamIndices(CameraModelId model);
+
+// ---------------------------------------------------------------------------
+// Rotation-vector camera block (the fast path of BundleAdjust for a refined
+// camera owned by one keyframe, e.g. BAL).
+//
+// One Euclidean parameter block x = [w (3), t (3), c (V)] per keyframe, with
+// no Ceres manifold:
+//   R = Exp(w) R0    cam_from_world rotation; w a rotation vector applied on
+//                    the left of the fixed R0 (the keyframe's rotation when
+//                    the block was created, so w starts at 0);
+//   t                the translation of cam_from_world;
+//   c                the refined intrinsics, c_i = params[varying[i]]; the
+//                    other params (e.g. the principal point) are constants.
+// Residual as above with X = R p + t. Jacobians (exact):
+//   dX/dw = -[R p]x J_l(w),  dX/dt = I,  dX/dp = R,
+//   J_l(w) = I + (1 - cos a)/a^2 [w]x + (a - sin a)/a^3 [w]x^2,  a = |w|
+// (the left Jacobian of SO(3): Exp(w + dw) = Exp(J_l(w) dw) Exp(w) to first
+// order, so a covariance of w maps to the left rotation vector by J_l).
+// Why: Ceres multiplies every residual block's ambient Jacobian by its
+// manifold's PlusJacobian (a dynamic-size 2x12 by 12x9 product per
+// observation for [quaternion | t | f, cx, cy, k1, k2] on a product/subset
+// manifold) and calls the manifold's Plus per block per step; a Euclidean
+// block of exactly the tangent size skips both, and R, J_l are computed
+// once per camera per evaluation point (RotationVectorCache, a
+// ceres::EvaluationCallback) instead of once per observation.
+struct RotationVectorCamera {
+  CameraModelId model = CameraModelId::kSimplePinhole;
+  Eigen::Matrix3d rotation0 = Eigen::Matrix3d::Identity();  // R0
+  std::vector<double> params;  // all N params; varying entries come from x
+  std::vector<int> varying;    // indices into params, block order
+  int BlockSize() const { return 6 + static_cast<int>(varying.size()); }
+
+  // Per-evaluation-point cache (RotationVectorCache::PrepareForEvaluation):
+  // R and J_l at w = cached_w. A cost function evaluated at another w (a
+  // GradientChecker, Problem::Evaluate after the solve) computes them itself.
+  double cached_w[3] = {0, 0, 0};
+  Eigen::Matrix3d cached_rotation = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d cached_left_jacobian = Eigen::Matrix3d::Identity();
+  // Sets the cache from the block's current w.
+  void UpdateCache(const double* block);
+
+  // The initial block [0, 0, 0, t, params[varying]].
+  std::vector<double> InitialBlock(const Eigen::Vector3d& translation) const;
+  // cam_from_world rotation and the full intrinsics of a block.
+  Eigen::Matrix3d Rotation(const double* block) const;
+  std::vector<double> Params(const double* block) const;
+};
+
+// R = Exp(w) (Rodrigues) and, if left_jacobian, J_l(w); Taylor terms below
+// |w| = 1e-6.
+void So3ExpAndLeftJacobian(const double* w, Eigen::Matrix3d* rotation,
+                           Eigen::Matrix3d* left_jacobian = nullptr);
+
+// Residual of one observation with a rotation-vector camera block, optional
+// Jacobians row-major: d_res_d_block 2 x BlockSize(), d_res_d_point 2x3.
+// Returns false if the point is behind the camera (X_z < kBaMinDepth).
+bool EvaluateRotationVectorReprojection(const RotationVectorCamera& camera,
+                                        const double* block, const double* point,
+                                        const Eigen::Vector2d& observed, double* residual,
+                                        double* d_res_d_block = nullptr,
+                                        double* d_res_d_point = nullptr);
+
+// Ceres cost with blocks (x[BlockSize()], point[3]), 2 residuals, analytic
+// Jacobians; reads `camera` (not owned; must outlive the cost) and its cache.
+std::unique_ptr<ceres::CostFunction> CreateRotationVectorReprojectionCost(
+    const RotationVectorCamera* camera, const Eigen::Vector2d& observed);
+
+// Fills the caches of the cameras from their blocks before Ceres evaluates
+// at a new point (Problem::Options::evaluation_callback).
+class RotationVectorCache : public ceres::EvaluationCallback {
+ public:
+  // Neither is owned.
+  void Add(RotationVectorCamera* camera, const double* block) {
+    entries_.push_back({camera, block});
+  }
+  bool empty() const { return entries_.empty(); }
+  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override;
+  void UpdateAll();
+
+ private:
+  struct Entry {
+    RotationVectorCamera* camera;
+    const double* block;
+  };
+  std::vector<Entry> entries_;
+};
 
 }  // namespace amloc
