@@ -176,6 +176,10 @@ AMLOC_LANE_INLINE D4 Sqrt4(D4 a) {
 
 // Points per pass-1 block (stack arrays); a multiple of 4.
 constexpr int kBlock = 128;
+// Each bin score is summed in kCopies partial sums (point index mod kCopies)
+// so that consecutive points in one bin do not wait for each other's
+// store-to-load round trip; s_0(b) = (acc_0 + acc_1) + (acc_2 + acc_3).
+constexpr int kCopies = 4;
 // EvaluateMany: poses scored together, and points per cache tile (2048
 // points of 11 doubles = 176 KB, well inside a 512 KB - 1 MB L2 cache).
 constexpr int kGroup = 8;
@@ -253,7 +257,9 @@ AMLOC_VIEW_CLONES int ViewBlock(const PointArrays& P, const ViewConstants& V, ui
     const D4 bu = in ? Min4(u * V.bin_u, last) : zero;
     const D4 bv = in ? Min4(v * V.bin_v, last) : spill_row;  // invisible: index B*B
     const I4 flat = __builtin_convertvector(bv, I4) * V.B + __builtin_convertvector(bu, I4);
-    std::memcpy(bin + k, &flat, sizeof(flat));
+    // Accumulator slot: bin * kCopies + (point index mod kCopies).
+    const I4 slot = flat * kCopies + ((I4{0, 1, 2, 3} + static_cast<int32_t>(i)) & (kCopies - 1));
+    std::memcpy(bin + k, &slot, sizeof(slot));
     const M4 count = -in;
     vis += static_cast<int>(count[0] + count[1] + count[2] + count[3]);
   }
@@ -300,22 +306,29 @@ struct LocalizationQuality::Impl {
   ViewConstants View(const Rigid3d& cam_from_world) const;
   // Single source keyframe per point: the two-pass block kernel.
   template <bool kCosPower>
-  void AccumulateSingle(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
+  void AccumulateSingle(const ViewConstants& V, uint32_t begin, uint32_t end, double* acc,
                         size_t* visible) const;
   // Several candidates per point: the per-point loop.
   template <bool kCosPower>
-  void AccumulateMulti(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
+  void AccumulateMulti(const ViewConstants& V, uint32_t begin, uint32_t end, double* acc,
                        size_t* visible) const;
-  // Accumulates points [begin, end) of one view into scores (B*B + 1).
-  void Run(const ViewConstants& V, uint32_t begin, uint32_t end, double* scores,
+  // Accumulator of one view: kCopies partial sums per bin, slot
+  // bin * kCopies + copy, for the B*B bins and the spill bin.
+  size_t AccSize() const {
+    return (static_cast<size_t>(options.bins) * options.bins + 1) * kCopies;
+  }
+  // s_0(b) = (acc_0 + acc_1) + (acc_2 + acc_3) into scores (B*B).
+  void Reduce(const double* acc, double* scores) const;
+  // Accumulates points [begin, end) of one view.
+  void Run(const ViewConstants& V, uint32_t begin, uint32_t end, double* acc,
            size_t* visible) const;
   // The index ranges a view has to test (all points without the index).
   void Ranges(const Rigid3d& cam_from_world,
               std::vector<std::pair<uint32_t, uint32_t>>* ranges) const;
-  // Bin scores (B*B + 1 entries, the last one the spill bin) of one view.
-  void Scores(const Rigid3d& cam_from_world, double* scores, size_t* visible) const;
+  // Accumulator (AccSize(), zeroed by the caller) of one view.
+  void Scores(const Rigid3d& cam_from_world, double* acc, size_t* visible) const;
   // The same for `count` <= kGroup views at once, cache-blocked.
-  void ScoresGroup(const Rigid3d* cams_from_world, int count, double* const* scores,
+  void ScoresGroup(const Rigid3d* cams_from_world, int count, double* const* acc,
                    size_t* visible) const;
   QualityResult Finish(const std::vector<double>& scores, size_t visible, bool with_bins) const;
 };
@@ -339,38 +352,27 @@ ViewConstants LocalizationQuality::Impl::View(const Rigid3d& cam_from_world) con
 
 template <bool kCosPower>
 void LocalizationQuality::Impl::AccumulateSingle(const ViewConstants& V, uint32_t begin,
-                                                 uint32_t end, double* scores,
+                                                 uint32_t end, double* acc,
                                                  size_t* visible) const {
   const PointArrays P = Arrays();
   const double exponent = options.recognition.AngleExponent();
-  const int32_t spill = V.B * V.B;
+  const int32_t spill = V.B * V.B * kCopies;  // first slot of the spill bin
   alignas(64) double value[kBlock];
   alignas(64) double angle[kBlock];
-  alignas(64) int32_t bin[kBlock];
+  alignas(64) int32_t slot[kBlock];
   size_t vis = 0;
   for (uint32_t b = begin; b < end; b += kBlock) {
     const int n = static_cast<int>(std::min<uint32_t>(kBlock, end - b));
-    vis += ViewBlock(P, V, b, n, kCosPower, value, angle, bin);
+    vis += ViewBlock(P, V, b, n, kCosPower, value, angle, slot);
     if (kCosPower) {
       for (int k = 0; k < n; ++k) {
-        if (bin[k] == spill) continue;
+        if (slot[k] >= spill) continue;
         const double pa = angle[k] > 0 ? std::pow(angle[k], exponent) : 0.0;
-        scores[bin[k]] += std::max(0.0, pa * value[k]) * qf[b + k];  // Eq. (7)
+        acc[slot[k]] += std::max(0.0, pa * value[k]) * qf[b + k];  // Eq. (7)
       }
     } else {
-      // Invisible points land in the spill bin scores[B*B]. Runs of points
-      // in one bin are summed in a register (the same additions in the same
-      // order as scores[bin[k]] += value[k], without the store-to-load
-      // latency of that chain).
-      for (int k = 0; k < n;) {
-        const int32_t b = bin[k];
-        double sum = scores[b];
-        do {
-          sum += value[k];  // Eq. (7)
-          ++k;
-        } while (k < n && bin[k] == b);
-        scores[b] = sum;
-      }
+      // Invisible points land in the spill bin (never read).
+      for (int k = 0; k < n; ++k) acc[slot[k]] += value[k];  // Eq. (7)
     }
   }
   *visible += vis;
@@ -378,7 +380,7 @@ void LocalizationQuality::Impl::AccumulateSingle(const ViewConstants& V, uint32_
 
 template <bool kCosPower>
 void LocalizationQuality::Impl::AccumulateMulti(const ViewConstants& V, uint32_t begin,
-                                                uint32_t end, double* scores,
+                                                uint32_t end, double* acc,
                                                 size_t* visible) const {
   const int B = V.B;
   const double exponent = options.recognition.AngleExponent();
@@ -412,21 +414,30 @@ void LocalizationQuality::Impl::AccumulateMulti(const ViewConstants& V, uint32_t
           std::min(std::max(std::min((dist - q.b0) * q.rise, (q.b3 - dist) * q.fall), 0.0), 1.0);
       pf = std::max(pf, pa * ps);
     }
-    scores[bj * B + bi] += pf * qf[i];  // Eq. (7)
+    acc[(bj * B + bi) * kCopies + (i & (kCopies - 1))] += pf * qf[i];  // Eq. (7)
   }
   *visible += vis;
 }
 
+void LocalizationQuality::Impl::Reduce(const double* acc, double* scores) const {
+  static_assert(kCopies == 4, "Reduce sums four partial sums");
+  const int bins = options.bins * options.bins;
+  for (int b = 0; b < bins; ++b) {
+    const double* a = acc + b * kCopies;
+    scores[b] = (a[0] + a[1]) + (a[2] + a[3]);
+  }
+}
+
 void LocalizationQuality::Impl::Run(const ViewConstants& V, uint32_t begin, uint32_t end,
-                                    double* scores, size_t* visible) const {
+                                    double* acc, size_t* visible) const {
   const bool multi = options.source_keyframe == SourceKeyframeRule::kLargestRecognition;
   const bool pow = options.recognition.angle_model == RecognitionModel::AngleModel::kCosPower;
   if (multi) {
-    pow ? AccumulateMulti<true>(V, begin, end, scores, visible)
-        : AccumulateMulti<false>(V, begin, end, scores, visible);
+    pow ? AccumulateMulti<true>(V, begin, end, acc, visible)
+        : AccumulateMulti<false>(V, begin, end, acc, visible);
   } else {
-    pow ? AccumulateSingle<true>(V, begin, end, scores, visible)
-        : AccumulateSingle<false>(V, begin, end, scores, visible);
+    pow ? AccumulateSingle<true>(V, begin, end, acc, visible)
+        : AccumulateSingle<false>(V, begin, end, acc, visible);
   }
 }
 
@@ -440,16 +451,16 @@ void LocalizationQuality::Impl::Ranges(const Rigid3d& cam_from_world,
   }
 }
 
-void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* scores,
+void LocalizationQuality::Impl::Scores(const Rigid3d& cam_from_world, double* acc,
                                        size_t* visible) const {
   const ViewConstants V = View(cam_from_world);
   std::vector<std::pair<uint32_t, uint32_t>> ranges;
   Ranges(cam_from_world, &ranges);
-  for (const auto& [b, e] : ranges) Run(V, b, e, scores, visible);
+  for (const auto& [b, e] : ranges) Run(V, b, e, acc, visible);
 }
 
 void LocalizationQuality::Impl::ScoresGroup(const Rigid3d* cams_from_world, int count,
-                                            double* const* scores, size_t* visible) const {
+                                            double* const* acc, size_t* visible) const {
   // Cache blocking: walk the point arrays tile by tile and run every pose of
   // the group on its part of the tile while the tile is in cache. Each pose
   // still sees its ranges in ascending point order, so its scores are the
@@ -474,7 +485,7 @@ void LocalizationQuality::Impl::ScoresGroup(const Rigid3d* cams_from_world, int 
       while (cursor[g] < r.size() && r[cursor[g]].first < t1) {
         const uint32_t b = std::max(r[cursor[g]].first, t0);
         const uint32_t e = std::min(r[cursor[g]].second, t1);
-        Run(V[g], b, e, scores[g], &visible[g]);
+        Run(V[g], b, e, acc[g], &visible[g]);
         if (r[cursor[g]].second > t1) break;
         ++cursor[g];
       }
@@ -668,11 +679,11 @@ point3D_t LocalizationQuality::PointIdOf(size_t i) const { return impl_->ids.at(
 std::vector<double> LocalizationQuality::BinScores(const Rigid3d& cam_from_world,
                                                    size_t* visible_points) const {
   const int B = impl_->options.bins;
-  // One extra entry: the spill bin of the invisible points (see ViewBlock).
-  std::vector<double> scores(static_cast<size_t>(B) * B + 1, 0.0);
+  std::vector<double> acc(impl_->AccSize(), 0.0);
   size_t visible = 0;
-  impl_->Scores(cam_from_world, scores.data(), &visible);
-  scores.pop_back();
+  impl_->Scores(cam_from_world, acc.data(), &visible);
+  std::vector<double> scores(static_cast<size_t>(B) * B);
+  impl_->Reduce(acc.data(), scores.data());
   if (visible_points) *visible_points = visible;
   return scores;
 }
@@ -694,18 +705,20 @@ std::vector<QualityResult> LocalizationQuality::EvaluateMany(
     tbb::parallel_for(
         tbb::blocked_range<size_t>(0, (n + kGroup - 1) / kGroup, 1),
         [&](const tbb::blocked_range<size_t>& r) {
-          std::vector<double> buffer(kGroup * (bins + 1));
+          const size_t acc_size = impl_->AccSize();
+          std::vector<double> buffer(kGroup * acc_size);
+          std::vector<double> scores(bins);
           for (size_t group = r.begin(); group < r.end(); ++group) {
             const size_t k0 = group * kGroup;
             const int count = static_cast<int>(std::min<size_t>(kGroup, n - k0));
             std::fill(buffer.begin(), buffer.end(), 0.0);
-            double* scores[kGroup];
+            double* acc[kGroup];
             size_t visible[kGroup] = {};
-            for (int g = 0; g < count; ++g) scores[g] = buffer.data() + g * (bins + 1);
-            impl_->ScoresGroup(cams_from_world.data() + k0, count, scores, visible);
+            for (int g = 0; g < count; ++g) acc[g] = buffer.data() + g * acc_size;
+            impl_->ScoresGroup(cams_from_world.data() + k0, count, acc, visible);
             for (int g = 0; g < count; ++g) {
-              const std::vector<double> s(scores[g], scores[g] + bins);
-              results[k0 + g] = impl_->Finish(s, visible[g], with_bins);
+              impl_->Reduce(acc[g], scores.data());
+              results[k0 + g] = impl_->Finish(scores, visible[g], with_bins);
             }
           }
         });
