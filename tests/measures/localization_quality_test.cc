@@ -357,7 +357,7 @@ struct Reference {
 Reference ReferenceBinScores(const Map& map, const QualityOptions& opt, double alpha_cap,
                              const Rigid3d& cam_from_world) {
   const Camera& cam = map.cameras().begin()->second;
-  const int B = 8;
+  const int B = opt.bins;
   Reference ref;
   ref.scores.assign(B * B, 0.0);
   const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();
@@ -367,8 +367,8 @@ Reference ReferenceBinScores(const Map& map, const QualityOptions& opt, double a
     const Eigen::Vector2d uv = cam.ImgFromCam(Eigen::Vector2d(Xc.x() / Xc.z(), Xc.y() / Xc.z()));
     if (!(uv.x() >= 0 && uv.x() < cam.width && uv.y() >= 0 && uv.y() < cam.height)) continue;
     ++ref.visible;
-    const int bi = std::min(static_cast<int>(std::floor(8 * uv.x() / cam.width)), 7);
-    const int bj = std::min(static_cast<int>(std::floor(8 * uv.y() / cam.height)), 7);
+    const int bi = std::min(static_cast<int>(std::floor(B * uv.x() / cam.width)), B - 1);
+    const int bj = std::min(static_cast<int>(std::floor(B * uv.y() / cam.height)), B - 1);
     // q_f.
     std::vector<keyframe_t> kfs;
     for (const auto& e : p.track) {
@@ -545,6 +545,92 @@ TEST(LocalizationQuality, EqualsReferenceCosPowerWithoutIndex) {
   opt.use_spatial_index = false;
   opt.n_g = 3;
   CompareWithReference(opt, 5);
+}
+
+// The vectorised single-source kernel on ranges of every length (leaves of 5
+// and 1 points, so ranges are rarely multiples of the 4 lanes), and on the
+// whole map in one range.
+TEST(LocalizationQuality, EqualsReferenceOddLeaves) {
+  QualityOptions opt;
+  opt.leaf_size = 5;
+  CompareWithReference(opt, 6);
+  opt.leaf_size = 1;
+  CompareWithReference(opt, 7);
+}
+
+TEST(LocalizationQuality, EqualsReferenceDefaultWithoutIndex) {
+  QualityOptions opt;
+  opt.use_spatial_index = false;
+  CompareWithReference(opt, 8);
+}
+
+TEST(LocalizationQuality, EqualsReferenceCosPowerOpticalAxisWithIndex) {
+  QualityOptions opt;
+  opt.recognition.angle_model = RecognitionModel::AngleModel::kCosPower;
+  opt.recognition.angle_exponent = 1.7;
+  opt.normal = NormalRule::kMinusOpticalAxis;
+  opt.leaf_size = 7;
+  CompareWithReference(opt, 9);
+}
+
+// 16 x 16 bins: the bin index and the spill bin of the kernel depend on B.
+TEST(LocalizationQuality, SixteenBinsEqualReference) {
+  SynthOptions so;
+  so.seed = 10;
+  so.num_landmarks = 3000;
+  so.num_keyframes = 5;
+  const Map map = SynthesizeRoom(so).map;
+  QualityOptions opt;
+  opt.bins = 16;
+  opt.excluded_rings = {0, 1, 1, 2, 3};
+  opt.leaf_size = 9;
+  opt.alpha_cap = 0.05;
+  const LocalizationQuality lq(map, opt);
+  size_t total_visible = 0;
+  for (const Rigid3d& pose : RandomPoses(30, 110)) {
+    const Reference ref = ReferenceBinScores(map, opt, 0.05, pose);
+    size_t visible = 0;
+    const std::vector<double> s = lq.BinScores(pose, &visible);
+    ASSERT_EQ(s.size(), 256u);
+    EXPECT_EQ(visible, ref.visible);
+    total_visible += visible;
+    for (int b = 0; b < 256; ++b) EXPECT_NEAR(s[b], ref.scores[b], 1e-12) << "bin " << b;
+  }
+  EXPECT_GT(total_visible, 500u);
+}
+
+// EvaluateMany scores poses in groups over cache tiles; every pose must get
+// exactly Evaluate's numbers, whatever the number of poses (groups of 8 with
+// a remainder), the threads, and with poses that see nothing in a group.
+TEST(LocalizationQuality, EvaluateManyEqualsEvaluateBitForBit) {
+  SynthOptions so;
+  so.seed = 11;
+  so.num_landmarks = 6000;
+  so.num_keyframes = 6;
+  const Map map = SynthesizeRoom(so).map;
+  const LocalizationQuality lq(map);
+  std::vector<Rigid3d> poses = RandomPoses(23, 111);
+  // Far outside the room looking away: sees nothing.
+  poses[3] = LookAt({50, 0, 1}, {60, 0, 1}, Eigen::Vector3d::UnitZ());
+  poses[12] = poses[3];
+  for (size_t count : {size_t{1}, size_t{7}, size_t{8}, size_t{9}, size_t{23}}) {
+    const std::vector<Rigid3d> subset(poses.begin(), poses.begin() + count);
+    for (int threads : {1, 2}) {
+      const std::vector<QualityResult> many = lq.EvaluateMany(subset, threads, true);
+      ASSERT_EQ(many.size(), count);
+      for (size_t k = 0; k < count; ++k) {
+        const QualityResult one = lq.Evaluate(subset[k], true);
+        EXPECT_EQ(many[k].quality, one.quality) << "pose " << k << " of " << count;
+        EXPECT_EQ(many[k].levels, one.levels);
+        EXPECT_EQ(many[k].visible_points, one.visible_points);
+        EXPECT_EQ(many[k].bin_scores, one.bin_scores);
+        EXPECT_EQ(many[k].q_b, one.q_b);
+      }
+    }
+  }
+  EXPECT_EQ(lq.Evaluate(poses[3]).visible_points, 0u);
+  EXPECT_EQ(lq.Evaluate(poses[3]).quality, 0.0);
+  EXPECT_GT(lq.Evaluate(poses[0]).visible_points + lq.Evaluate(poses[1]).visible_points, 0u);
 }
 
 }  // namespace

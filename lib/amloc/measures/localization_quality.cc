@@ -58,9 +58,15 @@ double MeanRelativeScoreWithTable(const double* values, int n, const std::vector
     const double qx = values[x];
     if (qx == 0.0) continue;
     const double* wx = w.data() + static_cast<size_t>(x) * m;
-    double best = 0.0;
-    for (int y = 0; y < m; ++y) best = std::max(best, values[y] * wx[y]);
-    sum += qx * best;
+    // Four partial maxima (the maximum of non-negative products does not
+    // depend on the order), which the compiler keeps in vector registers.
+    double best[4] = {0.0, 0.0, 0.0, 0.0};
+    int y = 0;
+    for (; y + 4 <= m; y += 4) {
+      for (int j = 0; j < 4; ++j) best[j] = std::max(best[j], values[y + j] * wx[y + j]);
+    }
+    for (; y < m; ++y) best[0] = std::max(best[0], values[y] * wx[y]);
+    sum += qx * std::max(std::max(best[0], best[1]), std::max(best[2], best[3]));
   }
   return sum / m;
 }
