@@ -11,13 +11,18 @@
 // iteration limit). Observations behind their camera at the start (31 of
 // 31843 in problem-49) are left out of both, so both solve the same problem.
 // Ours: ReadBal -> Map (RADIAL cameras, cam_from_world = diag(1,-1,-1)[R|t]),
-// BundleAdjust with analytic Jacobians, focal + distortion refined per camera
-// (principal point constant: it is BAL's implicit 0), quaternion x translation
-// poses merged with the camera's f, k1, k2 into one block per keyframe, no
-// gauge fixing (as the baseline), explicit points-first Schur ordering, the
-// same iteration limit and tolerances; 1 and 2 threads; our autodiff
-// variant; and DENSE_SCHUR (the reduced camera system of these problems is
-// only 21-49 cameras x 9: dense Cholesky beats SuiteSparse's overhead).
+// BundleAdjust with its defaults for this input: analytic Jacobians, focal +
+// distortion refined per camera (principal point constant: it is BAL's
+// implicit 0), each keyframe's pose and its own camera's f, k1, k2 in one
+// 9-parameter rotation-vector block [w, t, f, k1, k2] without a manifold
+// (reprojection.h), no gauge fixing (as the baseline), explicit points-first
+// Schur ordering, the same iteration limit and tolerances. Configurations
+// (RunConfig): ours-auto (BaLinearSolver::kAuto: DENSE_SCHUR here, 21 and 49
+// camera blocks), 1 and 2 threads; ours-sparse (SPARSE_SCHUR, as the
+// baseline); ours-iterative (ITERATIVE_SCHUR + SCHUR_JACOBI); ours-quat-sparse
+// (the previous [quaternion | t | 5 params] block on a product manifold,
+// SPARSE_SCHUR); ours-autodiff (autodiff of the quaternion block,
+// SPARSE_SCHUR).
 //
 // Every solve runs in a forked child so that its peak RSS (growth over the
 // process at fork time) is its own. After the Google Benchmark table a

@@ -225,8 +225,9 @@ class BaProblem {
             const Map& map, BundleAdjustmentSummary* summary)
       : options_(options),
         map_(map),
-        arena_storage_(ArenaBytes(map)),
-        arena_(arena_storage_.data(), arena_storage_.size()) {
+        arena_bytes_(ArenaBytes(map)),
+        arena_storage_(new std::byte[arena_bytes_]),  // not zeroed: the arena hands it out
+        arena_(arena_storage_.get(), arena_bytes_) {
     Build(config, summary);
   }
 
@@ -592,8 +593,15 @@ class BaProblem {
 
     // The Ceres problem.
     ceres::Problem::Options po;
+    // This object owns the costs, losses and manifolds (Ceres' ownership
+    // bookkeeping is a map insert per residual block), and every residual
+    // block gets two or three distinct blocks of the sizes its cost declares,
+    // so Ceres' per-block safety checks (a sort and an allocation per residual
+    // block) are skipped.
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.disable_all_safety_checks = true;
     if (!rv_cache_.empty()) po.evaluation_callback = &rv_cache_;
     problem_ = std::make_unique<ceres::Problem>(po);
     switch (options_.loss) {
@@ -602,6 +610,11 @@ class BaProblem {
       case BaLoss::kCauchy: loss_ = std::make_unique<ceres::CauchyLoss>(options_.loss_scale_px); break;
     }
     pose_manifold_ = CreatePoseManifold();
+    costs_.reserve(observations_.size());
+    auto own = [&](ceres::CostFunction* cost) {
+      costs_.emplace_back(cost);
+      return cost;
+    };
     point3D_t last_point_id = kInvalidPoint3DId;
     double* last_point_block = nullptr;
     for (const Observation& o : observations_) {
@@ -612,8 +625,9 @@ class BaProblem {
       const auto rv = rv_blocks_.find(o.keyframe_id);
       if (rv != rv_blocks_.end()) {
         problem_->AddResidualBlock(
-            Whitened(CreateRotationVectorReprojectionCost(rv_cameras_[o.keyframe_id].get(), o.xy),
-                     o.sigma_px),
+            own(Whitened(
+                CreateRotationVectorReprojectionCost(rv_cameras_[o.keyframe_id].get(), o.xy),
+                o.sigma_px)),
             loss_.get(), rv->second.data(), last_point_block);
         continue;
       }
@@ -621,17 +635,17 @@ class BaProblem {
       const auto c = combined_.find(o.keyframe_id);
       if (c != combined_.end()) {
         problem_->AddResidualBlock(
-            Whitened(CreateReprojectionCostWithIntrinsics(map_.camera(cid).model, o.xy,
-                                                          options_.analytic_jacobians),
-                     o.sigma_px),
-            loss_.get(), c->second.data(), points_[o.point_id].data());
+            own(Whitened(CreateReprojectionCostWithIntrinsics(map_.camera(cid).model, o.xy,
+                                                              options_.analytic_jacobians),
+                         o.sigma_px)),
+            loss_.get(), c->second.data(), last_point_block);
         continue;
       }
       problem_->AddResidualBlock(
-          Whitened(CreateReprojectionCost(map_.camera(cid).model, o.xy, options_.analytic_jacobians),
-                   o.sigma_px),
-          loss_.get(), poses_[o.keyframe_id].data(), points_[o.point_id].data(),
-          intrinsics_[cid].data());
+          own(Whitened(
+              CreateReprojectionCost(map_.camera(cid).model, o.xy, options_.analytic_jacobians),
+              o.sigma_px)),
+          loss_.get(), poses_[o.keyframe_id].data(), last_point_block, intrinsics_[cid].data());
     }
     for (auto& [id, p] : poses_) {
       if (Merged(id)) continue;
@@ -701,7 +715,8 @@ class BaProblem {
 
   const BundleAdjustmentOptions& options_;
   const Map& map_;
-  std::vector<std::byte> arena_storage_;
+  size_t arena_bytes_;
+  std::unique_ptr<std::byte[]> arena_storage_;
   std::pmr::monotonic_buffer_resource arena_;
   std::vector<Observation> observations_;
   std::pmr::map<keyframe_t, Pose7> poses_{&arena_};
@@ -724,6 +739,7 @@ class BaProblem {
   std::unique_ptr<ceres::Manifold> pose_manifold_;
   std::unique_ptr<BaselineGaugeManifold> gauge_manifold_;
   std::vector<std::unique_ptr<ceres::Manifold>> subset_manifolds_;
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs_;  // of problem_'s residual blocks
   std::unique_ptr<ceres::Problem> problem_;
 };
 
