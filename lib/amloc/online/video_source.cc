@@ -30,11 +30,19 @@ bool AllDigits(const std::string& s) {
 
 int Millis(double seconds) { return static_cast<int>(std::lround(std::max(0.0, seconds) * 1000.0)); }
 
-// The whitelist FFmpeg needs to follow an SDP file to its RTP/UDP stream
-// (key;value pairs separated by '|', as OpenCV parses the variable). OpenCV
-// sets rtsp_transport=tcp only when the variable is unset: keep it.
-constexpr const char* kSdpCaptureOptions =
-    "protocol_whitelist;file,crypto,data,udp,rtp,rtsp,tcp|rtsp_transport;tcp";
+// FFmpeg options for every capture of the process (OpenCV 4.6 reads them from
+// OPENCV_FFMPEG_CAPTURE_OPTIONS at each open: key;value pairs separated by
+// '|'). analyzeduration 0.5 s: FFmpeg's default (5 s of stream) makes a live
+// raw H.264 stream take about 5 s to open, longer than the open timeout, so a
+// stream arriving in real time never opened (measured here, 320x240 at
+// 30 fps: 4.7 s, and 0.7 s with 0.5 s). protocol_whitelist: FFmpeg refuses to
+// follow an SDP file to its rtp/udp streams without it; the list keeps the
+// usual network protocols allowed. rtsp_transport tcp: OpenCV's own default,
+// which it applies only when the variable is unset.
+constexpr const char* kCaptureOptions =
+    "analyzeduration;500000|"
+    "protocol_whitelist;file,crypto,data,udp,rtp,srtp,rtsp,rtsps,tcp,tls,http,https|"
+    "rtsp_transport;tcp";
 std::mutex g_env_mutex;
 
 }  // namespace
@@ -78,12 +86,11 @@ void StreamVideoSource::Start() {
   const std::string problem = options_.Check();
   if (!problem.empty()) throw std::invalid_argument(options_.name + ": " + problem);
   Stop();
-  if (ClassifyVideoUrl(options_.url) == VideoUrlKind::kSdp) {
+  if (ClassifyVideoUrl(options_.url) != VideoUrlKind::kDevice) {
     std::lock_guard<std::mutex> lock(g_env_mutex);
     if (std::getenv("OPENCV_FFMPEG_CAPTURE_OPTIONS") == nullptr) {
-      setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", kSdpCaptureOptions, 0);
-      LOG(INFO) << options_.name << ": set OPENCV_FFMPEG_CAPTURE_OPTIONS=" << kSdpCaptureOptions
-                << " (FFmpeg needs it to follow an SDP file)";
+      setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", kCaptureOptions, 0);
+      LOG(INFO) << options_.name << ": set OPENCV_FFMPEG_CAPTURE_OPTIONS=" << kCaptureOptions;
     }
   }
   {

@@ -13,20 +13,23 @@
 //                            drops data instead of failing the stream).
 //   rtsp://HOST:PORT/PATH    RTSP (FFmpeg backend).
 //   FILE.sdp                 an SDP file describing an RTP stream (PX4 SITL's
-//                            gazebo camera sends RTP/H.264 to UDP 5600). FFmpeg
-//                            refuses the rtp/udp protocols behind an SDP file
-//                            unless they are whitelisted: for a URL ending in
-//                            .sdp the source sets OPENCV_FFMPEG_CAPTURE_OPTIONS
-//                            to "protocol_whitelist;file,crypto,data,udp,rtp,
-//                            rtsp,tcp|rtsp_transport;tcp" when that variable
-//                            is unset (it is process-wide, and OpenCV's own
-//                            default, RTSP over TCP, is kept; set it yourself
-//                            to override).
+//                            gazebo camera sends RTP/H.264 to UDP 5600).
 //   /dev/videoN, N           a V4L2 device (path or index; V4L2 backend).
 //   any other path           a video file (FFmpeg backend): played at the
 //                            file's frame rate (CAP_PROP_FPS, 30 if unknown) as
 //                            if live; at its end the source stops, or starts
 //                            over with loop_files.
+//
+// FFmpeg options: before its first open, a source sets the process-wide
+// OPENCV_FFMPEG_CAPTURE_OPTIONS (which OpenCV 4.6 reads at every FFmpeg open)
+// when it is unset, to
+//   analyzeduration;500000|protocol_whitelist;file,crypto,data,udp,rtp,srtp,
+//   rtsp,rtsps,tcp,tls,http,https|rtsp_transport;tcp
+// analyzeduration 0.5 s: with FFmpeg's 5 s a live raw H.264 stream took about
+// 5 s to open, more than the open timeout, so it never opened; the whitelist
+// lets FFmpeg follow an SDP file to its rtp/udp streams (refused otherwise);
+// RTSP over TCP is OpenCV's default, which it drops when the variable is set.
+// Set the variable yourself to use other options (the source leaves it alone).
 //
 // Behaviour:
 //   * Open failures and read failures of a stream (timeouts, the sender gone)

@@ -1,0 +1,168 @@
+// `amloc fly --link mavlink:... --video URL --camera ...` end to end: the fake
+// autopilot runs in this process, a thread sends an H.264 stream (made with
+// cv::VideoWriter through FFmpeg/libx264) as raw UDP datagrams to the video
+// port, and a dry-run flight of a few seconds must receive the frames. Also
+// the option checks (one error line, exit 2, no output).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+#include "amloc/online/fake_autopilot.h"
+#include "amloc/online/udp_socket.h"
+#include "common/test_util.h"
+
+namespace amloc::testing {
+namespace {
+
+namespace fs = std::filesystem;
+using online::FakeAutopilot;
+using online::FakeAutopilotOptions;
+using online::UdpEndpoint;
+using online::UdpSocket;
+
+std::vector<char> H264Stream(const TempDir& dir, int frames) {
+  const std::string path = dir.File("stream.h264");
+  {
+    cv::VideoWriter w(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 30,
+                      cv::Size(320, 240));
+    if (!w.isOpened()) return {};
+    for (int i = 0; i < frames; ++i) {
+      cv::Mat m(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
+      m(cv::Rect(0, 0, 160, 240)).setTo(cv::Scalar(200, 200, 200));
+      m(cv::Rect(0, (i * 7) % 200, 320, 10)).setTo(cv::Scalar(255, 255, 255));
+      w.write(m);
+    }
+  }
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<char>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+int FreeUdpPort() {
+  UdpSocket s;
+  std::string error;
+  if (!s.Open("127.0.0.1", 0, &error)) return 0;
+  return s.local_port();
+}
+
+std::string WriteGoals(const TempDir& dir) {
+  const std::string path = dir.File("goals.csv");
+  std::ofstream(path) << "id,tx,ty,tz,qw,qx,qy,qz\n1,1,0,1,1,0,0,0\n";
+  return path;
+}
+
+TEST(FlyMavlinkVideoCli, DryRunReceivesTheVideoFrames) {
+  TempDir dir;
+  const auto h264 = H264Stream(dir, 60);
+  if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
+  FakeAutopilotOptions f;
+  f.heartbeat_hz = 5.0;
+  FakeAutopilot fake(f);
+  std::string error;
+  ASSERT_TRUE(fake.Start(&error)) << error;
+  const int local_port = FreeUdpPort(), video_port = FreeUdpPort();
+  ASSERT_GT(local_port, 0);
+  ASSERT_GT(video_port, 0);
+
+  std::atomic<bool> stop{false};
+  std::thread sender([&] {
+    UdpSocket s;
+    std::string e;
+    if (!s.Open("127.0.0.1", 0, &e)) return;
+    const UdpEndpoint to{"127.0.0.1", video_port};
+    // About real time: the 60 frames (30 fps) of one pass spread over 2 s.
+    const size_t datagrams = (h264.size() + 1459) / 1460;
+    const auto gap = std::chrono::duration<double>(2.0 / static_cast<double>(datagrams));
+    while (!stop) {
+      for (size_t off = 0; off < h264.size() && !stop; off += 1460) {
+        s.SendTo(to, h264.data() + off, std::min<size_t>(1460, h264.size() - off));
+        std::this_thread::sleep_for(gap);
+      }
+    }
+  });
+  const std::string out = dir.File("flight");
+  const CommandResult r = RunAmloc(
+      "fly --link mavlink:udp://127.0.0.1:" + std::to_string(local_port) +
+      " --drone-port " + std::to_string(fake.port()) + " --video udp://@0.0.0.0:" +
+      std::to_string(video_port) + " --camera 300,300,159.5,119.5,320,240 --slam orb --goals " +
+      WriteGoals(dir) + " --dry-run --max-duration 3 --no-plots --json -o " + out);
+  stop = true;
+  sender.join();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  RecordProperty("frames_received", j["frames_received"].get<int>());
+  RecordProperty("frames_processed", j["frames_processed"].get<int>());
+  EXPECT_GE(j["frames_received"].get<int>(), 10) << r.out;
+  EXPECT_NE(j["link"].get<std::string>().find("video udp://@0.0.0.0:" + std::to_string(video_port)),
+            std::string::npos)
+      << j["link"];
+  EXPECT_TRUE(fs::exists(out + "/report.json"));
+  // A dry run never arms.
+  EXPECT_FALSE(fake.status().ever_armed);
+}
+
+TEST(FlyMavlinkVideoCli, VideoAndCameraOptionsAreChecked) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir);
+  const std::string out = dir.File("flight");
+  const std::string mav = "fly --link mavlink:udp://127.0.0.1:1 --drone-port 2 --goals " + goals +
+                          " --dry-run --no-plots -o " + out;
+  struct Case {
+    std::string args, must_name;
+  };
+  const std::vector<Case> cases = {
+      {mav + " --video udp://@0.0.0.0:5600", "--camera"},
+      {mav + " --camera 300,300,160,120,320,240", "--video"},
+      {mav + " --video udp://@0.0.0.0:5600 --camera 300,300,160,120", "fx,fy,cx,cy,w,h"},
+      {mav + " --video udp://@0.0.0.0:5600 --camera 300,300,160,120,0,240", "w,h"},
+      {mav + " --video " + dir.File("no_such.mp4") + " --camera 300,300,160,120,320,240",
+       "no_such.mp4"},
+      {"fly --link tello --goals " + goals + " --video udp://@0.0.0.0:5600 -o " + out, "--video"},
+      {"fly --world lab --video udp://@0.0.0.0:5600 -o " + out, "--video"},
+  };
+  for (const Case& c : cases) {
+    const CommandResult r = RunAmloc(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    EXPECT_EQ(r.err.rfind("amloc: error:", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(c.must_name), std::string::npos) << c.args << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.args;
+  }
+}
+
+TEST(FlyMavlinkVideoCli, WithoutVideoTheErrorNamesTheVideoOption) {
+  TempDir dir;
+  FakeAutopilotOptions f;
+  f.heartbeat_hz = 5.0;
+  FakeAutopilot fake(f);
+  std::string error;
+  ASSERT_TRUE(fake.Start(&error)) << error;
+  const int local_port = FreeUdpPort();
+  ASSERT_GT(local_port, 0);
+  const std::string out = dir.File("flight");
+  const CommandResult r =
+      RunAmloc("fly --link mavlink:udp://127.0.0.1:" + std::to_string(local_port) +
+               " --drone-port " + std::to_string(fake.port()) + " --goals " + WriteGoals(dir) +
+               " --dry-run --max-duration 3 --no-plots -o " + out);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--video URL"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--camera"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fake.status().ever_armed);
+}
+
+TEST(FlyMavlinkVideoCli, HelpNamesTheVideoOptions) {
+  const CommandResult r = RunAmloc("fly --help");
+  ASSERT_EQ(r.exit_code, 0);
+  for (const char* k : {"--video", "--camera", "fx,fy,cx,cy,w,h", "udp://@0.0.0.0:5600", ".sdp"})
+    EXPECT_NE(r.out.find(k), std::string::npos) << k;
+}
+
+}  // namespace
+}  // namespace amloc::testing
