@@ -13,8 +13,17 @@
 // Runs with very large work (the Fisher baseline on 1e6 points) score a
 // subset of the grid (every k-th pose, counter `poses`); grid_ms is then
 // extrapolated to 5,103 poses (counter `extrapolated` = 1).
+//
+// On a shared machine run with repetitions and read the minimum, e.g.
+//   bench_measures --benchmark_filter='BM_Quality|BM_Fisher' \
+//     --benchmark_repetitions=5 --benchmark_format=json --benchmark_out=q.json
+// (each benchmark reports a `min` aggregate next to mean / median / stddev).
+// The single-thread runs also report the CPU time of the scoring thread
+// (Google Benchmark's cpu_time), which is what a loaded machine distorts
+// least.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -255,19 +264,24 @@ void BM_FisherBaseline(benchmark::State& state) {
                  std::to_string(threads));
 }
 
+// The `min` aggregate over repetitions (of times and of every counter).
+double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+
 // Args: scene index, threads, pose stride.
 BENCHMARK(BM_Quality)
     ->Args({0, 1, 1})->Args({0, 2, 1})
     ->Args({1, 1, 1})->Args({1, 2, 1})
     ->Args({2, 1, 7})->Args({2, 2, 7})
     ->Args({3, 1, 1})->Args({3, 2, 1})
-    ->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime()
+    ->ComputeStatistics("min", MinOf);
 BENCHMARK(BM_FisherBaseline)
     ->Args({0, 1, 1})->Args({0, 2, 1})
     ->Args({1, 1, 7})->Args({1, 2, 7})
     ->Args({2, 1, 63})->Args({2, 2, 63})
     ->Args({3, 1, 63})->Args({3, 2, 63})
-    ->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime()
+    ->ComputeStatistics("min", MinOf);
 
 // Potential point map at 100 keyframes: build time and per-pose likelihood.
 struct GenScene {

@@ -101,7 +101,7 @@ struct QualityOptions {
   // result, for checking and benchmarking).
   bool use_spatial_index = true;
   // Points per hierarchy leaf (>= 1).
-  int leaf_size = 32;
+  int leaf_size = 64;
 
   // Throws InputError("quality options", "", field, ...) on a bad value.
   void Check() const;
