@@ -15,8 +15,8 @@
 // extrapolated to 5,103 poses (counter `extrapolated` = 1).
 //
 // On a shared machine run with repetitions and read the minimum, e.g.
-//   bench_measures --benchmark_filter='BM_Quality|BM_Fisher' \
-//     --benchmark_repetitions=5 --benchmark_format=json --benchmark_out=q.json
+//   bench_measures --benchmark_filter='BM_Quality|BM_Fisher'
+//                  --benchmark_repetitions=5 --benchmark_out=q.json
 // (each benchmark reports a `min` aggregate next to mean / median / stddev).
 // The single-thread runs also report the CPU time of the scoring thread
 // (Google Benchmark's cpu_time), which is what a loaded machine distorts
