@@ -25,7 +25,8 @@
 // SPARSE_SCHUR).
 //
 // Every solve runs in a forked child so that its peak RSS (growth over the
-// process at fork time) is its own. After the Google Benchmark table a
+// process at fork time) and its CPU time are its own; the working copy of
+// the input (BalProblem / Map) is made before the fork. After the Google Benchmark table a
 // comparison is printed: medians over repetitions of total time, time until
 // the cost first reaches 1.001 x the larger of the two final costs (both
 // configurations reach it), iterations, final cost, peak RSS growth and Ceres'
@@ -184,10 +185,12 @@ void FillTrace(RunResult* r, const std::vector<double>& costs, const std::vector
 }
 
 RunResult RunBaseline(const BalProblem& bal_in, int threads) {
+  // The working copy is made before the fork (the child writes to its
+  // copy-on-write pages): copying the input is harness work, not timed.
+  BalProblem bal = bal_in;
   return InChild([&] {
     RunResult r;
     Timer total;
-    BalProblem bal = bal_in;
     ceres::Problem problem;
     for (int i = 0; i < bal.num_observations; ++i) {
       // Leave out what ours leaves out: points behind the camera at the start
@@ -234,9 +237,9 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
 
 RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic,
                   amloc::BaLinearSolver solver, bool rotation_vector = true) {
+  amloc::Map map = map_in;  // before the fork, as in RunBaseline
   return InChild([&] {
     RunResult r;
-    amloc::Map map = map_in;
     amloc::BundleAdjustmentOptions o;
     o.refine_focal = true;
     o.refine_distortion = true;
