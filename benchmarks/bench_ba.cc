@@ -27,12 +27,13 @@
 // Every solve runs in a forked child so that its peak RSS (growth over the
 // process at fork time) and its CPU time are its own; the working copy of
 // the input (BalProblem / Map) is made before the fork. After the Google Benchmark table a
-// comparison is printed: medians over repetitions of total time, time until
-// the cost first reaches 1.001 x the larger of the two final costs (both
-// configurations reach it), iterations, final cost, peak RSS growth and Ceres'
-// phases, and the CPU time of the child (user + system, all threads: the
-// work done, much less sensitive to other processes on a loaded machine than
-// the wall times). Environment: AMLOC_BA_BENCH_ITERATIONS (default 20),
+// comparison is printed: medians (and minima) over repetitions of the wall
+// time and the process CPU time (all threads; from the start of problem
+// construction, per Ceres iteration) until the cost first reaches 1.001 x the
+// larger final cost of baseline-autodiff-1t and ours-auto-1t, the total wall
+// and CPU times, iterations, final cost (relative to the baseline's), peak
+// RSS growth and Ceres' phases (wall). CPU times are the work done and much
+// less sensitive to other processes on a loaded machine than wall times. Environment: AMLOC_BA_BENCH_ITERATIONS (default 20),
 // AMLOC_BA_BENCH_REPS (default 3), AMLOC_BA_BENCH_CSV=FILE (every run as a
 // CSV row), AMLOC_BA_BENCH_INTERLEAVE=1: skip Google
 // Benchmark and run the configurations interleaved (rep 1 of every
@@ -132,7 +133,35 @@ struct RunResult {
   int num_trace = 0;
   double trace_cost[256] = {};
   double trace_time[256] = {};  // since the start of setup
+  int num_trace_cpu = 0;
+  double trace_cpu[256] = {};  // process CPU time since the start of setup
 };
+
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// Process CPU time at the end of every Ceres iteration (the baseline's
+// counterpart of BundleAdjustmentSummary::iteration_cpu_times_s).
+class CpuTraceCallback : public ceres::IterationCallback {
+ public:
+  CpuTraceCallback(double start, std::vector<double>* times) : start_(start), times_(times) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    times_->push_back(ProcessCpuSeconds() - start_);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  double start_;
+  std::vector<double>* times_;
+};
+
+void FillCpuTrace(RunResult* r, const std::vector<double>& cpu) {
+  r->num_trace_cpu = static_cast<int>(std::min<size_t>(cpu.size(), 256));
+  for (int i = 0; i < r->num_trace_cpu; ++i) r->trace_cpu[i] = cpu[i];
+}
 
 long CurrentRssKb() {
   std::ifstream statm("/proc/self/statm");
@@ -191,6 +220,7 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
   return InChild([&] {
     RunResult r;
     Timer total;
+    const double cpu_start = ProcessCpuSeconds();
     ceres::Problem problem;
     for (int i = 0; i < bal.num_observations; ++i) {
       // Leave out what ours leaves out: points behind the camera at the start
@@ -214,8 +244,12 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
     o.num_threads = threads;
     o.function_tolerance = o.gradient_tolerance = o.parameter_tolerance = 1e-16;
     o.logging_type = ceres::SILENT;
+    std::vector<double> cpu_trace;
+    CpuTraceCallback cpu_callback(cpu_start, &cpu_trace);
+    o.callbacks.push_back(&cpu_callback);
     ceres::Solver::Summary s;
     ceres::Solve(o, &problem, &s);
+    FillCpuTrace(&r, cpu_trace);
     r.total_s = total.ElapsedSeconds();
     r.initial_cost = s.initial_cost;
     r.final_cost = s.final_cost;
@@ -265,6 +299,7 @@ RunResult RunOurs(const amloc::Map& map_in, int threads, bool analytic,
     r.linear_solver_s = s.linear_solver_time_s;
     r.minimizer_s = s.minimizer_time_s;
     FillTrace(&r, s.iteration_costs, s.iteration_times_s, s.setup_time_s);
+    FillCpuTrace(&r, s.iteration_cpu_times_s);
     return r;
   });
 }
@@ -361,6 +396,16 @@ double TimeToCost(const RunResult& r, double target) {
   return -1;
 }
 
+// Process CPU time until the cost first reaches target (-1: never, or no
+// CPU trace aligned with the cost trace).
+double CpuToCost(const RunResult& r, double target) {
+  if (r.num_trace_cpu != r.num_trace) return -1;
+  for (int i = 0; i < r.num_trace; ++i) {
+    if (r.trace_cost[i] <= target) return r.trace_cpu[i];
+  }
+  return -1;
+}
+
 int IterationsToCost(const RunResult& r, double target) {
   for (int i = 0; i < r.num_trace; ++i) {
     if (r.trace_cost[i] <= target) return i;
@@ -379,7 +424,8 @@ std::string LoadAverage() {
 // Every run as CSV (AMLOC_BA_BENCH_CSV=FILE): one row per run.
 void WriteCsv(const std::string& path) {
   std::ofstream out(path);
-  out << "problem,config,rep,total_s,to_target_s,iterations_to_target,cpu_s,initial_cost,"
+  out << "problem,config,rep,total_s,to_target_s,cpu_to_target_s,iterations_to_target,cpu_s,"
+         "initial_cost,"
          "final_cost,iterations,setup_s,preprocessor_s,residual_s,jacobian_s,linear_solver_s,"
          "minimizer_s,peak_rss_growth_MB\n";
   char buf[512];
@@ -393,9 +439,10 @@ void WriteCsv(const std::string& path) {
       for (size_t k = 0; k < runs.size(); ++k) {
         const RunResult& r = runs[k];
         std::snprintf(buf, sizeof(buf),
-                      "%s,%s,%zu,%.6f,%.6f,%d,%.6f,%.10g,%.10g,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.2f\n",
+                      "%s,%s,%zu,%.6f,%.6f,%.6f,%d,%.6f,%.10g,%.10g,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
+                      "%.2f\n",
                       label.c_str(), config.c_str(), k + 1, r.total_s, TimeToCost(r, target),
-                      IterationsToCost(r, target), r.cpu_s, r.initial_cost, r.final_cost,
+                      CpuToCost(r, target), IterationsToCost(r, target), r.cpu_s, r.initial_cost, r.final_cost,
                       r.iterations, r.setup_s, r.preprocessor_s, r.residual_s, r.jacobian_s,
                       r.linear_solver_s, r.minimizer_s, r.peak_rss_growth_kb / 1024.0);
         out << buf;
@@ -426,16 +473,23 @@ void PrintComparison(const std::string& load_before) {
     std::printf("\n%s: target cost %.8g (1.001 x the larger final cost of baseline-autodiff-1t "
                 "and ours-auto-1t)\n",
                 label.c_str(), target);
-    std::printf("%-21s %7s %7s %7s %7s %7s %7s %3s %13s %9s %4s %6s %6s %6s %6s %6s %6s\n",
-                "config", "total", "to_tgt", "[min]", "cpu", "[min]", "it_tgt", "", "final_cost",
-                "vs_base", "iter", "setup", "preprc", "resid", "jacob", "linsol", "peakMB");
-    double base_to_target = 0, base_cpu = 0, base_to_target_min = 0, base_cpu_min = 0;
+    std::printf("%-21s %6s %6s %6s %6s %6s %6s %3s %13s %9s %4s %6s %6s %6s %6s %6s %6s\n",
+                "config", "to_tgt", "[min]", "cputgt", "[min]", "total", "cpuall", "itt",
+                "final_cost", "vs_base", "iter", "setup", "preprc", "resid", "jacob", "linsol",
+                "peakMB");
+    struct Stats {
+      double to_target = 0, to_target_min = 0, cpu_to_target = 0, cpu_to_target_min = 0, cpu = 0;
+    };
+    Stats base_stats;
+    std::map<std::string, Stats> stats;
     for (auto& [config, runs] : configs) {
-      std::vector<double> total, to_target, final_cost, setup, pre, res, jac, lin, rss, cpu, itt;
+      std::vector<double> total, to_target, cpu_to_target, final_cost, setup, pre, res, jac, lin,
+          rss, cpu, itt;
       for (const RunResult& r : runs) {
         cpu.push_back(r.cpu_s);
         total.push_back(r.total_s);
         to_target.push_back(TimeToCost(r, target));
+        cpu_to_target.push_back(CpuToCost(r, target));
         itt.push_back(IterationsToCost(r, target));
         final_cost.push_back(r.final_cost);
         setup.push_back(r.setup_s);
@@ -445,35 +499,30 @@ void PrintComparison(const std::string& load_before) {
         lin.push_back(r.linear_solver_s);
         rss.push_back(r.peak_rss_growth_kb / 1024.0);
       }
-      if (config == "baseline-autodiff-1t") {
-        base_to_target = Median(to_target);
-        base_cpu = Median(cpu);
-        base_to_target_min = Min(to_target);
-        base_cpu_min = Min(cpu);
-      }
+      Stats& st = stats[config];
+      st = {Median(to_target), Min(to_target), Median(cpu_to_target), Min(cpu_to_target),
+            Median(cpu)};
+      if (config == "baseline-autodiff-1t") base_stats = st;
       std::printf(
-          "%-21s %7.3f %7.3f %7.3f %7.3f %7.3f %7.0f %3s %13.8g %+9.1e %4d %6.3f %6.3f %6.3f %6.3f "
-          "%6.3f %6.1f\n",
-          config.c_str(), Median(total), Median(to_target), Min(to_target), Median(cpu), Min(cpu),
-          Median(itt), "", Median(final_cost), Median(final_cost) / base_final - 1,
-          runs[0].iterations, Median(setup), Median(pre), Median(res), Median(jac), Median(lin),
-          Median(rss));
+          "%-21s %6.3f %6.3f %6.3f %6.3f %6.3f %6.3f %3.0f %13.8g %+9.1e %4d %6.3f %6.3f %6.3f "
+          "%6.3f %6.3f %6.1f\n",
+          config.c_str(), st.to_target, st.to_target_min, st.cpu_to_target, st.cpu_to_target_min,
+          Median(total), st.cpu, Median(itt), Median(final_cost),
+          Median(final_cost) / base_final - 1, runs[0].iterations, Median(setup), Median(pre),
+          Median(res), Median(jac), Median(lin), Median(rss));
     }
-    for (auto& [config, runs] : configs) {
-      std::vector<double> to_target, cpu;
-      for (const RunResult& r : runs) {
-        to_target.push_back(TimeToCost(r, target));
-        cpu.push_back(r.cpu_s);
-      }
-      const double t = Median(to_target);
-      if (t > 0 && base_to_target > 0) {
+    std::printf("  speed-up vs baseline-autodiff-1t (median/median, [min/min]):\n");
+    for (auto& [config, st] : stats) {
+      if (st.to_target > 0 && base_stats.to_target > 0 && st.cpu_to_target > 0 &&
+          base_stats.cpu_to_target > 0) {
         std::printf(
-            "  vs baseline-autodiff-1t: %-21s wall to target %.2fx (min %.2fx), CPU of the whole "
-            "run %.2fx (min %.2fx)\n",
-            config.c_str(), base_to_target / t, base_to_target_min / Min(to_target),
-            base_cpu / Median(cpu), base_cpu_min / Min(cpu));
+            "    %-21s wall to target %.2fx [%.2fx], CPU to target %.2fx [%.2fx], CPU of the "
+            "whole run %.2fx\n",
+            config.c_str(), base_stats.to_target / st.to_target, base_stats.to_target_min / st.to_target_min,
+            base_stats.cpu_to_target / st.cpu_to_target,
+            base_stats.cpu_to_target_min / st.cpu_to_target_min, base_stats.cpu / st.cpu);
       } else {
-        std::printf("  vs baseline-autodiff-1t: %-21s does not reach the target cost\n",
+        std::printf("    %-21s does not reach the target cost (or no CPU trace)\n",
                     config.c_str());
       }
     }

@@ -8,6 +8,7 @@
 #include <memory>
 #include <memory_resource>
 #include <sstream>
+#include <ctime>
 #include <unordered_map>
 
 #include <Eigen/Geometry>
@@ -165,6 +166,26 @@ void SumSquaredReprojectionErrors(const Map& map, double* sum, int* count) {
 
 namespace {
 
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// Records the process CPU time at the end of every iteration.
+class CpuTimeCallback : public ceres::IterationCallback {
+ public:
+  CpuTimeCallback(double start, std::vector<double>* times) : start_(start), times_(times) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    times_->push_back(ProcessCpuSeconds() - start_);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  double start_;
+  std::vector<double>* times_;
+};
+
 using Pose7 = std::array<double, 7>;
 
 Pose7 ToPose7(const Rigid3d& t) {
@@ -260,7 +281,9 @@ class BaProblem {
     return n > 0 ? std::sqrt(sum / n) : 0.0;
   }
 
-  ceres::Solver::Summary Solve() {
+  // cpu_times: if not null, the process CPU time minus cpu_start at the end
+  // of every iteration.
+  ceres::Solver::Summary Solve(double cpu_start = 0, std::vector<double>* cpu_times = nullptr) {
     ceres::Solver::Options so;
     so.minimizer_type = ceres::TRUST_REGION;
     so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -293,6 +316,8 @@ class BaProblem {
     for (auto& [id, c] : combined_) ordering->AddElementToGroup(c.data(), 1);
     for (auto& [id, x] : rv_blocks_) ordering->AddElementToGroup(x.data(), 1);
     so.linear_solver_ordering = ordering;
+    CpuTimeCallback cpu_callback(cpu_start, cpu_times);
+    if (cpu_times) so.callbacks.push_back(&cpu_callback);
     ceres::Solver::Summary s;
     ceres::Solve(so, problem_.get(), &s);
     return s;
@@ -747,7 +772,8 @@ class BaProblem {
 // compute covariances. Fills `s` (accumulating iterations and times).
 bool RunPass(const BundleAdjustmentOptions& options, const BundleAdjustmentConfig& config,
              bool solve, bool first_pass, Map* map, BundleAdjustmentSummary* s,
-             std::vector<Observation>* observations, std::set<point3D_t>* variable_points) {
+             std::vector<Observation>* observations, std::set<point3D_t>* variable_points,
+             double cpu_start) {
   Timer setup;
   BundleAdjustmentSummary local;
   BaProblem problem(options, config, *map, &local);
@@ -768,7 +794,8 @@ bool RunPass(const BundleAdjustmentOptions& options, const BundleAdjustmentConfi
   const double rmse_before = problem.Rmse();
   if (first_pass) s->initial_rmse_px = rmse_before;
   if (solve) {
-    const ceres::Solver::Summary cs = problem.Solve();
+    const ceres::Solver::Summary cs =
+        problem.Solve(cpu_start, first_pass ? &s->iteration_cpu_times_s : nullptr);
     if (first_pass) {
       s->initial_cost = cs.initial_cost;
       s->num_residual_blocks = cs.num_residual_blocks;
@@ -841,6 +868,7 @@ BundleAdjustmentSummary BundleAdjust(const BundleAdjustmentOptions& options,
   const std::string problem = options.Check();
   if (!problem.empty()) throw InputError("ba options", "", "", problem);
   Timer total;
+  const double cpu_start = ProcessCpuSeconds();
   BundleAdjustmentSummary s;
   s.gauge = BaGaugeName(options.gauge);
   s.num_threads = options.num_threads;
@@ -849,7 +877,7 @@ BundleAdjustmentSummary BundleAdjust(const BundleAdjustmentOptions& options,
   std::vector<Observation> observations;
   std::set<point3D_t> variable_points;
   s.success = RunPass(options, config, /*solve=*/true, /*first_pass=*/true, map, &s,
-                      &observations, &variable_points);
+                      &observations, &variable_points, cpu_start);
   if (s.success && options.outlier_threshold_px > 0) {
     // Remove observations of variable points above the threshold.
     for (const Observation& o : observations) {
@@ -874,7 +902,7 @@ BundleAdjustmentSummary BundleAdjust(const BundleAdjustmentOptions& options,
               << " points";
     const bool resolve = s.observations_removed > 0 && options.resolve_after_outlier_removal;
     s.success = RunPass(options, next, resolve, /*first_pass=*/false, map, &s, &observations,
-                        &variable_points);
+                        &variable_points, cpu_start);
     if (!resolve) s.success = true;  // the first solve's result stands
   }
   if (s.success) map->UpdateReprojectionErrors();

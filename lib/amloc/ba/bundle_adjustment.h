@@ -202,6 +202,11 @@ struct BundleAdjustmentSummary {
   // Solve() was called (s), per iteration, iteration 0 first.
   std::vector<double> iteration_costs;
   std::vector<double> iteration_times_s;
+  // Process CPU time (s, all threads: CLOCK_PROCESS_CPUTIME_ID) from the
+  // start of BundleAdjust (problem construction included) to the end of each
+  // iteration of the first solve, iteration 0 first (benchmarks: the work to
+  // reach a cost, less sensitive to other processes than wall time).
+  std::vector<double> iteration_cpu_times_s;
 
   // One line: costs, RMSE, iterations, termination, time.
   std::string BriefReport() const;
