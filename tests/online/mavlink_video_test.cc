@@ -1,11 +1,13 @@
 // The MAVLink link's camera: while the fake autopilot runs, an H.264 stream
 // (made here with cv::VideoWriter through FFmpeg/libx264) is sent to the
 // link's video URL, as raw datagrams (udp://) and as RTP described by an SDP
-// file (the way PX4 SITL's gazebo camera sends it to UDP 5600), and must come
+// file (the way PX4 SITL's gazebo camera sends it to UDP 5600; sent in real
+// time, 30 pictures per second), and must come
 // out of PollFrames as grey frames of the camera's size with the content that
 // went in. A stream that never comes leaves the link working.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <fstream>
 #include <iterator>
@@ -112,7 +114,9 @@ std::vector<std::vector<uint8_t>> RtpPackets(const std::vector<uint8_t>& annexb,
 }
 
 struct Rig {
-  explicit Rig(const std::string& video_url, Camera camera) {
+  // read_timeout_s: how long the link's video source waits for a decodable
+  // frame before it reopens the stream, and the longest its shutdown waits.
+  Rig(const std::string& video_url, Camera camera, double read_timeout_s = 1.0) {
     FakeAutopilotOptions f;
     f.heartbeat_hz = 5.0;
     std::string error;
@@ -126,7 +130,7 @@ struct Rig {
     o.video_url = video_url;
     o.camera = camera;
     o.video_open_timeout_s = 1.0;
-    o.video_read_timeout_s = 1.0;
+    o.video_read_timeout_s = read_timeout_s;
     o.video_reopen_delay_s = 0.2;
     link = std::make_unique<MavlinkLink>(o);
   }
@@ -227,7 +231,7 @@ TEST(MavlinkVideo, ResizesFramesToTheCamera) {
 
 TEST(MavlinkVideo, DecodesRtpH264ThroughAnSdpFile) {
   amloc::testing::TempDir dir;
-  const auto h264 = H264Stream(dir, 60);
+  const auto h264 = H264Stream(dir, 30);  // one key frame per pass: every second
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   const int port = FreeUdpPort();
   ASSERT_GT(port, 0);
@@ -242,35 +246,43 @@ TEST(MavlinkVideo, DecodesRtpH264ThroughAnSdpFile) {
                      << "m=video " << port << " RTP/AVP 96\n"
                      << "a=rtpmap:96 H264/90000\n"
                      << "a=fmtp:96 packetization-mode=1\n";
-  Rig rig(sdp, Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
+  // The decoder joins between two key frames (1 s apart): wait longer.
+  auto rig = std::make_unique<Rig>(sdp, Camera::Pinhole(1, 320, 240, 300, 300, 160, 120), 1.5);
   std::string error;
-  ASSERT_TRUE(rig.link->Connect(&error)) << error;
-  uint16_t seq = 1;
-  uint32_t timestamp = 0;
-  std::vector<std::vector<uint8_t>> packets;
-  // Several passes with continuing sequence numbers and timestamps, as one
-  // live stream.
-  for (int pass = 0; pass < 10; ++pass) {
-    auto p = RtpPackets(h264, &seq, &timestamp);
-    packets.insert(packets.end(), p.begin(), p.end());
-  }
+  ASSERT_TRUE(rig->link->Connect(&error)) << error;
+  // One live stream in real time (30 pictures a second, sequence numbers and
+  // timestamps going on across passes), from its own thread until the end.
+  std::atomic<bool> stop{false};
+  std::thread sender([&] {
+    UdpSocket s;
+    std::string e;
+    if (!s.Open("127.0.0.1", 0, &e)) return;
+    const UdpEndpoint to{"127.0.0.1", port};
+    uint16_t seq = 1;
+    uint32_t timestamp = 0;
+    for (int pass = 0; pass < 20 && !stop; ++pass) {
+      for (const auto& p : RtpPackets(h264, &seq, &timestamp)) {
+        if (stop) break;
+        s.SendTo(to, p.data(), p.size());
+        if (p[1] & 0x80) std::this_thread::sleep_for(std::chrono::microseconds(33333));
+      }
+    }
+  });
   std::vector<LinkFrame> frames;
-  UdpSocket sender;
-  ASSERT_TRUE(sender.Open("127.0.0.1", 0, &error)) << error;
-  const UdpEndpoint to{"127.0.0.1", port};
-  for (size_t k = 0; k < packets.size() && frames.size() < 10; ++k) {
-    sender.SendTo(to, packets[k].data(), packets[k].size());
-    std::this_thread::sleep_for(std::chrono::microseconds(400));
-    if (k % 200 == 199)
-      for (LinkFrame& f : rig.link->PollFrames()) frames.push_back(std::move(f));
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (frames.size() < 10 && std::chrono::steady_clock::now() < end) {
+    rig->link->Advance(0.05);
+    for (LinkFrame& f : rig->link->PollFrames()) frames.push_back(std::move(f));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  for (LinkFrame& f : rig.link->PollFrames()) frames.push_back(std::move(f));
+  const bool connected = rig->link->State().connected;
+  rig.reset();  // while the stream still flows
+  stop = true;
+  sender.join();
   ASSERT_GE(frames.size(), 10u) << "decoded RTP frames";
   ASSERT_EQ(frames.back().gray.cols, 320);
   ASSERT_EQ(frames.back().gray.rows, 240);
   ExpectContent(frames.back().gray);
-  EXPECT_TRUE(rig.link->State().connected);
+  EXPECT_TRUE(connected);
 }
 
 TEST(MavlinkVideo, MissingStreamLeavesTheLinkWorking) {

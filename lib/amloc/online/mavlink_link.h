@@ -94,7 +94,9 @@ struct MavlinkLinkOptions {
   // width x height when the stream differs.
   Camera camera;
   double video_open_timeout_s = 2.0;  // FFmpeg open timeout per attempt
-  double video_read_timeout_s = 1.0;  // a stream silent this long is reopened
+  // No decoded frame this long: reopen the stream. Must exceed the sender's
+  // key-frame interval (video_source.h); Shutdown waits at most this long.
+  double video_read_timeout_s = 5.0;
   double video_reopen_delay_s = 0.5;
   size_t video_queue_size = 30;  // newest frames kept between PollFrames
 };

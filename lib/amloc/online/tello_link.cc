@@ -90,6 +90,8 @@ bool TelloLink::Connect(std::string* error) {
       v.url = UdpVideoUrl(options_.video_port);
       v.name = "tello video";
       v.queue_size = 30;  // the newest second at 30 fps
+      v.open_timeout_s = 2.0;
+      v.read_timeout_s = 1.0;
       video_ = std::make_unique<StreamVideoSource>(v, [this] { return Now(); });
       video_->Start();
     }

@@ -188,6 +188,9 @@ void StreamVideoSource::Loop() {
     bool file_ended = false;
     cv::Mat frame, gray, sized;
     while (!stopped()) {
+      // A failed read ends this capture: FFmpeg does not recover from a read
+      // interrupted by the timeout (measured: an RTP stream joined between two
+      // key frames never decoded again on the same capture), so reopen.
       if (!capture.read(frame) || frame.empty()) {
         file_ended = is_file;
         break;

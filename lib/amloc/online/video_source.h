@@ -32,10 +32,11 @@
 // Set the variable yourself to use other options (the source leaves it alone).
 //
 // Behaviour:
-//   * Open failures and read failures of a stream (timeouts, the sender gone)
-//     close the capture and reopen it after reopen_delay_s, forever, without
-//     busy looping; Stop() interrupts the wait at once and otherwise returns
-//     within one open or read timeout.
+//   * Open failures and read failures of a stream (read_timeout_s without a
+//     decoded frame: the sender gone or no key frame yet) close the capture
+//     and reopen it after reopen_delay_s, forever, without busy looping;
+//     Stop() interrupts the wait at once and otherwise returns within one
+//     open or read timeout.
 //   * Frames are converted to 8-bit grey (BGR -> grey with cv::cvtColor) and,
 //     when width and height are set and differ from the decoded size, resized
 //     to them (cv::INTER_AREA; a change of aspect ratio is warned about once:
@@ -73,7 +74,15 @@ struct VideoSourceOptions {
   size_t queue_size = 30;
   // FFmpeg open / read timeouts (CAP_PROP_OPEN_TIMEOUT_MSEC, _READ_TIMEOUT_).
   double open_timeout_s = 2.0;
-  double read_timeout_s = 1.0;
+  //
+  // The read timeout bounds how long a live stream may give nothing
+  // decodable: a decoder that joins a stream between two key frames decodes
+  // nothing until the next one, and a read that times out ends the capture
+  // (FFmpeg does not recover from it: the source reopens). So it must exceed
+  // the sender's key-frame interval (x264's default is 250 frames, 8 s at
+  // 30 fps: configure the sender for a key frame every second or two, e.g.
+  // gstreamer x264enc key-int-max=30). Stop() waits at most this long.
+  double read_timeout_s = 5.0;
   // Wait between a failure and the next open attempt.
   double reopen_delay_s = 0.5;
   // Files: start over at the end instead of stopping.
@@ -92,7 +101,7 @@ struct VideoSourceStats {
   uint64_t dropped = 0;        // queued frames dropped before a Poll() took them
   uint64_t opens = 0;          // successful opens
   uint64_t open_failures = 0;  // failed open attempts
-  uint64_t read_failures = 0;  // streams that ended or timed out after an open
+  uint64_t read_failures = 0;  // opened streams that ended or timed out (then reopened)
   bool open = false;           // a capture is open now
   bool finished = false;       // a file ended (without loop_files)
   int decoded_width = 0, decoded_height = 0;  // last decoded size (before resizing)
