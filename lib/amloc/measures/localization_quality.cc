@@ -142,16 +142,18 @@ namespace {
 // Pass 1 (ViewBlock, branch-free, four points per step in GCC vector types,
 // which the compiler maps to SSE2 or AVX2 instructions): for a block of at
 // most kBlock consecutive points, project, test visibility, compute
-// max(0, p_alpha p_s) q_f and the flat bin index; an invisible point gets the
-// index B*B of a spill bin that is never read. Pass 2 (scalar):
-// scores[bin] += value in point order, i.e. the visible points of each bin
-// are summed in the same order as by a per-point loop with branches. Every
-// lane operation is the same IEEE operation, in the same order, as that
-// scalar loop (no fused multiply-adds: the default build has none and the
-// AVX2 clone is built without FMA; std::max(a, b) = (a < b) ? b : a and
-// std::min(a, b) = (b < a) ? b : a lane by lane), so the scores are identical
-// bit for bit to the scalar loop's (tested against AccumulateMulti, the
-// per-point loop, on random poses).
+// max(0, p_alpha p_s) q_f and the accumulator slot bin * kCopies + (index
+// mod kCopies); an invisible point goes to the slots of a spill bin (index
+// B*B) that is never read. Pass 2 (scalar, no branches): acc[slot] += value.
+// Every lane operation is the same IEEE operation, in the same order, as the
+// scalar formulas (no fused multiply-adds: the default build has none and
+// the AVX2 clone is built without FMA; std::max(a, b) = (a < b) ? b : a and
+// std::min(a, b) = (b < a) ? b : a lane by lane), so each p_f q_f term is the
+// scalar loop's to the bit; only the summation order of a bin differs (four
+// partial sums instead of one), an error of a few ulp of s_0(b) (tested to
+// 1e-12 against an independent per-point loop over the Map). The partial sum
+// of a point depends on its index only, so Evaluate and EvaluateMany (which
+// splits the ranges at cache tiles) give identical bits.
 //
 // Bins: for a visible point t = u B / W >= 0 and trunc(min(t, B-1)) =
 // min(trunc(t), B-1) (trunc is monotone and B-1 an integer), so the clamp is

@@ -44,12 +44,19 @@
 // points in one bin -> q_0 = 0.
 //
 // Speed: the points are stored structure-of-arrays in the leaf order of a
-// bounding-volume hierarchy (median splits, leaves of `leaf_size` points).
-// Each query culls the hierarchy against the four side planes of the view
-// frustum (conservatively, with a small margin) and runs the exact per-point
-// test above on the surviving leaves, so the cost grows with the points a
-// pose can see, not with the map. The result equals the plain loop over all
-// points up to floating-point summation order.
+// bounding-volume hierarchy (median splits, leaves of `leaf_size` points),
+// with everything pose-independent precomputed per point (q_f, the unit patch
+// normal n, the Eq. (6) breakpoints scaled by ||X - c_k|| and the reciprocal
+// slopes). Each query culls the hierarchy against the four side planes of the
+// view frustum (conservatively, with a small margin) and runs the exact
+// per-point test above on the surviving ranges: cost grows with the points a
+// pose can see, not with the map. The per-point work is branch-free, four
+// points at a time (SSE2, or AVX2 when the CPU has it: runtime dispatch, no
+// FMA, the same IEEE operations as the scalar formulas above); each bin score
+// is summed as four partial sums (point index mod 4), so the result equals
+// the plain loop over all points up to floating-point summation order
+// (tested to 1e-12). EvaluateMany scores poses in groups of 8 over cache
+// tiles of the point arrays; its results equal Evaluate's bit for bit.
 #pragma once
 
 #include <cstddef>
