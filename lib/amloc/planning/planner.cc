@@ -438,6 +438,12 @@ bool Planner::GoalStriving(Cycle& c) const {
   return true;
 }
 
+bool Planner::MovesFrom(const VehicleState& s0, const VehicleState& s) const {
+  const auto& g = options_.grid;
+  return (s.head<3>() - s0.head<3>()).norm() >= 0.5 * g.step_xyz ||
+         std::abs(WrapAngle(s[3] - s0[3])) >= 0.5 * g.step_yaw;
+}
+
 bool Planner::Exploration(Cycle& c) const {
   ScoreGrid(c);
   PlanResult& r = c.result;
@@ -475,6 +481,14 @@ bool Planner::Exploration(Cycle& c) const {
   {
     std::vector<Rigid3d> cams;
     for (size_t i = 0; i < c.grid.size(); ++i) {
+      if (options_.exploration_must_move && !MovesFrom(c.s0, c.grid[i])) {
+        if (options_.record_rejections) {
+          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+          p.rejection = "the current state (exploration must move)";
+          r.rejected.push_back(std::move(p));
+        }
+        continue;
+      }
       if (c.collision[i] > c_max) {
         if (options_.record_rejections) {
           auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
@@ -621,7 +635,28 @@ bool Planner::Improvement(Cycle& c) const {
   PlanResult& r = c.result;
   r.mode = PlanMode::kImprovement;
   const double res = occupancy_->options().resolution;
+  // Empty when the straight trajectory s_0 -> p keeps C <= c_max.
+  auto trajectory_failure = [&](const PlanCandidate& p) -> std::string {
+    if (!options_.check_trajectory) return {};
+    Timer tt;
+    ++r.trajectories_checked;
+    std::string why;
+    const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
+    for (size_t i = 1; i < samples.size(); ++i) {
+      const double pc = c.field->CollisionProbability(gravity_.ToWorld(samples[i].head<3>()));
+      if (pc > options_.max_collision + kSafetySlack) {
+        why = "trajectory collision " + Fmt(pc) + " > " + Fmt(options_.max_collision) +
+              " at t = " + Fmt(double(i) / (samples.size() - 1));
+        break;
+      }
+    }
+    r.timings.trajectory_ms += tt.ElapsedMs();
+    return why;
+  };
   std::optional<PlanCandidate> chosen;
+  // Keyframes rejected only for Q <= q_improve, with Q above the current
+  // quality: the relaxed fallback (PlannerOptions::improvement_fallback).
+  std::vector<PlanCandidate> better;
   for (size_t k : ByDistance(keyframes_, c.current.translation)) {
     PlanCandidate p;
     p.keyframe_id = keyframes_[k].first;
@@ -640,28 +675,37 @@ bool Planner::Improvement(Cycle& c) const {
       r.timings.quality_ms += tq.ElapsedMs();
       if (!(p.quality > options_.improvement_quality)) {
         p.rejection = "quality " + Fmt(p.quality) + " <= " + Fmt(options_.improvement_quality);
+        if (options_.improvement_fallback && p.quality > r.current_quality &&
+            p.collision < options_.max_collision)
+          better.push_back(p);
       } else if (!(p.collision < options_.max_collision)) {
         p.rejection = "collision " + Fmt(p.collision) + " >= " + Fmt(options_.max_collision);
-      } else if (options_.check_trajectory) {
-        Timer tt;
-        ++r.trajectories_checked;
-        const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
-        for (size_t i = 1; i < samples.size(); ++i) {
-          const double pc =
-              c.field->CollisionProbability(gravity_.ToWorld(samples[i].head<3>()));
-          if (pc > options_.max_collision + kSafetySlack) {
-            p.rejection = "trajectory collision " + Fmt(pc) + " > " +
-                          Fmt(options_.max_collision) + " at t = " +
-                          Fmt(double(i) / (samples.size() - 1));
-            break;
-          }
-        }
-        r.timings.trajectory_ms += tt.ElapsedMs();
+      } else {
+        p.rejection = trajectory_failure(p);
       }
       if (p.rejection.empty()) chosen = p;
     }
     if (r.top.size() < size_t(options_.top_k)) r.top.push_back(p);
     if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
+  }
+  if (!chosen && !better.empty()) {
+    // Highest quality first, then nearer (ByDistance order is kept by the
+    // stable sort).
+    std::stable_sort(better.begin(), better.end(),
+                     [](const PlanCandidate& a, const PlanCandidate& b) {
+                       return a.quality > b.quality;
+                     });
+    for (PlanCandidate& p : better) {
+      if (r.trajectories_checked >= size_t(options_.max_trajectory_checks)) break;
+      if (!trajectory_failure(p).empty()) continue;
+      p.rejection.clear();
+      Adopt(r, p, PlanMode::kImprovement);
+      r.reason = "localization improvement: no keyframe pose reaches quality > " +
+                 Fmt(options_.improvement_quality) + " safely; back to keyframe " +
+                 std::to_string(p.keyframe_id) + ", the best reachable (quality " +
+                 Fmt(p.quality) + " > current " + Fmt(r.current_quality) + ")";
+      return true;
+    }
   }
   if (!chosen) {
     r.status = PlanStatus::kNoSafePose;
@@ -815,6 +859,10 @@ void Planner::Refine(Cycle& c, bool exploration) const {
   if (!prob.best || !(prob.best_f < grid_f)) return;
   VehicleState best = *prob.best;
   best[3] = WrapAngle(best[3]);
+  if (exploration && options_.exploration_must_move && !MovesFrom(c.s0, best)) {
+    VLOG(1) << "refined state rejected: it does not move from the current state";
+    return;
+  }
   const double best_f = prob.best_f;
   const double best_q = prob.best_q, best_c = prob.best_c, best_l = prob.best_l;
   const std::string failure = CheckTrajectory(c, best);

@@ -18,11 +18,14 @@
 //      no occupied cell (cell occupancy > occupancy threshold);
 //   2. localization improvement  if Q(s_0) < q_min: the keyframe pose closest
 //      to the current centre with Q > q_improve and C < c_max whose straight
-//      trajectory keeps C <= c_max at every sample;
+//      trajectory keeps C <= c_max at every sample; if there is none
+//      (improvement_fallback), the keyframe pose with the highest Q > Q(s_0)
+//      that is safe the same way;
 //   3. goal striving: among the grid candidates with Q >= q_min and
 //      C <= c_max, the one minimising d, provided d < d(s_0) - min_progress;
 //   4. strategic exploration, when goal striving has no such candidate (or its
-//      trajectories all fail): among the same safe candidates, the one
+//      trajectories all fail): among the same safe candidates that move
+//      (exploration_must_move: at least half a grid step from s_0), the one
 //      maximising the masked likelihood L_M(s), where M is the set of
 //      potential points visible from the poses sampled on the straight path
 //      s_0 -> goal (spacing exploration_path_spacing, yaw interpolated) at
@@ -97,6 +100,10 @@ struct PlannerOptions {
   // q_improve: a localization improvement target keyframe must have Q above
   // this (paper: 0.4).
   double improvement_quality = 0.4;
+  // When no keyframe has Q > q_improve safely: the reachable keyframe pose
+  // (C < c_max, trajectory safe) with the highest Q above the current Q, if
+  // any (our extension; false: the paper's rule only, the vehicle hovers).
+  bool improvement_fallback = true;
   // Goal reached when the centre is within this distance of the goal (m).
   double goal_tolerance = 0.1;
   // Goal striving needs d(s) < d(s_0) - min_progress (m).
@@ -108,6 +115,13 @@ struct PlannerOptions {
   bool check_trajectory = true;
   // At most this many trajectories are checked per mode before giving up.
   int max_trajectory_checks = 500;
+  // Strategic exploration moves: candidates (and refined states) closer to
+  // s_0 than half a grid step in position and in yaw are not destinations.
+  // New map points need a new keyframe, which the SLAM takes only after a
+  // motion; the current state as the likelihood optimum would hold the
+  // vehicle where it is (a deadlock seen in the stairs flights). false: the
+  // grid centre competes like any other candidate.
+  bool exploration_must_move = true;
   // Spacing (m) of the poses on the straight path to the goal that select the
   // exploration mask.
   double exploration_path_spacing = 0.3;
@@ -217,6 +231,8 @@ class Planner {
   struct Cycle;
   bool GoalStriving(Cycle& c) const;
   bool Exploration(Cycle& c) const;
+  // Whether s differs from s0 by at least half a grid step (position or yaw).
+  bool MovesFrom(const VehicleState& s0, const VehicleState& s) const;
   bool Improvement(Cycle& c) const;
   bool Avoidance(Cycle& c) const;
   void ScoreGrid(Cycle& c) const;
