@@ -1,4 +1,5 @@
 #include "amloc/sim/features.h"
+#include "amloc/sim/texture.h"
 
 #include <cmath>
 #include <map>
@@ -53,14 +54,40 @@ TEST(Landmarks, FromMarksBlobsAndCheckers) {
   w.AddPlane("blobs", Eigen::Vector3d(0, 0, 3), Eigen::Vector3d(2, 0, 0),
              Eigen::Vector3d(0, 1.5, 0), tb);
   lms = SampleLandmarks(w);
-  ASSERT_EQ(lms.size(), 2u + 9u + 22u);  // 7.3 * 3 = 21.9 -> 22
+  ASSERT_GE(lms.size(), 2u + 9u + 22u);  // 7.3 * 3 = 21.9 -> 22 marks
   EXPECT_MATRIX_NEAR(lms[2].position, Eigen::Vector3d(0.25, 0.25, 0), 1e-12);
   EXPECT_MATRIX_NEAR(lms[10].position, Eigen::Vector3d(0.75, 0.75, 0), 1e-12);
+  // The blob plane: 22 mark centres (size in the radius range), and for each
+  // square mark up to four corners (size = radius / 2) at radius * sqrt(2)
+  // from its centre, inside the 2 x 1.5 m plane.
+  const auto marks = GenerateBlobs(blobs, w.surfaces.back(), int(w.surfaces.size()) - 1);
+  ASSERT_EQ(marks.size(), 22u);
+  size_t squares = 0, centres = 0, corners = 0;
+  for (const Blob& b : marks) squares += b.square ? 1 : 0;
+  ASSERT_GT(squares, 0u);  // the default shapes are mixed
   for (size_t i = 11; i < lms.size(); ++i) {
     EXPECT_NEAR(lms[i].position.z(), 3.0, 1e-12);
-    EXPECT_GE(lms[i].size, blobs.radius_min);
-    EXPECT_LE(lms[i].size, blobs.radius_max);
+    EXPECT_GE(lms[i].position.x(), -1e-12);
+    EXPECT_LE(lms[i].position.x(), 2.0 + 1e-12);
+    EXPECT_GE(lms[i].position.y(), -1e-12);
+    EXPECT_LE(lms[i].position.y(), 1.5 + 1e-12);
+    bool is_centre = false, is_corner = false;
+    for (const Blob& b : marks) {
+      const Eigen::Vector3d centre(b.a, b.b, 3.0);
+      const double d = (lms[i].position - centre).norm();
+      if (d < 1e-9 && std::abs(lms[i].size - b.radius) < 1e-12) is_centre = true;
+      if (b.square && std::abs(d - std::sqrt(2.0) * b.radius) < 1e-9 &&
+          std::abs(lms[i].size - 0.5 * b.radius) < 1e-12)
+        is_corner = true;
+    }
+    EXPECT_TRUE(is_centre || is_corner) << "landmark " << i;
+    centres += is_centre ? 1 : 0;
+    corners += is_corner ? 1 : 0;
   }
+  EXPECT_EQ(centres, 22u);
+  EXPECT_EQ(centres + corners, lms.size() - 11);
+  EXPECT_LE(corners, 4 * squares);
+  EXPECT_GT(corners, 0u);
 }
 
 TEST(FeatureSimulator, VisibilityAndOcclusionByConstruction) {

@@ -11,6 +11,7 @@
 namespace amloc::sim {
 
 std::vector<Landmark> SampleLandmarks(const World& world) {
+  constexpr double kCornerSizeRatio = 0.5;
   std::vector<Landmark> out;
   point3D_t next_id = 0;
   auto add = [&](const Surface& s, int si, double a, double b, double size) {
@@ -29,7 +30,20 @@ std::vector<Landmark> SampleLandmarks(const World& world) {
     switch (spec.type) {
       case TextureType::kBlobs:
       case TextureType::kMarks:
-        for (const Blob& b : GenerateBlobs(spec, s, si)) add(s, si, b.a, b.b, b.radius);
+        for (const Blob& b : GenerateBlobs(spec, s, si)) {
+          add(s, si, b.a, b.b, b.radius);
+          if (!b.square) continue;
+          // The four corners of a square mark (inside the surface), at half
+          // the mark's radius: a corner detector's response there.
+          const double c = std::cos(b.angle), sn = std::sin(b.angle);
+          for (const auto& [x, y] : {std::pair{-1.0, -1.0}, std::pair{1.0, -1.0},
+                                     std::pair{1.0, 1.0}, std::pair{-1.0, 1.0}}) {
+            const double a = b.a + b.radius * (c * x - sn * y);
+            const double bb = b.b + b.radius * (sn * x + c * y);
+            if (a < 0 || bb < 0 || a > s.size_u || bb > s.size_v) continue;
+            add(s, si, a, bb, kCornerSizeRatio * b.radius);
+          }
+        }
         break;
       case TextureType::kChecker: {
         const int nu = static_cast<int>(std::ceil(s.size_u / spec.cell - 1e-9)) - 1;

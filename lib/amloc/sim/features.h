@@ -3,7 +3,11 @@
 // "recognised" with a probability, giving features with ground-truth ids.
 //
 // Landmarks (SampleLandmarks): the marks of blobs/marks textures (centre,
-// size = radius), the inner corners of checkers (size = cell / 2), and
+// size = radius) and, for a square mark, its four corners (those inside the
+// surface; size = radius / 2: a corner detector fires at a square's corners,
+// and they separate from the centre's blob response only once the square is
+// twice as large in the image), the inner corners of checkers (size =
+// cell / 2), and
 // feature_density points per m^2 on the other textures (size = cell / 4 for
 // noise, 0.05 m otherwise), each with its surface's normal. Ids are
 // consecutive from 0 in surface order, deterministic for a world.
