@@ -42,6 +42,18 @@ experiments:
     variants: [paper, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
+  # Sensitivity to texture: the same stairs with four times the marks per m^2
+  # on every textured surface (datasets/worlds/stairs_rich.yaml). The free
+  # space the planner may fly through is carved by keyframe-to-point rays, so
+  # it grows with the texture (docs/flight-experiments.md).
+  stairs_rich:
+    world: stairs_rich
+    world_file: ../../datasets/worlds/stairs_rich.yaml
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 6}
+    variants: [paper, naive]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600]
+
   # 100 seeded random rooms with every fault on (dropped frames, link lags up
   # to 20 s, latency, occlusions, gusts); every snapshot re-read afterwards.
   robustness:

@@ -72,6 +72,7 @@ def load_runs(definition, quick, only, only_variants=()):
                     runs.append(dict(
                         id=rid, experiment=name, variant=variant, world=exp["world"],
                         seed=seed, repetition=rep, goals=exp["goals"],
+                        world_file=exp.get("world_file"),
                         args=common + [str(a) for a in exp.get("args", [])] +
                         [str(a) for a in variants[variant]],
                         check_snapshots=bool(exp.get("check_snapshots", False))))
@@ -122,7 +123,9 @@ def do_run(run, args):
     shutil.rmtree(tmp, ignore_errors=True)
     os.makedirs(os.path.dirname(final), exist_ok=True)
     goals = goals_file(run, args.out, args.amloc)
-    cmd = [args.amloc, "fly", "--world", run["world"], "--goals", goals, "--seed",
+    world = (os.path.normpath(os.path.join(HERE, run["world_file"]))
+             if run.get("world_file") else run["world"])
+    cmd = [args.amloc, "fly", "--world", world, "--goals", goals, "--seed",
            str(run["seed"])] + run["args"] + ["-o", tmp]
     t0 = time.time()
     try:
