@@ -339,15 +339,16 @@ void Setup(CLI::App& app) {
       "  amloc fly --world lab --slam orb --max-duration 120 -o out/orb\n"
       "  amloc fly --link tello --goals goals.csv --dry-run -o out/tello\n"
       "  amloc fly --link mavlink:udp://:14540 --video udp://@0.0.0.0:5600 --camera cam.yaml \\\n"
-      "      --goals goals.csv --dry-run -o out/px4\n"
+      "      --slam orb --goals goals.csv --dry-run -o out/px4\n"
       "  amloc fly --link mavlink:udp://:14540 --video px4.sdp --camera 277,277,160,120,320,240 \\\n"
-      "      --goals goals.csv -o out/px4\n\n"
+      "      --slam orb --goals goals.csv -o out/px4\n\n"
       "MAVLink carries no video: --video URL names the vehicle's stream (raw H.264 datagrams\n"
       "udp://@0.0.0.0:PORT, rtsp://..., an SDP file for RTP such as PX4 SITL's UDP 5600,\n"
       "/dev/videoN, or a video file played in real time; docs/links.md) and --camera its\n"
       "intrinsics: a camera file as for amloc slam (YAML model/width/height/params, EuRoC\n"
       "sensor.yaml) or fx,fy,cx,cy,w,h (pinhole, OpenCV pixel convention). Frames are resized\n"
-      "to w x h. A mavlink flight without --video stops after connecting: no camera.");
+      "to w x h. A mavlink flight without --video stops after connecting: no camera. Real\n"
+      "video wants --slam orb (the features localizer takes the simulator's feature frames).");
   auto o = std::make_shared<FlyCliOptions>();
   sub->add_option("--world", o->world, "Built-in world (lab, stairs, random) or a world YAML file")
       ->capture_default_str();

@@ -114,6 +114,8 @@ TEST(FlyMavlinkVideoCli, VideoAndCameraOptionsAreChecked) {
   const std::string out = dir.File("flight");
   const std::string mav = "fly --link mavlink:udp://127.0.0.1:1 --drone-port 2 --goals " + goals +
                           " --dry-run --no-plots -o " + out;
+  const std::string bad_camera = dir.File("cam.yaml");
+  std::ofstream(bad_camera) << "model: PINHOLE\nwidth: 320\n";  // no height, no params
   struct Case {
     std::string args, must_name;
   };
@@ -124,6 +126,7 @@ TEST(FlyMavlinkVideoCli, VideoAndCameraOptionsAreChecked) {
       {mav + " --video udp://@0.0.0.0:5600 --camera 300,300,160,120,0,240", "w,h"},
       {mav + " --video " + dir.File("no_such.mp4") + " --camera 300,300,160,120,320,240",
        "no_such.mp4"},
+      {mav + " --video udp://@0.0.0.0:5600 --camera " + bad_camera, "cam.yaml"},
       {"fly --link tello --goals " + goals + " --video udp://@0.0.0.0:5600 -o " + out, "--video"},
       {"fly --world lab --video udp://@0.0.0.0:5600 -o " + out, "--video"},
   };
