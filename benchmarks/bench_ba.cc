@@ -425,7 +425,7 @@ std::string LoadAverage() {
 void WriteCsv(const std::string& path) {
   std::ofstream out(path);
   out << "problem,config,rep,total_s,to_target_s,cpu_to_target_s,iterations_to_target,cpu_s,"
-         "initial_cost,"
+         "cpu_iteration0_s,initial_cost,"
          "final_cost,iterations,setup_s,preprocessor_s,residual_s,jacobian_s,linear_solver_s,"
          "minimizer_s,peak_rss_growth_MB\n";
   char buf[512];
@@ -439,10 +439,11 @@ void WriteCsv(const std::string& path) {
       for (size_t k = 0; k < runs.size(); ++k) {
         const RunResult& r = runs[k];
         std::snprintf(buf, sizeof(buf),
-                      "%s,%s,%zu,%.6f,%.6f,%.6f,%d,%.6f,%.10g,%.10g,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,"
-                      "%.2f\n",
+                      "%s,%s,%zu,%.6f,%.6f,%.6f,%d,%.6f,%.6f,%.10g,%.10g,%d,%.6f,%.6f,%.6f,%.6f,%.6f,"
+                      "%.6f,%.2f\n",
                       label.c_str(), config.c_str(), k + 1, r.total_s, TimeToCost(r, target),
-                      CpuToCost(r, target), IterationsToCost(r, target), r.cpu_s, r.initial_cost, r.final_cost,
+                      CpuToCost(r, target), IterationsToCost(r, target), r.cpu_s,
+                      r.num_trace_cpu > 0 ? r.trace_cpu[0] : -1.0, r.initial_cost, r.final_cost,
                       r.iterations, r.setup_s, r.preprocessor_s, r.residual_s, r.jacobian_s,
                       r.linear_solver_s, r.minimizer_s, r.peak_rss_growth_kb / 1024.0);
         out << buf;

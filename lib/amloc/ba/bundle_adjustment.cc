@@ -257,12 +257,18 @@ class BaProblem {
   double Rmse() const {
     double sum = 0;
     int n = 0;
+    point3D_t last_point_id = kInvalidPoint3DId;  // observations are grouped by point
+    const double* point = nullptr;
     for (const Observation& o : observations_) {
+      if (o.point_id != last_point_id) {
+        last_point_id = o.point_id;
+        point = points_.at(o.point_id).data();
+      }
       double r[2];
       const auto rv = rv_blocks_.find(o.keyframe_id);
       if (rv != rv_blocks_.end()) {
         if (EvaluateRotationVectorReprojection(*rv_cameras_.at(o.keyframe_id), rv->second.data(),
-                                               points_.at(o.point_id).data(), o.xy, r)) {
+                                               point, o.xy, r)) {
           sum += r[0] * r[0] + r[1] * r[1];
           ++n;
         }
@@ -273,7 +279,7 @@ class BaProblem {
       const double* pose = c != combined_.end() ? c->second.data() : poses_.at(o.keyframe_id).data();
       const double* params =
           c != combined_.end() ? c->second.data() + 7 : intrinsics_.at(cam.id).data();
-      if (EvaluateReprojection(cam.model, pose, points_.at(o.point_id).data(), params, o.xy, r)) {
+      if (EvaluateReprojection(cam.model, pose, point, params, o.xy, r)) {
         sum += r[0] * r[0] + r[1] * r[1];
         ++n;
       }
