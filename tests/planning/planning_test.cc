@@ -361,6 +361,67 @@ TEST(Planner, LocalizationImprovementFliesBackToAGoodKeyframeOnAFreePath) {
   EXPECT_TRUE(k2_trajectory);
 }
 
+TEST(Planner, ImprovementFallsBackToTheBestReachableKeyframeAboveTheCurrentQuality) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  // No keyframe reaches q_improve = 0.4: K1 (1.8, 0, 1) has the current 0.2,
+  // K2 (0.5, 0, 1) 0.3 and is the nearest better one, K3 (-1, 0, 1) 0.38.
+  ev.quality = [](const Eigen::Vector3d& c) {
+    return c.x() > 1.0 ? 0.2 : c.x() > 0.0 ? 0.3 : 0.38;
+  };
+  const Map map = MapWithKeyframes({{1.8, 0, 1}, {0.5, 0, 1}, {-1, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({1.5, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({5, 0, 1}, 0.0);
+  const PlanResult r = Planner(map, ev, occ, PlannerOptions()).Plan(current, goal);
+  ASSERT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kImprovement);
+  EXPECT_DOUBLE_EQ(r.current_quality, 0.2);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(-1, 0, 1), 1e-9);
+  EXPECT_DOUBLE_EQ(r.quality, 0.38);
+  EXPECT_NE(r.reason.find("the best reachable"), std::string::npos) << r.reason;
+  // The paper's rule alone: nothing qualifies.
+  PlannerOptions strict;
+  strict.improvement_fallback = false;
+  const PlanResult s = Planner(map, ev, occ, strict).Plan(current, goal);
+  EXPECT_EQ(s.status, PlanStatus::kNoSafePose);
+  EXPECT_EQ(s.mode, PlanMode::kImprovement);
+  // A keyframe no better than the current quality is never a fallback.
+  FakeEvaluator flat;
+  flat.quality = [](const Eigen::Vector3d&) { return 0.2; };
+  const PlanResult f = Planner(map, flat, occ, PlannerOptions()).Plan(current, goal);
+  EXPECT_EQ(f.status, PlanStatus::kNoSafePose);
+}
+
+TEST(Planner, ExplorationMovesEvenWhenTheCurrentStateIsTheLikelihoodOptimum) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  ev.half_fov = 0.3;
+  // One potential point 1 m ahead of the current pose: every candidate on the
+  // line y = 0, z = 1 with yaw 0 sees it head on (L = 1); the goal straight
+  // above makes the current state the nearest of them.
+  ev.points = {{{1, 0, 1}, 1.0}};
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+  PlannerOptions stay;
+  stay.exploration_must_move = false;
+  const PlanResult s = Planner(map, ev, occ, stay).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(s.status, PlanStatus::kOk);
+  EXPECT_MATRIX_NEAR(s.world_from_cam.translation, Eigen::Vector3d(0, 0, 1), 1e-9);
+  EXPECT_NEAR(s.likelihood, 1.0, 1e-12);
+
+  const PlanResult r =
+      Planner(map, ev, occ, PlannerOptions()).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  EXPECT_NEAR(r.likelihood, 1.0, 1e-12);
+  // A neighbour on the line, one step (0.3 m) away, yaw 0.
+  EXPECT_NEAR(std::abs(r.world_from_cam.translation.x()), 0.3, 1e-9);
+  EXPECT_NEAR(r.world_from_cam.translation.y(), 0.0, 1e-9);
+  EXPECT_NEAR(r.world_from_cam.translation.z(), 1.0, 1e-9);
+  EXPECT_NEAR(r.state[3], 0.0, 1e-9);
+}
+
 TEST(Planner, UnsafeInputsAndTheReachedGoal) {
   const OccupancyMap& occ = SharedWall();
   FakeEvaluator ev;
