@@ -89,10 +89,10 @@ TEST(FlyMavlinkVideoCli, DryRunReceivesTheVideoFrames) {
   });
   const std::string out = dir.File("flight");
   const CommandResult r = RunAmloc(
-      "fly --link mavlink:udp://127.0.0.1:" + std::to_string(local_port) +
-      " --drone-port " + std::to_string(fake.port()) + " --video udp://@0.0.0.0:" +
-      std::to_string(video_port) + " --camera 300,300,159.5,119.5,320,240 --slam orb --goals " +
-      WriteGoals(dir) + " --dry-run --max-duration 3 --no-plots --json -o " + out);
+      "fly --link mavlink:udp://127.0.0.1:" + std::to_string(local_port) + " --drone-port " +
+      std::to_string(fake.port()) + " --video udp://@0.0.0.0:" + std::to_string(video_port) +
+      " --camera 300,300,159.5,119.5,320,240 --slam orb --goals " + WriteGoals(dir) +
+      " --dry-run --max-duration 3 --no-plots --json -o " + out);
   stop = true;
   sender.join();
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -79,13 +79,18 @@ std::vector<std::vector<uint8_t>> RtpPackets(const std::vector<uint8_t>& annexb,
   constexpr size_t kMax = 1200;
   std::vector<std::vector<uint8_t>> packets;
   auto header = [&](bool marker) {
-    std::vector<uint8_t> h = {0x80, static_cast<uint8_t>(96 | (marker ? 0x80 : 0)),
-                              static_cast<uint8_t>(*seq >> 8), static_cast<uint8_t>(*seq & 0xFF),
+    std::vector<uint8_t> h = {0x80,
+                              static_cast<uint8_t>(96 | (marker ? 0x80 : 0)),
+                              static_cast<uint8_t>(*seq >> 8),
+                              static_cast<uint8_t>(*seq & 0xFF),
                               static_cast<uint8_t>(*timestamp >> 24),
                               static_cast<uint8_t>(*timestamp >> 16),
                               static_cast<uint8_t>(*timestamp >> 8),
                               static_cast<uint8_t>(*timestamp),
-                              0x12, 0x34, 0x56, 0x78};  // SSRC
+                              0x12,
+                              0x34,
+                              0x56,
+                              0x78};  // SSRC
     ++*seq;
     return h;
   };
@@ -288,7 +293,8 @@ TEST(MavlinkVideo, DecodesRtpH264ThroughAnSdpFile) {
 TEST(MavlinkVideo, MissingStreamLeavesTheLinkWorking) {
   const int port = FreeUdpPort();
   ASSERT_GT(port, 0);
-  auto rig = std::make_unique<Rig>(UdpVideoUrl(port), Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
+  auto rig =
+      std::make_unique<Rig>(UdpVideoUrl(port), Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
   std::string error;
   ASSERT_TRUE(rig->link->Connect(&error)) << error;
   // Telemetry arrives, frames do not, for longer than the video timeouts.

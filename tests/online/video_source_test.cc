@@ -50,12 +50,13 @@ bool WaitFor(const std::function<bool()>& cond, double timeout_s) {
 }
 
 double Clock() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 // Mean of the frame away from the dark corner square.
-double BodyMean(const cv::Mat& g) { return cv::mean(g(cv::Rect(g.cols / 4, g.rows / 4, g.cols / 2, g.rows / 2)))[0]; }
+double BodyMean(const cv::Mat& g) {
+  return cv::mean(g(cv::Rect(g.cols / 4, g.rows / 4, g.cols / 2, g.rows / 2)))[0];
+}
 
 class VideoSourceFile : public ::testing::Test {
  protected:
@@ -219,7 +220,8 @@ TEST(VideoSource, ClassifiesUrls) {
   EXPECT_EQ(UdpVideoUrl(5600), "udp://@0.0.0.0:5600");
   EXPECT_EQ(VideoCaptureUrl("udp://@0.0.0.0:5600"),
             "udp://@0.0.0.0:5600?overrun_nonfatal=1&fifo_size=50000000");
-  EXPECT_EQ(VideoCaptureUrl("udp://@0.0.0.0:5600?fifo_size=10"), "udp://@0.0.0.0:5600?fifo_size=10");
+  EXPECT_EQ(VideoCaptureUrl("udp://@0.0.0.0:5600?fifo_size=10"),
+            "udp://@0.0.0.0:5600?fifo_size=10");
   EXPECT_EQ(VideoCaptureUrl("rtsp://h/x"), "rtsp://h/x");
 }
 

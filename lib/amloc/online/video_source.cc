@@ -5,19 +5,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <stdexcept>
-
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <stdexcept>
 
 #include "amloc/core/logging.h"
 
 namespace amloc::online {
 namespace {
 
-bool StartsWith(const std::string& s, const std::string& prefix) {
-  return s.rfind(prefix, 0) == 0;
-}
+bool StartsWith(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
 
 std::string Lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -25,10 +22,13 @@ std::string Lower(std::string s) {
 }
 
 bool AllDigits(const std::string& s) {
-  return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
+  return !s.empty() &&
+         std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
 }
 
-int Millis(double seconds) { return static_cast<int>(std::lround(std::max(0.0, seconds) * 1000.0)); }
+int Millis(double seconds) {
+  return static_cast<int>(std::lround(std::max(0.0, seconds) * 1000.0));
+}
 
 // FFmpeg options for every capture of the process (OpenCV 4.6 reads them from
 // OPENCV_FFMPEG_CAPTURE_OPTIONS at each open: key;value pairs separated by
@@ -53,8 +53,7 @@ std::string VideoSourceOptions::Check() const {
     return "video size " + std::to_string(width) + "x" + std::to_string(height) +
            ": give both width and height (> 0) or neither";
   if (queue_size == 0) return "video queue_size must be >= 1";
-  if (!(open_timeout_s > 0) || !(read_timeout_s > 0))
-    return "video open/read timeouts must be > 0";
+  if (!(open_timeout_s > 0) || !(read_timeout_s > 0)) return "video open/read timeouts must be > 0";
   if (!(reopen_delay_s >= 0.0)) return "video reopen_delay_s must be >= 0";
   return "";
 }
@@ -156,10 +155,9 @@ void StreamVideoSource::Loop() {
       opened = AllDigits(url) ? capture.open(std::stoi(url), cv::CAP_V4L2)
                               : capture.open(url, cv::CAP_V4L2);
     } else {
-      const std::vector<int> params = {cv::CAP_PROP_OPEN_TIMEOUT_MSEC,
-                                       Millis(options_.open_timeout_s),
-                                       cv::CAP_PROP_READ_TIMEOUT_MSEC,
-                                       Millis(options_.read_timeout_s)};
+      const std::vector<int> params = {
+          cv::CAP_PROP_OPEN_TIMEOUT_MSEC, Millis(options_.open_timeout_s),
+          cv::CAP_PROP_READ_TIMEOUT_MSEC, Millis(options_.read_timeout_s)};
       opened = capture.open(url, cv::CAP_FFMPEG, params);
     }
     if (!opened) {
