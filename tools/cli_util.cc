@@ -1,6 +1,10 @@
 #include "cli_util.h"
 #include "slam_output.h"
 
+#include <algorithm>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
 #include <filesystem>
 #include <iostream>
 
@@ -109,6 +113,52 @@ void WriteSlamOutputs(Map& map, const std::vector<slam::FrameLog>& logs,
        std::string("metric_scale: ") + (summary.metric_scale ? "true" : "false")});
   (*j)["map"] = map_path;
   (*j)["trajectory"] = traj_path;
+}
+
+void WriteFramesCsv(const std::vector<slam::FrameLog>& logs,
+                    const std::vector<slam::QualityTraceRow>* quality, const std::string& path) {
+  if (quality && quality->size() != logs.size())
+    throw std::logic_error("WriteFramesCsv: one quality row per frame log");
+  std::ostringstream csv;
+  csv << "index,timestamp_s,name,state,has_pose,tx,ty,tz,qw,qx,qy,qz,features,attempted,"
+         "tracked,keyframe,relocalised,ms_features,ms_track,ms_mapping_inline,ms_total,cpu_ms_tracking,";
+  if (quality) csv << "quality,q0,q1,q2,q3,quality_visible,quality_map_keyframe,";
+  csv << "note\n";
+  csv << std::setprecision(10);
+  for (size_t li = 0; li < logs.size(); ++li) {
+    const slam::FrameLog& l = logs[li];
+    const Rigid3d w = l.cam_from_world.Inverse();
+    csv << l.index << "," << std::fixed << std::setprecision(9) << slam::NsToSeconds(l.timestamp_ns)
+        << std::defaultfloat << std::setprecision(10) << "," << l.name << ","
+        << slam::TrackingStateName(l.state) << "," << (l.has_pose ? 1 : 0) << ",";
+    if (l.has_pose) {
+      csv << w.translation.x() << "," << w.translation.y() << "," << w.translation.z() << ","
+          << w.rotation.w() << "," << w.rotation.x() << "," << w.rotation.y() << ","
+          << w.rotation.z();
+    } else {
+      csv << ",,,,,,";
+    }
+    std::string note = l.note;
+    std::replace(note.begin(), note.end(), ',', ';');
+    csv << "," << l.num_features << "," << l.attempted << "," << l.tracked << ","
+        << (l.keyframe ? 1 : 0) << "," << (l.relocalised ? 1 : 0) << "," << l.ms_features
+        << "," << l.ms_track << "," << l.ms_mapping_inline << "," << l.ms_total << ","
+        << l.cpu_ms_tracking << ",";
+    if (quality) {
+      const slam::QualityTraceRow& q = (*quality)[li];
+      if (q.evaluated) {
+        csv << q.quality;
+        for (size_t k = 0; k < 4; ++k) csv << "," << (k < q.levels.size() ? q.levels[k] : 0.0);
+        csv << "," << q.visible_points << ",";
+      } else {
+        csv << ",,,,,,";
+      }
+      if (q.map_last_keyframe != kInvalidKeyframeId) csv << q.map_last_keyframe;
+      csv << ",";
+    }
+    csv << note << "\n";
+  }
+  WriteFileAtomically(path, csv.str());
 }
 
 }  // namespace amloc::cli

@@ -173,6 +173,9 @@ void RunSlam(const SlamOptionsCli& o) {
   j["relocalisations"] = summary.relocalisations;
   WriteSlamOutputs(map, logs, summary, o.out_dir, map_path, map_format,
                    "amloc rosbag slam " + o.bag + " " + o.topic, "amloc rosbag slam", o.bag, &j);
+  const std::string frames_csv = (fs::path(o.out_dir) / "frames.csv").string();
+  WriteFramesCsv(logs, nullptr, frames_csv);
+  j["frames_csv"] = frames_csv;
   j["wall_s"] = wall.ElapsedSeconds();
   WriteJsonFile((fs::path(o.out_dir) / "summary.json").string(), j);
   if (o.json) {
@@ -330,7 +333,7 @@ void Setup(CLI::App& app) {
       "slam", "Monocular SLAM on a sensor_msgs/Image or CompressedImage topic");
   slam->footer(
       "Writes what `amloc slam` writes: OUTDIR/map.amap, snapshots/, trajectory.txt (TUM,\n"
-      "world_from_cam), summary.json. The camera comes from --camera (amloc slam's camera\n"
+      "world_from_cam), frames.csv (per-frame log), summary.json. The camera comes from --camera (amloc slam's camera\n"
       "files) or a sensor_msgs/CameraInfo topic (default: <topic's namespace>/camera_info).\n"
       "Examples:\n"
       "  amloc rosbag slam cam.bag --topic /cam0/image_raw --camera cam.yaml -o out/bag\n"

@@ -143,48 +143,8 @@ void RunSlam(const SlamCliOptions& o) {
   }
 
   // Per-frame log.
-  {
-    std::ostringstream csv;
-    csv << "index,timestamp_s,name,state,has_pose,tx,ty,tz,qw,qx,qy,qz,features,attempted,"
-           "tracked,keyframe,relocalised,ms_features,ms_track,ms_mapping_inline,ms_total,cpu_ms_tracking,";
-    if (o.log_quality) csv << "quality,q0,q1,q2,q3,quality_visible,quality_map_keyframe,";
-    csv << "note\n";
-    csv << std::setprecision(10);
-    for (size_t li = 0; li < logs.size(); ++li) {
-      const FrameLog& l = logs[li];
-      const Rigid3d w = l.cam_from_world.Inverse();
-      csv << l.index << "," << std::fixed << std::setprecision(9) << slam::NsToSeconds(l.timestamp_ns)
-          << std::defaultfloat << std::setprecision(10) << "," << l.name << ","
-          << slam::TrackingStateName(l.state) << "," << (l.has_pose ? 1 : 0) << ",";
-      if (l.has_pose) {
-        csv << w.translation.x() << "," << w.translation.y() << "," << w.translation.z() << ","
-            << w.rotation.w() << "," << w.rotation.x() << "," << w.rotation.y() << ","
-            << w.rotation.z();
-      } else {
-        csv << ",,,,,,";
-      }
-      std::string note = l.note;
-      std::replace(note.begin(), note.end(), ',', ';');
-      csv << "," << l.num_features << "," << l.attempted << "," << l.tracked << ","
-          << (l.keyframe ? 1 : 0) << "," << (l.relocalised ? 1 : 0) << "," << l.ms_features
-          << "," << l.ms_track << "," << l.ms_mapping_inline << "," << l.ms_total << ","
-          << l.cpu_ms_tracking << ",";
-      if (o.log_quality) {
-        const slam::QualityTraceRow& q = quality_rows[li];
-        if (q.evaluated) {
-          csv << q.quality;
-          for (size_t k = 0; k < 4; ++k) csv << "," << (k < q.levels.size() ? q.levels[k] : 0.0);
-          csv << "," << q.visible_points << ",";
-        } else {
-          csv << ",,,,,,";
-        }
-        if (q.map_last_keyframe != kInvalidKeyframeId) csv << q.map_last_keyframe;
-        csv << ",";
-      }
-      csv << note << "\n";
-    }
-    WriteFileAtomically((fs::path(o.out_dir) / "frames.csv").string(), csv.str());
-  }
+  WriteFramesCsv(logs, o.log_quality ? &quality_rows : nullptr,
+                 (fs::path(o.out_dir) / "frames.csv").string());
   nlohmann::json j;
   j["input"] = o.input;
   j["format"] = slam::SequenceFormatName(seq.format);

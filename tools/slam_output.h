@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "amloc/map/map.h"
+#include "amloc/slam/quality_trace.h"
 #include "amloc/slam/slam_system.h"
 
 namespace amloc::cli {
@@ -38,5 +39,11 @@ void WriteSlamOutputs(Map& map, const std::vector<slam::FrameLog>& logs,
                       const std::string& map_path,
                       const std::optional<std::string>& map_format, const std::string& source,
                       const std::string& label, const std::string& input, nlohmann::json* j);
+
+// Writes the per-frame log (frames.csv, docs/slam.md) atomically to `path`:
+// one row per FrameLog; with `quality` (one row per log), the quality columns
+// of `amloc slam --log-quality` as well.
+void WriteFramesCsv(const std::vector<slam::FrameLog>& logs,
+                    const std::vector<slam::QualityTraceRow>* quality, const std::string& path);
 
 }  // namespace amloc::cli

@@ -98,6 +98,21 @@ TEST_F(RosbagCli, SlamOnImageTopicWritesMapAndTrajectory) {
   EXPECT_EQ(poses, j["frames_good"].get<int>() + j["frames_poor"].get<int>());
   EXPECT_GE(first_t, 1.0);
   EXPECT_TRUE(fs::exists(out + "/summary.json"));
+  // frames.csv: amloc slam's header, one row per processed frame, the states
+  // adding up to the summary's counts.
+  EXPECT_EQ(j["frames_csv"], out + "/frames.csv");
+  std::ifstream frames(out + "/frames.csv");
+  ASSERT_TRUE(std::getline(frames, line));
+  EXPECT_EQ(line.rfind("index,timestamp_s,name,state,has_pose,", 0), 0u) << line;
+  EXPECT_EQ(line.find("quality"), std::string::npos);
+  int rows = 0, tracked = 0;
+  while (std::getline(frames, line)) {
+    if (line.empty()) continue;
+    ++rows;
+    tracked += (line.find(",good,") != std::string::npos || line.find(",poor,") != std::string::npos);
+  }
+  EXPECT_EQ(rows, 30);
+  EXPECT_EQ(tracked, poses);
 }
 
 TEST_F(RosbagCli, SlamOnCompressedTopicWithCameraFile) {
