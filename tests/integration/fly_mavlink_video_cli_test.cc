@@ -60,7 +60,9 @@ std::string WriteGoals(const TempDir& dir) {
 
 TEST(FlyMavlinkVideoCli, DryRunReceivesTheVideoFrames) {
   TempDir dir;
-  const auto h264 = H264Stream(dir, 60);
+  // 15 frames (0.5 s): a key frame with SPS/PPS at the start of every pass,
+  // as a live sender configured for frequent key frames (docs/links.md).
+  const auto h264 = H264Stream(dir, 15);
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   FakeAutopilotOptions f;
   f.heartbeat_hz = 5.0;
@@ -77,9 +79,9 @@ TEST(FlyMavlinkVideoCli, DryRunReceivesTheVideoFrames) {
     std::string e;
     if (!s.Open("127.0.0.1", 0, &e)) return;
     const UdpEndpoint to{"127.0.0.1", video_port};
-    // About real time: the 60 frames (30 fps) of one pass spread over 2 s.
+    // About real time: the 15 frames (30 fps) of one pass spread over 0.5 s.
     const size_t datagrams = (h264.size() + 1459) / 1460;
-    const auto gap = std::chrono::duration<double>(2.0 / static_cast<double>(datagrams));
+    const auto gap = std::chrono::duration<double>(0.5 / static_cast<double>(datagrams));
     while (!stop) {
       for (size_t off = 0; off < h264.size() && !stop; off += 1460) {
         s.SendTo(to, h264.data() + off, std::min<size_t>(1460, h264.size() - off));
@@ -99,7 +101,7 @@ TEST(FlyMavlinkVideoCli, DryRunReceivesTheVideoFrames) {
   const auto j = nlohmann::json::parse(r.out);
   RecordProperty("frames_received", j["frames_received"].get<int>());
   RecordProperty("frames_processed", j["frames_processed"].get<int>());
-  EXPECT_GE(j["frames_received"].get<int>(), 10) << r.out;
+  EXPECT_GE(j["frames_received"].get<int>(), 10) << r.err;
   EXPECT_NE(j["link"].get<std::string>().find("video udp://@0.0.0.0:" + std::to_string(video_port)),
             std::string::npos)
       << j["link"];
