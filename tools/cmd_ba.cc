@@ -18,7 +18,7 @@ namespace {
 
 struct BaCliOptions {
   std::string map, out, format, loss = "trivial", covariance = "none", summary;
-  std::string solver = "sparse-schur", gauge = "first-and-baseline";
+  std::string solver = "auto", gauge = "first-and-baseline";
   int local_window = 0;
   bool refine_intrinsics = false, autodiff = false, json = false;
   BundleAdjustmentOptions ba;
@@ -174,9 +174,10 @@ void Setup(CLI::App& app) {
   sub->add_option("--max-iterations", o->ba.max_iterations, "Levenberg-Marquardt iteration limit")
       ->capture_default_str();
   sub->add_option("--solver", o->solver,
-                  "Linear solver: sparse-schur (SuiteSparse), dense-schur, iterative-schur "
+                  "Linear solver: auto (dense-schur up to 100 camera blocks, else "
+                  "sparse-schur), sparse-schur (SuiteSparse), dense-schur, iterative-schur "
                   "(SCHUR_JACOBI)")
-      ->check(CLI::IsMember({"sparse-schur", "dense-schur", "iterative-schur"}))
+      ->check(CLI::IsMember({"auto", "sparse-schur", "dense-schur", "iterative-schur"}))
       ->capture_default_str();
   sub->add_option("--gauge", o->gauge,
                   "Gauge: first-and-baseline (first keyframe fixed, distance of the first two "

@@ -45,7 +45,9 @@ TEST(BaCli, GlobalBaWritesMapAndSummary) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["termination"], "CONVERGENCE");
-  EXPECT_EQ(j["solver"], "SPARSE_SCHUR");
+  // --solver auto (the default): a 6-keyframe room has far fewer than 100
+  // camera blocks, so Ceres ran DENSE_SCHUR.
+  EXPECT_EQ(j["solver"], "DENSE_SCHUR");
   EXPECT_LT(j["final_cost"].get<double>(), j["initial_cost"].get<double>());
   // The noise is 0.5 px per axis: the final RMSE is below 0.5 sqrt(2).
   EXPECT_LT(j["final_rmse_px"].get<double>(), 0.71);
