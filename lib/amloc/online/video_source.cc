@@ -148,7 +148,16 @@ void StreamVideoSource::Loop() {
     std::lock_guard<std::mutex> lock(mutex_);
     return stop_;
   };
+  // The wait before a reopen cycles through 1, 1.4, 1.8, 2.2 x reopen_delay_s:
+  // with a constant wait, an attempt (open + wait) as long as the sender's
+  // key-frame interval joined the stream at the same point each time and
+  // never saw a key frame (measured: 2 s attempts, key frames every 2 s).
+  uint64_t attempt = 0;
+  auto reopen_delay = [&] {
+    return options_.reopen_delay_s * (1.0 + 0.4 * static_cast<double>(attempt % 4));
+  };
   while (!stopped()) {
+    ++attempt;
     cv::VideoCapture capture;
     bool opened = false;
     if (kind == VideoUrlKind::kDevice) {
@@ -160,6 +169,16 @@ void StreamVideoSource::Loop() {
           cv::CAP_PROP_READ_TIMEOUT_MSEC, Millis(options_.read_timeout_s)};
       opened = capture.open(url, cv::CAP_FFMPEG, params);
     }
+    // FFmpeg "opens" a raw H.264 stream joined after its SPS with no picture
+    // size (0x0), and every read then fails at once (measured: joining a
+    // stream 0.3 s after its key frame with key frames 2 s apart). Treat
+    // that as a failed open: the next attempt joins at another point.
+    if (opened && kind != VideoUrlKind::kDevice &&
+        (capture.get(cv::CAP_PROP_FRAME_WIDTH) <= 0 ||
+         capture.get(cv::CAP_PROP_FRAME_HEIGHT) <= 0)) {
+      capture.release();
+      opened = false;
+    }
     if (!opened) {
       {
         std::lock_guard<std::mutex> lock(mutex_);
@@ -168,8 +187,8 @@ void StreamVideoSource::Loop() {
       // Say it the first time and then every 20th attempt, not every 0.5 s.
       if (failures_in_a_row++ % 20 == 0)
         LOG(INFO) << options_.name << ": cannot open " << url << " yet; retrying every "
-                  << options_.reopen_delay_s << " s";
-      if (!SleepUnlessStopped(options_.reopen_delay_s)) break;
+                  << options_.reopen_delay_s << "-" << 2.2 * options_.reopen_delay_s << " s";
+      if (!SleepUnlessStopped(reopen_delay())) break;
       continue;
     }
     failures_in_a_row = 0;
@@ -255,7 +274,7 @@ void StreamVideoSource::Loop() {
     }
     LOG(INFO) << options_.name << ": " << (file_ended ? "end of " : "stream lost on ") << url
               << "; reopening in " << options_.reopen_delay_s << " s";
-    if (!file_ended && !SleepUnlessStopped(options_.reopen_delay_s)) break;
+    if (!file_ended && !SleepUnlessStopped(reopen_delay())) break;
   }
   std::lock_guard<std::mutex> lock(mutex_);
   running_ = false;

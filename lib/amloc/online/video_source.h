@@ -32,9 +32,12 @@
 // Set the variable yourself to use other options (the source leaves it alone).
 //
 // Behaviour:
-//   * Open failures and read failures of a stream (read_timeout_s without a
-//     decoded frame: the sender gone or no key frame yet) close the capture
-//     and reopen it after reopen_delay_s, forever, without busy looping;
+//   * Open failures (also an open that reports a 0x0 picture: FFmpeg's probe
+//     joined a raw H.264 stream between key frames) and read failures of a
+//     stream (read_timeout_s without a decoded frame: the sender gone or no
+//     key frame yet) close the capture and reopen it after 1, 1.4, 1.8 or
+//     2.2 x reopen_delay_s (varied so that attempts do not lock onto the
+//     sender's key-frame period), forever, without busy looping;
 //     Stop() interrupts the wait at once and otherwise returns within one
 //     open or read timeout.
 //   * Frames are converted to 8-bit grey (BGR -> grey with cv::cvtColor) and,
