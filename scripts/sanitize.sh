@@ -11,7 +11,10 @@
 #  2. the python.* tests (pytest on tests/python and the notebooks). The
 #     interpreter /usr/bin/python3 is not instrumented, so the ASan runtime
 #     has to come first in the process: it is preloaded (LD_PRELOAD) for this
-#     pass. Leak detection is off there: CPython keeps its objects alive at
+#     pass, together with libstdc++ (else ASan's __cxa_throw interceptor finds
+#     no real __cxa_throw at start-up, libstdc++ arriving later with the
+#     extension, and the first C++ exception aborts with "CHECK failed:
+#     asan_interceptors.cpp ... real___cxa_throw"). Leak detection is off there: CPython keeps its objects alive at
 #     exit by design and every allocation of the bindings has Python frames
 #     on its stack, so LeakSanitizer could only report (or, with a
 #     suppression, hide) the interpreter. Leaks of the C++ code are covered
@@ -25,7 +28,7 @@ jobs=$(nproc 2>/dev/null || echo 2)
 for arg in "$@"; do
   case "$arg" in
     -j[0-9]*) jobs=${arg#-j} ;;
-    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) echo "sanitize.sh: unknown argument: $arg (usage: sanitize.sh [-jN])" >&2; exit 2 ;;
   esac
 done
@@ -52,8 +55,10 @@ if ctest --test-dir "$build" -N -R '^python\.' | grep -q 'Total Tests: [1-9]'; t
     exit 1
   fi
   libasan=$(readlink -f "$libasan")
-  echo "== pass 2: python tests (LD_PRELOAD=$libasan, leak detection off)"
-  LD_PRELOAD="$libasan" \
+  libstdcxx=$(readlink -f "$("${cxx:-c++}" -print-file-name=libstdc++.so.6)")
+  preload="$libasan:$libstdcxx"
+  echo "== pass 2: python tests (LD_PRELOAD=$preload, leak detection off)"
+  LD_PRELOAD="$preload" \
   ASAN_OPTIONS="detect_leaks=0:$asan_common" \
   UBSAN_OPTIONS="$ubsan_options" \
     ctest --test-dir "$build" -R '^python\.' -j"$jobs" --output-on-failure --timeout 1200 \
