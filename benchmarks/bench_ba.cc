@@ -55,6 +55,7 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include "amloc/ba/cpu_time.h"
 #include "amloc/ba/bundle_adjustment.h"
 #include "amloc/core/logging.h"
 #include "amloc/core/timer.h"
@@ -62,6 +63,8 @@
 
 namespace {
 
+using amloc::CpuTimeCallback;
+using amloc::ProcessCpuSeconds;
 using amloc::Timer;
 
 std::string DatasetPath(const std::string& name) {
@@ -135,27 +138,6 @@ struct RunResult {
   double trace_time[256] = {};  // since the start of setup
   int num_trace_cpu = 0;
   double trace_cpu[256] = {};  // process CPU time since the start of setup
-};
-
-double ProcessCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-// Process CPU time at the end of every Ceres iteration (the baseline's
-// counterpart of BundleAdjustmentSummary::iteration_cpu_times_s).
-class CpuTraceCallback : public ceres::IterationCallback {
- public:
-  CpuTraceCallback(double start, std::vector<double>* times) : start_(start), times_(times) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
-    times_->push_back(ProcessCpuSeconds() - start_);
-    return ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  double start_;
-  std::vector<double>* times_;
 };
 
 void FillCpuTrace(RunResult* r, const std::vector<double>& cpu) {
@@ -245,7 +227,7 @@ RunResult RunBaseline(const BalProblem& bal_in, int threads) {
     o.function_tolerance = o.gradient_tolerance = o.parameter_tolerance = 1e-16;
     o.logging_type = ceres::SILENT;
     std::vector<double> cpu_trace;
-    CpuTraceCallback cpu_callback(cpu_start, &cpu_trace);
+    CpuTimeCallback cpu_callback(cpu_start, &cpu_trace);
     o.callbacks.push_back(&cpu_callback);
     ceres::Solver::Summary s;
     ceres::Solve(o, &problem, &s);

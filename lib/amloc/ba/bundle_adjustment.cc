@@ -15,6 +15,7 @@
 #include <ceres/ceres.h>
 #include <ceres/product_manifold.h>
 
+#include "amloc/ba/cpu_time.h"
 #include "amloc/ba/gauge_manifold.h"
 #include "amloc/ba/reprojection.h"
 #include "amloc/core/check.h"
@@ -165,26 +166,6 @@ void SumSquaredReprojectionErrors(const Map& map, double* sum, int* count) {
 }
 
 namespace {
-
-double ProcessCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-// Records the process CPU time at the end of every iteration.
-class CpuTimeCallback : public ceres::IterationCallback {
- public:
-  CpuTimeCallback(double start, std::vector<double>* times) : start_(start), times_(times) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
-    times_->push_back(ProcessCpuSeconds() - start_);
-    return ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  double start_;
-  std::vector<double>* times_;
-};
 
 using Pose7 = std::array<double, 7>;
 
