@@ -18,6 +18,7 @@
 #include "amloc/online/fake_autopilot.h"
 #include "amloc/online/udp_socket.h"
 #include "common/test_util.h"
+#include "common/video_test_util.h"
 
 namespace amloc::testing {
 namespace {
@@ -28,29 +29,6 @@ using online::FakeAutopilotOptions;
 using online::UdpEndpoint;
 using online::UdpSocket;
 
-std::vector<char> H264Stream(const TempDir& dir, int frames) {
-  const std::string path = dir.File("stream.h264");
-  {
-    cv::VideoWriter w(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 30,
-                      cv::Size(320, 240));
-    if (!w.isOpened()) return {};
-    for (int i = 0; i < frames; ++i) {
-      cv::Mat m(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
-      m(cv::Rect(0, 0, 160, 240)).setTo(cv::Scalar(200, 200, 200));
-      m(cv::Rect(0, (i * 7) % 200, 320, 10)).setTo(cv::Scalar(255, 255, 255));
-      w.write(m);
-    }
-  }
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<char>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-int FreeUdpPort() {
-  UdpSocket s;
-  std::string error;
-  if (!s.Open("127.0.0.1", 0, &error)) return 0;
-  return s.local_port();
-}
 
 std::string WriteGoals(const TempDir& dir) {
   const std::string path = dir.File("goals.csv");
@@ -62,7 +40,7 @@ TEST(FlyMavlinkVideoCli, DryRunReceivesTheVideoFrames) {
   TempDir dir;
   // 15 frames (0.5 s): a key frame with SPS/PPS at the start of every pass,
   // as a live sender configured for frequent key frames (docs/links.md).
-  const auto h264 = H264Stream(dir, 15);
+  const auto h264 = H264TestStream(dir, 15);
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   FakeAutopilotOptions f;
   f.heartbeat_hz = 5.0;

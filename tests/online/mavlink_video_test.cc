@@ -19,39 +19,13 @@
 #include "amloc/online/fake_autopilot.h"
 #include "amloc/online/mavlink_link.h"
 #include "common/test_util.h"
+#include "common/video_test_util.h"
 
 namespace amloc::online {
 namespace {
 
-// Left half bright (200), right half dark (50), a moving white bar.
-cv::Mat TestFrame(int i) {
-  cv::Mat m(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
-  m(cv::Rect(0, 0, 160, 240)).setTo(cv::Scalar(200, 200, 200));
-  m(cv::Rect(0, (i * 7) % 200, 320, 10)).setTo(cv::Scalar(255, 255, 255));
-  return m;
-}
-
-// A raw H.264 (Annex B) stream of `frames` frames, or empty if this OpenCV
-// cannot encode H.264.
-std::vector<uint8_t> H264Stream(const amloc::testing::TempDir& dir, int frames) {
-  const std::string path = dir.File("stream.h264");
-  {
-    cv::VideoWriter w(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 30,
-                      cv::Size(320, 240));
-    if (!w.isOpened()) return {};
-    for (int i = 0; i < frames; ++i) w.write(TestFrame(i));
-  }
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)),
-                              std::istreambuf_iterator<char>());
-}
-
-int FreeUdpPort() {
-  UdpSocket s;
-  std::string error;
-  if (!s.Open("127.0.0.1", 0, &error)) return 0;
-  return s.local_port();  // closed again when s goes; FFmpeg binds it next
-}
+using amloc::testing::FreeUdpPort;
+using amloc::testing::H264TestStream;
 
 // The NAL units of an Annex B stream (start codes removed).
 std::vector<std::vector<uint8_t>> NalUnits(const std::vector<uint8_t>& b) {
@@ -184,7 +158,7 @@ void ExpectContent(const cv::Mat& g) {
 
 TEST(MavlinkVideo, DecodesRawH264FromUdpWhileTelemetryFlows) {
   amloc::testing::TempDir dir;
-  const auto h264 = H264Stream(dir, 60);
+  const auto h264 = H264TestStream(dir, 60);
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   const int port = FreeUdpPort();
   ASSERT_GT(port, 0);
@@ -219,7 +193,7 @@ TEST(MavlinkVideo, DecodesRawH264FromUdpWhileTelemetryFlows) {
 
 TEST(MavlinkVideo, ResizesFramesToTheCamera) {
   amloc::testing::TempDir dir;
-  const auto h264 = H264Stream(dir, 60);
+  const auto h264 = H264TestStream(dir, 60);
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   const int port = FreeUdpPort();
   ASSERT_GT(port, 0);
@@ -236,7 +210,7 @@ TEST(MavlinkVideo, ResizesFramesToTheCamera) {
 
 TEST(MavlinkVideo, DecodesRtpH264ThroughAnSdpFile) {
   amloc::testing::TempDir dir;
-  const auto h264 = H264Stream(dir, 30);  // one key frame per pass: every second
+  const auto h264 = H264TestStream(dir, 30);  // one key frame per pass: every second
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   const int port = FreeUdpPort();
   ASSERT_GT(port, 0);

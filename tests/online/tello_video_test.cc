@@ -14,41 +14,17 @@
 #include "amloc/online/fake_tello.h"
 #include "amloc/online/tello_link.h"
 #include "common/test_util.h"
+#include "common/video_test_util.h"
 
 namespace amloc::online {
 namespace {
 
-// Left half bright (200), right half dark (50), a moving white bar.
-cv::Mat TestFrame(int i) {
-  cv::Mat m(240, 320, CV_8UC3, cv::Scalar(50, 50, 50));
-  m(cv::Rect(0, 0, 160, 240)).setTo(cv::Scalar(200, 200, 200));
-  m(cv::Rect(0, (i * 7) % 200, 320, 10)).setTo(cv::Scalar(255, 255, 255));
-  return m;
-}
-
-bool WriteH264(const std::string& path, int frames) {
-  cv::VideoWriter w(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), 30,
-                    cv::Size(320, 240));
-  if (!w.isOpened()) return false;
-  for (int i = 0; i < frames; ++i) w.write(TestFrame(i));
-  w.release();
-  return true;
-}
-
-int FreeUdpPort() {
-  UdpSocket s;
-  std::string error;
-  if (!s.Open("127.0.0.1", 0, &error)) return 0;
-  return s.local_port();  // closed again when s goes; FFmpeg binds it next
-}
+using amloc::testing::FreeUdpPort;
 
 TEST(TelloVideo, DecodesAnH264StreamFromUdp) {
   amloc::testing::TempDir dir;
-  const std::string h264 = dir.File("stream.h264");
-  if (!WriteH264(h264, 60)) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
-  std::ifstream in(h264, std::ios::binary);
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
-                                std::istreambuf_iterator<char>());
+  const std::vector<uint8_t> bytes = amloc::testing::H264TestStream(dir, 60);
+  if (bytes.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   ASSERT_GT(bytes.size(), 1000u);
   // Raw H.264 starts with an Annex B start code, as the Tello's stream.
   EXPECT_EQ(bytes[0], 0);
