@@ -43,6 +43,9 @@ struct FlyCliOptions {
   std::string slam = "features";
   std::string planner = "paper";
   std::string quality_source = "paper";
+  double min_quality = 0.35;
+  double improvement_quality = 0.4;
+  bool paper_rules = false;
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;
@@ -170,6 +173,13 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
+  fo.planner_options.min_quality = o.min_quality;
+  fo.planner_options.improvement_quality = o.improvement_quality;
+  if (o.paper_rules) {
+    fo.planner_options.exploration_keyframe_distance = 0.0;
+    fo.planner_options.exploration_keyframe_angle = 0.0;
+    fo.planner_options.goal_yaw_tiebreak = false;
+  }
   fo.occupancy.initial_free_size = ParseTriple(o.free_size, "--free-size");
   fo.occupancy.resolution = o.resolution;
   fo.max_duration_s = o.max_duration;
@@ -370,6 +380,18 @@ void Setup(CLI::App& app) {
                   "d-opt, e-opt, t-opt score of the pose's Fisher information (baselines, "
                   "docs/planning.md)")
       ->capture_default_str();
+  sub->add_option("--min-quality", o->min_quality,
+                  "q_min: least localization quality of goal-striving and exploration poses and "
+                  "their trajectories; below it at the current pose, localization improvement "
+                  "(paper: 0.35)")
+      ->capture_default_str();
+  sub->add_option("--improve-quality", o->improvement_quality,
+                  "q_improve: least quality of a localization-improvement keyframe (paper: 0.4)")
+      ->capture_default_str();
+  sub->add_flag("--paper-rules", o->paper_rules,
+                "Goal striving and exploration with the paper's tie-breaks only: no goal-yaw "
+                "tie-break, exploration also where the SLAM takes no new keyframe "
+                "(docs/planning.md, 'Flight extensions')");
   sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
   sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")
       ->capture_default_str();

@@ -422,6 +422,61 @@ TEST(Planner, ExplorationMovesEvenWhenTheCurrentStateIsTheLikelihoodOptimum) {
   EXPECT_NEAR(r.state[3], 0.0, 1e-9);
 }
 
+// Keyframes (yaw 0) on the line y = 0, z = 1 at every grid step from -1.2 to
+// 1.2 m; a potential point at (1, 0, 1) seen head on from that line.
+TEST(Planner, ExplorationGoesWhereTheSlamTakesANewKeyframe) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  ev.half_fov = 0.5;
+  ev.points = {{{1.5, 0, 1}, 1.0}};
+  std::vector<Eigen::Vector3d> line;
+  for (int i = -4; i <= 4; ++i) line.emplace_back(0.3 * i, 0, 1);
+  const Map map = MapWithKeyframes(line);
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+
+  // The paper's rule: the best likelihood is on the line, at a keyframe.
+  const PlanResult paper =
+      Planner(map, ev, occ, PlannerOptions()).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(paper.status, PlanStatus::kOk);
+  EXPECT_NEAR(paper.likelihood, 1.0, 1e-12);
+  EXPECT_NEAR(paper.world_from_cam.translation.y(), 0.0, 1e-9);
+  EXPECT_NEAR(paper.world_from_cam.translation.z(), 1.0, 1e-9);
+
+  PlannerOptions o;
+  o.exploration_keyframe_distance = 0.4;
+  o.exploration_keyframe_angle = 15.0 * M_PI / 180.0;
+  const PlanResult r = Planner(map, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  // Away from every keyframe (more than 0.4 m, or turned by more than 15 deg),
+  // still seeing the point, so with a smaller likelihood.
+  double nearest = 1e9;
+  for (const auto& c : line) nearest = std::min(nearest, (c - r.world_from_cam.translation).norm());
+  EXPECT_TRUE(nearest > 0.4 || std::abs(r.state[3]) > 15.0 * M_PI / 180.0)
+      << "nearest keyframe " << nearest << " m, yaw " << r.state[3];
+  EXPECT_GT(r.likelihood, 0.0);
+  EXPECT_LT(r.likelihood, 1.0);
+  EXPECT_EQ(r.reason.find("no new keyframe"), std::string::npos) << r.reason;
+
+  // Keyframes at every grid position and an angle rule that never passes: no
+  // candidate gives a new keyframe, so the rule yields to the paper's choice.
+  std::vector<Eigen::Vector3d> everywhere;
+  for (int i = -4; i <= 4; ++i)
+    for (int j = -4; j <= 4; ++j)
+      for (int k = -4; k <= 4; ++k) everywhere.emplace_back(0.3 * i, 0.3 * j, 1 + 0.3 * k);
+  const Map full = MapWithKeyframes(everywhere);
+  o.exploration_keyframe_angle = M_PI;
+  const PlanResult f = Planner(full, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
+  const PlanResult fp =
+      Planner(full, ev, occ, PlannerOptions()).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(f.status, PlanStatus::kOk);
+  ASSERT_EQ(fp.status, PlanStatus::kOk);
+  EXPECT_MATRIX_NEAR(f.world_from_cam.translation, fp.world_from_cam.translation, 1e-12);
+  EXPECT_NEAR(f.state[3], fp.state[3], 1e-12);
+  EXPECT_NE(f.reason.find("no new keyframe"), std::string::npos) << f.reason;
+}
+
 TEST(Planner, UnsafeInputsAndTheReachedGoal) {
   const OccupancyMap& occ = SharedWall();
   FakeEvaluator ev;

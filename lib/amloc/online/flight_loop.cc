@@ -63,6 +63,12 @@ PlannerOptions FlightPlannerOptions() {
   o.refine_max_evaluations = 60;
   o.num_threads = 1;
   o.goal_tolerance = 0.2;
+  // Exploration goes where the feature SLAM takes a new keyframe: its
+  // keyframe_distance_m and keyframe_angle_deg defaults (feature_slam.h).
+  o.exploration_keyframe_distance = 0.4;
+  o.exploration_keyframe_angle = 15.0 * M_PI / 180.0;
+  // Goals are poses: keep the yaw gained toward the goal's.
+  o.goal_yaw_tiebreak = true;
   return o;
 }
 

@@ -94,6 +94,8 @@ std::string PlannerOptions::Check() const {
   if (!(quality_sample_yaw > 0.0)) s << "quality_sample_yaw must be > 0; ";
   if (max_trajectory_checks < 1) s << "max_trajectory_checks must be >= 1; ";
   if (!(exploration_path_spacing > 0.0)) s << "exploration_path_spacing must be > 0; ";
+  if (!(exploration_keyframe_distance >= 0.0)) s << "exploration_keyframe_distance must be >= 0; ";
+  if (!(exploration_keyframe_angle >= 0.0)) s << "exploration_keyframe_angle must be >= 0; ";
   if (refine_max_evaluations < 1) s << "refine_max_evaluations must be >= 1; ";
   if (!(refine_xtol > 0.0)) s << "refine_xtol must be > 0; ";
   if (!(refine_penalty > 0.0)) s << "refine_penalty must be > 0; ";
@@ -393,8 +395,16 @@ bool Planner::GoalStriving(Cycle& c) const {
     std::vector<size_t> group(closer.begin() + g0, closer.begin() + g1);
     g0 = g1;
     EnsureQuality(c, group);
-    std::stable_sort(group.begin(), group.end(),
-                     [&](size_t a, size_t b) { return c.quality[a] > c.quality[b]; });
+    // Within a group of equal distance (the same position, other yaws): the
+    // yaw closest to the goal's first if goal_yaw_tiebreak, then higher Q.
+    auto yaw_error = [&](size_t i) { return std::abs(WrapAngle(c.grid[i][3] - c.goal_state[3])); };
+    std::stable_sort(group.begin(), group.end(), [&](size_t a, size_t b) {
+      if (options_.goal_yaw_tiebreak) {
+        const double ea = yaw_error(a), eb = yaw_error(b);
+        if (std::abs(ea - eb) > 1e-9) return ea < eb;
+      }
+      return c.quality[a] > c.quality[b];
+    });
     for (size_t i : group) {
       if (c.quality[i] < options_.min_quality) {
         reject(i, "quality " + Fmt(c.quality[i]) + " < " + Fmt(options_.min_quality));
@@ -444,6 +454,20 @@ bool Planner::MovesFrom(const VehicleState& s0, const VehicleState& s) const {
          std::abs(WrapAngle(s[3] - s0[3])) >= 0.5 * g.step_yaw;
 }
 
+bool Planner::GivesNewKeyframe(const Rigid3d& world_from_cam) const {
+  if (!(options_.exploration_keyframe_distance > 0.0)) return true;
+  const Eigen::Vector3d axis = world_from_cam.rotation * Eigen::Vector3d::UnitZ();
+  double nearest = std::numeric_limits<double>::infinity();
+  double smallest_angle = std::numeric_limits<double>::infinity();
+  for (const auto& [id, kf] : keyframes_) {
+    nearest = std::min(nearest, (kf.translation - world_from_cam.translation).norm());
+    const Eigen::Vector3d a = kf.rotation * Eigen::Vector3d::UnitZ();
+    smallest_angle = std::min(smallest_angle, std::acos(std::clamp(a.dot(axis), -1.0, 1.0)));
+  }
+  return nearest > options_.exploration_keyframe_distance ||
+         smallest_angle > options_.exploration_keyframe_angle;
+}
+
 bool Planner::Exploration(Cycle& c) const {
   ScoreGrid(c);
   PlanResult& r = c.result;
@@ -474,10 +498,13 @@ bool Planner::Exploration(Cycle& c) const {
     r.mask_size = size_t(std::count(c.mask.begin(), c.mask.end(), uint8_t(1)));
     r.timings.likelihood_ms += tl.ElapsedMs();
   }
-  // Collision-safe candidates ranked by masked likelihood (then distance,
-  // then grid order); quality is evaluated lazily in rank order, in chunks.
+  // Collision-safe candidates ranked by where the SLAM takes a new keyframe
+  // (exploration_keyframe_distance: those first), then masked likelihood,
+  // then distance, then grid order; quality is evaluated lazily in rank
+  // order, in chunks.
   std::vector<size_t> safe;
   std::vector<double> likelihood(c.grid.size(), -1.0);
+  std::vector<uint8_t> novel(c.grid.size(), 1);
   {
     std::vector<Rigid3d> cams;
     for (size_t i = 0; i < c.grid.size(); ++i) {
@@ -497,8 +524,10 @@ bool Planner::Exploration(Cycle& c) const {
         }
         continue;
       }
+      const Rigid3d world_from_cam = PoseOf(gravity_, c.grid[i]);
+      novel[i] = GivesNewKeyframe(world_from_cam) ? 1 : 0;
       safe.push_back(i);
-      cams.push_back(PoseOf(gravity_, c.grid[i]).Inverse());
+      cams.push_back(world_from_cam.Inverse());
     }
     Timer t;
     const auto l = evaluator_->LikelihoodMany(cams, &c.mask, options_.num_threads);
@@ -506,6 +535,7 @@ bool Planner::Exploration(Cycle& c) const {
     r.timings.likelihood_ms += t.ElapsedMs();
   }
   std::stable_sort(safe.begin(), safe.end(), [&](size_t a, size_t b) {
+    if (novel[a] != novel[b]) return novel[a] > novel[b];
     if (likelihood[a] != likelihood[b]) return likelihood[a] > likelihood[b];
     return c.distance[a] < c.distance[b];
   });
@@ -559,6 +589,7 @@ bool Planner::Exploration(Cycle& c) const {
   Adopt(r, p, PlanMode::kExploration);
   r.reason = "exploration: masked likelihood " + Fmt(p.likelihood) + " over " +
              std::to_string(r.mask_size) + " potential points";
+  if (!novel[*chosen]) r.reason += " (no new keyframe there: no novel candidate was feasible)";
   Refine(c, /*exploration=*/true);
   return true;
 }

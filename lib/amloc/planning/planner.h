@@ -22,7 +22,8 @@
 //      (improvement_fallback), the keyframe pose with the highest Q > Q(s_0)
 //      that is safe the same way;
 //   3. goal striving: among the grid candidates with Q >= q_min and
-//      C <= c_max, the one minimising d, provided d < d(s_0) - min_progress;
+//      C <= c_max, the one minimising d, provided d < d(s_0) - min_progress
+//      (goal_yaw_tiebreak: among equal d, the yaw closest to the goal's);
 //   4. strategic exploration, when goal striving has no such candidate (or its
 //      trajectories all fail): among the same safe candidates that move
 //      (exploration_must_move: at least half a grid step from s_0), the one
@@ -32,8 +33,11 @@
 //      which Q < q_min (if no sample falls below q_min: from all samples).
 //   If |p_0 - p_goal| <= goal_tolerance the goal is reached: mode goal
 //   striving, the pose is the current pose, nothing is evaluated.
-// Ties are broken by the secondary key (goal striving: higher Q; exploration:
-// smaller d) and then by grid order, so results are deterministic.
+// Ties are broken by the secondary key (goal striving: higher Q, after the
+// goal's yaw with goal_yaw_tiebreak; exploration: smaller d, with the
+// candidates that give a new keyframe ranked before all others when
+// exploration_keyframe_distance > 0) and then by grid order, so results are
+// deterministic.
 //
 // Evaluation order (speed): C for every grid candidate (once per position,
 // the yaws share it, on a dense copy of the cells around the grid); goal
@@ -104,6 +108,12 @@ struct PlannerOptions {
   // (C < c_max, trajectory safe) with the highest Q above the current Q, if
   // any (our extension; false: the paper's rule only, the vehicle hovers).
   bool improvement_fallback = true;
+  // Goal striving's tie-break among candidates of equal goal distance (the
+  // same position, other yaws): false, the paper's rule, higher Q; true, the
+  // yaw closest to the goal's yaw first, then higher Q (our extension: a goal
+  // that is a heading, like the 360 degree turn's, keeps the yaw gained by
+  // earlier cycles instead of turning back toward the best-mapped view).
+  bool goal_yaw_tiebreak = false;
   // Goal reached when the centre is within this distance of the goal (m).
   double goal_tolerance = 0.1;
   // Goal striving needs d(s) < d(s_0) - min_progress (m).
@@ -122,6 +132,21 @@ struct PlannerOptions {
   // vehicle where it is (a deadlock seen in the stairs flights). false: the
   // grid centre competes like any other candidate.
   bool exploration_must_move = true;
+  // Strategic exploration goes where the SLAM takes a new keyframe (our
+  // extension): a keyframe SLAM triangulates new points only at a new
+  // keyframe, and takes one only away from its keyframes (PTAM's rule: the
+  // centre farther than a distance from every keyframe, or the view axis
+  // more than an angle from every keyframe's). A candidate inside that
+  // neighbourhood of the map's keyframes creates no point whatever its
+  // likelihood, and the paper's L (computed from the current map) keeps
+  // pointing there: the stairs flights went back to the same keyframe pose
+  // for minutes. With exploration_keyframe_distance > 0, a candidate must
+  // have its camera centre more than that (map units) from every keyframe
+  // centre, or its view axis more than exploration_keyframe_angle (rad) from
+  // every keyframe's; if no safe candidate qualifies, the rule is dropped for
+  // that cycle. 0: off (the paper's rule).
+  double exploration_keyframe_distance = 0.0;
+  double exploration_keyframe_angle = 0.0;
   // Spacing (m) of the poses on the straight path to the goal that select the
   // exploration mask.
   double exploration_path_spacing = 0.3;
@@ -232,6 +257,9 @@ class Planner {
   bool GoalStriving(Cycle& c) const;
   bool Exploration(Cycle& c) const;
   // Whether s differs from s0 by at least half a grid step (position or yaw).
+  // Whether the SLAM would take a new keyframe at this camera pose
+  // (exploration_keyframe_distance / _angle; true when the rule is off).
+  bool GivesNewKeyframe(const Rigid3d& world_from_cam) const;
   bool MovesFrom(const VehicleState& s0, const VehicleState& s) const;
   bool Improvement(Cycle& c) const;
   bool Avoidance(Cycle& c) const;
