@@ -15,8 +15,18 @@
 common_args: [--slam, features]
 
 # The planner variants of the baseline table (the first is the paper's).
+# `paper` is the paper's planner with the paper's thresholds (q_min 0.35,
+# q_improve 0.4) and amloc fly's flight extensions (docs/planning.md, "Flight
+# extensions"); `paper-rules` drops the two tie-break extensions (goal-yaw
+# tie-break, new-keyframe exploration); `paper-q` has q_min / q_improve
+# calibrated to the simulator's feature SLAM by calibrate_qmin.py from the
+# naive flights' tracking (notebooks-data/flight/qmin_calibration.json: the
+# ROC-optimal Q threshold 0.196, rounded to 0.20; q_improve = q_min + 0.05 as
+# in the paper).
 variants:
   paper: [--planner, paper]
+  paper-rules: [--planner, paper, --paper-rules]
+  paper-q: [--planner, paper, --min-quality, 0.20, --improve-quality, 0.25]
   naive: [--planner, naive]
   d-opt: [--planner, paper, --quality-source, d-opt]
   e-opt: [--planner, paper, --quality-source, e-opt]
@@ -29,7 +39,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-rules, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
   # Sec. VI-E: from the lower level up the stairs to the upper level, initial
@@ -39,7 +49,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-rules, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # Sensitivity to texture: the same stairs with four times the marks per m^2
@@ -51,7 +61,7 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, naive]
+    variants: [paper, paper-q, naive]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # 100 seeded random rooms with every fault on (dropped frames, link lags up
