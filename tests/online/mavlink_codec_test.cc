@@ -129,6 +129,26 @@ std::vector<uint8_t> PackFromFields(const std::string& message, const json& f) {
     m.reset_counter = f["reset_counter"];
     return m.Pack();
   }
+  if (message == "HIGHRES_IMU") {
+    HighresImu m;
+    m.time_usec = std::stoull(f["time_usec"].get<std::string>());
+    m.xacc = F(f["xacc"]);
+    m.yacc = F(f["yacc"]);
+    m.zacc = F(f["zacc"]);
+    m.xgyro = F(f["xgyro"]);
+    m.ygyro = F(f["ygyro"]);
+    m.zgyro = F(f["zgyro"]);
+    m.xmag = F(f["xmag"]);
+    m.ymag = F(f["ymag"]);
+    m.zmag = F(f["zmag"]);
+    m.abs_pressure = F(f["abs_pressure"]);
+    m.diff_pressure = F(f["diff_pressure"]);
+    m.pressure_alt = F(f["pressure_alt"]);
+    m.temperature = F(f["temperature"]);
+    m.fields_updated = f["fields_updated"];
+    m.id = f["id"];
+    return m.Pack();
+  }
   if (message == "STATUSTEXT") {
     StatusText m;
     m.severity = f["severity"];
@@ -238,6 +258,44 @@ TEST(MavlinkCodec, MessagesRoundTrip) {
   const VisionPositionEstimate v3 = VisionPositionEstimate::Unpack(base);
   EXPECT_EQ(v3.covariance[20], 0.0f);
   EXPECT_EQ(v3.reset_counter, 0);
+}
+
+// HIGHRES_IMU's wire layout written out from common.xml by hand (uint64
+// first, then the 13 floats in definition order, the uint16 bitmap, the
+// uint8 extension): every field at its offset, little endian.
+TEST(MavlinkCodec, HighresImuLayoutFromTheSpecification) {
+  HighresImu m;
+  m.time_usec = 0x0102030405060708ull;
+  float* floats[] = {&m.xacc, &m.yacc, &m.zacc, &m.xgyro, &m.ygyro, &m.zgyro, &m.xmag,
+                     &m.ymag, &m.zmag, &m.abs_pressure, &m.diff_pressure, &m.pressure_alt,
+                     &m.temperature};
+  // 2^k, k = 1..13: the float's bit pattern is (127 + k) << 23.
+  for (int k = 0; k < 13; ++k) *floats[k] = std::ldexp(1.0f, k + 1);
+  m.fields_updated = 0xBEEF;
+  m.id = 0x5A;
+  const std::vector<uint8_t> p = m.Pack();
+  ASSERT_EQ(p.size(), 63u);
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(p[i], 8 - i) << "time_usec byte " << i;
+  for (int k = 0; k < 13; ++k) {
+    const uint32_t bits = static_cast<uint32_t>(127 + k + 1) << 23;
+    const size_t at = 8 + 4 * static_cast<size_t>(k);
+    const uint32_t wire = p[at] | (p[at + 1] << 8) | (p[at + 2] << 16) |
+                          (static_cast<uint32_t>(p[at + 3]) << 24);
+    EXPECT_EQ(wire, bits) << "float field " << k;
+  }
+  EXPECT_EQ(p[60], 0xEF);
+  EXPECT_EQ(p[61], 0xBE);
+  EXPECT_EQ(p[62], 0x5A);
+  const HighresImu back = HighresImu::Unpack(p);
+  EXPECT_EQ(back.time_usec, m.time_usec);
+  EXPECT_EQ(back.zacc, 8.0f);
+  EXPECT_EQ(back.temperature, 8192.0f);
+  EXPECT_EQ(back.id, 0x5A);
+  // A sender without the extension (62 bytes): the id reads as 0.
+  std::vector<uint8_t> base = p;
+  base.resize(62);
+  EXPECT_EQ(HighresImu::Unpack(base).id, 0);
+  EXPECT_EQ(HighresImu::Unpack(base).fields_updated, 0xBEEF);
 }
 
 std::vector<uint8_t> SampleStream() {

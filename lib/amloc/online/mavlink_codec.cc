@@ -16,6 +16,7 @@ constexpr MessageInfo kMessages[] = {
     {77, "COMMAND_ACK", 143, 3, 10},
     {84, "SET_POSITION_TARGET_LOCAL_NED", 143, 53, 53},
     {102, "VISION_POSITION_ESTIMATE", 158, 32, 117},
+    {105, "HIGHRES_IMU", 93, 62, 63},
     {253, "STATUSTEXT", 83, 51, 54},
 };
 
@@ -377,6 +378,48 @@ VisionPositionEstimate VisionPositionEstimate::Unpack(const std::vector<uint8_t>
   m.yaw = r.F32();
   for (float& c : m.covariance) c = r.F32();
   m.reset_counter = r.U8();
+  return m;
+}
+
+std::vector<uint8_t> HighresImu::Pack() const {
+  return Writer(63)
+      .U64(time_usec)
+      .F32(xacc)
+      .F32(yacc)
+      .F32(zacc)
+      .F32(xgyro)
+      .F32(ygyro)
+      .F32(zgyro)
+      .F32(xmag)
+      .F32(ymag)
+      .F32(zmag)
+      .F32(abs_pressure)
+      .F32(diff_pressure)
+      .F32(pressure_alt)
+      .F32(temperature)
+      .U16(fields_updated)
+      .U8(id)
+      .Done();
+}
+HighresImu HighresImu::Unpack(const std::vector<uint8_t>& payload) {
+  Reader r(payload, 63);
+  HighresImu m;
+  m.time_usec = r.U64();
+  m.xacc = r.F32();
+  m.yacc = r.F32();
+  m.zacc = r.F32();
+  m.xgyro = r.F32();
+  m.ygyro = r.F32();
+  m.zgyro = r.F32();
+  m.xmag = r.F32();
+  m.ymag = r.F32();
+  m.zmag = r.F32();
+  m.abs_pressure = r.F32();
+  m.diff_pressure = r.F32();
+  m.pressure_alt = r.F32();
+  m.temperature = r.F32();
+  m.fields_updated = r.U16();
+  m.id = r.U8();
   return m;
 }
 

@@ -22,6 +22,7 @@
 //   COMMAND_ACK                    77  143   3 / 10
 //   SET_POSITION_TARGET_LOCAL_NED  84  143  53 / 53
 //   VISION_POSITION_ESTIMATE      102  158  32 / 117
+//   HIGHRES_IMU                   105   93  62 / 63
 //   STATUSTEXT                    253   83  51 / 54
 #pragma once
 
@@ -219,6 +220,29 @@ struct VisionPositionEstimate {
   uint8_t reset_counter = 0;
   std::vector<uint8_t> Pack() const;
   static VisionPositionEstimate Unpack(const std::vector<uint8_t>& payload);
+};
+
+// Raw IMU at high resolution (PX4 streams it on the onboard link): SI units,
+// body FRD axes (x forward, y right, z down).
+struct HighresImu {
+  static constexpr uint32_t kId = 105;
+  uint64_t time_usec = 0;
+  float xacc = 0, yacc = 0, zacc = 0;       // m/s^2, specific force (at rest z = -g)
+  float xgyro = 0, ygyro = 0, zgyro = 0;    // rad/s
+  float xmag = 0, ymag = 0, zmag = 0;       // gauss
+  float abs_pressure = 0, diff_pressure = 0;  // hPa
+  float pressure_alt = 0;                   // m
+  float temperature = 0;                    // degC
+  uint16_t fields_updated = 0;              // HIGHRES_IMU_UPDATED_FLAGS bitmap
+  // extensions
+  uint8_t id = 0;  // IMU instance
+  std::vector<uint8_t> Pack() const;
+  static HighresImu Unpack(const std::vector<uint8_t>& payload);
+};
+// HIGHRES_IMU_UPDATED_FLAGS bits used here.
+enum : uint16_t {
+  kHighresImuUpdatedAcc = 0x07,   // XACC | YACC | ZACC
+  kHighresImuUpdatedGyro = 0x38,  // XGYRO | YGYRO | ZGYRO
 };
 
 struct StatusText {
