@@ -59,6 +59,19 @@ struct LinkImu {
   Eigen::Vector3d gyro = Eigen::Vector3d::Zero();   // rad/s, body FLU
 };
 
+// The link's own odometry: the vehicle's estimator (e.g. an autopilot's EKF
+// fusing IMU, GPS / optical flow, barometer), as a body pose in the link's
+// world frame (above) at `time` on the link's clock. Only relative motion is
+// used by the flight loop (link_odometry.h): the link's world frame need not
+// coincide with the flight's.
+struct LinkOdometry {
+  double time = 0.0;                                   // s, link clock
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m, link world (z up)
+  double yaw = 0.0;                                    // rad, CCW from above
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m/s, link world
+  double yaw_rate = 0.0;                               // rad/s, CCW from above
+};
+
 struct LinkState {
   double time = 0.0;
   bool connected = false;   // replies / state packets arrive
@@ -130,6 +143,11 @@ class DroneLink {
   // What arrived since the last call.
   virtual std::vector<LinkFrame> PollFrames() = 0;
   virtual std::vector<LinkImu> PollImu() = 0;
+  // Capability: the link streams its vehicle's own odometry (PollOdometry);
+  // the flight loop may dead-reckon on it instead of the IMU (FlightOptions::
+  // dead_reckoning). Default: none.
+  virtual bool HasOdometry() const { return false; }
+  virtual std::vector<LinkOdometry> PollOdometry() { return {}; }
   virtual LinkState State() const = 0;
 
  protected:

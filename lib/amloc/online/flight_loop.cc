@@ -19,6 +19,7 @@
 #include "amloc/core/progress.h"
 #include "amloc/map/map_io.h"
 #include "amloc/occupancy/gravity_frame.h"
+#include "amloc/online/link_odometry.h"
 #include "amloc/planning/candidates.h"
 #include "amloc/planning/quality_source.h"
 #include "amloc/sim/vehicle.h"
@@ -72,6 +73,8 @@ std::string FlightOptions::Check() const {
   if (!(max_duration_s > 0)) return "max_duration_s must be > 0";
   if (!(replan_period_s > 0)) return "replan_period_s must be > 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
+  if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
+    return "dead_reckoning must be auto, imu or odometry";
   if (!(init_max_baseline_m > localizer.init_min_baseline_m))
     return "init_max_baseline_m must exceed the least baseline";
   if (!(max_speed > 0 && max_vertical_speed > 0 && max_yaw_rate > 0))
@@ -157,6 +160,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["link_silence_s"] = r.link_silence_s;
   j["initialised"] = r.initialised;
   j["init_time_s"] = r.init_time_s;
+  j["init_baseline_m"] = Opt(r.init_baseline_m);
+  j["dead_reckoning"] = r.dead_reckoning;
   j["landed"] = r.landed;
   j["duration_s"] = r.duration_s;
   j["wall_time_s"] = r.wall_time_s;
@@ -293,6 +298,9 @@ struct FlightLoop::Impl {
   // Estimation.
   std::deque<LinkImu> imu_buffer;
   std::optional<sim::DeadReckoning> dr;
+  // Dead reckoning on the link's odometry instead (FlightOptions::dead_reckoning).
+  bool use_odometry = false;
+  OdometryPropagator odometry;
   std::deque<std::pair<double, BodyPose>> dr_history;  // (time, pose) after each sample
   std::deque<std::pair<double, Eigen::Vector3d>> fixes;
   bool has_estimate = false;
@@ -360,9 +368,18 @@ struct FlightLoop::Impl {
   // ---- Dead reckoning.
   static sim::ImuSample ToSample(const LinkImu& m) { return sim::ImuSample{m.time, m.dt, m.accel, m.gyro}; }
 
-  BodyPose DrPose() const { return BodyPose{dr->position(), dr->yaw()}; }
+  BodyPose DrPose() const {
+    if (use_odometry) return OdometryPoseAt(odometry.latest_time());
+    return BodyPose{dr->position(), dr->yaw()};
+  }
+  BodyPose OdometryPoseAt(double t) const {
+    BodyPose b;
+    odometry.PoseAt(t, &b.position, &b.yaw);
+    return b;
+  }
 
   BodyPose DrPoseAt(double t) const {
+    if (use_odometry) return OdometryPoseAt(t);
     for (auto it = dr_history.rbegin(); it != dr_history.rend(); ++it)
       if (it->first <= t + 1e-9) return it->second;
     return dr_history.empty() ? DrPose() : dr_history.front().second;
@@ -380,6 +397,11 @@ struct FlightLoop::Impl {
     if (!keep_velocity_history) fixes.clear();
     fixes.emplace_back(t, b.position);
     while (fixes.size() > 2 && fixes.front().first < t - 0.5) fixes.pop_front();
+    if (use_odometry) {
+      odometry.Fix(t, b.position, b.yaw);
+      has_estimate = true;
+      return;
+    }
     Eigen::Vector3d v = dr ? dr->velocity() : Eigen::Vector3d::Zero();
     if (fixes.size() >= 2 && fixes.back().first - fixes.front().first >= 0.25)
       v = (fixes.back().second - fixes.front().second) /
@@ -491,6 +513,7 @@ struct FlightLoop::Impl {
       if (ok) {
         report.initialised = true;
         report.init_time_s = link->Now();
+        report.init_baseline_m = (prior.position - init_start).norm();
         tracking = TrackingState::kGood;
         const Map m = localizer->MapSnapshot();
         // The latest keyframe's pose is the fix of this frame.
@@ -775,10 +798,20 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   const auto wall0 = std::chrono::steady_clock::now();
   if (!o.output_dir.empty()) fs::create_directories(o.output_dir);
 
+  // Dead reckoning (and so the initialisation's metric baseline): the
+  // link's own odometry when it has one (auto), else the IMU.
+  if (o.dead_reckoning == "odometry" && !link.HasOdometry())
+    throw InputError("--dead-reckoning", "", "odometry",
+                     "link '" + link.Name() + "' has no odometry of its own (use imu)");
+  s.use_odometry =
+      o.dead_reckoning == "odometry" || (o.dead_reckoning == "auto" && link.HasOdometry());
+  s.report.dead_reckoning = s.use_odometry ? "odometry" : "imu";
+
   std::string error;
   if (!link.Connect(&error)) throw InputError("--link", "", "connect", error);
   s.localizer = MakeLocalizer(link.camera(), o.localizer);
   s.Event("connected", link.Describe());
+  s.Event("dead_reckoning", s.use_odometry ? "on the link's odometry" : "on the IMU");
   s.phase = Phase::kTakeoff;
   s.phase_start = link.Now();
   s.last_data_time = link.Now();
@@ -833,11 +866,13 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       s.Integrate(m);
     }
     while (!s.imu_buffer.empty() && s.imu_buffer.front().time < now - 5.0) s.imu_buffer.pop_front();
+    const auto odometry = link.PollOdometry();
+    for (const auto& m : odometry) s.odometry.Add(m);
     // Frames, in capture order; late ones (older than the last processed) dropped.
     auto frames = link.PollFrames();
     std::sort(frames.begin(), frames.end(),
               [](const LinkFrame& a, const LinkFrame& b) { return a.index < b.index; });
-    if (!imu.empty() || !frames.empty()) s.last_data_time = now;
+    if (!imu.empty() || !odometry.empty() || !frames.empty()) s.last_data_time = now;
     bool new_frame = false;
     for (const auto& f : frames) {
       ++s.report.frames_received;
@@ -898,7 +933,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         s.EnterMode("init");
         if (s.init_first_done) {
           cmd.velocity = Eigen::Vector3d(0, o.init_direction * o.init_speed, 0);
-          if (s.dr && (s.dr->position() - s.init_start).norm() > o.init_max_baseline_m) {
+          if (s.has_estimate && (s.DrPose().position - s.init_start).norm() > o.init_max_baseline_m) {
             s.report.end_reason = "initialisation failed";
             s.Event("error", "no initialisation within " + Fixed(o.init_max_baseline_m, 2) +
                                  " m of sideways flight (last attempt: " + s.last_init_note +

@@ -11,7 +11,9 @@
 // Per tick (tick_s of link time): advance the link, take the IMU samples
 // (dead reckoning, sim::DeadReckoning, reset at every visual fix and
 // re-integrated from the fix's capture time, so frame latency is
-// compensated) and the frames (in capture order; late ones dropped); each
+// compensated; or, with dead_reckoning on odometry, the link's own odometry
+// samples: the fix moved by the odometry's motion since the fix's capture
+// time, link_odometry.h) and the frames (in capture order; late ones dropped); each
 // frame goes to the localizer with the IMU-propagated prior. The estimate
 // of the body pose now = the last fix propagated by the IMU. On a new map
 // version the snapshot is copied, the OctoMap grows by the new keyframes
@@ -127,6 +129,12 @@ struct FlightOptions {
   double init_speed = 0.5;              // m/s, sideways
   double init_direction = 1.0;          // +1 left (body +y), -1 right
   double init_max_baseline_m = 1.2;
+  // What carries the pose between visual fixes and measures the
+  // initialisation's baseline (its metric scale): "imu" (sim::DeadReckoning
+  // on DroneLink::PollImu), "odometry" (the link's own odometry,
+  // DroneLink::PollOdometry, link_odometry.h; an error on a link without),
+  // "auto" (odometry when the link HasOdometry(), else the IMU). docs/online.md.
+  std::string dead_reckoning = "auto";
 
   // Controller.
   double kp = 1.0;
@@ -217,6 +225,11 @@ struct FlightReport {
   double link_silence_s = 0.0;
   bool initialised = false;
   double init_time_s = -1.0;
+  // The dead-reckoned distance between the two initialisation keyframes
+  // (the metric scale of the map), and the source of the dead reckoning
+  // ("imu" or "odometry").
+  std::optional<double> init_baseline_m;
+  std::string dead_reckoning;
   bool landed = false;
   double duration_s = 0.0;   // link time
   double wall_time_s = 0.0;
