@@ -78,5 +78,24 @@ TEST(TakeoffFrame, RotationsAgreeWithYaw) {
             1e-12);
 }
 
+// HIGHRES_IMU's body FRD vectors in the level FLU body frame (yaw kept).
+TEST(Frames, LevelBodyFromTiltedImu) {
+  const double g = 9.80665, roll = -0.2, pitch = 0.3;
+  // At rest the accelerometer measures the specific force R' (0, 0, -g)_ned;
+  // with the yaw left out R = Ry(pitch) Rx(roll) (Z-Y-X), so
+  // f_frd = Rx(roll)' Ry(pitch)' (0, 0, -g):
+  //   = (g sin(pitch), -g cos(pitch) sin(roll), -g cos(pitch) cos(roll)).
+  const Eigen::Vector3d f_frd(g * std::sin(pitch), -g * std::cos(pitch) * std::sin(roll),
+                              -g * std::cos(pitch) * std::cos(roll));
+  ExpectNear(LevelFluFromBodyFrd(f_frd, roll, pitch), {0, 0, g}, 1e-12);
+  // Level: only the axis swap (y and z change sign).
+  ExpectNear(LevelFluFromBodyFrd({1, 2, 3}, 0, 0), {1, -2, -3});
+  // Pitched nose up by 90 deg: the body x axis points up, so a body-forward
+  // vector is level up (FLU z); roll 0.
+  ExpectNear(LevelFluFromBodyFrd({1, 0, 0}, 0, M_PI / 2), {0, 0, 1}, 1e-12);
+  // A clockwise yaw rate of a level body (FRD z) is a negative CCW rate.
+  ExpectNear(LevelFluFromBodyFrd({0, 0, 0.4}, 0, 0), {0, 0, -0.4});
+}
+
 }  // namespace
 }  // namespace amloc::online

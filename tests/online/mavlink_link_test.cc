@@ -237,6 +237,73 @@ TEST(MavlinkLink, SendsVisionPoseInNed) {
   EXPECT_NEAR(v[5], M_PI / 2 - 0.5, 1e-5);  // NED yaw, clockwise
 }
 
+// LOCAL_POSITION_NED + ATTITUDE as odometry samples in the take-off frame
+// (drone_link.h), HIGHRES_IMU as level FLU IMU samples.
+TEST(MavlinkLink, StreamsOdometryAndImuInTheLinkFrames) {
+  FakeAutopilotOptions f;
+  f.yaw0_ned = 2.5;  // any heading: the take-off frame's x is along it
+  f.imu_hz = 50.0;
+  Rig rig(f);
+  EXPECT_TRUE(rig.link->HasOdometry());
+  std::string error;
+  ASSERT_TRUE(rig.link->Connect(&error)) << error;
+  ASSERT_TRUE(rig.link->Takeoff(&error)) << error;
+  // Hover for a moment (after the climb has stopped): the IMU measures +g
+  // up (FLU), no rotation.
+  rig.link->Advance(0.3);
+  rig.link->PollImu();
+  rig.link->Advance(0.3);
+  const std::vector<LinkImu> hover = rig.link->PollImu();
+  ASSERT_GE(hover.size(), 5u);
+  for (const LinkImu& m : hover) {
+    EXPECT_NEAR(m.accel.z(), 9.80665, 1e-3);
+    EXPECT_NEAR(m.accel.head<2>().norm(), 0.0, 1e-3);
+    EXPECT_NEAR(m.gyro.norm(), 0.0, 1e-6);
+    EXPECT_GT(m.dt, 0.0);
+  }
+  rig.link->PollOdometry();
+  const Eigen::Vector3d start_ned = rig.fake.status().position_ned;
+  // 0.5 m/s to the left (body +y) for about 1 s.
+  VelocityCommand left;
+  left.velocity.y() = 0.5;
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_TRUE(rig.link->SendVelocity(left));
+    rig.link->Advance(0.1);
+  }
+  VelocityCommand stop;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_TRUE(rig.link->SendVelocity(stop));
+    rig.link->Advance(0.1);
+  }
+  const Eigen::Vector3d moved_ned = rig.fake.status().position_ned - start_ned;
+  const std::vector<LinkOdometry> odo = rig.link->PollOdometry();
+  const std::vector<LinkImu> imu = rig.link->PollImu();
+  ASSERT_GE(odo.size(), 20u);
+  for (size_t i = 1; i < odo.size(); ++i) EXPECT_GE(odo[i].time, odo[i - 1].time);
+  // In the take-off frame left is +y whatever the heading: no x, no z, the
+  // same distance the fake flew (its telemetry is 1/30 s behind at most).
+  const Eigen::Vector3d d = odo.back().position - odo.front().position;
+  EXPECT_GT(moved_ned.norm(), 0.3);
+  EXPECT_NEAR(d.y(), moved_ned.norm(), 0.03) << d.transpose();
+  EXPECT_NEAR(d.x(), 0.0, 0.01);
+  EXPECT_NEAR(d.z(), 0.0, 0.01);
+  for (const LinkOdometry& o : odo) EXPECT_NEAR(o.yaw, 0.0, 1e-5);
+  double max_vy = 0.0;
+  for (const LinkOdometry& o : odo) max_vy = std::max(max_vy, o.velocity.y());
+  EXPECT_NEAR(max_vy, 0.5, 1e-5);
+  // The IMU's horizontal specific force, integrated, is the velocity change:
+  // up to 0.5 m/s to the left, back to 0 at the stop (level vehicle, heading
+  // constant: body y is world y).
+  double vy = 0.0, peak = 0.0;
+  for (const LinkImu& m : imu) {
+    vy += m.accel.y() * m.dt;
+    peak = std::max(peak, vy);
+  }
+  EXPECT_NEAR(peak, 0.5, 0.01);
+  EXPECT_NEAR(vy, 0.0, 0.01);
+  ASSERT_TRUE(rig.link->Land(&error)) << error;
+}
+
 TEST(MavlinkLink, DryRunNeverArms) {
   Rig rig({}, /*dry_run=*/true);
   std::string error;

@@ -336,6 +336,27 @@ void FakeAutopilot::Loop() {
       a.yawspeed = static_cast<float>(yaw_rate_);
       Send(a);
     }
+    if (options_.imu_hz > 0 && (last_imu_ < 0 || now - last_imu_ >= 1.0 / options_.imu_hz)) {
+      constexpr double kGravity = 9.80665;
+      const double dt = last_imu_ < 0 ? 0.0 : now - last_imu_;
+      const Eigen::Vector3d a_ned =
+          dt > 0 ? Eigen::Vector3d((v_ - imu_velocity_) / dt) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d f_ned = a_ned - Eigen::Vector3d(0, 0, kGravity);
+      const double c = std::cos(yaw_), sn = std::sin(yaw_);
+      // Rz(yaw)' f: NED -> level FRD body.
+      const Eigen::Vector3d f_frd(c * f_ned.x() + sn * f_ned.y(), -sn * f_ned.x() + c * f_ned.y(),
+                                  f_ned.z());
+      HighresImu m;
+      m.time_usec = static_cast<uint64_t>(now * 1e6);
+      m.xacc = static_cast<float>(f_frd.x());
+      m.yacc = static_cast<float>(f_frd.y());
+      m.zacc = static_cast<float>(f_frd.z());
+      m.zgyro = static_cast<float>(yaw_rate_);
+      m.fields_updated = kHighresImuUpdatedAcc | kHighresImuUpdatedGyro;
+      last_imu_ = now;
+      imu_velocity_ = v_;
+      Send(m);
+    }
   }
 }
 

@@ -1,6 +1,7 @@
 // A fake MAVLink v2 autopilot on a local UDP port, for tests and
 // `amloc fake-drone mavlink`: PX4 or ArduPilot flavour, HEARTBEAT at
-// heartbeat_hz, LOCAL_POSITION_NED and ATTITUDE at telemetry_hz, COMMAND_ACK
+// heartbeat_hz, LOCAL_POSITION_NED and ATTITUDE at telemetry_hz, HIGHRES_IMU
+// at imu_hz (consistent with the motion, see below), COMMAND_ACK
 // for DO_SET_MODE / COMPONENT_ARM_DISARM / NAV_TAKEOFF / NAV_LAND, mode
 // switching with PX4's rule (OFFBOARD only with setpoints streaming) and its
 // offboard loss (no setpoint for offboard_loss_s -> HOLD, with a
@@ -10,6 +11,13 @@
 // It sends to the address of the first packet it hears (and to gcs_port on
 // 127.0.0.1 if given, as PX4 SITL sends to 14540). Drops a seeded fraction
 // of packets both ways, goes silent on demand (still hears and acts).
+// The vehicle stays level (roll = pitch = 0). HIGHRES_IMU carries, in body
+// FRD, the specific force of the mean acceleration since the previous IMU
+// message, f = Rz(yaw)' ((v_now - v_prev) / (t_now - t_prev) - (0, 0, g)) with
+// g = 9.80665 m/s^2 (at rest zacc = -g), and the angular velocity (0, 0,
+// yaw rate); time_usec is the fake's clock. Integrating it (v += a dt,
+// p += v dt) therefore reproduces the velocity at the sample times exactly
+// and the position up to |dv| / (2 imu_hz) per velocity change.
 #pragma once
 
 #include <Eigen/Core>
@@ -35,6 +43,7 @@ struct FakeAutopilotOptions {
   uint8_t sysid = 1, compid = 1;
   double heartbeat_hz = 1.0;
   double telemetry_hz = 30.0;
+  double imu_hz = 50.0;  // HIGHRES_IMU (0: not sent)
   double offboard_loss_s = 0.5;  // PX4: setpoints below 2 Hz leave OFFBOARD
   double drop_fraction = 0.0;
   uint64_t seed = 1;
@@ -100,6 +109,8 @@ class FakeAutopilot {
   FakeAutopilotStatus counters_;
   Eigen::Vector3d p_ = Eigen::Vector3d::Zero(), v_ = Eigen::Vector3d::Zero();
   double yaw_ = 0.0, yaw_rate_ = 0.0;
+  Eigen::Vector3d imu_velocity_ = Eigen::Vector3d::Zero();  // v_ at the last HIGHRES_IMU
+  double last_imu_ = -1.0;
   mavlink::SetPositionTargetLocalNed setpoint_;
   double last_setpoint_ = -1.0;
   double target_altitude_ = 0.0;  // takeoff, m above start

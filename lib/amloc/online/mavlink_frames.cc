@@ -51,6 +51,11 @@ Eigen::Matrix3d RotationFromRollPitchYaw(double roll, double pitch, double yaw) 
       .toRotationMatrix();
 }
 
+Eigen::Vector3d LevelFluFromBodyFrd(const Eigen::Vector3d& v_frd, double roll, double pitch) {
+  const Eigen::Matrix3d level_from_frd = RotationFromRollPitchYaw(roll, pitch, 0.0);
+  return FluFromFrd(level_from_frd * v_frd);
+}
+
 Eigen::Vector3d TakeoffFrame::NedFromWorld(const Eigen::Vector3d& p_world) const {
   return origin_ned + NedFromWorldMatrix(yaw0_ned) * p_world;
 }

@@ -39,6 +39,16 @@ Eigen::Matrix3d EnuFluFromNedFrd(const Eigen::Matrix3d& ned_from_frd);
 Eigen::Vector3d RollPitchYawFromRotation(const Eigen::Matrix3d& ned_from_frd);
 Eigen::Matrix3d RotationFromRollPitchYaw(double roll, double pitch, double yaw);
 
+// A body-frame vector (FRD: an IMU's specific force or angular velocity, as
+// HIGHRES_IMU gives them) in the level body frame FLU of amloc's links
+// (drone_link.h: x forward along the heading, z up): the tilt (roll, pitch
+// of ATTITUDE, rad) taken out, the yaw kept,
+//   v_level_flu = FluFromFrd(Ry(pitch) Rx(roll) v_frd).
+// At rest the specific force R' (0, 0, -g)_ned becomes (0, 0, +g). For the
+// angular velocity the z component is then the rate about the vertical,
+// d(yaw)/dt - d(roll)/dt sin(pitch) (the Euler yaw rate for small pitch).
+Eigen::Vector3d LevelFluFromBodyFrd(const Eigen::Vector3d& v_frd, double roll, double pitch);
+
 struct TakeoffFrame {
   Eigen::Vector3d origin_ned = Eigen::Vector3d::Zero();
   double yaw0_ned = 0.0;  // heading at take-off, rad, clockwise from north

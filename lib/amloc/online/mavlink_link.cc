@@ -119,6 +119,20 @@ std::vector<LinkFrame> MavlinkLink::PollFrames() {
   return video_ ? video_->Poll() : std::vector<LinkFrame>{};
 }
 
+std::vector<LinkImu> MavlinkLink::PollImu() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<LinkImu> out;
+  out.swap(imu_);
+  return out;
+}
+
+std::vector<LinkOdometry> MavlinkLink::PollOdometry() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<LinkOdometry> out;
+  out.swap(odometry_);
+  return out;
+}
+
 VideoSourceStats MavlinkLink::video_stats() const {
   return video_ ? video_->stats() : VideoSourceStats{};
 }
@@ -298,6 +312,7 @@ bool MavlinkLink::Takeoff(std::string* error) {
     frame_.yaw0_ned = yaw_ned_;
     frame_set_ = true;
     failsafe_landing_ = false;
+    odometry_.clear();  // in the previous take-off frame
   }
   const float alt = static_cast<float>(options_.takeoff_altitude_m);
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -523,12 +538,47 @@ void MavlinkLink::Handle(const Frame& frame, const UdpEndpoint& from, double now
     if (frame_set_) {
       state_.position = frame_.WorldFromNed(local_ned_);
       state_.has_position = true;
+      if (have_attitude_) {
+        LinkOdometry o;
+        o.time = now;
+        o.position = state_.position;
+        o.yaw = frame_.WorldYawFromNedYaw(yaw_ned_);
+        o.velocity = frame_.WorldFromNedDirection(Eigen::Vector3d(lp.vx, lp.vy, lp.vz));
+        o.yaw_rate = -yawspeed_ned_;  // NED yaw clockwise, world yaw counter-clockwise
+        odometry_.push_back(o);
+        if (odometry_.size() > kQueueLimit) odometry_.erase(odometry_.begin());
+      }
     }
   } else if (frame.msgid == Attitude::kId) {
     const Attitude a = Attitude::Unpack(frame.payload);
     yaw_ned_ = a.yaw;
+    roll_ = a.roll;
+    pitch_ = a.pitch;
+    yawspeed_ned_ = a.yawspeed;
     have_attitude_ = true;
     if (frame_set_) state_.yaw = frame_.WorldYawFromNedYaw(a.yaw);
+  } else if (frame.msgid == HighresImu::kId) {
+    const HighresImu m = HighresImu::Unpack(frame.payload);
+    const Eigen::Vector3d acc(m.xacc, m.yacc, m.zacc), gyro(m.xgyro, m.ygyro, m.zgyro);
+    if (!acc.allFinite() || !gyro.allFinite()) return;
+    LinkImu imu;
+    imu.time = now;
+    // The sample period on the autopilot's clock when it is plausible, else
+    // on ours; the first sample covers nothing.
+    const double dt_autopilot =
+        m.time_usec > last_imu_usec_ ? 1e-6 * static_cast<double>(m.time_usec - last_imu_usec_) : -1.0;
+    if (last_imu_rx_ < 0)
+      imu.dt = 0.0;
+    else if (last_imu_usec_ > 0 && dt_autopilot > 0 && dt_autopilot < 0.5)
+      imu.dt = dt_autopilot;
+    else
+      imu.dt = std::max(0.0, now - last_imu_rx_);
+    last_imu_rx_ = now;
+    last_imu_usec_ = m.time_usec;
+    imu.accel = LevelFluFromBodyFrd(acc, roll_, pitch_);
+    imu.gyro = LevelFluFromBodyFrd(gyro, roll_, pitch_);
+    imu_.push_back(imu);
+    if (imu_.size() > kQueueLimit) imu_.erase(imu_.begin());
   } else if (frame.msgid == CommandAck::kId) {
     const CommandAck ack = CommandAck::Unpack(frame.payload);
     if (awaiting_ack_ && ack.command == awaited_command_) {

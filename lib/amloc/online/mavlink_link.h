@@ -37,14 +37,26 @@
 //   takeoff, land or setpoint.
 // Telemetry: LOCAL_POSITION_NED -> position (world frame, see TakeoffFrame;
 // set at the first position received, reset at Takeoff), ATTITUDE -> yaw.
+// Odometry (HasOdometry): every LOCAL_POSITION_NED after the first ATTITUDE
+// is also a LinkOdometry sample (PollOdometry): position and velocity in the
+// world frame, yaw and yaw rate of the latest ATTITUDE, stamped on this
+// link's clock at arrival (as the video frames are). This is the autopilot's
+// EKF estimate, metric, and what the flight loop dead-reckons on by default
+// (FlightOptions::dead_reckoning "auto"): the initialisation's baseline is
+// then the translation the autopilot measured. The queue keeps the newest
+// kQueueLimit samples between polls and is emptied at Takeoff (new frame).
+// IMU: HIGHRES_IMU (PX4 streams it on the onboard link; ArduPilot sends
+// RAW_IMU / SCALED_IMU instead, not decoded here) -> LinkImu: specific force
+// and angular velocity from body FRD to the level FLU body frame with the
+// latest ATTITUDE roll and pitch (LevelFluFromBodyFrd), stamped at arrival,
+// dt from the autopilot's time_usec (else from the arrival times).
 // Camera: MAVLink carries none; the vehicle's video comes on a separate
 // stream (PX4 SITL / companion computers: H.264 over UDP or RTSP, an SDP file
 // for RTP, a local V4L2 device). With video_url set, a StreamVideoSource
 // (video_source.h) decodes it from Connect() on, resized to the camera's
 // size, and PollFrames returns its frames, stamped on this link's clock when
 // decoded (no pose, no autopilot time). A missing or dead stream only means
-// no frames: telemetry and commands go on. No IMU samples on this link
-// (PollImu is empty).
+// no frames: telemetry and commands go on.
 #pragma once
 
 #include <atomic>
@@ -123,7 +135,13 @@ class MavlinkLink : public DroneLink {
   double Now() const override;
   // The decoded frames since the last call (empty without video_url).
   std::vector<LinkFrame> PollFrames() override;
-  std::vector<LinkImu> PollImu() override { return {}; }
+  // HIGHRES_IMU samples since the last call (empty if the autopilot does
+  // not stream it).
+  std::vector<LinkImu> PollImu() override;
+  bool HasOdometry() const override { return true; }
+  std::vector<LinkOdometry> PollOdometry() override;
+  // Newest samples kept between polls (per kind).
+  static constexpr size_t kQueueLimit = 2000;
   LinkState State() const override;
 
   int local_port() const { return socket_.local_port(); }
@@ -171,6 +189,11 @@ class MavlinkLink : public DroneLink {
   TakeoffFrame frame_;
   Eigen::Vector3d local_ned_ = Eigen::Vector3d::Zero();
   double yaw_ned_ = 0.0;
+  double roll_ = 0.0, pitch_ = 0.0, yawspeed_ned_ = 0.0;  // latest ATTITUDE
+  std::vector<LinkOdometry> odometry_;
+  std::vector<LinkImu> imu_;
+  double last_imu_rx_ = -1.0;
+  uint64_t last_imu_usec_ = 0;
   SetpointMode setpoint_mode_ = SetpointMode::kNone;
   mavlink::SetPositionTargetLocalNed setpoint_;
   double last_velocity_time_ = -1.0;
