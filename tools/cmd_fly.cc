@@ -51,6 +51,7 @@ struct FlyCliOptions {
   std::string start;
   double replan_period = 10.0;
   std::string init_direction = "left";
+  std::string dead_reckoning = "auto";
   std::string commands;
   int snapshot_every = 5;
   double resolution = 0.1;
@@ -127,6 +128,8 @@ void Run(const FlyCliOptions& o) {
     throw InputError("--faults", "", "faults", "must be none or all-on");
   if (o.init_direction != "left" && o.init_direction != "right")
     throw InputError("--init-direction", "", "init-direction", "must be left or right");
+  if (o.dead_reckoning != "auto" && o.dead_reckoning != "imu" && o.dead_reckoning != "odometry")
+    throw InputError("--dead-reckoning", "", "dead-reckoning", "must be auto, imu or odometry");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -175,6 +178,7 @@ void Run(const FlyCliOptions& o) {
   fo.max_duration_s = o.max_duration;
   fo.replan_period_s = o.replan_period;
   fo.init_direction = o.init_direction == "left" ? 1.0 : -1.0;
+  fo.dead_reckoning = o.dead_reckoning;
   fo.snapshot_every = o.snapshot_every;
   fo.realtime = o.realtime;
   fo.progress = true;
@@ -386,6 +390,11 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--init-direction", o->init_direction,
                   "Sideways initialisation manoeuvre: left or right")
+      ->capture_default_str();
+  sub->add_option("--dead-reckoning", o->dead_reckoning,
+                  "Pose between fixes and the initialisation's metric baseline: imu, odometry "
+                  "(the link's own, e.g. the autopilot's LOCAL_POSITION_NED) or auto (odometry "
+                  "when the link has it: mavlink; else imu)")
       ->capture_default_str();
   sub->add_option("--commands", o->commands,
                   "Client commands file, read as it grows (one per line): pause, resume, "
