@@ -304,6 +304,47 @@ TEST(MavlinkLink, StreamsOdometryAndImuInTheLinkFrames) {
   ASSERT_TRUE(rig.link->Land(&error)) << error;
 }
 
+// SET_MESSAGE_INTERVAL after the first HEARTBEAT: a fake that streams
+// telemetry at 4 Hz and no IMU is asked for 30 Hz and 50 Hz.
+TEST(MavlinkLink, AsksTheAutopilotForItsStreams) {
+  FakeAutopilotOptions f;
+  f.telemetry_hz = 4.0;
+  f.imu_hz = 0.0;
+  Rig rig(f);
+  std::string error;
+  ASSERT_TRUE(rig.link->Connect(&error)) << error;
+  ASSERT_TRUE(WaitFor([&] { return rig.fake.status().commands.count(kMavCmdSetMessageInterval) > 0; },
+                      1.0));
+  rig.link->Advance(0.3);  // the requests act
+  rig.link->PollOdometry();
+  rig.link->PollImu();
+  rig.link->Advance(1.0);
+  // 30 and 50 expected in the second; 4 and 0 without the requests.
+  EXPECT_GT(rig.link->PollOdometry().size(), 15u);
+  EXPECT_GT(rig.link->PollImu().size(), 25u);
+  EXPECT_EQ(rig.fake.status().commands.at(kMavCmdSetMessageInterval), 3u);
+  // Not asked (rates 0): the fake keeps its own.
+  FakeAutopilotOptions g;
+  g.telemetry_hz = 4.0;
+  g.imu_hz = 0.0;
+  FakeAutopilot fake(Rig::Fake(g));
+  ASSERT_TRUE(fake.Start(&error)) << error;
+  MavlinkLinkOptions o;
+  o.autopilot_port = fake.port();
+  o.local_port = 0;
+  o.connect_timeout_s = 3.0;
+  o.telemetry_request_hz = 0.0;
+  o.imu_request_hz = 0.0;
+  MavlinkLink link(o);
+  ASSERT_TRUE(link.Connect(&error)) << error;
+  link.Advance(0.3);
+  link.PollOdometry();
+  link.Advance(1.0);
+  EXPECT_LT(link.PollOdometry().size(), 8u);
+  EXPECT_TRUE(link.PollImu().empty());
+  EXPECT_EQ(fake.status().commands.count(kMavCmdSetMessageInterval), 0u);
+}
+
 TEST(MavlinkLink, DryRunNeverArms) {
   Rig rig({}, /*dry_run=*/true);
   std::string error;

@@ -32,6 +32,8 @@ FakeAutopilot::FakeAutopilot(FakeAutopilotOptions options)
     : options_(std::move(options)), rng_(options_.seed) {
   p_ = options_.start_ned;
   yaw_ = options_.yaw0_ned;
+  telemetry_hz_ = options_.telemetry_hz;
+  imu_hz_ = options_.imu_hz;
 }
 
 FakeAutopilot::~FakeAutopilot() { Stop(); }
@@ -195,6 +197,23 @@ void FakeAutopilot::HandleCommand(const CommandLong& c, double now) {
         takeoff_pending_ = true;
       }
       break;
+    case kMavCmdSetMessageInterval: {
+      const auto msgid = static_cast<uint32_t>(c.param[0]);
+      const double interval_us = c.param[1];
+      double* rate = msgid == LocalPositionNed::kId || msgid == Attitude::kId ? &telemetry_hz_
+                     : msgid == HighresImu::kId                             ? &imu_hz_
+                                                                            : nullptr;
+      if (rate == nullptr || !std::isfinite(interval_us)) {
+        result = kMavResultUnsupported;
+      } else if (interval_us < 0) {
+        *rate = 0.0;
+      } else if (interval_us == 0) {
+        *rate = msgid == HighresImu::kId ? options_.imu_hz : options_.telemetry_hz;
+      } else {
+        *rate = 1e6 / interval_us;
+      }
+      break;
+    }
     case kMavCmdNavLand:
       if (!armed_)
         result = kMavResultDenied;
@@ -319,7 +338,7 @@ void FakeAutopilot::Loop() {
       hb.system_status = armed_ ? kMavStateActive : kMavStateStandby;
       Send(hb);
     }
-    if (last_tm < 0 || now - last_tm >= 1.0 / options_.telemetry_hz) {
+    if (telemetry_hz_ > 0 && (last_tm < 0 || now - last_tm >= 1.0 / telemetry_hz_)) {
       last_tm = now;
       LocalPositionNed lp;
       lp.time_boot_ms = static_cast<uint32_t>(now * 1000);
@@ -336,7 +355,7 @@ void FakeAutopilot::Loop() {
       a.yawspeed = static_cast<float>(yaw_rate_);
       Send(a);
     }
-    if (options_.imu_hz > 0 && (last_imu_ < 0 || now - last_imu_ >= 1.0 / options_.imu_hz)) {
+    if (imu_hz_ > 0 && (last_imu_ < 0 || now - last_imu_ >= 1.0 / imu_hz_)) {
       constexpr double kGravity = 9.80665;
       const double dt = last_imu_ < 0 ? 0.0 : now - last_imu_;
       const Eigen::Vector3d a_ned =

@@ -8,6 +8,9 @@
 // STATUSTEXT), ArduPilot GUIDED (velocity setpoints time out after 3 s),
 // first-order kinematics (setpoint velocities flown at once, position
 // setpoints at up to 1 m/s), landing at 0.7 m/s with disarm on the ground.
+// MAV_CMD_SET_MESSAGE_INTERVAL sets the rate of LOCAL_POSITION_NED and
+// ATTITUDE (one shared telemetry rate here) or HIGHRES_IMU (interval in us;
+// -1 stops it, 0 restores the option's default).
 // It sends to the address of the first packet it hears (and to gcs_port on
 // 127.0.0.1 if given, as PX4 SITL sends to 14540). Drops a seeded fraction
 // of packets both ways, goes silent on demand (still hears and acts).
@@ -111,6 +114,7 @@ class FakeAutopilot {
   double yaw_ = 0.0, yaw_rate_ = 0.0;
   Eigen::Vector3d imu_velocity_ = Eigen::Vector3d::Zero();  // v_ at the last HIGHRES_IMU
   double last_imu_ = -1.0;
+  double telemetry_hz_ = 0.0, imu_hz_ = 0.0;  // current rates (SET_MESSAGE_INTERVAL)
   mavlink::SetPositionTargetLocalNed setpoint_;
   double last_setpoint_ = -1.0;
   double target_altitude_ = 0.0;  // takeoff, m above start

@@ -122,6 +122,7 @@ enum : uint16_t {
   kMavCmdNavTakeoff = 22,
   kMavCmdDoSetMode = 176,
   kMavCmdComponentArmDisarm = 400,
+  kMavCmdSetMessageInterval = 511,  // param1 message id, param2 interval (us; -1 off, 0 default)
 };
 enum : uint8_t {
   kMavResultAccepted = 0,

@@ -199,6 +199,7 @@ bool MavlinkLink::Connect(std::string* error) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (connected) {
+    RequestStreams();
     if (!options_.video_url.empty()) {
       VideoSourceOptions v;
       v.url = options_.video_url;
@@ -270,6 +271,29 @@ bool MavlinkLink::Command(uint16_t command, const std::array<float, 7>& params,
              Fmt(options_.ack_timeout_s) + " s";
   }
   return false;
+}
+
+void MavlinkLink::RequestStreams() {
+  if (dry_run_) return;
+  const std::pair<uint32_t, double> streams[] = {{LocalPositionNed::kId, options_.telemetry_request_hz},
+                                                 {Attitude::kId, options_.telemetry_request_hz},
+                                                 {HighresImu::kId, options_.imu_request_hz}};
+  for (const auto& [msgid, hz] : streams) {
+    if (!(hz > 0)) continue;
+    CommandLong c;
+    c.command = kMavCmdSetMessageInterval;
+    c.param[0] = static_cast<float>(msgid);
+    c.param[1] = static_cast<float>(1e6 / hz);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      c.target_system = target_system_;
+      c.target_component = target_component_;
+    }
+    SendMessage(c);
+  }
+  LOG(INFO) << "mavlink: asked for LOCAL_POSITION_NED and ATTITUDE at "
+            << options_.telemetry_request_hz << " Hz, HIGHRES_IMU at " << options_.imu_request_hz
+            << " Hz (SET_MESSAGE_INTERVAL)";
 }
 
 bool MavlinkLink::WaitAltitude(double altitude_m, std::string* error) {

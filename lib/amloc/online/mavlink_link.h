@@ -35,6 +35,11 @@
 //     setpoints fall below 2 Hz) act on its side.
 //   Dry run: heartbeats and telemetry only; never a mode switch, arm,
 //   takeoff, land or setpoint.
+// Streams: after the first HEARTBEAT the link asks for LOCAL_POSITION_NED
+// and ATTITUDE at telemetry_request_hz and HIGHRES_IMU at imu_request_hz
+// (MAV_CMD_SET_MESSAGE_INTERVAL, PX4 and ArduPilot both know it; sent once,
+// not waited for: an autopilot that refuses keeps its own rates; 0: not
+// asked). Not in a dry run, which sends no COMMAND_LONG at all.
 // Telemetry: LOCAL_POSITION_NED -> position (world frame, see TakeoffFrame;
 // set at the first position received, reset at Takeoff), ATTITUDE -> yaw.
 // Odometry (HasOdometry): every LOCAL_POSITION_NED after the first ATTITUDE
@@ -98,6 +103,8 @@ struct MavlinkLinkOptions {
   double pre_stream_s = 1.0;  // PX4: setpoints before the mode switch
   double takeoff_altitude_m = 1.5;
   double takeoff_timeout_s = 20.0;
+  double telemetry_request_hz = 30.0;  // LOCAL_POSITION_NED, ATTITUDE (0: not asked)
+  double imu_request_hz = 50.0;        // HIGHRES_IMU (0: not asked)
   double max_speed = 2.0, max_vertical_speed = 1.0, max_yaw_rate = 1.0;  // clamp
   // The vehicle's video stream (video_source.h for the URLs); empty: no
   // video, PollFrames stays empty.
@@ -159,6 +166,7 @@ class MavlinkLink : public DroneLink {
   template <typename Message>
   bool SendMessage(const Message& message);
   bool WaitAltitude(double altitude_m, std::string* error);
+  void RequestStreams();
   void Shutdown();
 
   MavlinkLinkOptions options_;
