@@ -266,9 +266,9 @@ TEST(MavlinkCodec, MessagesRoundTrip) {
 TEST(MavlinkCodec, HighresImuLayoutFromTheSpecification) {
   HighresImu m;
   m.time_usec = 0x0102030405060708ull;
-  float* floats[] = {&m.xacc, &m.yacc, &m.zacc, &m.xgyro, &m.ygyro, &m.zgyro, &m.xmag,
-                     &m.ymag, &m.zmag, &m.abs_pressure, &m.diff_pressure, &m.pressure_alt,
-                     &m.temperature};
+  float* floats[] = {&m.xacc,          &m.yacc,         &m.zacc,       &m.xgyro, &m.ygyro,
+                     &m.zgyro,         &m.xmag,         &m.ymag,       &m.zmag,  &m.abs_pressure,
+                     &m.diff_pressure, &m.pressure_alt, &m.temperature};
   // 2^k, k = 1..13: the float's bit pattern is (127 + k) << 23.
   for (int k = 0; k < 13; ++k) *floats[k] = std::ldexp(1.0f, k + 1);
   m.fields_updated = 0xBEEF;
@@ -279,8 +279,8 @@ TEST(MavlinkCodec, HighresImuLayoutFromTheSpecification) {
   for (int k = 0; k < 13; ++k) {
     const uint32_t bits = static_cast<uint32_t>(127 + k + 1) << 23;
     const size_t at = 8 + 4 * static_cast<size_t>(k);
-    const uint32_t wire = p[at] | (p[at + 1] << 8) | (p[at + 2] << 16) |
-                          (static_cast<uint32_t>(p[at + 3]) << 24);
+    const uint32_t wire =
+        p[at] | (p[at + 1] << 8) | (p[at + 2] << 16) | (static_cast<uint32_t>(p[at + 3]) << 24);
     EXPECT_EQ(wire, bits) << "float field " << k;
   }
   EXPECT_EQ(p[60], 0xEF);

@@ -191,8 +191,9 @@ TEST(MavlinkFlight, InitialisesWithTheAutopilotsMetricOdometry) {
   // The fake flew sideways (left of heading 0.7 rad, clockwise from north:
   // NED direction (sin 0.7, -cos 0.7)), at least the least baseline.
   EXPECT_GT(run.true_baseline, 0.35);
-  EXPECT_GT(run.moved_ned.head<2>().normalized().dot(Eigen::Vector2d(std::sin(0.7), -std::cos(0.7))),
-            0.99)
+  EXPECT_GT(
+      run.moved_ned.head<2>().normalized().dot(Eigen::Vector2d(std::sin(0.7), -std::cos(0.7))),
+      0.99)
       << run.moved_ned.transpose();
   // The map's scale: the two initialisation keyframes as far apart as the
   // fake's true camera centres (2 cm, 5 %: telemetry at 30 Hz against

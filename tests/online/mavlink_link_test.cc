@@ -313,8 +313,8 @@ TEST(MavlinkLink, AsksTheAutopilotForItsStreams) {
   Rig rig(f);
   std::string error;
   ASSERT_TRUE(rig.link->Connect(&error)) << error;
-  ASSERT_TRUE(WaitFor([&] { return rig.fake.status().commands.count(kMavCmdSetMessageInterval) > 0; },
-                      1.0));
+  ASSERT_TRUE(WaitFor(
+      [&] { return rig.fake.status().commands.count(kMavCmdSetMessageInterval) > 0; }, 1.0));
   rig.link->Advance(0.3);  // the requests act
   rig.link->PollOdometry();
   rig.link->PollImu();

@@ -201,8 +201,8 @@ void FakeAutopilot::HandleCommand(const CommandLong& c, double now) {
       const auto msgid = static_cast<uint32_t>(c.param[0]);
       const double interval_us = c.param[1];
       double* rate = msgid == LocalPositionNed::kId || msgid == Attitude::kId ? &telemetry_hz_
-                     : msgid == HighresImu::kId                             ? &imu_hz_
-                                                                            : nullptr;
+                     : msgid == HighresImu::kId                               ? &imu_hz_
+                                                                              : nullptr;
       if (rate == nullptr || !std::isfinite(interval_us)) {
         result = kMavResultUnsupported;
       } else if (interval_us < 0) {

@@ -46,7 +46,7 @@ struct FakeAutopilotOptions {
   uint8_t sysid = 1, compid = 1;
   double heartbeat_hz = 1.0;
   double telemetry_hz = 30.0;
-  double imu_hz = 50.0;  // HIGHRES_IMU (0: not sent)
+  double imu_hz = 50.0;          // HIGHRES_IMU (0: not sent)
   double offboard_loss_s = 0.5;  // PX4: setpoints below 2 Hz leave OFFBOARD
   double drop_fraction = 0.0;
   uint64_t seed = 1;

@@ -933,7 +933,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         s.EnterMode("init");
         if (s.init_first_done) {
           cmd.velocity = Eigen::Vector3d(0, o.init_direction * o.init_speed, 0);
-          if (s.has_estimate && (s.DrPose().position - s.init_start).norm() > o.init_max_baseline_m) {
+          if (s.has_estimate &&
+              (s.DrPose().position - s.init_start).norm() > o.init_max_baseline_m) {
             s.report.end_reason = "initialisation failed";
             s.Event("error", "no initialisation within " + Fixed(o.init_max_baseline_m, 2) +
                                  " m of sideways flight (last attempt: " + s.last_init_note +

@@ -51,8 +51,7 @@ std::optional<LinkOdometry> OdometryPropagator::At(double t) const {
   if (samples_.empty()) return std::nullopt;
   const LinkOdometry& first = samples_.front();
   const LinkOdometry& last = samples_.back();
-  if (t <= first.time)
-    return Extrapolate(first, -std::min(first.time - t, max_extrapolation_s_));
+  if (t <= first.time) return Extrapolate(first, -std::min(first.time - t, max_extrapolation_s_));
   if (t >= last.time) return Extrapolate(last, std::min(t - last.time, max_extrapolation_s_));
   // first.time < t < last.time: the bracketing pair.
   const auto hi = std::lower_bound(samples_.begin(), samples_.end(), t,
@@ -86,8 +85,8 @@ void OdometryPropagator::PoseAt(double t, Eigen::Vector3d* position, double* yaw
     *yaw = fix_yaw_;
     return;
   }
-  const Eigen::Vector3d d =
-      Eigen::AngleAxisd(-anchor_->yaw, Eigen::Vector3d::UnitZ()) * (now->position - anchor_->position);
+  const Eigen::Vector3d d = Eigen::AngleAxisd(-anchor_->yaw, Eigen::Vector3d::UnitZ()) *
+                            (now->position - anchor_->position);
   *position = fix_position_ + Eigen::AngleAxisd(fix_yaw_, Eigen::Vector3d::UnitZ()) * d;
   *yaw = Wrap(fix_yaw_ + Wrap(now->yaw - anchor_->yaw));
 }

@@ -228,13 +228,13 @@ struct VisionPositionEstimate {
 struct HighresImu {
   static constexpr uint32_t kId = 105;
   uint64_t time_usec = 0;
-  float xacc = 0, yacc = 0, zacc = 0;       // m/s^2, specific force (at rest z = -g)
-  float xgyro = 0, ygyro = 0, zgyro = 0;    // rad/s
-  float xmag = 0, ymag = 0, zmag = 0;       // gauss
+  float xacc = 0, yacc = 0, zacc = 0;         // m/s^2, specific force (at rest z = -g)
+  float xgyro = 0, ygyro = 0, zgyro = 0;      // rad/s
+  float xmag = 0, ymag = 0, zmag = 0;         // gauss
   float abs_pressure = 0, diff_pressure = 0;  // hPa
-  float pressure_alt = 0;                   // m
-  float temperature = 0;                    // degC
-  uint16_t fields_updated = 0;              // HIGHRES_IMU_UPDATED_FLAGS bitmap
+  float pressure_alt = 0;                     // m
+  float temperature = 0;                      // degC
+  uint16_t fields_updated = 0;                // HIGHRES_IMU_UPDATED_FLAGS bitmap
   // extensions
   uint8_t id = 0;  // IMU instance
   std::vector<uint8_t> Pack() const;

@@ -275,9 +275,10 @@ bool MavlinkLink::Command(uint16_t command, const std::array<float, 7>& params,
 
 void MavlinkLink::RequestStreams() {
   if (dry_run_) return;
-  const std::pair<uint32_t, double> streams[] = {{LocalPositionNed::kId, options_.telemetry_request_hz},
-                                                 {Attitude::kId, options_.telemetry_request_hz},
-                                                 {HighresImu::kId, options_.imu_request_hz}};
+  const std::pair<uint32_t, double> streams[] = {
+      {LocalPositionNed::kId, options_.telemetry_request_hz},
+      {Attitude::kId, options_.telemetry_request_hz},
+      {HighresImu::kId, options_.imu_request_hz}};
   for (const auto& [msgid, hz] : streams) {
     if (!(hz > 0)) continue;
     CommandLong c;
@@ -589,8 +590,9 @@ void MavlinkLink::Handle(const Frame& frame, const UdpEndpoint& from, double now
     imu.time = now;
     // The sample period on the autopilot's clock when it is plausible, else
     // on ours; the first sample covers nothing.
-    const double dt_autopilot =
-        m.time_usec > last_imu_usec_ ? 1e-6 * static_cast<double>(m.time_usec - last_imu_usec_) : -1.0;
+    const double dt_autopilot = m.time_usec > last_imu_usec_
+                                    ? 1e-6 * static_cast<double>(m.time_usec - last_imu_usec_)
+                                    : -1.0;
     if (last_imu_rx_ < 0)
       imu.dt = 0.0;
     else if (last_imu_usec_ > 0 && dt_autopilot > 0 && dt_autopilot < 0.5)
