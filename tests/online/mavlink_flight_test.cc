@@ -123,15 +123,16 @@ struct InitRun {
   Eigen::Vector3d moved_ned = Eigen::Vector3d::Zero();
 };
 
-// Takes off through the link (PX4 flavour, offboard), flies the
+// Takes off through the link (PX4 offboard or ArduPilot guided), flies the
 // initialisation manoeuvre, stops once initialised and lands.
-InitRun FlyInitialisation(const std::string& dead_reckoning, double yaw0_ned) {
+InitRun FlyInitialisation(const std::string& dead_reckoning, double yaw0_ned, bool px4 = true) {
   const sim::World world = sim::LoadWorld("stairs");
   FakeAutopilotOptions f;
   f.heartbeat_hz = 5.0;
   f.climb_speed_mps = 2.0;
   f.land_speed_mps = 2.0;
   f.yaw0_ned = yaw0_ned;
+  f.px4 = px4;
   FakeAutopilot fake(f);
   std::string error;
   EXPECT_TRUE(fake.Start(&error)) << error;
@@ -201,6 +202,21 @@ TEST(MavlinkFlight, InitialisesWithTheAutopilotsMetricOdometry) {
   EXPECT_NEAR(run.est_baseline, run.true_baseline, 0.02);
   ASSERT_TRUE(r.init_baseline_m.has_value());
   EXPECT_NEAR(*r.init_baseline_m, run.true_baseline, 0.02);
+}
+
+TEST(MavlinkFlight, InitialisesOnArduPilotToo) {
+  const InitRun run = FlyInitialisation("auto", -2.0, /*px4=*/false);
+  const FlightReport& r = run.report;
+  EXPECT_TRUE(run.ever_armed);
+  EXPECT_EQ(r.dead_reckoning, "odometry");
+  ASSERT_TRUE(r.initialised) << r.end_reason;
+  EXPECT_TRUE(r.landed);
+  EXPECT_GT(run.true_baseline, 0.35);
+  EXPECT_GT(
+      run.moved_ned.head<2>().normalized().dot(Eigen::Vector2d(std::sin(-2.0), -std::cos(-2.0))),
+      0.99)
+      << run.moved_ned.transpose();
+  EXPECT_NEAR(run.est_baseline, run.true_baseline, 0.02);
 }
 
 TEST(MavlinkFlight, InitialisesOnHighresImuToo) {
