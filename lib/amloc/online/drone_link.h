@@ -8,7 +8,9 @@
 //     for a real drone the frame of its take-off point (x forward at take-off,
 //     z up), as far as the link knows it (odometry, LOCAL_POSITION_NED turned
 //     to ENU). The flight loop never trusts it for localisation: it flies on
-//     the SLAM estimate, and uses link state only for safety and logging.
+//     the SLAM estimate, and uses link state only for safety and logging;
+//     between visual fixes it may dead-reckon on the link's odometry
+//     (HasOdometry), of which it takes only the relative motion.
 //   * body: x forward, y left, z up (FLU), level.
 //   * velocity commands are in the body frame (vx forward, vy left, vz up,
 //     m/s; yaw_rate counter-clockwise seen from above, rad/s), as the Tello's

@@ -795,9 +795,6 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   s.report.localizer = o.localizer.kind;
   s.report.goal_tolerance_m = o.planner_options.goal_tolerance;
   s.report.goal_yaw_tolerance_rad = o.goal_yaw_tolerance_rad;
-  const auto wall0 = std::chrono::steady_clock::now();
-  if (!o.output_dir.empty()) fs::create_directories(o.output_dir);
-
   // Dead reckoning (and so the initialisation's metric baseline): the
   // link's own odometry when it has one (auto), else the IMU.
   if (o.dead_reckoning == "odometry" && !link.HasOdometry())
@@ -806,6 +803,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   s.use_odometry =
       o.dead_reckoning == "odometry" || (o.dead_reckoning == "auto" && link.HasOdometry());
   s.report.dead_reckoning = s.use_odometry ? "odometry" : "imu";
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (!o.output_dir.empty()) fs::create_directories(o.output_dir);
 
   std::string error;
   if (!link.Connect(&error)) throw InputError("--link", "", "connect", error);
