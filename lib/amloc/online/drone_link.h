@@ -8,7 +8,9 @@
 //     for a real drone the frame of its take-off point (x forward at take-off,
 //     z up), as far as the link knows it (odometry, LOCAL_POSITION_NED turned
 //     to ENU). The flight loop never trusts it for localisation: it flies on
-//     the SLAM estimate, and uses link state only for safety and logging.
+//     the SLAM estimate, and uses link state only for safety and logging;
+//     between visual fixes it may dead-reckon on the link's odometry
+//     (HasOdometry), of which it takes only the relative motion.
 //   * body: x forward, y left, z up (FLU), level.
 //   * velocity commands are in the body frame (vx forward, vy left, vz up,
 //     m/s; yaw_rate counter-clockwise seen from above, rad/s), as the Tello's
@@ -57,6 +59,19 @@ struct LinkImu {
   double dt = 0.0;    // s
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();  // specific force, body FLU (m/s^2)
   Eigen::Vector3d gyro = Eigen::Vector3d::Zero();   // rad/s, body FLU
+};
+
+// The link's own odometry: the vehicle's estimator (e.g. an autopilot's EKF
+// fusing IMU, GPS / optical flow, barometer), as a body pose in the link's
+// world frame (above) at `time` on the link's clock. Only relative motion is
+// used by the flight loop (link_odometry.h): the link's world frame need not
+// coincide with the flight's.
+struct LinkOdometry {
+  double time = 0.0;                                   // s, link clock
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m, link world (z up)
+  double yaw = 0.0;                                    // rad, CCW from above
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m/s, link world
+  double yaw_rate = 0.0;                               // rad/s, CCW from above
 };
 
 struct LinkState {
@@ -130,6 +145,11 @@ class DroneLink {
   // What arrived since the last call.
   virtual std::vector<LinkFrame> PollFrames() = 0;
   virtual std::vector<LinkImu> PollImu() = 0;
+  // Capability: the link streams its vehicle's own odometry (PollOdometry);
+  // the flight loop may dead-reckon on it instead of the IMU (FlightOptions::
+  // dead_reckoning). Default: none.
+  virtual bool HasOdometry() const { return false; }
+  virtual std::vector<LinkOdometry> PollOdometry() { return {}; }
   virtual LinkState State() const = 0;
 
  protected:

@@ -35,16 +35,33 @@
 //     setpoints fall below 2 Hz) act on its side.
 //   Dry run: heartbeats and telemetry only; never a mode switch, arm,
 //   takeoff, land or setpoint.
+// Streams: after the first HEARTBEAT the link asks for LOCAL_POSITION_NED
+// and ATTITUDE at telemetry_request_hz and HIGHRES_IMU at imu_request_hz
+// (MAV_CMD_SET_MESSAGE_INTERVAL, PX4 and ArduPilot both know it; sent once,
+// not waited for: an autopilot that refuses keeps its own rates; 0: not
+// asked). Not in a dry run, which sends no COMMAND_LONG at all.
 // Telemetry: LOCAL_POSITION_NED -> position (world frame, see TakeoffFrame;
 // set at the first position received, reset at Takeoff), ATTITUDE -> yaw.
+// Odometry (HasOdometry): every LOCAL_POSITION_NED after the first ATTITUDE
+// is also a LinkOdometry sample (PollOdometry): position and velocity in the
+// world frame, yaw and yaw rate of the latest ATTITUDE, stamped on this
+// link's clock at arrival (as the video frames are). This is the autopilot's
+// EKF estimate, metric, and what the flight loop dead-reckons on by default
+// (FlightOptions::dead_reckoning "auto"): the initialisation's baseline is
+// then the translation the autopilot measured. The queue keeps the newest
+// kQueueLimit samples between polls and is emptied at Takeoff (new frame).
+// IMU: HIGHRES_IMU (PX4 streams it on the onboard link; ArduPilot sends
+// RAW_IMU / SCALED_IMU instead, not decoded here) -> LinkImu: specific force
+// and angular velocity from body FRD to the level FLU body frame with the
+// latest ATTITUDE roll and pitch (LevelFluFromBodyFrd), stamped at arrival,
+// dt from the autopilot's time_usec (else from the arrival times).
 // Camera: MAVLink carries none; the vehicle's video comes on a separate
 // stream (PX4 SITL / companion computers: H.264 over UDP or RTSP, an SDP file
 // for RTP, a local V4L2 device). With video_url set, a StreamVideoSource
 // (video_source.h) decodes it from Connect() on, resized to the camera's
 // size, and PollFrames returns its frames, stamped on this link's clock when
 // decoded (no pose, no autopilot time). A missing or dead stream only means
-// no frames: telemetry and commands go on. No IMU samples on this link
-// (PollImu is empty).
+// no frames: telemetry and commands go on.
 #pragma once
 
 #include <atomic>
@@ -86,6 +103,8 @@ struct MavlinkLinkOptions {
   double pre_stream_s = 1.0;  // PX4: setpoints before the mode switch
   double takeoff_altitude_m = 1.5;
   double takeoff_timeout_s = 20.0;
+  double telemetry_request_hz = 30.0;  // LOCAL_POSITION_NED, ATTITUDE (0: not asked)
+  double imu_request_hz = 50.0;        // HIGHRES_IMU (0: not asked)
   double max_speed = 2.0, max_vertical_speed = 1.0, max_yaw_rate = 1.0;  // clamp
   // The vehicle's video stream (video_source.h for the URLs); empty: no
   // video, PollFrames stays empty.
@@ -123,7 +142,13 @@ class MavlinkLink : public DroneLink {
   double Now() const override;
   // The decoded frames since the last call (empty without video_url).
   std::vector<LinkFrame> PollFrames() override;
-  std::vector<LinkImu> PollImu() override { return {}; }
+  // HIGHRES_IMU samples since the last call (empty if the autopilot does
+  // not stream it).
+  std::vector<LinkImu> PollImu() override;
+  bool HasOdometry() const override { return true; }
+  std::vector<LinkOdometry> PollOdometry() override;
+  // Newest samples kept between polls (per kind).
+  static constexpr size_t kQueueLimit = 2000;
   LinkState State() const override;
 
   int local_port() const { return socket_.local_port(); }
@@ -141,6 +166,7 @@ class MavlinkLink : public DroneLink {
   template <typename Message>
   bool SendMessage(const Message& message);
   bool WaitAltitude(double altitude_m, std::string* error);
+  void RequestStreams();
   void Shutdown();
 
   MavlinkLinkOptions options_;
@@ -171,6 +197,11 @@ class MavlinkLink : public DroneLink {
   TakeoffFrame frame_;
   Eigen::Vector3d local_ned_ = Eigen::Vector3d::Zero();
   double yaw_ned_ = 0.0;
+  double roll_ = 0.0, pitch_ = 0.0, yawspeed_ned_ = 0.0;  // latest ATTITUDE
+  std::vector<LinkOdometry> odometry_;
+  std::vector<LinkImu> imu_;
+  double last_imu_rx_ = -1.0;
+  uint64_t last_imu_usec_ = 0;
   SetpointMode setpoint_mode_ = SetpointMode::kNone;
   mavlink::SetPositionTargetLocalNed setpoint_;
   double last_velocity_time_ = -1.0;
