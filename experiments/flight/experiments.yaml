@@ -21,7 +21,7 @@ common_args: [--slam, features]
 # tie-break, new-keyframe exploration); `paper-q` has q_min / q_improve
 # calibrated to the simulator's feature SLAM by calibrate_qmin.py from the
 # naive flights' tracking (notebooks-data/flight/qmin_calibration.json: the
-# ROC-optimal Q threshold 0.196, rounded to 0.20; q_improve = q_min + 0.05 as
+# ROC-optimal Q threshold 0.191, rounded to 0.20; q_improve = q_min + 0.05 as
 # in the paper).
 variants:
   paper: [--planner, paper]

@@ -6,13 +6,15 @@
 //             the paper's setting (slower).
 // Both work in the flight's world frame (z up, metres): the first keyframe
 // is at the known start pose and the initialisation manoeuvre's baseline,
-// dead-reckoned from the IMU, gives the metric scale. The ORB front end
+// dead-reckoned (from the IMU, or from the link's own odometry where it has
+// one, e.g. the autopilot's LOCAL_POSITION_NED over MAVLink), gives the
+// metric scale. The ORB front end
 // initialises by itself (two-view, arbitrary scale, its own frame = the
 // reference camera's); its map and poses are mapped into the flight's world
 // by the similarity world_from_slam fixed at initialisation: rotation and
 // centre of the reference frame's dead-reckoned camera pose, scale = the
 // dead-reckoned distance between the two initialisation frames over the
-// SLAM's (so the ORB map is as metric as the IMU baseline; its later scale
+// SLAM's (so the ORB map is as metric as the dead-reckoned baseline; its later scale
 // drift is the front end's, docs/slam.md).
 #pragma once
 
