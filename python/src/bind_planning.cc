@@ -110,7 +110,8 @@ class PyPlanner {
                 const std::string& refine_name, int top, double step, double range,
                 double yaw_step, double yaw_range, double min_quality, double max_collision,
                 double avoid_collision, double improve_quality, double goal_tolerance,
-                int refine_evaluations, int threads, bool explain) const {
+                int refine_evaluations, int threads, bool explain,
+                const std::string& quality_source_name) const {
     const Rigid3d current = PoseFromObject(pose, "--pose");
     const Rigid3d goal_pose = PoseFromObject(goal, "--goal");
     const auto mode = PlanModeFromName(mode_name);
@@ -119,7 +120,13 @@ class PyPlanner {
     if (!refine) {
       throw InputError("--refine", "", "", "expected none, cobyla, bobyqa, neldermead or sbplx");
     }
+    const auto quality_source = QualitySourceFromName(quality_source_name);
+    if (!quality_source) {
+      throw InputError("--quality-source", "", "quality-source",
+                       "expected paper, d-opt, e-opt or t-opt, got '" + quality_source_name + "'");
+    }
     PlannerOptions po;
+    po.quality_source = *quality_source;
     po.grid.step_xyz = step;
     po.grid.range_xyz = range;
     po.grid.step_yaw = yaw_step;
@@ -184,7 +191,7 @@ void BindPlanning(py::module_& m) {
            py::arg("max_collision") = 0.4, py::arg("avoid_collision") = 0.3,
            py::arg("improve_quality") = 0.4, py::arg("goal_tolerance") = 0.1,
            py::arg("refine_evaluations") = 100, py::arg("threads") = 0,
-           py::arg("explain") = false,
+           py::arg("explain") = false, py::arg("quality_source") = "paper",
            "One cycle from world_from_cam `pose` towards `goal` ((7,), (4, 4) or "
            "'tx,ty,tz,qw,qx,qy,qz'). Returns a dict: status (ok, goal_reached, no_safe_pose; "
            "the CLI exits 4 on no_safe_pose), mode, reason, pose (7,), quality, likelihood, "
@@ -214,7 +221,7 @@ void BindPlanning(py::module_& m) {
          double resolution, double radius, int top, double step, double range, double yaw_step,
          double yaw_range, double min_quality, double max_collision, double avoid_collision,
          double improve_quality, double goal_tolerance, int refine_evaluations, int threads,
-         uint64_t seed, bool explain) {
+         uint64_t seed, bool explain, const std::string& quality_source) {
         // The CLI parses the poses and names before building anything.
         PoseFromObject(pose, "--pose");
         PoseFromObject(goal, "--goal");
@@ -224,10 +231,15 @@ void BindPlanning(py::module_& m) {
         if (!RefineAlgorithmFromName(refine)) {
           throw InputError("--refine", "", "", "expected none, cobyla, bobyqa, neldermead or sbplx");
         }
+        if (!QualitySourceFromName(quality_source)) {
+          throw InputError("--quality-source", "", "quality-source",
+                           "expected paper, d-opt, e-opt or t-opt, got '" + quality_source + "'");
+        }
         const PyPlanner planner(map, octomap, resolution, radius, seed);
         return planner.Plan(pose, goal, mode, refine, top, step, range, yaw_step, yaw_range,
                             min_quality, max_collision, avoid_collision, improve_quality,
-                            goal_tolerance, refine_evaluations, threads, explain);
+                            goal_tolerance, refine_evaluations, threads, explain,
+                            quality_source);
       },
       py::arg("map"), py::arg("pose"), py::arg("goal"), py::kw_only(), py::arg("mode") = "auto",
       py::arg("octomap") = py::none(), py::arg("refine") = "none", py::arg("resolution") = 0.1,
@@ -236,7 +248,7 @@ void BindPlanning(py::module_& m) {
       py::arg("max_collision") = 0.4, py::arg("avoid_collision") = 0.3,
       py::arg("improve_quality") = 0.4, py::arg("goal_tolerance") = 0.1,
       py::arg("refine_evaluations") = 100, py::arg("threads") = 0, py::arg("seed") = 1,
-      py::arg("explain") = false,
+      py::arg("explain") = false, py::arg("quality_source") = "paper",
       "`amloc plan` from Python: one planning cycle on a map (see Planner.plan for the "
       "result). Keywords and defaults are the CLI's long options.");
 }

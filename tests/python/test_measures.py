@@ -218,6 +218,33 @@ def test_plan_equals_cli(room_path, room, cli_json):
         amloc.plan(room, pose, goal, mode="fly")
 
 
+def test_plan_quality_source_equals_cli(room_path, room, cli):
+    pose = room.keyframe_poses()[room.num_keyframes // 2]
+    goal = pose.copy()
+    goal[0] += 2.0
+    pose_s, goal_s = amloc.format_pose(pose), amloc.format_pose(goal)
+    paper = amloc.plan(room_path, pose_s, goal_s, threads=1)
+    for source in ["d-opt", "t-opt"]:
+        proc = cli("plan", room_path, "--pose", pose_s, "--goal", goal_s, "--threads", 1,
+                   "--quality-source", source, "--json", check=False)
+        got = amloc.plan(room_path, pose_s, goal_s, threads=1, quality_source=source)
+        # The score is the criterion's, not the paper's Q.
+        assert got.current_quality != paper.current_quality
+        if proc.returncode == 4:
+            assert got.status == "no_safe_pose"
+            continue
+        assert proc.returncode == 0, proc.stderr
+        expected = json.loads(proc.stdout)
+        assert got.status == "ok" and got.mode == expected["mode"]
+        np.testing.assert_array_equal(got.pose, expected["pose"])
+        for key in ["quality", "collision", "goal_distance"]:
+            assert got[key] == expected[key], key
+    assert cli("plan", room_path, "--pose", pose_s, "--goal", goal_s, "--quality-source",
+               "x-opt", check=False).returncode != 0
+    with pytest.raises(amloc.InputError, match="quality-source.*expected paper, d-opt"):
+        amloc.plan(room_path, pose_s, goal_s, quality_source="x-opt")
+
+
 def test_recognition_model_hand_values(tmp_path):
     m = amloc.RecognitionModel()
     assert m.angle_model == "cos" and list(m.s0) == [0.1, 0.2, 1.5, 2.5]
