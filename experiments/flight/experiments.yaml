@@ -64,6 +64,18 @@ experiments:
     variants: [paper, paper-q, naive]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
+  # The stairs with the goal 0.7 m instead of 1.2 m above the upper level
+  # (7.5, 0, 2.2). Added after the stairs batch of 2026-12-19: there the
+  # vehicle came within 0.40-0.47 m of the 2.7 m goal, but the space above
+  # z = 2.4 m around it was never observed free (the forward camera's rays
+  # rise at most 17.8 deg), so the goal's 0.3 m ball could never be safe.
+  stairs_low:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper_low.csv
+    seeds: {from: 1, to: 6}
+    variants: [paper, paper-q, naive]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600]
+
   # 100 seeded random rooms with every fault on (dropped frames, link lags up
   # to 20 s, latency, occlusions, gusts); every snapshot re-read afterwards.
   robustness:
