@@ -208,6 +208,38 @@ TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
   EXPECT_GT(occupied, int(full.points().size() * 9 / 10));
 }
 
+TEST(OccupancyMap, KeyframeFreeBallSitsOnTheVehicleCentre) {
+  // One keyframe without points at camera centre (0, 0, 1) looking along +x;
+  // the vehicle centre 0.2 m behind the camera: (0, 0, -0.2) in the camera
+  // frame (z forward), (-0.2, 0, 1) in the world.
+  Map map;
+  map.AddCamera(Camera::Pinhole(1, 640, 360, 500, 500, 320, 180));
+  Keyframe kf;
+  kf.id = 1;
+  kf.camera_id = 1;
+  kf.cam_from_world = GravityFrame().HorizontalPose(Eigen::Vector3d(0, 0, 1), 0.0).Inverse();
+  map.AddKeyframe(kf);
+  OccupancyOptions o;
+  o.initial_free_space = false;
+  const Eigen::Vector3d behind(-0.45, 0.0, 1.0);  // 0.25 m from the body, 0.45 m from the lens
+  const Eigen::Vector3d ahead(0.25, 0.0, 1.0);    // 0.45 m from the body, 0.25 m from the lens
+  const double free_p = o.initial_free_probability;
+  {
+    const OccupancyMap lens = OccupancyMap::FromMap(map, o);
+    EXPECT_NEAR(lens.Occupancy(ahead), free_p, 1e-4);
+    EXPECT_FALSE(lens.IsKnown(behind));
+  }
+  o.keyframe_free_centre_in_cam = Eigen::Vector3d(0, 0, -0.2);
+  const OccupancyMap body = OccupancyMap::FromMap(map, o);
+  EXPECT_NEAR(body.Occupancy(behind), free_p, 1e-4);
+  EXPECT_FALSE(body.IsKnown(ahead));
+  // The vehicle ball at its centre is free; at the lens it reaches unknown cells.
+  EXPECT_LE(body.CollisionProbability(Eigen::Vector3d(-0.2, 0, 1)), free_p + 1e-4);
+  EXPECT_EQ(body.CollisionProbability(Eigen::Vector3d(0, 0, 1)), 0.5);
+  o.keyframe_free_centre_in_cam.x() = std::nan("");
+  EXPECT_NE(o.Check().find("keyframe_free_centre_in_cam"), std::string::npos);
+}
+
 TEST(OccupancyMap, BinaryRoundTripKeepsTheMaximumLikelihoodState) {
   OccupancyMap occ;
   occ.InsertRay(C(0, 0, 0), C(10, 0, 0));

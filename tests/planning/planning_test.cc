@@ -332,6 +332,43 @@ TEST(Planner, CollisionAvoidanceReturnsToTheClosestSafeKeyframe) {
   EXPECT_MATRIX_NEAR(f.world_from_cam.translation, Eigen::Vector3d(-2, 0, 1), 1e-9);
 }
 
+TEST(Planner, CollisionCentreOffTheCameraChecksTheBallThatCanTouchTheWall) {
+  // The wall's cells start at x = 0.5. The camera looks away from it (yaw pi,
+  // along -x) from x = -0.5; the goal lies behind, at x = 0.4. With the ball
+  // on the camera centre, the grid point x = 0.1 is safe (0.4 m from the
+  // wall) and the closest to the goal; the vehicle centre, 0.2 m behind the
+  // camera, would be at x = 0.3 (0.2 m from the wall, inside the 0.3 m
+  // ball). With the ball on the vehicle centre every yaw at x = 0.1 collides
+  // (the centre is at least 0.2 cos 0.6 = 0.165 m behind: x >= 0.265), and
+  // x = -0.2 is the closest safe grid point (centre at x <= 0.0).
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{-0.5, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({-0.5, 0, 1}, M_PI);
+  const Rigid3d goal = kG.HorizontalPose({0.4, 0, 1}, M_PI);
+  PlannerOptions o;
+  {
+    const PlanResult lens = Planner(map, ev, occ, o).Plan(current, goal);
+    ASSERT_EQ(lens.status, PlanStatus::kOk);
+    EXPECT_NEAR(lens.world_from_cam.translation.x(), 0.1, 1e-9);
+  }
+  o.collision_centre_in_cam = Eigen::Vector3d(0, 0, -0.2);
+  const PlanResult body = Planner(map, ev, occ, o).Plan(current, goal);
+  ASSERT_EQ(body.status, PlanStatus::kOk);
+  EXPECT_EQ(body.mode, PlanMode::kGoalStriving);
+  EXPECT_MATRIX_NEAR(body.world_from_cam.translation, Eigen::Vector3d(-0.2, 0, 1), 1e-9);
+  EXPECT_LE(body.collision, 0.4);
+  // The current pose's C is the body ball's: at x = -0.3 it is free.
+  EXPECT_NEAR(body.current_collision, 0.1192, 1e-4);
+  // The same pose turned to face the wall: the centre is 0.2 m farther
+  // from it than the camera, so C at a camera 0.25 m from the wall is free.
+  const PlanResult facing = Planner(map, ev, occ, o).Plan(kG.HorizontalPose({0.25, 0, 1}, 0.0),
+                                                          goal, PlanMode::kAvoidance);
+  EXPECT_NEAR(facing.current_collision, 0.1192, 1e-4);
+  o.collision_centre_in_cam.z() = std::nan("");
+  EXPECT_NE(o.Check().find("collision_centre_in_cam"), std::string::npos);
+}
+
 TEST(Planner, LocalizationImprovementFliesBackToAGoodKeyframeOnAFreePath) {
   OccupancyMap occ = OpenSpace();
   FakeEvaluator ev;

@@ -87,6 +87,7 @@ std::string OccupancyOptions::Check() const {
   if (!(initial_free_probability > 0.0 && initial_free_probability < 0.5))
     s << "initial_free_probability must be in (0, 0.5); ";
   if (!(keyframe_free_radius >= 0.0)) s << "keyframe_free_radius must be >= 0; ";
+  if (!keyframe_free_centre_in_cam.allFinite()) s << "keyframe_free_centre_in_cam must be finite; ";
   return s.str();
 }
 
@@ -195,7 +196,11 @@ void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
     ends.push_back(map.point(f.point3D_id).xyz);
   }
   if (!ends.empty()) InsertScan(kf.Centre(), ends);
-  if (options_.keyframe_free_radius > 0.0) CarveFreeBall(kf.Centre(), options_.keyframe_free_radius);
+  if (options_.keyframe_free_radius > 0.0)
+    CarveFreeBall(options_.keyframe_free_centre_in_cam.isZero()
+                      ? kf.Centre()
+                      : kf.cam_from_world.Inverse() * options_.keyframe_free_centre_in_cam,
+                  options_.keyframe_free_radius);
   inserted_keyframes_.insert(keyframe_id);
 }
 

@@ -15,8 +15,9 @@
 // rebuild.
 //
 // Keyframe centres: the vehicle was there, so the cells touching a ball of
-// keyframe_free_radius around each inserted keyframe's centre get one
-// confident free update (see OccupancyOptions).
+// keyframe_free_radius around each inserted keyframe's centre (or the
+// vehicle centre, keyframe_free_centre_in_cam) get one confident free update
+// (see OccupancyOptions).
 //
 // Initial free space (the paper: 1.2 x 1.6 x 2 m around the starting
 // position): every cell whose centre lies inside a cuboid centred on the start
@@ -83,6 +84,11 @@ struct OccupancyOptions {
   // centre (our addition to the paper; 0 disables it). Default: the vehicle
   // radius, so a keyframe pose never collides by its own unknown surroundings.
   double keyframe_free_radius = 0.3;
+  // Centre of that ball in the keyframe's camera frame (m). Zero (default):
+  // the camera centre. A vehicle whose centre is off its camera (the flight
+  // loop: the body origin, 0.2 m behind the camera) carves the space its body
+  // filled, not a ball around the lens half of which lies ahead of the vehicle.
+  Eigen::Vector3d keyframe_free_centre_in_cam = Eigen::Vector3d::Zero();
 
   // Human-readable problems ("" if fine).
   std::string Check() const;

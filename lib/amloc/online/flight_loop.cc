@@ -331,8 +331,17 @@ struct FlightLoop::Impl {
   std::vector<Goal> goals;
 
   Impl(DroneLink* l, const FlightOptions& opts, const sim::World* w)
-      : link(l), o(opts), world(w), occupancy(opts.occupancy) {
+      : link(l), o(opts), world(w), occupancy(BodyOccupancyOptions(opts)) {
     cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
+    if (o.collision_at_body) o.planner_options.collision_centre_in_cam = cam_from_body.translation;
+  }
+  // The occupancy options with the keyframe free ball on the body origin
+  // (collision_at_body).
+  static OccupancyOptions BodyOccupancyOptions(const FlightOptions& f) {
+    OccupancyOptions oo = f.occupancy;
+    if (f.collision_at_body)
+      oo.keyframe_free_centre_in_cam = sim::ForwardCamFromBody(f.camera_offset).translation;
+    return oo;
   }
 
   Rigid3d CamPose(const BodyPose& b) const {
@@ -433,7 +442,7 @@ struct FlightLoop::Impl {
   void ScoreCurrent() {
     if (!has_estimate || !snapshot) return;
     const Rigid3d wc = CamPose(DrPose());
-    collision = occupancy.CollisionProbability(wc.translation);
+    collision = occupancy.CollisionProbability(wc * o.planner_options.collision_centre_in_cam);
     if (evaluator) {
       quality = QualityEvaluator().Quality(wc.Inverse());
       recent_quality.emplace_back(link->Now(), quality);

@@ -112,6 +112,13 @@ struct FlightOptions {
   double start_yaw = 0.0;
   // Forward camera in the body frame (sim/vehicle.h convention).
   Eigen::Vector3d camera_offset = Eigen::Vector3d(0.2, 0.0, 0.0);
+  // Collision checks on the body: the ball of occupancy.vehicle_radius is
+  // centred on the body origin, not on the camera (the simulator's contact
+  // sphere; planner collision_centre_in_cam and the occupancy's keyframe free
+  // ball are set from camera_offset). false: the paper's ball at the camera
+  // centre, which lets the back of the vehicle touch a wall the camera keeps
+  // its distance from (most contacts of the session-3 random-world batch).
+  bool collision_at_body = true;
 
   double tick_s = 0.1;
   double max_duration_s = 600.0;

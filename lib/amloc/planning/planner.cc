@@ -98,6 +98,7 @@ std::string PlannerOptions::Check() const {
   if (!(refine_xtol > 0.0)) s << "refine_xtol must be > 0; ";
   if (!(refine_penalty > 0.0)) s << "refine_penalty must be > 0; ";
   if (top_k < 0) s << "top_k must be >= 0; ";
+  if (!collision_centre_in_cam.allFinite()) s << "collision_centre_in_cam must be finite; ";
   return s.str();
 }
 
@@ -181,7 +182,7 @@ PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
       hi = hi.cwiseMax(w);
     }
     c.field = std::make_unique<CollisionField>(*occupancy_, lo, hi);
-    r.current_collision = c.field->CollisionProbability(current_world_from_cam.translation);
+    r.current_collision = c.field->CollisionProbability(CollisionCentre(current_world_from_cam));
     r.timings.collision_ms += t.ElapsedMs();
   }
   {
@@ -249,6 +250,15 @@ PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
   return finish();
 }
 
+Eigen::Vector3d Planner::CollisionCentre(const Rigid3d& world_from_cam) const {
+  return world_from_cam * options_.collision_centre_in_cam;
+}
+
+Eigen::Vector3d Planner::CollisionCentre(const VehicleState& s) const {
+  if (options_.collision_centre_in_cam.isZero()) return gravity_.ToWorld(s.head<3>());
+  return PoseOf(gravity_, s) * options_.collision_centre_in_cam;
+}
+
 void Planner::ScoreGrid(Cycle& c) const {
   if (c.grid_scored) return;
   c.grid_scored = true;
@@ -261,13 +271,15 @@ void Planner::ScoreGrid(Cycle& c) const {
   c.distance.assign(n, 0.0);
   {
     Timer t;
-    // Collision depends on the position only: once per position.
+    // Collision depends on the position only (a ball at the camera centre):
+    // once per position; with collision_centre_in_cam off the centre, per yaw.
+    const bool per_yaw = !options_.collision_centre_in_cam.isZero();
     for (size_t i = 0; i < n; i += num_yaws) {
       const Eigen::Vector3d w = gravity_.ToWorld(c.grid[i].head<3>());
-      const double p = c.field->CollisionProbability(w);
+      const double p = per_yaw ? 0.0 : c.field->CollisionProbability(w);
       const double d = c.GoalDistance(w);
       for (size_t k = i; k < i + num_yaws; ++k) {
-        c.collision[k] = p;
+        c.collision[k] = per_yaw ? c.field->CollisionProbability(CollisionCentre(c.grid[k])) : p;
         c.distance[k] = d;
       }
     }
@@ -302,7 +314,7 @@ std::string Planner::CheckTrajectory(Cycle& c, const VehicleState& to) const {
   const double res = occupancy_->options().resolution;
   const auto coll = SampleTrajectory(c.s0, to, 0.5 * res, 2 * M_PI);
   for (size_t i = 1; i < coll.size() && failure.empty(); ++i) {
-    const double p = c.field->CollisionProbability(gravity_.ToWorld(coll[i].head<3>()));
+    const double p = c.field->CollisionProbability(CollisionCentre(coll[i]));
     if (p > options_.max_collision + kSafetySlack) {
       failure = "trajectory collision " + Fmt(p) + " > " + Fmt(options_.max_collision) +
                 " at t = " + Fmt(double(i) / (coll.size() - 1));
@@ -589,7 +601,7 @@ bool Planner::Avoidance(Cycle& c) const {
     p.world_from_cam = keyframes_[k].second;
     p.state = StateOf(gravity_, p.world_from_cam);
     Timer t;
-    p.collision = c.field->CollisionProbability(p.world_from_cam.translation);
+    p.collision = c.field->CollisionProbability(CollisionCentre(p.world_from_cam));
     r.timings.collision_ms += t.ElapsedMs();
     p.goal_distance = c.GoalDistance(p.world_from_cam.translation);
     ++r.candidates_evaluated;
@@ -602,8 +614,7 @@ bool Planner::Avoidance(Cycle& c) const {
       ++r.trajectories_checked;
       const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
       for (size_t i = 1; i < samples.size(); ++i) {
-        const Eigen::Vector3d w = gravity_.ToWorld(samples[i].head<3>());
-        if (occupancy_->IsOccupied(w)) {
+        if (occupancy_->IsOccupied(CollisionCentre(samples[i]))) {
           p.rejection = "trajectory crosses an occupied cell at t = " +
                         Fmt(double(i) / (samples.size() - 1));
           break;
@@ -643,7 +654,7 @@ bool Planner::Improvement(Cycle& c) const {
     std::string why;
     const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
     for (size_t i = 1; i < samples.size(); ++i) {
-      const double pc = c.field->CollisionProbability(gravity_.ToWorld(samples[i].head<3>()));
+      const double pc = c.field->CollisionProbability(CollisionCentre(samples[i]));
       if (pc > options_.max_collision + kSafetySlack) {
         why = "trajectory collision " + Fmt(pc) + " > " + Fmt(options_.max_collision) +
               " at t = " + Fmt(double(i) / (samples.size() - 1));
@@ -668,7 +679,7 @@ bool Planner::Improvement(Cycle& c) const {
       p.rejection = "farther than the chosen keyframe";
     } else {
       Timer t;
-      p.collision = c.field->CollisionProbability(p.world_from_cam.translation);
+      p.collision = c.field->CollisionProbability(CollisionCentre(p.world_from_cam));
       r.timings.collision_ms += t.ElapsedMs();
       Timer tq;
       p.quality = evaluator_->Quality(p.world_from_cam.Inverse());
@@ -727,6 +738,7 @@ struct RefineProblem {
   const PlanningEvaluator* evaluator;
   const CollisionField* field;
   const GravityFrame* gravity;
+  Eigen::Vector3d collision_centre_in_cam = Eigen::Vector3d::Zero();
   const std::vector<uint8_t>* mask;  // exploration: masked likelihood
   Eigen::Vector3d goal_world;
   bool exploration;
@@ -747,7 +759,7 @@ struct RefineProblem {
     ++evaluations;
     cached_x = s;
     const Rigid3d pose = PoseOf(*gravity, s);
-    cached_c = field->CollisionProbability(pose.translation);
+    cached_c = field->CollisionProbability(pose * collision_centre_in_cam);
     cached_q = evaluator->Quality(pose.Inverse());
     if (exploration) {
       cached_l = evaluator->Likelihood(pose.Inverse(), mask);
@@ -826,6 +838,7 @@ void Planner::Refine(Cycle& c, bool exploration) const {
   prob.evaluator = evaluator_;
   prob.field = c.field.get();
   prob.gravity = &gravity_;
+  prob.collision_centre_in_cam = options_.collision_centre_in_cam;
   prob.mask = exploration ? &c.mask : nullptr;
   prob.goal_world = c.goal_world;
   prob.exploration = exploration;

@@ -144,6 +144,14 @@ struct PlannerOptions {
   // score, calibrated so that the criterion's ROC-optimal threshold maps to
   // min_quality.
   QualitySource quality_source = QualitySource::kPaper;
+  // Centre of the collision ball in the camera frame (m): every C of a pose
+  // (current, candidates, keyframes, trajectory samples, refinement) is
+  // P_coll(world_from_cam * collision_centre_in_cam). Zero (default): the
+  // camera centre, the paper's model. A vehicle whose centre is not at its
+  // camera (the flight loop: the body origin, 0.2 m behind the simulated
+  // AR.Drone's camera) sets its body origin here, so the ball that is
+  // checked is the one that can touch a wall (our addition).
+  Eigen::Vector3d collision_centre_in_cam = Eigen::Vector3d::Zero();
   // Threads for the batch evaluations (<= 0: all cores).
   int num_threads = 0;
   // Candidates listed in PlanResult::top.
@@ -236,6 +244,9 @@ class Planner {
   bool Improvement(Cycle& c) const;
   bool Avoidance(Cycle& c) const;
   void ScoreGrid(Cycle& c) const;
+  // The collision ball's centre of a pose / state (collision_centre_in_cam).
+  Eigen::Vector3d CollisionCentre(const Rigid3d& world_from_cam) const;
+  Eigen::Vector3d CollisionCentre(const VehicleState& s) const;
   void EnsureQuality(Cycle& c, const std::vector<size_t>& indices) const;
   std::string CheckTrajectory(Cycle& c, const VehicleState& to) const;
   void Refine(Cycle& c, bool exploration) const;
