@@ -4,12 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "amloc/online/demo_flight.h"
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/sim_link.h"
+#include "amloc/sim/faults.h"
 #include "amloc/sim/world.h"
 #include "common/test_util.h"
 
@@ -287,6 +290,83 @@ TEST(FlightLoop, NaivePlannerFliesStraightToTheGoal) {
   EXPECT_TRUE(r.success) << r.end_reason;
   EXPECT_EQ(r.exploration_entries, 0);
   for (const auto& p : loop.plans()) EXPECT_EQ(p.mode, "goal");
+}
+
+// A `random` world flown as `amloc fly --world random --seed N --faults
+// all-on --slam features` does, toward the goal experiments/flight/goals.py
+// picks for it (its position given here, at 1.2 m; the yaw looks from the
+// start to it), for `duration` s; returns the collisions.
+uint64_t RandomWorldCollisions(uint64_t seed, double goal_x, double goal_y, double duration,
+                               const std::function<void(FlightOptions*)>& change) {
+  const sim::World world = sim::LoadWorld("random", seed);
+  const Eigen::Vector3d p(goal_x, goal_y, 1.2);
+  const Goal goal{1, p,
+                  std::atan2(p.y() - world.start_position.y(), p.x() - world.start_position.x())};
+  SimLinkOptions so = DefaultSimLinkOptions(seed, true, false);
+  so.drone.faults = sim::FaultOptions::AllOn(so.drone.faults.seed);
+  so.drone.faults.horizon_s = duration + 300.0;
+  SimDroneLink link(world, so);
+  FlightOptions o = Options(world, duration);
+  o.camera_offset = so.drone.vehicle.camera_offset;
+  o.localizer.features.seed = seed;
+  change(&o);
+  FlightLoop loop(&link, o, &world);
+  return loop.Run({goal}).collisions;
+}
+
+// Seed 93: with the collision ball on the camera, the vehicle's back (its
+// body origin is 0.2 m behind the camera) touched an obstacle's top and
+// side 5 times in 300 s.
+TEST(FlightLoop, CollisionChecksOnTheBodyBallKeepItOffTheWalls) {
+  EXPECT_GT(RandomWorldCollisions(93, 2.25, -3.25, 300, [](FlightOptions* o) {
+              o->collision_at_body = false;
+              o->collision_margin_m = 0.0;
+              o->ki = 0.0;
+            }),
+            0u);
+  EXPECT_EQ(RandomWorldCollisions(93, 2.25, -3.25, 300, [](FlightOptions*) {}), 0u);
+}
+
+// A steady side wind of 0.3 m/s, which the simulated link's velocity hold
+// does not reject: with the P term alone (1/s) the (estimated) vehicle
+// hovers 0.3 m downwind of every reference it holds; the integral term
+// brings it back to its dead band (0.1 m) plus a little P. (The estimate
+// itself is off by the drift during the uncontrolled settle and
+// initialisation, so the estimate, the controller's input, is compared.)
+TEST(FlightLoop, IntegralTermHoldsTheReferenceInASteadyWind) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto fly = [&](double ki) {
+    SimLinkOptions so = DefaultSimLinkOptions(1, true, false);
+    so.drone.vehicle.mean_wind = Eigen::Vector3d(0.0, -0.3, 0.0);
+    SimDroneLink link(world, so);
+    FlightOptions o = Options(world, 120);
+    o.ki = ki;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run(NearGoal());
+    // Mean horizontal distance of the estimated body to the reference target
+    // over the flight ticks whose target has been held for 3 s.
+    double sum = 0.0;
+    int n = 0;
+    double held_since = -1.0;
+    Eigen::Vector3d last = Eigen::Vector3d::Constant(1e9);
+    for (const auto& t : loop.ticks()) {
+      if (t.phase != "fly") continue;
+      if ((t.target_position - last).norm() > 1e-9) {
+        last = t.target_position;
+        held_since = t.time;
+      }
+      if (t.time - held_since < 3.0) continue;
+      sum += (t.est_position - t.target_position).head<2>().norm();
+      ++n;
+    }
+    return std::make_pair(r, n > 0 ? sum / n : -1.0);
+  };
+  const auto [p_only, p_offset] = fly(0.0);
+  EXPECT_GT(p_offset, 0.25);
+  const auto [pi, pi_offset] = fly(0.5);
+  EXPECT_GE(pi_offset, 0.0);
+  EXPECT_LT(pi_offset, 0.15);
+  EXPECT_EQ(pi.collisions, 0u);
 }
 
 TEST(FlightLoop, GoalsFromBodyPoses) {

@@ -81,6 +81,10 @@ std::string FlightOptions::Check() const {
   if (!(silence_hold_s > 0 && silence_land_s >= silence_hold_s))
     return "need 0 < silence_hold_s <= silence_land_s";
   if (snapshot_every < 1) return "snapshot_every must be >= 1";
+  if (!(collision_margin_m >= 0)) return "collision_margin_m must be >= 0";
+  if (!(ki >= 0)) return "ki must be >= 0";
+  if (!(wind_dead_band_m >= 0)) return "wind_dead_band_m must be >= 0";
+  if (!(max_command_speed >= max_speed)) return "max_command_speed must be >= max_speed";
   const std::string p = planner_options.Check();
   if (!p.empty()) return "planner: " + p;
   const std::string o = occupancy.Check();
@@ -325,6 +329,9 @@ struct FlightLoop::Impl {
   bool silent = false;
   double silent_since = 0.0;
   int takeoff_attempts = 0;
+  bool paused = false;  // paused or taken over (the integral term waits)
+  // The integral term of the controller (world, horizontal; FlightOptions::ki).
+  Eigen::Vector3d integral = Eigen::Vector3d::Zero();
   std::optional<uint64_t> collisions_before_landing;
 
   FlightReport report;
@@ -335,10 +342,11 @@ struct FlightLoop::Impl {
     cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
     if (o.collision_at_body) o.planner_options.collision_centre_in_cam = cam_from_body.translation;
   }
-  // The occupancy options with the keyframe free ball on the body origin
-  // (collision_at_body).
+  // The occupancy options: the collision ball grown by the margin, the
+  // keyframe free ball on the body origin (collision_at_body).
   static OccupancyOptions BodyOccupancyOptions(const FlightOptions& f) {
     OccupancyOptions oo = f.occupancy;
+    oo.vehicle_radius += f.collision_margin_m;
     if (f.collision_at_body)
       oo.keyframe_free_centre_in_cam = sim::ForwardCamFromBody(f.camera_offset).translation;
     return oo;
@@ -733,7 +741,39 @@ struct FlightLoop::Impl {
     const Eigen::Matrix3d R = sim::WorldFromBody(Eigen::Vector3d::Zero(), e.yaw).rotation.toRotationMatrix();
     c.velocity = R.transpose() * v_world;
     c.yaw_rate = w_ff + o.kp_yaw * WrapAngle(r.yaw - e.yaw);
-    return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
+    c = ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
+    if (o.ki > 0) {
+      c.velocity += R.transpose() * integral;
+      c = ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
+    }
+    return c;
+  }
+
+  // One step of the integral term after the tick's fixes: integrates the
+  // horizontal error to the reference while flying or recovering with the
+  // link up, else decays (a stale gust must not push the vehicle).
+  void UpdateIntegral(double dt) {
+    if (o.ki <= 0) return;
+    if ((phase == Phase::kFly || phase == Phase::kRecover) && !silent && has_ref &&
+        has_estimate && !paused) {
+      Eigen::Vector3d v_ff;
+      double w_ff;
+      Eigen::Vector3d e = ref.At(link->Now(), &v_ff, &w_ff).position - DrPose().position;
+      e.z() = 0.0;
+      // Only the error beyond the dead band: the tracking lag of normal
+      // flight (a few cm) does not wind the term up.
+      const double n = e.norm();
+      const double band = o.wind_dead_band_m;
+      if (n > band) {
+        integral += o.ki * dt * (1.0 - band / n) * e;
+      } else {
+        integral *= std::exp(-o.ki * dt);
+      }
+      const double limit = o.max_command_speed - o.max_speed;
+      if (integral.norm() > limit) integral *= limit / integral.norm();
+    } else {
+      integral *= std::exp(-o.ki * dt);
+    }
   }
 
   bool TargetReached() const {
@@ -865,6 +905,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     if (new_frame) s.ScoreCurrent();
 
     const LinkState st = link.State();
+    s.paused = paused_ || takeover_;
+    s.UpdateIntegral(now - now0);
     // Link silence.
     const bool silent_now = !st.connected || now - s.last_data_time > o.silence_hold_s;
     if (silent_now && !s.silent) {

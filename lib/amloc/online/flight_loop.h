@@ -16,9 +16,10 @@
 // of the body pose now = the last fix propagated by the IMU. On a new map
 // version the snapshot is copied, the OctoMap grows by the new keyframes
 // (OccupancyMap::InsertKeyframes; the initial free cuboid around the start
-// is carved once) and the measures evaluator is rebuilt. Quality Q,
-// likelihood L and collision probability C of the current camera pose are
-// computed at every frame.
+// is carved once) and the measures evaluator is rebuilt. Quality Q and
+// likelihood L of the current camera pose and collision probability C of
+// the vehicle's ball (on the body origin, collision_at_body) are computed
+// at every frame.
 //
 // Hierarchy of Fig. 6, emergencies first:
 //   1. localization recovery: tracking lost -> fly toward the keyframe pose
@@ -51,7 +52,8 @@
 // shorter arc, the planner's trajectory model) at the controller's speed
 // limits; command = feed-forward + P on the estimated pose (position gain
 // kp, yaw gain kp_yaw), in the body frame, clamped to the controller's
-// limits.
+// limits; plus an integral term on the horizontal error (ki) against wind
+// the link does not reject.
 //
 // Hooks (thread-safe, callable from another thread): RequestStop (land),
 // EmergencyStop, SetPaused (hover, no planning), TakeOver / ReleaseTakeOver
@@ -119,6 +121,15 @@ struct FlightOptions {
   // centre, which lets the back of the vehicle touch a wall the camera keeps
   // its distance from (most contacts of the session-3 random-world batch).
   bool collision_at_body = true;
+  // Added to occupancy.vehicle_radius (the vehicle's own ball, 0.3 m) for
+  // every collision check of the planner and the loop (m, >= 0; the
+  // keyframe free balls keep the vehicle radius). It covers a surface inside
+  // a cell that a grazing ray carved free (up to one 0.1 m cell) and
+  // centimetres of estimate error; without it the body ball still grazed
+  // obstacles in 3 of the 4 random worlds re-flown with it alone (22
+  // contacts); 0.1 m slowed the stairs demo flight from 48 to 170 s (our
+  // choice).
+  double collision_margin_m = 0.05;
 
   double tick_s = 0.1;
   double max_duration_s = 600.0;
@@ -143,6 +154,21 @@ struct FlightOptions {
   double max_yaw_rate = 0.35;
   double target_tolerance_m = 0.08;
   double target_tolerance_rad = 0.08;
+  // Wind compensation (our addition): while flying and recovering, an
+  // integral term on the horizontal error e to the reference beyond a dead
+  // band b,
+  //   u <- u + ki (1 - b / |e|) e dt  if |e| > b,  else u decays,
+  //   |u| <= max_command_speed - max_speed,
+  // is added to the command (the feed-forward and P part stay within
+  // max_speed; the total within max_command_speed, m/s); in the other phases
+  // u decays with time constant 1 / ki. The simulated link's velocity hold
+  // does not reject wind: a gust of up to 1 m/s (the all-on faults) against
+  // the P term alone (1/s, clamped at 0.4 m/s) pushed the vehicle 0.3-0.8 m
+  // off its reference and into walls. The dead band keeps the tracking lag of
+  // calm flight (a few cm) from winding u up. ki (1/s^2) = 0: off.
+  double ki = 0.5;
+  double wind_dead_band_m = 0.1;
+  double max_command_speed = 1.0;
 
   // Recovery and link silence.
   double recovery_timeout_s = 10.0;
