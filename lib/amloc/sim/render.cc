@@ -239,10 +239,109 @@ float ShadeFactor(const Eigen::Vector3d& n, double shading) {
   return static_cast<float>(1.0 - shading + shading * std::abs(n.dot(l)));
 }
 
+
+// Flat views of a baked texture for the per-pixel loop: no vector
+// indirections, one entry per mip level.
+struct LevelView {
+  const uint8_t* texels = nullptr;
+  int width = 0, height = 0;
+  float scale_a = 1, scale_b = 1;
+};
+struct TextureView {
+  const LevelView* levels = nullptr;
+  int last = 0;      // number of levels - 1
+  double texel = 1;  // BakedTexture::texel
+};
+
+// floor(x) as an int for |x| < 2^23 (texel coordinates): truncation, minus
+// one for negative non-integers. Equal to std::floor, without the SSE2
+// library expansion's range handling.
+inline int FloorToInt(float x) {
+  const int i = static_cast<int>(x);
+  return i - (x < static_cast<float>(i) ? 1 : 0);
+}
+
+// BakedTexture::Bilinear on a LevelView: the same float operations in the
+// same order, so the same result bit for bit.
+inline float BilinearView(const LevelView& m, float a, float b) {
+  const float x = a * m.scale_a - 0.5f;
+  const float y = b * m.scale_b - 0.5f;
+  const int x0 = FloorToInt(x), y0 = FloorToInt(y);
+  const float tx = x - static_cast<float>(x0), ty = y - static_cast<float>(y0);
+  const int xa = std::clamp(x0, 0, m.width - 1), xb = std::clamp(x0 + 1, 0, m.width - 1);
+  const int ya = std::clamp(y0, 0, m.height - 1), yb = std::clamp(y0 + 1, 0, m.height - 1);
+  const uint8_t* ra = m.texels + static_cast<ptrdiff_t>(ya) * m.width;
+  const uint8_t* rb = m.texels + static_cast<ptrdiff_t>(yb) * m.width;
+  const float top = ra[xa] + tx * (ra[xb] - ra[xa]);
+  const float bot = rb[xa] + tx * (rb[xb] - rb[xa]);
+  return top + ty * (bot - top);
+}
+
+// BakedTexture::Sample on a TextureView (same operations, same result).
+inline float SampleView(const TextureView& t, double a, double b, double footprint) {
+  if (t.last == 0) return t.levels[0].texels[0];
+  const float fa = static_cast<float>(a), fb = static_cast<float>(b);
+  if (footprint <= t.texel) return BilinearView(t.levels[0], fa, fb);
+  const float lod =
+      std::min(FastLog2(static_cast<float>(footprint / t.texel)), static_cast<float>(t.last));
+  const int l0 = static_cast<int>(lod);
+  if (l0 >= t.last) return BilinearView(t.levels[t.last], fa, fb);
+  const float f = 2.0f * (lod - static_cast<float>(l0)) - 0.5f;
+  if (f <= 0.0f) return BilinearView(t.levels[l0], fa, fb);
+  if (f >= 1.0f) return BilinearView(t.levels[l0 + 1], fa, fb);
+  const float v0 = BilinearView(t.levels[l0], fa, fb);
+  return v0 + f * (BilinearView(t.levels[l0 + 1], fa, fb) - v0);
+}
+
+// The nearest hit of every pixel of a row (surface -1: none).
+struct RowHits {
+  const double* t;
+  const double* a;
+  const double* b;
+  const double* nd;
+  const int* surface;
+};
+
+// Runtime-dispatched clones (as in measures/localization_quality.cc): the
+// x86-64 baseline and AVX2 (no FMA, so both give the same bits).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX2__) && \
+    !defined(AMLOC_SIM_NO_CLONES)
+#define AMLOC_RENDER_CLONES __attribute__((target_clones("default", "avx2")))
+#else
+#define AMLOC_RENDER_CLONES
+#endif
+
+// Texture sampling and shading of one row (see render.h): the footprint
+//   w = t |d|^2 / (f |n.d|)  if |d|^2 <= 16 (n.d)^2, else 4 t |d| / f,
+// with |d|^2 = d2_x[x] + yn^2 (d2_x[x] = 1 + xn(x)^2), then
+// out = round(clamp(shade * texture, 0, 255)).
+AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const double* d2_x, double yn2,
+                                  double f_mean, const TextureView* views,
+                                  const float* shade, uint8_t background, uint8_t* out,
+                                  float* dout) {
+  for (int x = 0; x < W; ++x) {
+    const int si = h.surface[x];
+    if (si < 0) {
+      out[x] = background;
+      continue;
+    }
+    const double t = h.t[x];
+    const double d2 = d2_x[x] + yn2;
+    const double nd = std::abs(h.nd[x]);
+    const double w =
+        d2 <= 16.0 * nd * nd ? t * d2 / (f_mean * nd) : 4.0 * t * std::sqrt(d2) / f_mean;
+    const float g = shade[si] * SampleView(views[si], h.a[x], h.b[x], w);
+    out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
+    if (dout) dout[x] = static_cast<float>(t);
+  }
+}
+
 }  // namespace
 
 struct Renderer::Impl {
   std::vector<BakedTexture> textures;  // one per surface
+  std::vector<LevelView> levels;       // every texture's levels, texture by texture
+  std::vector<TextureView> views;      // one per surface, into `levels`
 };
 
 Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<Impl>()) {
@@ -252,6 +351,18 @@ Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<I
   tbb::parallel_for(size_t{0}, world.surfaces.size(), [&](size_t i) {
     impl_->textures[i] = Bake(world, static_cast<int>(i));
   });
+  size_t num_levels = 0;
+  for (const BakedTexture& t : impl_->textures) num_levels += t.levels.size();
+  impl_->levels.reserve(num_levels);
+  for (const BakedTexture& t : impl_->textures) {
+    TextureView v;
+    v.levels = impl_->levels.data() + impl_->levels.size();
+    v.last = static_cast<int>(t.levels.size()) - 1;
+    v.texel = t.texel;
+    for (const MipLevel& m : t.levels)
+      impl_->levels.push_back({m.texels.data(), m.width, m.height, m.scale_a, m.scale_b});
+    impl_->views.push_back(v);
+  }
   VLOG(1) << "baked " << world.surfaces.size() << " textures, " << TextureBytes() << " bytes";
 }
 
@@ -346,6 +457,12 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
   for (size_t i = 0; i < shade.size(); ++i)
     shade[i] = ShadeFactor(world_.surfaces[i].normal, options.shading);
   const uint8_t background = static_cast<uint8_t>(std::lround(options.background));
+  // 1 + xn^2 per column, xn = (x + 0.5 - cx) / fx: |d|^2 = 1 + xn^2 + yn^2.
+  std::vector<double> d2_x(static_cast<size_t>(W));
+  for (int x = 0; x < W; ++x) {
+    const double xn = (x + 0.5 - cx) / fx;
+    d2_x[static_cast<size_t>(x)] = 1.0 + xn * xn;
+  }
   auto render_rows = [&](int row_begin, int row_end) {
     std::vector<double> best_t(static_cast<size_t>(W)), best_a(static_cast<size_t>(W)),
         best_b(static_cast<size_t>(W)), best_nd(static_cast<size_t>(W));
@@ -380,26 +497,10 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
       }
       uint8_t* out = image->data.data() + static_cast<size_t>(y) * W;
       float* dout = depth ? depth->data.data() + static_cast<size_t>(y) * W : nullptr;
-      for (int x = 0; x < W; ++x) {
-        const int si = best_s[static_cast<size_t>(x)];
-        if (si < 0) {
-          out[x] = background;
-          continue;
-        }
-        const double t = best_t[static_cast<size_t>(x)];
-        const double xn = (x + 0.5 - cx) / fx;
-        // w_major = t |d|^2 / (f |n.d|) unless it exceeds 4 w_minor = 4 t |d| / f,
-        // i.e. unless |d|^2 > 16 (n.d)^2 (no square root in the common case).
-        const double d2 = 1.0 + xn * xn + yn * yn;
-        const double nd = std::abs(best_nd[static_cast<size_t>(x)]);
-        const double w = d2 <= 16.0 * nd * nd ? t * d2 / (f_mean * nd)
-                                              : 4.0 * t * std::sqrt(d2) / f_mean;
-        const float g = shade[static_cast<size_t>(si)] *
-                        impl_->textures[static_cast<size_t>(si)].Sample(
-                            best_a[static_cast<size_t>(x)], best_b[static_cast<size_t>(x)], w);
-        out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
-        if (dout) dout[x] = static_cast<float>(t);
-      }
+      const RowHits hits{best_t.data(), best_a.data(), best_b.data(), best_nd.data(),
+                         best_s.data()};
+      ShadeRow(hits, W, d2_x.data(), yn * yn, f_mean, impl_->views.data(), shade.data(),
+               background, out, dout);
     }
   };
   if (options.num_threads <= 1) {
