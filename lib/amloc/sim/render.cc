@@ -52,7 +52,28 @@ inline float FastLog2(float x) {
 struct MipLevel {
   int width = 0, height = 0;
   float scale_a = 1, scale_b = 1;  // texels per metre: width / size_u, height / size_v
-  std::vector<uint8_t> texels;     // row-major, row = b index
+  // Row-major, row = b index. While baking: width x height texels (stride
+  // 0). Baked (Pad()): a one-texel border repeating the edge texels, so
+  // (height + 2) rows of stride = width + 2 and texel (i, j) at
+  // (j + 1) * stride + i + 1; a bilinear fetch at i, j in [-1, width - 1] x
+  // [-1, height - 1] then needs no clamping.
+  std::vector<uint8_t> texels;
+  int stride = 0;
+
+  uint8_t At(int i, int j) const {
+    return texels[static_cast<size_t>(j + 1) * stride + static_cast<size_t>(i + 1)];
+  }
+  void Pad() {
+    std::vector<uint8_t> padded(static_cast<size_t>(width + 2) * (height + 2));
+    stride = width + 2;
+    for (int j = -1; j <= height; ++j) {
+      const int src_j = std::clamp(j, 0, height - 1);
+      for (int i = -1; i <= width; ++i)
+        padded[static_cast<size_t>(j + 1) * stride + static_cast<size_t>(i + 1)] =
+            texels[static_cast<size_t>(src_j) * width + std::clamp(i, 0, width - 1)];
+    }
+    texels = std::move(padded);
+  }
 };
 
 // A baked texture: level 0 spans the surface with width x height texels.
@@ -72,8 +93,8 @@ struct BakedTexture {
     const float tx = x - fx, ty = y - fy;
     const int xa = std::clamp(x0, 0, m.width - 1), xb = std::clamp(x0 + 1, 0, m.width - 1);
     const int ya = std::clamp(y0, 0, m.height - 1), yb = std::clamp(y0 + 1, 0, m.height - 1);
-    const uint8_t* ra = m.texels.data() + static_cast<size_t>(ya) * m.width;
-    const uint8_t* rb = m.texels.data() + static_cast<size_t>(yb) * m.width;
+    const uint8_t* ra = m.texels.data() + static_cast<size_t>(ya + 1) * m.stride + 1;
+    const uint8_t* rb = m.texels.data() + static_cast<size_t>(yb + 1) * m.stride + 1;
     const float top = ra[xa] + tx * (ra[xb] - ra[xa]);
     const float bot = rb[xa] + tx * (rb[xb] - rb[xa]);
     return top + ty * (bot - top);
@@ -85,7 +106,7 @@ struct BakedTexture {
   // instead of two for half of all lods.
   float Sample(double a, double b, double footprint) const {
     const int last = static_cast<int>(levels.size()) - 1;
-    if (last == 0) return levels[0].texels[0];
+    if (last == 0) return levels[0].At(0, 0);
     const float fa = static_cast<float>(a), fb = static_cast<float>(b);
     if (footprint <= texel) return Bilinear(0, fa, fb);
     const float lod = std::min(FastLog2(static_cast<float>(footprint / texel)),
@@ -218,6 +239,7 @@ BakedTexture Bake(const World& world, int surface_index) {
     bt.levels.push_back(std::move(m));
   }
   for (MipLevel& m : bt.levels) {
+    m.Pad();
     m.scale_a = static_cast<float>(m.width / s.size_u);
     m.scale_b = static_cast<float>(m.height / s.size_v);
   }
@@ -243,8 +265,8 @@ float ShadeFactor(const Eigen::Vector3d& n, double shading) {
 // Flat views of a baked texture for the per-pixel loop: no vector
 // indirections, one entry per mip level.
 struct LevelView {
-  const uint8_t* texels = nullptr;
-  int width = 0, height = 0;
+  const uint8_t* texels = nullptr;  // texel (0, 0) of a padded MipLevel
+  ptrdiff_t stride = 0;
   float scale_a = 1, scale_b = 1;
 };
 struct TextureView {
@@ -261,19 +283,21 @@ inline int FloorToInt(float x) {
   return i - (x < static_cast<float>(i) ? 1 : 0);
 }
 
-// BakedTexture::Bilinear on a LevelView: the same float operations in the
-// same order, so the same result bit for bit.
+// BakedTexture::Bilinear on a LevelView for a in [0, size_u], b in
+// [0, size_v] (every hit): the same float operations in the same order, so
+// the same result bit for bit. There x = a * scale_a - 0.5 lies in
+// [-0.5, width - 0.5] (up to rounding far below half a texel), so x0 in
+// [-1, width - 1] and x0 + 1 in [0, width] address the padded level where
+// the clamped fetch would repeat an edge texel.
 inline float BilinearView(const LevelView& m, float a, float b) {
   const float x = a * m.scale_a - 0.5f;
   const float y = b * m.scale_b - 0.5f;
   const int x0 = FloorToInt(x), y0 = FloorToInt(y);
   const float tx = x - static_cast<float>(x0), ty = y - static_cast<float>(y0);
-  const int xa = std::clamp(x0, 0, m.width - 1), xb = std::clamp(x0 + 1, 0, m.width - 1);
-  const int ya = std::clamp(y0, 0, m.height - 1), yb = std::clamp(y0 + 1, 0, m.height - 1);
-  const uint8_t* ra = m.texels + static_cast<ptrdiff_t>(ya) * m.width;
-  const uint8_t* rb = m.texels + static_cast<ptrdiff_t>(yb) * m.width;
-  const float top = ra[xa] + tx * (ra[xb] - ra[xa]);
-  const float bot = rb[xa] + tx * (rb[xb] - rb[xa]);
+  const uint8_t* ra = m.texels + y0 * m.stride + x0;
+  const uint8_t* rb = ra + m.stride;
+  const float top = ra[0] + tx * (ra[1] - ra[0]);
+  const float bot = rb[0] + tx * (rb[1] - rb[0]);
   return top + ty * (bot - top);
 }
 
@@ -360,7 +384,7 @@ Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<I
     v.last = static_cast<int>(t.levels.size()) - 1;
     v.texel = t.texel;
     for (const MipLevel& m : t.levels)
-      impl_->levels.push_back({m.texels.data(), m.width, m.height, m.scale_a, m.scale_b});
+      impl_->levels.push_back({m.texels.data() + m.stride + 1, m.stride, m.scale_a, m.scale_b});
     impl_->views.push_back(v);
   }
   VLOG(1) << "baked " << world.surfaces.size() << " textures, " << TextureBytes() << " bytes";
