@@ -323,7 +323,7 @@ struct RowHits {
   const double* a;
   const double* b;
   const double* nd;
-  const int* surface;
+  const int64_t* surface;
 };
 
 // Runtime-dispatched clones (as in measures/localization_quality.cc): the
@@ -335,6 +335,67 @@ struct RowHits {
 #define AMLOC_RENDER_CLONES
 #endif
 
+// One surface on one row: t(x) = num / nd(x) with n . d, u . d, v . d affine
+// in the pixel column x (render.h).
+struct RowSurface {
+  double num, ca, cb;  // FrameSurface
+  double nd0, ndx, ud0, udx, vd0, vdx;
+  double size_u, size_v;
+  int64_t index;
+  int x0, x1;  // pixel range (inclusive)
+};
+
+// 32-byte vector types are passed only between inlined helpers; GCC still
+// warns about their ABI (to the end of the file, hence no pop).
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+typedef double D4 __attribute__((vector_size(32)));
+typedef int64_t I4 __attribute__((vector_size(32)));  // lane masks (0 or -1), indices
+#define AMLOC_LANE_INLINE inline __attribute__((always_inline))
+AMLOC_LANE_INLINE D4 LoadD4(const double* p) {
+  D4 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+AMLOC_LANE_INLINE I4 LoadI4(const int64_t* p) {
+  I4 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+AMLOC_LANE_INLINE void StoreD4(double* p, D4 v) { std::memcpy(p, &v, sizeof(v)); }
+AMLOC_LANE_INLINE void StoreI4(int64_t* p, I4 v) { std::memcpy(p, &v, sizeof(v)); }
+
+// Keeps, per pixel x in [x0, x1], the hit of `s` if it is nearer than the
+// best so far and inside the rectangle: t > near, t < best_t, a in
+// [0, size_u], b in [0, size_v] (a NaN passes like in the scalar tests
+// `a < 0 || a > size_u`). Four pixels per step (two SSE2 halves on the
+// baseline, one AVX register in the AVX2 clone); lanes past x1 are masked,
+// so the arrays need 3 elements of slack past the last pixel.
+AMLOC_RENDER_CLONES void IntersectRow(const RowSurface& s, double near, double* __restrict best_t,
+                                      double* __restrict best_a, double* __restrict best_b,
+                                      double* __restrict best_nd,
+                                      int64_t* __restrict best_s) {
+  const D4 zero = {0, 0, 0, 0};
+  const D4 step = zero + 4.0;
+  const D4 last = zero + static_cast<double>(s.x1);
+  const I4 index = {s.index, s.index, s.index, s.index};
+  D4 xv = {static_cast<double>(s.x0), s.x0 + 1.0, s.x0 + 2.0, s.x0 + 3.0};
+  for (int x = s.x0; x <= s.x1; x += 4, xv += step) {
+    const D4 nd = s.nd0 + xv * s.ndx;
+    const D4 t = s.num / nd;
+    const D4 bt = LoadD4(best_t + x);
+    const D4 a = s.ca + t * (s.ud0 + xv * s.udx);
+    const D4 b = s.cb + t * (s.vd0 + xv * s.vdx);
+    const I4 hit = (xv <= last) & (t > near) & (t < bt) & ~(a < 0.0) & ~(a > s.size_u) &
+                   ~(b < 0.0) & ~(b > s.size_v);
+    StoreD4(best_t + x, hit ? t : bt);
+    StoreD4(best_a + x, hit ? a : LoadD4(best_a + x));
+    StoreD4(best_b + x, hit ? b : LoadD4(best_b + x));
+    StoreD4(best_nd + x, hit ? nd : LoadD4(best_nd + x));
+    StoreI4(best_s + x, hit ? index : LoadI4(best_s + x));
+  }
+}
+
 // Texture sampling and shading of one row (see render.h): the footprint
 //   w = t |d|^2 / (f |n.d|)  if |d|^2 <= 16 (n.d)^2, else 4 t |d| / f,
 // with |d|^2 = d2_x[x] + yn^2 (d2_x[x] = 1 + xn(x)^2), then
@@ -344,7 +405,7 @@ AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const double* d2_x, d
                                   const float* shade, uint8_t background, uint8_t* out,
                                   float* dout) {
   for (int x = 0; x < W; ++x) {
-    const int si = h.surface[x];
+    const int64_t si = h.surface[x];
     if (si < 0) {
       out[x] = background;
       continue;
@@ -488,9 +549,10 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
     d2_x[static_cast<size_t>(x)] = 1.0 + xn * xn;
   }
   auto render_rows = [&](int row_begin, int row_end) {
-    std::vector<double> best_t(static_cast<size_t>(W)), best_a(static_cast<size_t>(W)),
-        best_b(static_cast<size_t>(W)), best_nd(static_cast<size_t>(W));
-    std::vector<int> best_s(static_cast<size_t>(W));
+    // 3 elements of slack for IntersectRow's last 4-pixel step.
+    const size_t n = static_cast<size_t>(W) + 3;
+    std::vector<double> best_t(n), best_a(n), best_b(n), best_nd(n);
+    std::vector<int64_t> best_s(n);
     for (int y = row_begin; y < row_end; ++y) {
       const double yn = (y + 0.5 - cy) / fy;
       const Eigen::Vector3d d0 = R_wc * Eigen::Vector3d((0.5 - cx) / fx, yn, 1.0);
@@ -499,25 +561,12 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
       for (const FrameSurface& fs : active) {
         if (y < fs.y0 || y > fs.y1) continue;
         // n . d, u . d, v . d are affine in x along the row.
-        const double nd0 = fs.n.dot(d0), ndx = fs.n.dot(dx);
-        const double ud0 = fs.u.dot(d0), udx = fs.u.dot(dx);
-        const double vd0 = fs.v.dot(d0), vdx = fs.v.dot(dx);
         const Surface& s = world_.surfaces[static_cast<size_t>(fs.index)];
-        const double su = s.size_u, sv = s.size_v;
-        for (int x = fs.x0; x <= fs.x1; ++x) {
-          const double nd = nd0 + x * ndx;
-          const double t = fs.num / nd;
-          if (!(t > options.near && t < best_t[static_cast<size_t>(x)])) continue;
-          const double a = fs.ca + t * (ud0 + x * udx);
-          if (a < 0.0 || a > su) continue;
-          const double b = fs.cb + t * (vd0 + x * vdx);
-          if (b < 0.0 || b > sv) continue;
-          best_t[static_cast<size_t>(x)] = t;
-          best_a[static_cast<size_t>(x)] = a;
-          best_b[static_cast<size_t>(x)] = b;
-          best_nd[static_cast<size_t>(x)] = nd;
-          best_s[static_cast<size_t>(x)] = fs.index;
-        }
+        const RowSurface rs{fs.num,       fs.ca,       fs.cb,    fs.n.dot(d0), fs.n.dot(dx),
+                            fs.u.dot(d0), fs.u.dot(dx), fs.v.dot(d0), fs.v.dot(dx), s.size_u,
+                            s.size_v,     fs.index,    fs.x0,    fs.x1};
+        IntersectRow(rs, options.near, best_t.data(), best_a.data(), best_b.data(),
+                     best_nd.data(), best_s.data());
       }
       uint8_t* out = image->data.data() + static_cast<size_t>(y) * W;
       float* dout = depth ? depth->data.data() + static_cast<size_t>(y) * W : nullptr;
