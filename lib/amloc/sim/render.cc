@@ -301,22 +301,6 @@ inline float BilinearView(const LevelView& m, float a, float b) {
   return top + ty * (bot - top);
 }
 
-// BakedTexture::Sample on a TextureView (same operations, same result).
-inline float SampleView(const TextureView& t, double a, double b, double footprint) {
-  if (t.last == 0) return t.levels[0].texels[0];
-  const float fa = static_cast<float>(a), fb = static_cast<float>(b);
-  if (footprint <= t.texel) return BilinearView(t.levels[0], fa, fb);
-  const float lod =
-      std::min(FastLog2(static_cast<float>(footprint / t.texel)), static_cast<float>(t.last));
-  const int l0 = static_cast<int>(lod);
-  if (l0 >= t.last) return BilinearView(t.levels[t.last], fa, fb);
-  const float f = 2.0f * (lod - static_cast<float>(l0)) - 0.5f;
-  if (f <= 0.0f) return BilinearView(t.levels[l0], fa, fb);
-  if (f >= 1.0f) return BilinearView(t.levels[l0 + 1], fa, fb);
-  const float v0 = BilinearView(t.levels[l0], fa, fb);
-  return v0 + f * (BilinearView(t.levels[l0 + 1], fa, fb) - v0);
-}
-
 // The nearest hit of every pixel of a row (surface -1: none).
 struct RowHits {
   const double* t;
@@ -396,12 +380,65 @@ AMLOC_RENDER_CLONES void IntersectRow(const RowSurface& s, double near, double* 
   }
 }
 
-// Texture sampling and shading of one row (see render.h): the footprint
+typedef float F4 __attribute__((vector_size(16)));
+typedef int32_t J4 __attribute__((vector_size(16)));  // float lane masks, level indices
+
+// Per-pixel mip selection of one row, four pixels at a time, the operations
+// of BakedTexture::Sample on doubles/floats in the same order: the footprint
 //   w = t |d|^2 / (f |n.d|)  if |d|^2 <= 16 (n.d)^2, else 4 t |d| / f,
-// with |d|^2 = d2_x[x] + yn^2 (d2_x[x] = 1 + xn(x)^2), then
-// out = round(clamp(shade * texture, 0, 255)).
-AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const double* d2_x, double yn2,
-                                  double f_mean, const TextureView* views,
+// with |d|^2 = d2_x[x] + yn^2 (d2_x[x] = 1 + xn(x)^2); then level[x] = the
+// (first) level to fetch and weight[x] = the blend weight of level[x] + 1,
+// or 0 when one bilinear fetch is the whole sample (level 0 when w <= texel
+// or the texture is a single texel, the last level when lod >= last, l0 or
+// l0 + 1 when the brilinear weight clamps). Pixels without a hit get
+// unused values. All arrays have 3 elements of slack past W.
+AMLOC_RENDER_CLONES void SelectLevels(const RowHits& h, int W, const double* d2_x, double yn2,
+                                      double f_mean, const double* texel_of,
+                                      const float* last_of, int32_t* __restrict level,
+                                      float* __restrict weight) {
+  const I4 abs_mask = {INT64_MAX, INT64_MAX, INT64_MAX, INT64_MAX};
+  for (int x = 0; x < W; x += 4) {
+    const I4 si = LoadI4(h.surface + x);
+    const int64_t s0 = si[0] < 0 ? 0 : si[0], s1 = si[1] < 0 ? 0 : si[1];
+    const int64_t s2 = si[2] < 0 ? 0 : si[2], s3 = si[3] < 0 ? 0 : si[3];
+    const D4 texel = {texel_of[s0], texel_of[s1], texel_of[s2], texel_of[s3]};
+    const F4 last = {last_of[s0], last_of[s1], last_of[s2], last_of[s3]};
+    const D4 t = LoadD4(h.t + x);
+    const D4 d2 = LoadD4(d2_x + x) + yn2;
+    const D4 nd = reinterpret_cast<D4>(reinterpret_cast<I4>(LoadD4(h.nd + x)) & abs_mask);
+    const I4 oblique = ~(d2 <= 16.0 * nd * nd);
+    D4 w = t * d2 / (f_mean * nd);
+    if (oblique[0] | oblique[1] | oblique[2] | oblique[3]) {
+      for (int k = 0; k < 4; ++k)
+        if (oblique[k]) w[k] = 4.0 * t[k] * std::sqrt(d2[k]) / f_mean;
+    }
+    // FastLog2(float(w / texel)), then lod = min(log, last).
+    const F4 q = __builtin_convertvector(w / texel, F4);
+    const J4 e = reinterpret_cast<J4>(q);
+    const J4 exponent = ((e >> 23) & 0xff) - 127;
+    const F4 m = reinterpret_cast<F4>((e & 0x007fffff) | 0x3f800000);
+    const F4 u = m - 1.0f;
+    const F4 log = __builtin_convertvector(exponent, F4) + u * (1.3466f - 0.3466f * u);
+    const F4 lod = last < log ? last : log;
+    const J4 l0 = __builtin_convertvector(lod, J4);
+    const J4 last_i = __builtin_convertvector(last, J4);
+    const F4 f = 2.0f * (lod - __builtin_convertvector(l0, F4)) - 0.5f;
+    const J4 fine = __builtin_convertvector(w <= texel, J4) | (last == 0.0f);
+    const J4 top = l0 >= last_i;
+    const J4 zero_i = {0, 0, 0, 0};
+    const J4 lv = fine ? zero_i : (top ? last_i : (f >= 1.0f ? l0 + 1 : l0));
+    const J4 blend = ~fine & ~top & ~(f <= 0.0f) & ~(f >= 1.0f);
+    const F4 zero_f = {0, 0, 0, 0};
+    const F4 wt = blend ? f : zero_f;
+    std::memcpy(level + x, &lv, sizeof(lv));
+    std::memcpy(weight + x, &wt, sizeof(wt));
+  }
+}
+
+// Texture fetches and shading of one row after SelectLevels:
+// out = round(clamp(shade * texture, 0, 255)), depth = t.
+AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const int32_t* level,
+                                  const float* weight, const TextureView* views,
                                   const float* shade, uint8_t background, uint8_t* out,
                                   float* dout) {
   for (int x = 0; x < W; ++x) {
@@ -410,14 +447,14 @@ AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const double* d2_x, d
       out[x] = background;
       continue;
     }
-    const double t = h.t[x];
-    const double d2 = d2_x[x] + yn2;
-    const double nd = std::abs(h.nd[x]);
-    const double w =
-        d2 <= 16.0 * nd * nd ? t * d2 / (f_mean * nd) : 4.0 * t * std::sqrt(d2) / f_mean;
-    const float g = shade[si] * SampleView(views[si], h.a[x], h.b[x], w);
+    const LevelView* l = views[si].levels + level[x];
+    const float fa = static_cast<float>(h.a[x]), fb = static_cast<float>(h.b[x]);
+    float v = BilinearView(l[0], fa, fb);
+    const float f = weight[x];
+    if (f > 0.0f) v = v + f * (BilinearView(l[1], fa, fb) - v);
+    const float g = shade[si] * v;
     out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
-    if (dout) dout[x] = static_cast<float>(t);
+    if (dout) dout[x] = static_cast<float>(h.t[x]);
   }
 }
 
@@ -427,6 +464,8 @@ struct Renderer::Impl {
   std::vector<BakedTexture> textures;  // one per surface
   std::vector<LevelView> levels;       // every texture's levels, texture by texture
   std::vector<TextureView> views;      // one per surface, into `levels`
+  std::vector<double> texel_of;        // views[i].texel
+  std::vector<float> last_of;          // views[i].last
 };
 
 Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<Impl>()) {
@@ -447,6 +486,8 @@ Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<I
     for (const MipLevel& m : t.levels)
       impl_->levels.push_back({m.texels.data() + m.stride + 1, m.stride, m.scale_a, m.scale_b});
     impl_->views.push_back(v);
+    impl_->texel_of.push_back(v.texel);
+    impl_->last_of.push_back(static_cast<float>(v.last));
   }
   VLOG(1) << "baked " << world.surfaces.size() << " textures, " << TextureBytes() << " bytes";
 }
@@ -543,7 +584,7 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
     shade[i] = ShadeFactor(world_.surfaces[i].normal, options.shading);
   const uint8_t background = static_cast<uint8_t>(std::lround(options.background));
   // 1 + xn^2 per column, xn = (x + 0.5 - cx) / fx: |d|^2 = 1 + xn^2 + yn^2.
-  std::vector<double> d2_x(static_cast<size_t>(W));
+  std::vector<double> d2_x(static_cast<size_t>(W) + 3, 1.0);
   for (int x = 0; x < W; ++x) {
     const double xn = (x + 0.5 - cx) / fx;
     d2_x[static_cast<size_t>(x)] = 1.0 + xn * xn;
@@ -553,6 +594,8 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
     const size_t n = static_cast<size_t>(W) + 3;
     std::vector<double> best_t(n), best_a(n), best_b(n), best_nd(n);
     std::vector<int64_t> best_s(n);
+    std::vector<int32_t> level(n);
+    std::vector<float> weight(n);
     for (int y = row_begin; y < row_end; ++y) {
       const double yn = (y + 0.5 - cy) / fy;
       const Eigen::Vector3d d0 = R_wc * Eigen::Vector3d((0.5 - cx) / fx, yn, 1.0);
@@ -572,7 +615,9 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
       float* dout = depth ? depth->data.data() + static_cast<size_t>(y) * W : nullptr;
       const RowHits hits{best_t.data(), best_a.data(), best_b.data(), best_nd.data(),
                          best_s.data()};
-      ShadeRow(hits, W, d2_x.data(), yn * yn, f_mean, impl_->views.data(), shade.data(),
+      SelectLevels(hits, W, d2_x.data(), yn * yn, f_mean, impl_->texel_of.data(),
+                   impl_->last_of.data(), level.data(), weight.data());
+      ShadeRow(hits, W, level.data(), weight.data(), impl_->views.data(), shade.data(),
                background, out, dout);
     }
   };
