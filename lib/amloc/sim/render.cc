@@ -348,6 +348,12 @@ AMLOC_LANE_INLINE I4 LoadI4(const int64_t* p) {
 }
 AMLOC_LANE_INLINE void StoreD4(double* p, D4 v) { std::memcpy(p, &v, sizeof(v)); }
 AMLOC_LANE_INLINE void StoreI4(int64_t* p, I4 v) { std::memcpy(p, &v, sizeof(v)); }
+// mask ? a : b per lane, as bit operations (the vector ?: is lowered lane by
+// lane on the SSE2 baseline).
+AMLOC_LANE_INLINE D4 Select(I4 mask, D4 a, D4 b) {
+  return reinterpret_cast<D4>((reinterpret_cast<I4>(a) & mask) | (reinterpret_cast<I4>(b) & ~mask));
+}
+AMLOC_LANE_INLINE I4 Select(I4 mask, I4 a, I4 b) { return (a & mask) | (b & ~mask); }
 
 // Keeps, per pixel x in [x0, x1], the hit of `s` if it is nearer than the
 // best so far and inside the rectangle: t > near, t < best_t, a in
@@ -372,11 +378,11 @@ AMLOC_RENDER_CLONES void IntersectRow(const RowSurface& s, double near, double* 
     const D4 b = s.cb + t * (s.vd0 + xv * s.vdx);
     const I4 hit = (xv <= last) & (t > near) & (t < bt) & ~(a < 0.0) & ~(a > s.size_u) &
                    ~(b < 0.0) & ~(b > s.size_v);
-    StoreD4(best_t + x, hit ? t : bt);
-    StoreD4(best_a + x, hit ? a : LoadD4(best_a + x));
-    StoreD4(best_b + x, hit ? b : LoadD4(best_b + x));
-    StoreD4(best_nd + x, hit ? nd : LoadD4(best_nd + x));
-    StoreI4(best_s + x, hit ? index : LoadI4(best_s + x));
+    StoreD4(best_t + x, Select(hit, t, bt));
+    StoreD4(best_a + x, Select(hit, a, LoadD4(best_a + x)));
+    StoreD4(best_b + x, Select(hit, b, LoadD4(best_b + x)));
+    StoreD4(best_nd + x, Select(hit, nd, LoadD4(best_nd + x)));
+    StoreI4(best_s + x, Select(hit, index, LoadI4(best_s + x)));
   }
 }
 
@@ -419,17 +425,18 @@ AMLOC_RENDER_CLONES void SelectLevels(const RowHits& h, int W, const double* d2_
     const F4 m = reinterpret_cast<F4>((e & 0x007fffff) | 0x3f800000);
     const F4 u = m - 1.0f;
     const F4 log = __builtin_convertvector(exponent, F4) + u * (1.3466f - 0.3466f * u);
-    const F4 lod = last < log ? last : log;
+    const J4 clamp = last < log;
+    const F4 lod = reinterpret_cast<F4>((reinterpret_cast<J4>(last) & clamp) |
+                                        (reinterpret_cast<J4>(log) & ~clamp));
     const J4 l0 = __builtin_convertvector(lod, J4);
     const J4 last_i = __builtin_convertvector(last, J4);
     const F4 f = 2.0f * (lod - __builtin_convertvector(l0, F4)) - 0.5f;
     const J4 fine = __builtin_convertvector(w <= texel, J4) | (last == 0.0f);
     const J4 top = l0 >= last_i;
-    const J4 zero_i = {0, 0, 0, 0};
-    const J4 lv = fine ? zero_i : (top ? last_i : (f >= 1.0f ? l0 + 1 : l0));
-    const J4 blend = ~fine & ~top & ~(f <= 0.0f) & ~(f >= 1.0f);
-    const F4 zero_f = {0, 0, 0, 0};
-    const F4 wt = blend ? f : zero_f;
+    const J4 up = f >= 1.0f;
+    const J4 lv = ~fine & ((top & last_i) | (~top & (l0 - up)));  // up = -1: l0 + 1
+    const J4 blend = ~fine & ~top & ~(f <= 0.0f) & ~up;
+    const F4 wt = reinterpret_cast<F4>(reinterpret_cast<J4>(f) & blend);
     std::memcpy(level + x, &lv, sizeof(lv));
     std::memcpy(weight + x, &wt, sizeof(wt));
   }
