@@ -1,6 +1,8 @@
 #include "amloc/sim/render.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -28,6 +30,121 @@ World WallWorld(const TextureSpec& spec, double texel = 0.01) {
 // Camera at the world origin looking along +x (a level body with yaw 0).
 Rigid3d LookingPlusX(const Eigen::Vector3d& position = Eigen::Vector3d(0, 0, 1)) {
   return ForwardCamFromBody() * WorldFromBody(position, 0.0).Inverse();
+}
+
+// The renderer as it was before the row kernels (session 3), written out
+// plainly as the independent reference: for every pixel and every surface
+// (no culling, no bounding boxes) the scalar ray test, then the footprint
+// and the mip-mapped sample of Renderer::SampleTexture (the scalar path that
+// keeps its clamps) and the flat shading, with the same formulas in the
+// same operation order, so the images must agree bit for bit.
+GrayImage ReferenceRender(const Renderer& r, const Camera& camera, const Rigid3d& cam_from_world,
+                          const RenderOptions& o, DepthImage* depth) {
+  const World& world = r.world();
+  const int W = camera.width, H = camera.height;
+  const double fx = camera.FocalX(), fy = camera.FocalY();
+  const double cx = camera.PrincipalX(), cy = camera.PrincipalY();
+  const double f_mean = 0.5 * (fx + fy);
+  const Eigen::Matrix3d R_wc = cam_from_world.rotation.inverse().toRotationMatrix();
+  const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();
+  const Eigen::Vector3d dx = R_wc.col(0) / fx;
+  const Eigen::Vector3d light = Eigen::Vector3d(0.4, 0.3, 0.866).normalized();
+  GrayImage img;
+  img.width = W;
+  img.height = H;
+  img.data.assign(static_cast<size_t>(W) * H, 0);
+  depth->width = W;
+  depth->height = H;
+  depth->data.assign(static_cast<size_t>(W) * H, 0.0f);
+  for (int y = 0; y < H; ++y) {
+    const double yn = (y + 0.5 - cy) / fy;
+    const Eigen::Vector3d d0 = R_wc * Eigen::Vector3d((0.5 - cx) / fx, yn, 1.0);
+    for (int x = 0; x < W; ++x) {
+      double best_t = 1e300, best_a = 0, best_b = 0, best_nd = 0;
+      int best = -1;
+      for (size_t i = 0; i < world.surfaces.size(); ++i) {
+        const Surface& s = world.surfaces[i];
+        const double num = s.normal.dot(s.origin - c);
+        const double nd = s.normal.dot(d0) + x * s.normal.dot(dx);
+        const double t = num / nd;
+        if (!(t > o.near && t < best_t)) continue;
+        const double a = s.u_axis.dot(c - s.origin) + t * (s.u_axis.dot(d0) + x * s.u_axis.dot(dx));
+        if (a < 0.0 || a > s.size_u) continue;
+        const double b = s.v_axis.dot(c - s.origin) + t * (s.v_axis.dot(d0) + x * s.v_axis.dot(dx));
+        if (b < 0.0 || b > s.size_v) continue;
+        best_t = t;
+        best_a = a;
+        best_b = b;
+        best_nd = nd;
+        best = static_cast<int>(i);
+      }
+      uint8_t& out = img.data[static_cast<size_t>(y) * W + x];
+      if (best < 0) {
+        out = static_cast<uint8_t>(std::lround(o.background));
+        continue;
+      }
+      const double xn = (x + 0.5 - cx) / fx;
+      const double d2 = 1.0 + xn * xn + yn * yn;
+      const double nd = std::abs(best_nd);
+      const double w = d2 <= 16.0 * nd * nd ? best_t * d2 / (f_mean * nd)
+                                            : 4.0 * best_t * std::sqrt(d2) / f_mean;
+      const Surface& s = world.surfaces[static_cast<size_t>(best)];
+      const float shade =
+          static_cast<float>(1.0 - o.shading + o.shading * std::abs(s.normal.dot(light)));
+      // SampleTexture returns the float sample / 255 as a double; * 255
+      // recovers the float exactly (relative error 2^-52 << 2^-24).
+      const float texture = static_cast<float>(r.SampleTexture(best, best_a, best_b, w) * 255.0);
+      out = static_cast<uint8_t>(std::clamp(shade * texture, 0.0f, 255.0f) + 0.5f);
+      depth->data[static_cast<size_t>(y) * W + x] = static_cast<float>(best_t);
+    }
+  }
+  return img;
+}
+
+// Poses for the comparison: turning at the start, shifted, pitched, rolled.
+std::vector<Rigid3d> ComparisonPoses(const World& w) {
+  std::vector<Rigid3d> poses;
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d p = w.start_position + Eigen::Vector3d(0.3 * i, -0.2 * i, 0.25 * i - 0.3);
+    const Rigid3d level = ForwardCamFromBody() * WorldFromBody(p, w.start_yaw + 2.1 * i).Inverse();
+    const Eigen::Quaterniond tilt(Eigen::AngleAxisd(0.35 * (i - 1), Eigen::Vector3d::UnitX()) *
+                                  Eigen::AngleAxisd(0.2 * i, Eigen::Vector3d::UnitZ()));
+    poses.push_back(Rigid3d(tilt, Eigen::Vector3d::Zero()) * level);
+  }
+  return poses;
+}
+
+void ExpectSameAsReference(const World& world, const RenderOptions& o) {
+  const Renderer r(world);
+  const Camera cam = ArDroneFrontCamera();
+  for (const Rigid3d& pose : ComparisonPoses(world)) {
+    GrayImage img;
+    DepthImage depth, ref_depth;
+    r.Render(cam, pose, o, &img, &depth);
+    const GrayImage ref = ReferenceRender(r, cam, pose, o, &ref_depth);
+    size_t differ = 0, differ_depth = 0, hits = 0;
+    for (size_t k = 0; k < img.data.size(); ++k) {
+      differ += img.data[k] != ref.data[k] ? 1 : 0;
+      differ_depth += depth.data[k] != ref_depth.data[k] ? 1 : 0;
+      hits += ref_depth.data[k] > 0 ? 1 : 0;
+    }
+    EXPECT_EQ(differ, 0u) << world.name;
+    EXPECT_EQ(differ_depth, 0u) << world.name;
+    EXPECT_GT(hits, img.data.size() / 2) << world.name;  // the poses look at the world
+  }
+}
+
+TEST(Render, LabIsBitIdenticalToTheReferenceRenderer) {
+  RenderOptions o;
+  ExpectSameAsReference(LoadWorld("lab"), o);
+}
+
+TEST(Render, StairsAndRandomWorldsAreBitIdenticalToTheReferenceRenderer) {
+  RenderOptions o;
+  o.shading = 0.6;
+  o.background = 40;
+  ExpectSameAsReference(LoadWorld("stairs"), o);
+  ExpectSameAsReference(LoadWorld("random", 3), o);
 }
 
 TEST(Render, ArDroneCamera) {
