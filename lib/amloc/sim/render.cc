@@ -137,6 +137,11 @@ BakedTexture Bake(const World& world, int surface_index) {
   bt.size_u = s.size_u;
   bt.size_v = s.size_v;
   const bool flat = spec.type == TextureType::kUniform;
+  // The per-pixel fetch addresses texels from float coordinates (and relies
+  // on their sub-texel precision to stay inside the padded level): at most
+  // 2^22 texels per side.
+  THROW_CHECK_MSG(std::max(s.size_u, s.size_v) / world.texel_size < 4194304.0,
+                  "surface '" + s.name + "' needs more than 2^22 texels per side");
   const int w = flat ? 1 : std::max(1, static_cast<int>(std::ceil(s.size_u / world.texel_size)));
   const int h = flat ? 1 : std::max(1, static_cast<int>(std::ceil(s.size_v / world.texel_size)));
   const double tu = s.size_u / w, tv = s.size_v / h;
