@@ -316,10 +316,14 @@ struct RowHits {
 };
 
 // Runtime-dispatched clones (as in measures/localization_quality.cc): the
-// x86-64 baseline and AVX2 (no FMA, so both give the same bits).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX2__) && \
+// x86-64 baseline and AVX (every x86-64 CPU since 2011; 256-bit double
+// vectors; no FMA, so both give the same bits). The baseline lowers the
+// 4-lane types to SSE2 poorly (about as fast as the scalar renderer of
+// session 3 for the lab, half as fast for the stairs), so AVX is the one
+// that matters.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX__) && \
     !defined(AMLOC_SIM_NO_CLONES)
-#define AMLOC_RENDER_CLONES __attribute__((target_clones("default", "avx2")))
+#define AMLOC_RENDER_CLONES __attribute__((target_clones("default", "avx")))
 #else
 #define AMLOC_RENDER_CLONES
 #endif
@@ -364,7 +368,7 @@ AMLOC_LANE_INLINE I4 Select(I4 mask, I4 a, I4 b) { return (a & mask) | (b & ~mas
 // best so far and inside the rectangle: t > near, t < best_t, a in
 // [0, size_u], b in [0, size_v] (a NaN passes like in the scalar tests
 // `a < 0 || a > size_u`). Four pixels per step (two SSE2 halves on the
-// baseline, one AVX register in the AVX2 clone); lanes past x1 are masked,
+// baseline, one AVX register in the AVX clone); lanes past x1 are masked,
 // so the arrays need 3 elements of slack past the last pixel.
 AMLOC_RENDER_CLONES void IntersectRow(const RowSurface& s, double near, double* __restrict best_t,
                                       double* __restrict best_a, double* __restrict best_b,
@@ -447,13 +451,90 @@ AMLOC_RENDER_CLONES void SelectLevels(const RowHits& h, int W, const double* d2_
   }
 }
 
+// A padded 1 x 1 level of zeros with scales 0: the fetch of lanes without
+// a hit (coordinates 0 land on texel (-1, -1), inside the border).
+alignas(16) const uint8_t kDummyTexels[9] = {};
+const LevelView kDummyLevel{kDummyTexels + 4, 3, 0.0f, 0.0f};
+
+// BilinearView for four lanes: the float operations of the scalar version
+// per lane (the integer differences of the texels are exact in float, as
+// in the scalar expression ra[1] - ra[0]); the texel loads are scalar.
+AMLOC_LANE_INLINE F4 Bilinear4(const LevelView* const* l, F4 fa, F4 fb) {
+  const F4 scale_a = {l[0]->scale_a, l[1]->scale_a, l[2]->scale_a, l[3]->scale_a};
+  const F4 scale_b = {l[0]->scale_b, l[1]->scale_b, l[2]->scale_b, l[3]->scale_b};
+  const F4 x = fa * scale_a - 0.5f;
+  const F4 y = fb * scale_b - 0.5f;
+  // FloorToInt: truncation, minus one where x < trunc(x).
+  const J4 xi = __builtin_convertvector(x, J4), yi = __builtin_convertvector(y, J4);
+  const J4 x0 = xi + (x < __builtin_convertvector(xi, F4));
+  const J4 y0 = yi + (y < __builtin_convertvector(yi, F4));
+  const F4 tx = x - __builtin_convertvector(x0, F4), ty = y - __builtin_convertvector(y0, F4);
+  J4 r00, r01, r10, r11;
+  for (int k = 0; k < 4; ++k) {
+    const uint8_t* ra = l[k]->texels + y0[k] * l[k]->stride + x0[k];
+    const uint8_t* rb = ra + l[k]->stride;
+    r00[k] = ra[0];
+    r01[k] = ra[1];
+    r10[k] = rb[0];
+    r11[k] = rb[1];
+  }
+  const F4 top = __builtin_convertvector(r00, F4) + tx * __builtin_convertvector(r01 - r00, F4);
+  const F4 bot = __builtin_convertvector(r10, F4) + tx * __builtin_convertvector(r11 - r10, F4);
+  return top + ty * (bot - top);
+}
+
+AMLOC_LANE_INLINE F4 SelectF4(J4 mask, F4 a, F4 b) {
+  return reinterpret_cast<F4>((reinterpret_cast<J4>(a) & mask) | (reinterpret_cast<J4>(b) & ~mask));
+}
+
 // Texture fetches and shading of one row after SelectLevels:
-// out = round(clamp(shade * texture, 0, 255)), depth = t.
+// out = round(clamp(shade * texture, 0, 255)), depth = t; four pixels at a
+// time (the scalar loop does the last W mod 4).
 AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const int32_t* level,
                                   const float* weight, const TextureView* views,
                                   const float* shade, uint8_t background, uint8_t* out,
                                   float* dout) {
-  for (int x = 0; x < W; ++x) {
+  int x = 0;
+  const F4 zero = {0, 0, 0, 0};
+  const F4 max_grey = zero + 255.0f;
+  for (; x + 4 <= W; x += 4) {
+    const I4 si = LoadI4(h.surface + x);
+    const J4 hit = __builtin_convertvector(si >= 0, J4);
+    if (!(hit[0] | hit[1] | hit[2] | hit[3])) {
+      std::memset(out + x, background, 4);
+      continue;
+    }
+    J4 lv;
+    std::memcpy(&lv, level + x, sizeof(lv));
+    F4 f;
+    std::memcpy(&f, weight + x, sizeof(f));
+    const J4 blend = hit & (f > 0.0f);
+    const LevelView* l0[4];
+    const LevelView* l1[4];
+    F4 sh;
+    for (int k = 0; k < 4; ++k) {
+      const LevelView* l = hit[k] ? views[si[k]].levels + lv[k] : &kDummyLevel;
+      l0[k] = l;
+      l1[k] = blend[k] ? l + 1 : &kDummyLevel;
+      sh[k] = hit[k] ? shade[si[k]] : 0.0f;
+    }
+    const F4 fa = SelectF4(hit, __builtin_convertvector(LoadD4(h.a + x), F4), zero);
+    const F4 fb = SelectF4(hit, __builtin_convertvector(LoadD4(h.b + x), F4), zero);
+    F4 v = Bilinear4(l0, fa, fb);
+    if (blend[0] | blend[1] | blend[2] | blend[3])
+      v = SelectF4(blend, v + f * (Bilinear4(l1, fa, fb) - v), v);
+    F4 g = sh * v;
+    g = SelectF4(g < 0.0f, zero, g);  // std::clamp(g, 0, 255)
+    g = SelectF4(max_grey < g, max_grey, g);
+    const J4 grey = __builtin_convertvector(g + 0.5f, J4);
+    for (int k = 0; k < 4; ++k)
+      out[x + k] = hit[k] ? static_cast<uint8_t>(grey[k]) : background;
+    if (dout) {
+      const F4 depth = SelectF4(hit, __builtin_convertvector(LoadD4(h.t + x), F4), zero);
+      std::memcpy(dout + x, &depth, sizeof(depth));
+    }
+  }
+  for (; x < W; ++x) {
     const int64_t si = h.surface[x];
     if (si < 0) {
       out[x] = background;

@@ -36,6 +36,13 @@
 // rotation), then additive Gaussian noise of `noise_stddev` grey levels
 // (seeded by options.seed and the frame index), clamped to [0, 255].
 // Pixels that hit nothing get `background` (grey level 0..255).
+//
+// Implementation: each row runs three kernels over four pixels at a time
+// (ray-surface tests per surface, mip level and weight selection, texel
+// fetches and shading), dispatched at run time between the x86-64 baseline
+// and AVX; they evaluate the formulas above in the same floating-point
+// operation order as a plain per-pixel loop, so the images are bit-identical
+// to it (tests/sim/render_test.cc compares with such a reference).
 #pragma once
 
 #include <cstdint>
