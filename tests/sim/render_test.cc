@@ -118,19 +118,25 @@ void ExpectSameAsReference(const World& world, const RenderOptions& o) {
   const Renderer r(world);
   const Camera cam = ArDroneFrontCamera();
   for (const Rigid3d& pose : ComparisonPoses(world)) {
-    GrayImage img;
-    DepthImage depth, ref_depth;
-    r.Render(cam, pose, o, &img, &depth);
+    DepthImage ref_depth;
     const GrayImage ref = ReferenceRender(r, cam, pose, o, &ref_depth);
-    size_t differ = 0, differ_depth = 0, hits = 0;
-    for (size_t k = 0; k < img.data.size(); ++k) {
-      differ += img.data[k] != ref.data[k] ? 1 : 0;
-      differ_depth += depth.data[k] != ref_depth.data[k] ? 1 : 0;
-      hits += ref_depth.data[k] > 0 ? 1 : 0;
+    // The vector kernels (on a CPU with AVX) and the scalar ones.
+    for (const bool scalar : {false, true}) {
+      RenderOptions ok = o;
+      ok.scalar_kernels = scalar;
+      GrayImage img;
+      DepthImage depth;
+      r.Render(cam, pose, ok, &img, &depth);
+      size_t differ = 0, differ_depth = 0, hits = 0;
+      for (size_t k = 0; k < img.data.size(); ++k) {
+        differ += img.data[k] != ref.data[k] ? 1 : 0;
+        differ_depth += depth.data[k] != ref_depth.data[k] ? 1 : 0;
+        hits += ref_depth.data[k] > 0 ? 1 : 0;
+      }
+      EXPECT_EQ(differ, 0u) << world.name << (scalar ? " scalar" : " vector");
+      EXPECT_EQ(differ_depth, 0u) << world.name << (scalar ? " scalar" : " vector");
+      EXPECT_GT(hits, img.data.size() / 2) << world.name;  // the poses look at the world
     }
-    EXPECT_EQ(differ, 0u) << world.name;
-    EXPECT_EQ(differ_depth, 0u) << world.name;
-    EXPECT_GT(hits, img.data.size() / 2) << world.name;  // the poses look at the world
   }
 }
 

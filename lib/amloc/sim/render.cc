@@ -315,17 +315,20 @@ struct RowHits {
   const int64_t* surface;
 };
 
-// Runtime-dispatched clones (as in measures/localization_quality.cc): the
-// x86-64 baseline and AVX (every x86-64 CPU since 2011; 256-bit double
-// vectors; no FMA, so both give the same bits). The baseline lowers the
-// 4-lane types to SSE2 poorly (about as fast as the scalar renderer of
-// session 3 for the lab, half as fast for the stairs), so AVX is the one
-// that matters.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__AVX__) && \
-    !defined(AMLOC_SIM_NO_CLONES)
-#define AMLOC_RENDER_CLONES __attribute__((target_clones("default", "avx")))
+// The row kernels: 4-lane versions compiled for AVX (256-bit double
+// vectors; no FMA, so the bits are those of the scalar versions) and scalar
+// versions for CPUs without AVX (the x86-64 baseline lowers the 4-lane types
+// to SSE2 so poorly that they would be slower than the scalar loops) and for
+// other architectures. Render() picks once per call (CpuHasAvx()).
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define AMLOC_RENDER_AVX __attribute__((target("avx")))
+bool CpuHasAvx() {
+  static const bool avx = __builtin_cpu_supports("avx");
+  return avx;
+}
 #else
-#define AMLOC_RENDER_CLONES
+#define AMLOC_RENDER_AVX
+bool CpuHasAvx() { return false; }
 #endif
 
 // One surface on one row: t(x) = num / nd(x) with n . d, u . d, v . d affine
@@ -370,7 +373,7 @@ AMLOC_LANE_INLINE I4 Select(I4 mask, I4 a, I4 b) { return (a & mask) | (b & ~mas
 // `a < 0 || a > size_u`). Four pixels per step (two SSE2 halves on the
 // baseline, one AVX register in the AVX clone); lanes past x1 are masked,
 // so the arrays need 3 elements of slack past the last pixel.
-AMLOC_RENDER_CLONES void IntersectRow(const RowSurface& s, double near, double* __restrict best_t,
+AMLOC_RENDER_AVX void IntersectRow(const RowSurface& s, double near, double* __restrict best_t,
                                       double* __restrict best_a, double* __restrict best_b,
                                       double* __restrict best_nd,
                                       int64_t* __restrict best_s) {
@@ -407,7 +410,7 @@ typedef int32_t J4 __attribute__((vector_size(16)));  // float lane masks, level
 // or the texture is a single texel, the last level when lod >= last, l0 or
 // l0 + 1 when the brilinear weight clamps). Pixels without a hit get
 // unused values. All arrays have 3 elements of slack past W.
-AMLOC_RENDER_CLONES void SelectLevels(const RowHits& h, int W, const double* d2_x, double yn2,
+AMLOC_RENDER_AVX void SelectLevels(const RowHits& h, int W, const double* d2_x, double yn2,
                                       double f_mean, const double* texel_of,
                                       const float* last_of, int32_t* __restrict level,
                                       float* __restrict weight) {
@@ -490,7 +493,7 @@ AMLOC_LANE_INLINE F4 SelectF4(J4 mask, F4 a, F4 b) {
 // Texture fetches and shading of one row after SelectLevels:
 // out = round(clamp(shade * texture, 0, 255)), depth = t; four pixels at a
 // time (the scalar loop does the last W mod 4).
-AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const int32_t* level,
+AMLOC_RENDER_AVX void ShadeRow(const RowHits& h, int W, const int32_t* level,
                                   const float* weight, const TextureView* views,
                                   const float* shade, uint8_t background, uint8_t* out,
                                   float* dout) {
@@ -548,6 +551,62 @@ AMLOC_RENDER_CLONES void ShadeRow(const RowHits& h, int W, const int32_t* level,
     const float g = shade[si] * v;
     out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
     if (dout) dout[x] = static_cast<float>(h.t[x]);
+  }
+}
+
+// The scalar kernels (see CpuHasAvx): the same operations per pixel.
+void IntersectRowScalar(const RowSurface& s, double near, double* best_t, double* best_a,
+                        double* best_b, double* best_nd, int64_t* best_s) {
+  for (int x = s.x0; x <= s.x1; ++x) {
+    const double nd = s.nd0 + x * s.ndx;
+    const double t = s.num / nd;
+    if (!(t > near && t < best_t[x])) continue;
+    const double a = s.ca + t * (s.ud0 + x * s.udx);
+    if (a < 0.0 || a > s.size_u) continue;
+    const double b = s.cb + t * (s.vd0 + x * s.vdx);
+    if (b < 0.0 || b > s.size_v) continue;
+    best_t[x] = t;
+    best_a[x] = a;
+    best_b[x] = b;
+    best_nd[x] = nd;
+    best_s[x] = s.index;
+  }
+}
+
+// BakedTexture::Sample on a TextureView (same operations, same result).
+inline float SampleView(const TextureView& t, double a, double b, double footprint) {
+  if (t.last == 0) return t.levels[0].texels[0];
+  const float fa = static_cast<float>(a), fb = static_cast<float>(b);
+  if (footprint <= t.texel) return BilinearView(t.levels[0], fa, fb);
+  const float lod =
+      std::min(FastLog2(static_cast<float>(footprint / t.texel)), static_cast<float>(t.last));
+  const int l0 = static_cast<int>(lod);
+  if (l0 >= t.last) return BilinearView(t.levels[t.last], fa, fb);
+  const float f = 2.0f * (lod - static_cast<float>(l0)) - 0.5f;
+  if (f <= 0.0f) return BilinearView(t.levels[l0], fa, fb);
+  if (f >= 1.0f) return BilinearView(t.levels[l0 + 1], fa, fb);
+  const float v0 = BilinearView(t.levels[l0], fa, fb);
+  return v0 + f * (BilinearView(t.levels[l0 + 1], fa, fb) - v0);
+}
+
+// SelectLevels and ShadeRow in one scalar loop.
+void ShadeRowScalar(const RowHits& h, int W, const double* d2_x, double yn2, double f_mean,
+                    const TextureView* views, const float* shade, uint8_t background,
+                    uint8_t* out, float* dout) {
+  for (int x = 0; x < W; ++x) {
+    const int64_t si = h.surface[x];
+    if (si < 0) {
+      out[x] = background;
+      continue;
+    }
+    const double t = h.t[x];
+    const double d2 = d2_x[x] + yn2;
+    const double nd = std::abs(h.nd[x]);
+    const double w =
+        d2 <= 16.0 * nd * nd ? t * d2 / (f_mean * nd) : 4.0 * t * std::sqrt(d2) / f_mean;
+    const float g = shade[si] * SampleView(views[si], h.a[x], h.b[x], w);
+    out[x] = static_cast<uint8_t>(std::clamp(g, 0.0f, 255.0f) + 0.5f);
+    if (dout) dout[x] = static_cast<float>(t);
   }
 }
 
@@ -682,6 +741,7 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
     const double xn = (x + 0.5 - cx) / fx;
     d2_x[static_cast<size_t>(x)] = 1.0 + xn * xn;
   }
+  const bool vector_kernels = !options.scalar_kernels && CpuHasAvx();
   auto render_rows = [&](int row_begin, int row_end) {
     // 3 elements of slack for IntersectRow's last 4-pixel step.
     const size_t n = static_cast<size_t>(W) + 3;
@@ -701,17 +761,26 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
         const RowSurface rs{fs.num,       fs.ca,       fs.cb,    fs.n.dot(d0), fs.n.dot(dx),
                             fs.u.dot(d0), fs.u.dot(dx), fs.v.dot(d0), fs.v.dot(dx), s.size_u,
                             s.size_v,     fs.index,    fs.x0,    fs.x1};
-        IntersectRow(rs, options.near, best_t.data(), best_a.data(), best_b.data(),
-                     best_nd.data(), best_s.data());
+        if (vector_kernels)
+          IntersectRow(rs, options.near, best_t.data(), best_a.data(), best_b.data(),
+                       best_nd.data(), best_s.data());
+        else
+          IntersectRowScalar(rs, options.near, best_t.data(), best_a.data(), best_b.data(),
+                             best_nd.data(), best_s.data());
       }
       uint8_t* out = image->data.data() + static_cast<size_t>(y) * W;
       float* dout = depth ? depth->data.data() + static_cast<size_t>(y) * W : nullptr;
       const RowHits hits{best_t.data(), best_a.data(), best_b.data(), best_nd.data(),
                          best_s.data()};
-      SelectLevels(hits, W, d2_x.data(), yn * yn, f_mean, impl_->texel_of.data(),
-                   impl_->last_of.data(), level.data(), weight.data());
-      ShadeRow(hits, W, level.data(), weight.data(), impl_->views.data(), shade.data(),
-               background, out, dout);
+      if (vector_kernels) {
+        SelectLevels(hits, W, d2_x.data(), yn * yn, f_mean, impl_->texel_of.data(),
+                     impl_->last_of.data(), level.data(), weight.data());
+        ShadeRow(hits, W, level.data(), weight.data(), impl_->views.data(), shade.data(),
+                 background, out, dout);
+      } else {
+        ShadeRowScalar(hits, W, d2_x.data(), yn * yn, f_mean, impl_->views.data(),
+                       shade.data(), background, out, dout);
+      }
     }
   };
   if (options.num_threads <= 1) {

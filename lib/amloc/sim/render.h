@@ -37,12 +37,12 @@
 // (seeded by options.seed and the frame index), clamped to [0, 255].
 // Pixels that hit nothing get `background` (grey level 0..255).
 //
-// Implementation: each row runs three kernels over four pixels at a time
-// (ray-surface tests per surface, mip level and weight selection, texel
-// fetches and shading), dispatched at run time between the x86-64 baseline
-// and AVX; they evaluate the formulas above in the same floating-point
-// operation order as a plain per-pixel loop, so the images are bit-identical
-// to it (tests/sim/render_test.cc compares with such a reference).
+// Implementation: when the CPU has AVX, each row runs three kernels over
+// four pixels at a time (ray-surface tests per surface, mip level and weight
+// selection, texel fetches and shading), else scalar kernels; both evaluate
+// the formulas above in the same floating-point operation order as a plain
+// per-pixel loop, so the images are bit-identical to it
+// (tests/sim/render_test.cc compares both with such a reference).
 #pragma once
 
 #include <cstdint>
@@ -91,6 +91,10 @@ struct RenderOptions {
   int num_threads = 1;
   // Seed of the pixel noise (combined with the frame index).
   uint64_t seed = 1;
+  // Render with the scalar per-pixel kernels even on a CPU with AVX (they
+  // run where AVX is missing): the same image, about 2.5 times slower; for
+  // tests and comparisons.
+  bool scalar_kernels = false;
 
   void Check() const;
 };
