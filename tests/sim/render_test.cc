@@ -1,10 +1,10 @@
 #include "amloc/sim/render.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "amloc/sim/texture.h"
 #include "amloc/sim/vehicle.h"
@@ -22,8 +22,8 @@ World WallWorld(const TextureSpec& spec, double texel = 0.01) {
   World w;
   w.texel_size = texel;
   const int t = w.AddTexture("t", spec);
-  w.AddPlane("wall", Eigen::Vector3d(5, 3, -2), Eigen::Vector3d(0, -6, 0),
-             Eigen::Vector3d(0, 0, 6), t);
+  w.AddPlane("wall", Eigen::Vector3d(5, 3, -2), Eigen::Vector3d(0, -6, 0), Eigen::Vector3d(0, 0, 6),
+             t);
   return w;
 }
 
@@ -206,8 +206,8 @@ TEST(Render, AMarkLandsWhereTheProjectionSays) {
   const Renderer r(w);
   const Camera cam = Camera::Pinhole(0, 320, 240, 560.0, 560.0, 160.0, 120.0);
   const Eigen::Vector3d X(5, -0.2, 1.1);
-  for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0.5, 1.2),
-                                     Eigen::Vector3d(0.5, -0.3, 0.8)}) {
+  for (const Eigen::Vector3d& eye :
+       {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0.5, 1.2), Eigen::Vector3d(0.5, -0.3, 0.8)}) {
     const Rigid3d cam_from_world = LookingPlusX(eye);
     const auto expected = cam.Project(cam_from_world * X);
     ASSERT_TRUE(expected);

@@ -1,15 +1,15 @@
 #include "amloc/sim/render.h"
 
-#include <algorithm>
-#include <cmath>
-#include <cstring>
-
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "amloc/core/atomic_file.h"
 #include "amloc/core/check.h"
@@ -109,8 +109,8 @@ struct BakedTexture {
     if (last == 0) return levels[0].At(0, 0);
     const float fa = static_cast<float>(a), fb = static_cast<float>(b);
     if (footprint <= texel) return Bilinear(0, fa, fb);
-    const float lod = std::min(FastLog2(static_cast<float>(footprint / texel)),
-                               static_cast<float>(last));
+    const float lod =
+        std::min(FastLog2(static_cast<float>(footprint / texel)), static_cast<float>(last));
     const int l0 = static_cast<int>(lod);
     if (l0 >= last) return Bilinear(last, fa, fb);
     const float f = 2.0f * (lod - static_cast<float>(l0)) - 0.5f;
@@ -177,18 +177,17 @@ BakedTexture Bake(const World& world, int surface_index) {
     case TextureType::kChecker:
       for (int j = 0; j < h; ++j)
         for (int i = 0; i < w; ++i)
-          l0.texels[static_cast<size_t>(j) * w + i] = ToByte(
-              spec.base + spec.contrast * FilteredChecker((i + 0.5) * tu, (j + 0.5) * tv,
-                                                          spec.cell, bt.texel));
+          l0.texels[static_cast<size_t>(j) * w + i] =
+              ToByte(spec.base + spec.contrast * FilteredChecker((i + 0.5) * tu, (j + 0.5) * tv,
+                                                                 spec.cell, bt.texel));
       break;
     case TextureType::kNoise: {
       const uint64_t seed = HashSeed(spec.seed, static_cast<uint64_t>(surface_index));
       for (int j = 0; j < h; ++j)
         for (int i = 0; i < w; ++i)
           l0.texels[static_cast<size_t>(j) * w + i] =
-              ToByte(spec.base + spec.contrast * FractalNoise(seed, (i + 0.5) * tu,
-                                                              (j + 0.5) * tv, spec.cell,
-                                                              2.0 * bt.texel));
+              ToByte(spec.base + spec.contrast * FractalNoise(seed, (i + 0.5) * tu, (j + 0.5) * tv,
+                                                              spec.cell, 2.0 * bt.texel));
       break;
     }
     case TextureType::kImage: {
@@ -265,7 +264,6 @@ float ShadeFactor(const Eigen::Vector3d& n, double shading) {
   static const Eigen::Vector3d l = Eigen::Vector3d(0.4, 0.3, 0.866).normalized();
   return static_cast<float>(1.0 - shading + shading * std::abs(n.dot(l)));
 }
-
 
 // Flat views of a baked texture for the per-pixel loop: no vector
 // indirections, one entry per mip level.
@@ -360,8 +358,8 @@ AMLOC_LANE_INLINE I4 LoadI4(const int64_t* p) {
 }
 AMLOC_LANE_INLINE void StoreD4(double* p, D4 v) { std::memcpy(p, &v, sizeof(v)); }
 AMLOC_LANE_INLINE void StoreI4(int64_t* p, I4 v) { std::memcpy(p, &v, sizeof(v)); }
-// mask ? a : b per lane, as bit operations (the vector ?: is lowered lane by
-// lane on the SSE2 baseline).
+// mask ? a : b per lane, as bit operations (GCC lowers the vector ?: lane
+// by lane without AVX2).
 AMLOC_LANE_INLINE D4 Select(I4 mask, D4 a, D4 b) {
   return reinterpret_cast<D4>((reinterpret_cast<I4>(a) & mask) | (reinterpret_cast<I4>(b) & ~mask));
 }
@@ -370,13 +368,12 @@ AMLOC_LANE_INLINE I4 Select(I4 mask, I4 a, I4 b) { return (a & mask) | (b & ~mas
 // Keeps, per pixel x in [x0, x1], the hit of `s` if it is nearer than the
 // best so far and inside the rectangle: t > near, t < best_t, a in
 // [0, size_u], b in [0, size_v] (a NaN passes like in the scalar tests
-// `a < 0 || a > size_u`). Four pixels per step (two SSE2 halves on the
-// baseline, one AVX register in the AVX clone); lanes past x1 are masked,
+// `a < 0 || a > size_u`). Four pixels per step (one AVX register); lanes
+// past x1 are masked,
 // so the arrays need 3 elements of slack past the last pixel.
 AMLOC_RENDER_AVX void IntersectRow(const RowSurface& s, double near, double* __restrict best_t,
-                                      double* __restrict best_a, double* __restrict best_b,
-                                      double* __restrict best_nd,
-                                      int64_t* __restrict best_s) {
+                                   double* __restrict best_a, double* __restrict best_b,
+                                   double* __restrict best_nd, int64_t* __restrict best_s) {
   const D4 zero = {0, 0, 0, 0};
   const D4 step = zero + 4.0;
   const D4 last = zero + static_cast<double>(s.x1);
@@ -411,9 +408,8 @@ typedef int32_t J4 __attribute__((vector_size(16)));  // float lane masks, level
 // l0 + 1 when the brilinear weight clamps). Pixels without a hit get
 // unused values. All arrays have 3 elements of slack past W.
 AMLOC_RENDER_AVX void SelectLevels(const RowHits& h, int W, const double* d2_x, double yn2,
-                                      double f_mean, const double* texel_of,
-                                      const float* last_of, int32_t* __restrict level,
-                                      float* __restrict weight) {
+                                   double f_mean, const double* texel_of, const float* last_of,
+                                   int32_t* __restrict level, float* __restrict weight) {
   const I4 abs_mask = {INT64_MAX, INT64_MAX, INT64_MAX, INT64_MAX};
   for (int x = 0; x < W; x += 4) {
     const I4 si = LoadI4(h.surface + x);
@@ -493,10 +489,9 @@ AMLOC_LANE_INLINE F4 SelectF4(J4 mask, F4 a, F4 b) {
 // Texture fetches and shading of one row after SelectLevels:
 // out = round(clamp(shade * texture, 0, 255)), depth = t; four pixels at a
 // time (the scalar loop does the last W mod 4).
-AMLOC_RENDER_AVX void ShadeRow(const RowHits& h, int W, const int32_t* level,
-                                  const float* weight, const TextureView* views,
-                                  const float* shade, uint8_t background, uint8_t* out,
-                                  float* dout) {
+AMLOC_RENDER_AVX void ShadeRow(const RowHits& h, int W, const int32_t* level, const float* weight,
+                               const TextureView* views, const float* shade, uint8_t background,
+                               uint8_t* out, float* dout) {
   int x = 0;
   const F4 zero = {0, 0, 0, 0};
   const F4 max_grey = zero + 255.0f;
@@ -530,8 +525,7 @@ AMLOC_RENDER_AVX void ShadeRow(const RowHits& h, int W, const int32_t* level,
     g = SelectF4(g < 0.0f, zero, g);  // std::clamp(g, 0, 255)
     g = SelectF4(max_grey < g, max_grey, g);
     const J4 grey = __builtin_convertvector(g + 0.5f, J4);
-    for (int k = 0; k < 4; ++k)
-      out[x + k] = hit[k] ? static_cast<uint8_t>(grey[k]) : background;
+    for (int k = 0; k < 4; ++k) out[x + k] = hit[k] ? static_cast<uint8_t>(grey[k]) : background;
     if (dout) {
       const F4 depth = SelectF4(hit, __builtin_convertvector(LoadD4(h.t + x), F4), zero);
       std::memcpy(dout + x, &depth, sizeof(depth));
@@ -591,8 +585,8 @@ inline float SampleView(const TextureView& t, double a, double b, double footpri
 
 // SelectLevels and ShadeRow in one scalar loop.
 void ShadeRowScalar(const RowHits& h, int W, const double* d2_x, double yn2, double f_mean,
-                    const TextureView* views, const float* shade, uint8_t background,
-                    uint8_t* out, float* dout) {
+                    const TextureView* views, const float* shade, uint8_t background, uint8_t* out,
+                    float* dout) {
   for (int x = 0; x < W; ++x) {
     const int64_t si = h.surface[x];
     if (si < 0) {
@@ -624,9 +618,8 @@ Renderer::Renderer(const World& world) : world_(world), impl_(std::make_unique<I
   world.Check();
   impl_->textures.resize(world.surfaces.size());
   // Baking is independent per surface.
-  tbb::parallel_for(size_t{0}, world.surfaces.size(), [&](size_t i) {
-    impl_->textures[i] = Bake(world, static_cast<int>(i));
-  });
+  tbb::parallel_for(size_t{0}, world.surfaces.size(),
+                    [&](size_t i) { impl_->textures[i] = Bake(world, static_cast<int>(i)); });
   size_t num_levels = 0;
   for (const BakedTexture& t : impl_->textures) num_levels += t.levels.size();
   impl_->levels.reserve(num_levels);
@@ -758,9 +751,9 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
         if (y < fs.y0 || y > fs.y1) continue;
         // n . d, u . d, v . d are affine in x along the row.
         const Surface& s = world_.surfaces[static_cast<size_t>(fs.index)];
-        const RowSurface rs{fs.num,       fs.ca,       fs.cb,    fs.n.dot(d0), fs.n.dot(dx),
+        const RowSurface rs{fs.num,       fs.ca,        fs.cb,        fs.n.dot(d0), fs.n.dot(dx),
                             fs.u.dot(d0), fs.u.dot(dx), fs.v.dot(d0), fs.v.dot(dx), s.size_u,
-                            s.size_v,     fs.index,    fs.x0,    fs.x1};
+                            s.size_v,     fs.index,     fs.x0,        fs.x1};
         if (vector_kernels)
           IntersectRow(rs, options.near, best_t.data(), best_a.data(), best_b.data(),
                        best_nd.data(), best_s.data());
@@ -778,8 +771,8 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
         ShadeRow(hits, W, level.data(), weight.data(), impl_->views.data(), shade.data(),
                  background, out, dout);
       } else {
-        ShadeRowScalar(hits, W, d2_x.data(), yn * yn, f_mean, impl_->views.data(),
-                       shade.data(), background, out, dout);
+        ShadeRowScalar(hits, W, d2_x.data(), yn * yn, f_mean, impl_->views.data(), shade.data(),
+                       background, out, dout);
       }
     }
   };
@@ -788,9 +781,8 @@ void Renderer::Render(const Camera& camera, const Rigid3d& cam_from_world,
   } else {
     tbb::task_arena arena(options.num_threads);
     arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
-        render_rows(r.begin(), r.end());
-      });
+      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8),
+                        [&](const tbb::blocked_range<int>& r) { render_rows(r.begin(), r.end()); });
     });
   }
 }
@@ -843,8 +835,8 @@ void WriteDepthPng(const std::string& path, const DepthImage& depth) {
   cv::Mat m(depth.height, depth.width, CV_16UC1);
   for (int y = 0; y < depth.height; ++y)
     for (int x = 0; x < depth.width; ++x)
-      m.at<uint16_t>(y, x) = static_cast<uint16_t>(
-          std::clamp(std::lround(depth.At(x, y) * 1000.0), 0L, 65535L));
+      m.at<uint16_t>(y, x) =
+          static_cast<uint16_t>(std::clamp(std::lround(depth.At(x, y) * 1000.0), 0L, 65535L));
   std::vector<uint8_t> buf;
   if (!cv::imencode(".png", m, buf)) throw InputError(path, "", "", "PNG encoding failed");
   WriteFileAtomically(path, std::string(buf.begin(), buf.end()));

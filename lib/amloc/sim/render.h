@@ -112,9 +112,8 @@ class Renderer {
 
   // Renders the grey image (and, if `depth` is non-null, the depth image) of
   // `camera` at cam_from_world. No blur, no noise.
-  void Render(const Camera& camera, const Rigid3d& cam_from_world,
-              const RenderOptions& options, GrayImage* image,
-              DepthImage* depth = nullptr) const;
+  void Render(const Camera& camera, const Rigid3d& cam_from_world, const RenderOptions& options,
+              GrayImage* image, DepthImage* depth = nullptr) const;
   // The full image formation: motion blur between the two poses (use the same
   // pose twice for none), then noise seeded with (options.seed, frame_index).
   // The depth image (optional) is that of the shutter-close pose.
