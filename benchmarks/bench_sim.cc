@@ -1,10 +1,10 @@
 // Simulator throughput: frames/s of the ray-casting renderer at the AR.Drone
-// resolution (640 x 360) with 1 and 2 threads, the texture baking cost, and
-// the feature-level mode's cost per frame.
+// resolution (640 x 360) with 1 and 2 threads and with the scalar kernels, the texture baking cost,
+// and the feature-level mode's cost per frame.
+#include <benchmark/benchmark.h>
+
 #include <cmath>
 #include <memory>
-
-#include <benchmark/benchmark.h>
 
 #include "amloc/sim/features.h"
 #include "amloc/sim/render.h"
@@ -21,8 +21,7 @@ const World& Lab() {
   return w;
 }
 const World& Stairs() {
-  static const World w =
-      LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/stairs.yaml");
+  static const World w = LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/stairs.yaml");
   return w;
 }
 const World& RichRandom() {
@@ -43,7 +42,7 @@ Rigid3d TurnPose(const World& w, int64_t i) {
   return ForwardCamFromBody() * WorldFromBody(w.start_position, yaw).Inverse();
 }
 
-void RenderBench(benchmark::State& state, const World& world) {
+void RenderBench(benchmark::State& state, const World& world, bool scalar_kernels = false) {
   static std::unique_ptr<Renderer> lab_r, stairs_r, random_r;
   std::unique_ptr<Renderer>& r =
       &world == &Lab() ? lab_r : (&world == &Stairs() ? stairs_r : random_r);
@@ -51,6 +50,7 @@ void RenderBench(benchmark::State& state, const World& world) {
   const Camera cam = ArDroneFrontCamera();
   RenderOptions o;
   o.num_threads = static_cast<int>(state.range(0));
+  o.scalar_kernels = scalar_kernels;
   GrayImage img;
   DepthImage depth;
   int64_t i = 0;
@@ -58,8 +58,8 @@ void RenderBench(benchmark::State& state, const World& world) {
     r->Render(cam, TurnPose(world, i++), o, &img, &depth);
     benchmark::DoNotOptimize(img.data.data());
   }
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                             benchmark::Counter::kIsRate);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["texture_MB"] = static_cast<double>(r->TextureBytes()) / 1e6;
 }
 
@@ -69,6 +69,13 @@ void BM_RenderRandomRich(benchmark::State& state) { RenderBench(state, RichRando
 BENCHMARK(BM_RenderLab)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderStairs)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RenderRandomRich)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The scalar kernels (what a CPU without AVX runs), one thread.
+void BM_RenderLabScalar(benchmark::State& state) { RenderBench(state, Lab(), true); }
+void BM_RenderStairsScalar(benchmark::State& state) { RenderBench(state, Stairs(), true); }
+void BM_RenderRandomRichScalar(benchmark::State& state) { RenderBench(state, RichRandom(), true); }
+BENCHMARK(BM_RenderLabScalar)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderStairsScalar)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderRandomRichScalar)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Full image formation with noise and 4-sample motion blur (1 thread).
 void BM_RenderLabNoiseBlur(benchmark::State& state) {
@@ -85,8 +92,8 @@ void BM_RenderLabNoiseBlur(benchmark::State& state) {
     ++i;
     benchmark::DoNotOptimize(img.data.data());
   }
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                             benchmark::Counter::kIsRate);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_RenderLabNoiseBlur)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -113,8 +120,8 @@ void FeatureBench(benchmark::State& state, const World& world, bool occlusion) {
   state.counters["landmarks"] = static_cast<double>(sim.landmarks().size());
   state.counters["features_per_frame"] =
       static_cast<double>(features) / static_cast<double>(std::max<int64_t>(1, i));
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                      benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 void BM_FeaturesLab(benchmark::State& state) { FeatureBench(state, Lab(), true); }
 void BM_FeaturesRandomRich(benchmark::State& state) { FeatureBench(state, RichRandom(), true); }
