@@ -36,6 +36,13 @@
 // rotation), then additive Gaussian noise of `noise_stddev` grey levels
 // (seeded by options.seed and the frame index), clamped to [0, 255].
 // Pixels that hit nothing get `background` (grey level 0..255).
+//
+// Implementation: when the CPU has AVX, each row runs three kernels over
+// four pixels at a time (ray-surface tests per surface, mip level and weight
+// selection, texel fetches and shading), else scalar kernels; both evaluate
+// the formulas above in the same floating-point operation order as a plain
+// per-pixel loop, so the images are bit-identical to it
+// (tests/sim/render_test.cc compares both with such a reference).
 #pragma once
 
 #include <cstdint>
@@ -84,6 +91,10 @@ struct RenderOptions {
   int num_threads = 1;
   // Seed of the pixel noise (combined with the frame index).
   uint64_t seed = 1;
+  // Render with the scalar per-pixel kernels even on a CPU with AVX (they
+  // run where AVX is missing): the same image, about 2.5 times slower; for
+  // tests and comparisons.
+  bool scalar_kernels = false;
 
   void Check() const;
 };
@@ -101,9 +112,8 @@ class Renderer {
 
   // Renders the grey image (and, if `depth` is non-null, the depth image) of
   // `camera` at cam_from_world. No blur, no noise.
-  void Render(const Camera& camera, const Rigid3d& cam_from_world,
-              const RenderOptions& options, GrayImage* image,
-              DepthImage* depth = nullptr) const;
+  void Render(const Camera& camera, const Rigid3d& cam_from_world, const RenderOptions& options,
+              GrayImage* image, DepthImage* depth = nullptr) const;
   // The full image formation: motion blur between the two poses (use the same
   // pose twice for none), then noise seeded with (options.seed, frame_index).
   // The depth image (optional) is that of the shutter-close pose.
