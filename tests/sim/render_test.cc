@@ -114,10 +114,11 @@ std::vector<Rigid3d> ComparisonPoses(const World& w) {
   return poses;
 }
 
-void ExpectSameAsReference(const World& world, const RenderOptions& o) {
+void ExpectSameAsReference(const World& world, const RenderOptions& o,
+                           const Camera& cam = ArDroneFrontCamera(),
+                           const std::vector<Rigid3d>& poses = {}) {
   const Renderer r(world);
-  const Camera cam = ArDroneFrontCamera();
-  for (const Rigid3d& pose : ComparisonPoses(world)) {
+  for (const Rigid3d& pose : poses.empty() ? ComparisonPoses(world) : poses) {
     DepthImage ref_depth;
     const GrayImage ref = ReferenceRender(r, cam, pose, o, &ref_depth);
     // The vector kernels (on a CPU with AVX) and the scalar ones.
@@ -143,6 +144,34 @@ void ExpectSameAsReference(const World& world, const RenderOptions& o) {
 TEST(Render, LabIsBitIdenticalToTheReferenceRenderer) {
   RenderOptions o;
   ExpectSameAsReference(LoadWorld("lab"), o);
+}
+
+TEST(Render, OddImageWidthTinyAndGrazingSurfacesMatchTheReference) {
+  // 157 px per row (not a multiple of the kernels' 4 lanes), a surface of a
+  // single texel, one of 3 x 1 texels, a strip seen at grazing incidence
+  // (the 4:1 anisotropy cap) and a richly textured wall behind them.
+  TextureSpec blobs;
+  blobs.type = TextureType::kBlobs;
+  blobs.density = 40;
+  blobs.radius_min = 0.01;
+  blobs.radius_max = 0.05;
+  World w = WallWorld(blobs, 0.004);
+  TextureSpec noise;
+  noise.type = TextureType::kNoise;
+  noise.cell = 0.05;
+  const int tn = w.AddTexture("noise", noise);
+  w.AddPlane("tiny", Eigen::Vector3d(2, 0.1, 1.0), Eigen::Vector3d(0, -0.003, 0),
+             Eigen::Vector3d(0, 0, 0.002), tn);
+  w.AddPlane("sliver", Eigen::Vector3d(2, -0.1, 1.05), Eigen::Vector3d(0, -0.011, 0),
+             Eigen::Vector3d(0, 0, 0.003), tn);
+  w.AddPlane("strip", Eigen::Vector3d(0.5, 0.6, 0.2), Eigen::Vector3d(4, 0, 0),
+             Eigen::Vector3d(0, 0.3, 0.01), tn);
+  const Camera cam = Camera::Pinhole(0, 157, 93, 140.0, 141.0, 77.3, 47.9);
+  RenderOptions o;
+  o.background = 9;
+  ExpectSameAsReference(w, o, cam,
+                        {LookingPlusX(), LookingPlusX(Eigen::Vector3d(0.3, 0.2, 0.9)),
+                         LookingPlusX(Eigen::Vector3d(1.5, 0.05, 1.0))});
 }
 
 TEST(Render, StairsAndRandomWorldsAreBitIdenticalToTheReferenceRenderer) {
