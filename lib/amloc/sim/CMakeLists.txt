@@ -5,3 +5,7 @@ amloc_add_module(NAME sim
 # Built-in worlds live in the source tree (override with $AMLOC_WORLDS).
 target_compile_definitions(amloc_sim PRIVATE
   AMLOC_WORLDS_DIR="${PROJECT_SOURCE_DIR}/datasets/worlds")
+# -Wno-psabi: GCC notes that the 32-byte vector types of the renderer's row
+# kernels change the ABI of the functions that pass them; none is exported
+# (file-local helpers, always inlined).
+set_source_files_properties(render.cc PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
