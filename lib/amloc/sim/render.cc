@@ -359,7 +359,7 @@ AMLOC_LANE_INLINE I4 LoadI4(const int64_t* p) {
 AMLOC_LANE_INLINE void StoreD4(double* p, D4 v) { std::memcpy(p, &v, sizeof(v)); }
 AMLOC_LANE_INLINE void StoreI4(int64_t* p, I4 v) { std::memcpy(p, &v, sizeof(v)); }
 // mask ? a : b per lane, as bit operations (GCC lowers the vector ?: lane
-// by lane without AVX2).
+// by lane on the SSE2 baseline, so the bit form is the safe one).
 AMLOC_LANE_INLINE D4 Select(I4 mask, D4 a, D4 b) {
   return reinterpret_cast<D4>((reinterpret_cast<I4>(a) & mask) | (reinterpret_cast<I4>(b) & ~mask));
 }
@@ -369,8 +369,8 @@ AMLOC_LANE_INLINE I4 Select(I4 mask, I4 a, I4 b) { return (a & mask) | (b & ~mas
 // best so far and inside the rectangle: t > near, t < best_t, a in
 // [0, size_u], b in [0, size_v] (a NaN passes like in the scalar tests
 // `a < 0 || a > size_u`). Four pixels per step (one AVX register); lanes
-// past x1 are masked,
-// so the arrays need 3 elements of slack past the last pixel.
+// past x1 are masked, so the arrays need 3 elements of slack past the last
+// pixel.
 AMLOC_RENDER_AVX void IntersectRow(const RowSurface& s, double near, double* __restrict best_t,
                                    double* __restrict best_a, double* __restrict best_b,
                                    double* __restrict best_nd, int64_t* __restrict best_s) {
