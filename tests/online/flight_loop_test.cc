@@ -318,11 +318,12 @@ uint64_t RandomWorldCollisions(uint64_t seed, double goal_x, double goal_y, doub
 // body origin is 0.2 m behind the camera) touched an obstacle's top and
 // side 5 times in 300 s.
 TEST(FlightLoop, CollisionChecksOnTheBodyBallKeepItOffTheWalls) {
-  EXPECT_GT(RandomWorldCollisions(93, 2.25, -3.25, 300, [](FlightOptions* o) {
-              o->collision_at_body = false;
-              o->collision_margin_m = 0.0;
-              o->ki = 0.0;
-            }),
+  EXPECT_GT(RandomWorldCollisions(93, 2.25, -3.25, 300,
+                                  [](FlightOptions* o) {
+                                    o->collision_at_body = false;
+                                    o->collision_margin_m = 0.0;
+                                    o->ki = 0.0;
+                                  }),
             0u);
   EXPECT_EQ(RandomWorldCollisions(93, 2.25, -3.25, 300, [](FlightOptions*) {}), 0u);
 }

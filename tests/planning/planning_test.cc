@@ -362,8 +362,9 @@ TEST(Planner, CollisionCentreOffTheCameraChecksTheBallThatCanTouchTheWall) {
   EXPECT_NEAR(body.current_collision, 0.1192, 1e-4);
   // The same pose turned to face the wall: the centre is 0.2 m farther
   // from it than the camera, so C at a camera 0.25 m from the wall is free.
-  const PlanResult facing = Planner(map, ev, occ, o).Plan(kG.HorizontalPose({0.25, 0, 1}, 0.0),
-                                                          goal, PlanMode::kAvoidance);
+  const PlanResult facing =
+      Planner(map, ev, occ, o)
+          .Plan(kG.HorizontalPose({0.25, 0, 1}, 0.0), goal, PlanMode::kAvoidance);
   EXPECT_NEAR(facing.current_collision, 0.1192, 1e-4);
   o.collision_centre_in_cam.z() = std::nan("");
   EXPECT_NE(o.Check().find("collision_centre_in_cam"), std::string::npos);

@@ -754,8 +754,8 @@ struct FlightLoop::Impl {
   // link up, else decays (a stale gust must not push the vehicle).
   void UpdateIntegral(double dt) {
     if (o.ki <= 0) return;
-    if ((phase == Phase::kFly || phase == Phase::kRecover) && !silent && has_ref &&
-        has_estimate && !paused) {
+    if ((phase == Phase::kFly || phase == Phase::kRecover) && !silent && has_ref && has_estimate &&
+        !paused) {
       Eigen::Vector3d v_ff;
       double w_ff;
       Eigen::Vector3d e = ref.At(link->Now(), &v_ff, &w_ff).position - DrPose().position;
