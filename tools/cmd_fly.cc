@@ -46,6 +46,7 @@ struct FlyCliOptions {
   double min_quality = 0.35;
   double improvement_quality = 0.4;
   bool paper_rules = false;
+  bool new_keyframe_exploration = false;
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;
@@ -178,6 +179,11 @@ void Run(const FlyCliOptions& o) {
   fo.planner_options.quality_source = *quality_source;
   fo.planner_options.min_quality = o.min_quality;
   fo.planner_options.improvement_quality = o.improvement_quality;
+  if (o.new_keyframe_exploration) {
+    // The feature SLAM's keyframe rule (feature_slam.h defaults).
+    fo.planner_options.exploration_keyframe_distance = 0.4;
+    fo.planner_options.exploration_keyframe_angle = 15.0 * M_PI / 180.0;
+  }
   if (o.paper_rules) {
     fo.planner_options.exploration_keyframe_distance = 0.0;
     fo.planner_options.exploration_keyframe_angle = 0.0;
@@ -392,10 +398,14 @@ void Setup(CLI::App& app) {
   sub->add_option("--improve-quality", o->improvement_quality,
                   "q_improve: least quality of a localization-improvement keyframe (paper: 0.4)")
       ->capture_default_str();
+  sub->add_flag("--new-keyframe-exploration", o->new_keyframe_exploration,
+                "Strategic exploration ranks first the poses where the SLAM takes a new "
+                "keyframe (0.4 m / 15 deg from every keyframe; docs/planning.md, 'Flight "
+                "extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's tie-breaks only: no goal-yaw "
-                "tie-break, exploration also where the SLAM takes no new keyframe "
-                "(docs/planning.md, 'Flight extensions')");
+                "tie-break, no new-keyframe exploration (docs/planning.md, 'Flight "
+                "extensions')");
   sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
   sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")
       ->capture_default_str();

@@ -64,10 +64,12 @@ PlannerOptions FlightPlannerOptions() {
   o.refine_max_evaluations = 60;
   o.num_threads = 1;
   o.goal_tolerance = 0.2;
-  // Exploration goes where the feature SLAM takes a new keyframe: its
-  // keyframe_distance_m and keyframe_angle_deg defaults (feature_slam.h).
-  o.exploration_keyframe_distance = 0.4;
-  o.exploration_keyframe_angle = 15.0 * M_PI / 180.0;
+  // New-keyframe exploration stays off (amloc fly --new-keyframe-exploration
+  // turns it on with the feature SLAM's keyframe_distance_m 0.4 and
+  // keyframe_angle_deg 15): with the body-ball collision checks it led the
+  // demo flight into a pose where every trajectory fails (docs/planning.md).
+  o.exploration_keyframe_distance = 0.0;
+  o.exploration_keyframe_angle = 0.0;
   // Goals are poses: keep the yaw gained toward the goal's.
   o.goal_yaw_tiebreak = true;
   return o;

@@ -561,6 +561,10 @@ bool Planner::Exploration(Cycle& c) const {
     EnsureQuality(c, std::vector<size_t>(safe.begin() + k0, safe.begin() + k1));
     for (size_t k = k0; k < k1; ++k) {
       const size_t i = safe[k];
+      // The candidates without a new keyframe get their own budget of
+      // trajectory checks: failures among the novel ones must not use up the
+      // checks the paper's order would spend on them.
+      if (k > 0 && novel[safe[k - 1]] && !novel[i]) checks = 0;
       std::string why;
       if (c.quality[i] < options_.min_quality) {
         if (options_.record_rejections) {

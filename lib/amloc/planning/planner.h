@@ -123,7 +123,9 @@ struct PlannerOptions {
   double quality_sample_yaw = 0.1;
   // Whether to check trajectories at all (false: only the end state).
   bool check_trajectory = true;
-  // At most this many trajectories are checked per mode before giving up.
+  // At most this many trajectories are checked per mode before giving up
+  // (exploration with exploration_keyframe_distance > 0: per tier, the
+  // candidates that give a new keyframe and the others).
   int max_trajectory_checks = 500;
   // Strategic exploration moves: candidates (and refined states) closer to
   // s_0 than half a grid step in position and in yaw are not destinations.
