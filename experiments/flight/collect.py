@@ -344,17 +344,25 @@ def plots(out, summary, rows):
         fig.savefig(os.path.join(out, "baselines.png"), dpi=110)
         plt.close(fig)
         made.append("baselines.png")
-    st = [r for r in rows if r["experiment"] == "stairs" and r["variant"] == "paper"]
-    if st:
-        fig, ax = plt.subplots(figsize=(6, 3.6))
-        ok = [r for r in st if r["success"] and r["time_to_goal_s"] is not None]
-        ax.bar([r["seed"] for r in ok], [r["time_to_goal_s"] for r in ok], color="C0",
-               label="amloc (reached)")
-        fail = [r for r in st if not r["success"]]
-        if fail:
-            ax.bar([r["seed"] for r in fail], [r["duration_s"] or 0 for r in fail], color="C3",
-                   alpha=0.7,
-                   label="amloc, goal not reached: flight duration")
+    # Time to goal per seed of the stairs flights with the paper's planner:
+    # one bar group per (experiment, variant) that ran.
+    series = [(e, v) for e in ("stairs", "stairs_low") for v in ("paper", "paper-q")
+              if any(r["experiment"] == e and r["variant"] == v for r in rows)]
+    if series:
+        fig, ax = plt.subplots(figsize=(7.5, 3.8))
+        width = 0.8 / len(series)
+        for k, (e, v) in enumerate(series):
+            st = [r for r in rows if r["experiment"] == e and r["variant"] == v]
+            dx = (k - (len(series) - 1) / 2) * width
+            ok = [r for r in st if r["success"] and r["time_to_goal_s"] is not None]
+            fail = [r for r in st if not r["success"]]
+            if ok:
+                ax.bar([r["seed"] + dx for r in ok], [r["time_to_goal_s"] for r in ok], width,
+                       color="C%d" % k, label="%s, %s: reached" % (e, v))
+            if fail:
+                ax.bar([r["seed"] + dx for r in fail], [r["duration_s"] or 0 for r in fail], width,
+                       color="C%d" % k, alpha=0.25, hatch="//",
+                       label="%s, %s: not reached (flight duration)" % (e, v))
         p = PAPER["stairs"]
         ax.axhspan(p["time_to_goal_mean_s"] - p["time_to_goal_std_s"],
                    p["time_to_goal_mean_s"] + p["time_to_goal_std_s"], color="0.5", alpha=0.35,
@@ -363,7 +371,7 @@ def plots(out, summary, rows):
         ax.set_xlabel("seed")
         ax.set_ylabel("simulated time to goal (s)")
         ax.set_title("stairs: time to goal")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         fig.tight_layout()
         fig.savefig(os.path.join(out, "stairs.png"), dpi=110)
         plt.close(fig)
@@ -458,7 +466,7 @@ def main():
 
     # Baselines: every (experiment with several variants) x variant.
     base_rows = []
-    for name in ("lab360", "stairs", "stairs_rich"):
+    for name in ("lab360", "stairs", "stairs_low", "stairs_rich"):
         rs = by_exp.get(name, [])
         for v in sorted(set(r["variant"] for r in rs),
                         key=lambda v: VARIANT_ORDER.index(v) if v in VARIANT_ORDER else 99):
