@@ -317,15 +317,23 @@ uint64_t RandomWorldCollisions(uint64_t seed, double goal_x, double goal_y, doub
 // Seed 93: with the collision ball on the camera, the vehicle's back (its
 // body origin is 0.2 m behind the camera) touched an obstacle's top and
 // side 5 times in 300 s.
+// Both flights with the paper's goal-striving tie-break (higher Q): the
+// flight in which the camera-centred ball touches is that one (with the
+// goal-yaw tie-break the vehicle takes another path past the obstacle).
 TEST(FlightLoop, CollisionChecksOnTheBodyBallKeepItOffTheWalls) {
   EXPECT_GT(RandomWorldCollisions(93, 2.25, -3.25, 300,
                                   [](FlightOptions* o) {
+                                    o->planner_options.goal_yaw_tiebreak = false;
                                     o->collision_at_body = false;
                                     o->collision_margin_m = 0.0;
                                     o->ki = 0.0;
                                   }),
             0u);
-  EXPECT_EQ(RandomWorldCollisions(93, 2.25, -3.25, 300, [](FlightOptions*) {}), 0u);
+  EXPECT_EQ(RandomWorldCollisions(93, 2.25, -3.25, 300,
+                                  [](FlightOptions* o) {
+                                    o->planner_options.goal_yaw_tiebreak = false;
+                                  }),
+            0u);
 }
 
 // A steady side wind of 0.3 m/s, which the simulated link's velocity hold
