@@ -23,14 +23,17 @@ common_args: [--slam, features]
 # naive flights' tracking (notebooks-data/flight/qmin_calibration.json: the
 # ROC-optimal Q threshold 0.191, rounded to 0.20; q_improve = q_min + 0.05 as
 # in the paper).
+# The session-4 batch ran with a binary (c5718a0) in which new-keyframe
+# exploration was amloc fly's default; it is opt-in now, so the variants that
+# had it say so.
 variants:
-  paper: [--planner, paper]
+  paper: [--planner, paper, --new-keyframe-exploration]
   paper-rules: [--planner, paper, --paper-rules]
-  paper-q: [--planner, paper, --min-quality, 0.20, --improve-quality, 0.25]
+  paper-q: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25]
   naive: [--planner, naive]
-  d-opt: [--planner, paper, --quality-source, d-opt]
-  e-opt: [--planner, paper, --quality-source, e-opt]
-  t-opt: [--planner, paper, --quality-source, t-opt]
+  d-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, d-opt]
+  e-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, e-opt]
+  t-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, t-opt]
 
 experiments:
   # Sec. VI-D: turn 360 degrees in place in the barely textured lab, in four
