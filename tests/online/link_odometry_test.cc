@@ -15,6 +15,7 @@
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/sim_link.h"
 #include "amloc/sim/world.h"
+#include "common/flight_test_util.h"
 #include "common/test_util.h"
 
 namespace amloc::online {
@@ -179,24 +180,6 @@ class OdometryOnlySimLink : public DroneLink {
   bool have_last_ = false;
 };
 
-// Id -> (estimated, true) keyframe centres from keyframes.csv.
-std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> ReadKeyframes(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> out;
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string f;
-    std::vector<double> v;
-    while (std::getline(s, f, ',')) v.push_back(f.empty() ? std::nan("") : std::stod(f));
-    if (v.size() < 7) continue;
-    out[static_cast<int>(v[0])] = {Eigen::Vector3d(v[1], v[2], v[3]),
-                                   Eigen::Vector3d(v[4], v[5], v[6])};
-  }
-  return out;
-}
-
 TEST(FlightLoopOdometry, InitialisesAndFliesOnLinkOdometryWithoutImu) {
   const sim::World world = sim::LoadWorld("stairs");
   OdometryOnlySimLink link(world, 1);
@@ -215,7 +198,7 @@ TEST(FlightLoopOdometry, InitialisesAndFliesOnLinkOdometryWithoutImu) {
   // The metric baseline: the two initialisation keyframes are as far apart
   // as the true camera centres of their frames (the odometry is the truth
   // here, so only the frame / odometry timing is left: 1 cm).
-  const auto kfs = ReadKeyframes(dir.File("keyframes.csv"));
+  const auto kfs = testing::ReadKeyframesCsv(dir.File("keyframes.csv"));
   ASSERT_GE(kfs.size(), 2u);
   const auto& [e1, t1] = kfs.begin()->second;
   const auto& [e2, t2] = std::next(kfs.begin())->second;

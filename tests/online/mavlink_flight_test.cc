@@ -20,6 +20,7 @@
 #include "amloc/sim/render.h"
 #include "amloc/sim/vehicle.h"
 #include "amloc/sim/world.h"
+#include "common/flight_test_util.h"
 #include "common/test_util.h"
 
 namespace amloc::online {
@@ -99,23 +100,6 @@ class MavlinkWithSimCamera : public DroneLink {
   uint64_t next_index_ = 0;
 };
 
-std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> ReadKeyframes(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  std::map<int, std::pair<Eigen::Vector3d, Eigen::Vector3d>> out;
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string f;
-    std::vector<double> v;
-    while (std::getline(s, f, ',')) v.push_back(f.empty() ? std::nan("") : std::stod(f));
-    if (v.size() < 7) continue;
-    out[static_cast<int>(v[0])] = {Eigen::Vector3d(v[1], v[2], v[3]),
-                                   Eigen::Vector3d(v[4], v[5], v[6])};
-  }
-  return out;
-}
-
 struct InitRun {
   FlightReport report;
   double est_baseline = 0.0, true_baseline = 0.0;
@@ -170,7 +154,7 @@ InitRun FlyInitialisation(const std::string& dead_reckoning, double yaw0_ned, bo
   run.report = loop.Run({Goal{1, world.start_position + Eigen::Vector3d(1, 0, 0), 0.0}});
   run.ever_armed = fake.status().ever_armed;
   run.moved_ned = fake.status().position_ned - start_ned;
-  const auto kfs = ReadKeyframes(dir.File("keyframes.csv"));
+  const auto kfs = testing::ReadKeyframesCsv(dir.File("keyframes.csv"));
   if (kfs.size() >= 2) {
     const auto& [e1, t1] = kfs.begin()->second;
     const auto& [e2, t2] = std::next(kfs.begin())->second;
