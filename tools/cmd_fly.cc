@@ -134,6 +134,9 @@ void Run(const FlyCliOptions& o) {
     throw InputError("--init-direction", "", "init-direction", "must be left or right");
   if (o.dead_reckoning != "auto" && o.dead_reckoning != "imu" && o.dead_reckoning != "odometry")
     throw InputError("--dead-reckoning", "", "dead-reckoning", "must be auto, imu or odometry");
+  if (o.paper_rules && o.new_keyframe_exploration)
+    throw InputError("--new-keyframe-exploration", "", "new-keyframe-exploration",
+                     "contradicts --paper-rules (which turns it off)");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -180,9 +183,10 @@ void Run(const FlyCliOptions& o) {
   fo.planner_options.min_quality = o.min_quality;
   fo.planner_options.improvement_quality = o.improvement_quality;
   if (o.new_keyframe_exploration) {
-    // The feature SLAM's keyframe rule (feature_slam.h defaults).
-    fo.planner_options.exploration_keyframe_distance = 0.4;
-    fo.planner_options.exploration_keyframe_angle = 15.0 * M_PI / 180.0;
+    // The feature SLAM's own keyframe rule.
+    fo.planner_options.exploration_keyframe_distance = fo.localizer.features.keyframe_distance_m;
+    fo.planner_options.exploration_keyframe_angle =
+        fo.localizer.features.keyframe_angle_deg * M_PI / 180.0;
   }
   if (o.paper_rules) {
     fo.planner_options.exploration_keyframe_distance = 0.0;

@@ -80,6 +80,15 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --link carrier_pigeon -o " + out + " --goals " + goals);
   EXPECT_EQ(r.exit_code, 2);
+  // The planner's thresholds and the contradictory pair of rule flags.
+  r = RunAmloc("fly --world lab --min-quality 1.5 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("min_quality"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --paper-rules --new-keyframe-exploration -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--paper-rules"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
@@ -108,7 +117,8 @@ TEST(FlyCli, HelpNamesTheOptions) {
   ASSERT_EQ(r.exit_code, 0);
   for (const char* k : {"--world", "--goals", "--link", "--seed", "--slam", "--planner",
                         "--realtime", "--max-duration", "--dry-run", "--commands",
-                        "--quality-source"})
+                        "--quality-source", "--min-quality", "--improve-quality",
+                        "--paper-rules", "--new-keyframe-exploration"})
     EXPECT_NE(r.out.find(k), std::string::npos) << k;
 }
 
