@@ -466,7 +466,7 @@ def main():
 
     # Baselines: every (experiment with several variants) x variant.
     base_rows = []
-    for name in ("lab360", "stairs", "stairs_low", "stairs_rich"):
+    for name in ("lab360", "lab360_rich", "stairs", "stairs_low", "stairs_rich"):
         rs = by_exp.get(name, [])
         for v in sorted(set(r["variant"] for r in rs),
                         key=lambda v: VARIANT_ORDER.index(v) if v in VARIANT_ORDER else 99):

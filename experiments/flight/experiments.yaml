@@ -47,6 +47,19 @@ experiments:
     variants: [paper, paper-rules, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
+  # Sensitivity to texture: the same turn in the lab with four times the
+  # marks per m^2 on its walls and floor (datasets/worlds/lab_rich.yaml). In
+  # `lab` the first goal's view (yaw 90 deg at the start) holds 20 landmarks
+  # and no planner that keeps Q >= q_min turns there (session 4: 0 of 3 with
+  # every planner); here it holds 99 (added in session 5).
+  lab360_rich:
+    world: lab_rich
+    world_file: ../../datasets/worlds/lab_rich.yaml
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: [1, 2, 3]
+    variants: [paper, paper-q, naive]
+    args: [--max-duration, 600]
+
   # Sec. VI-E: from the lower level up the stairs to the upper level, initial
   # free cuboid 1.2 x 1.6 x 2 m. Paper (6 flights): 187.3 +- 68.7 s to the
   # goal, 1.33 +- 1.03 exploration entries, no collision, no loss.
