@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "amloc/core/error.h"
+#include "amloc/sim/features.h"
 #include "common/test_util.h"
 
 namespace amloc::sim {
@@ -223,6 +224,45 @@ TEST(WorldYaml, BuiltinWorlds) {
   EXPECT_FALSE(CheckCollision(stairs, stairs.start_position, 0.3).collides);
 
   EXPECT_THROW(LoadWorld("no-such-world"), InputError);
+}
+
+// The texture-sensitivity variants of the flight experiments (lab_rich,
+// stairs_rich) are their base worlds with the same surfaces and about four
+// times the marks on the surfaces named in their headers.
+TEST(WorldYaml, RichVariantsKeepTheGeometryAndMultiplyTheMarks) {
+  struct Case {
+    std::string base, rich;
+    std::vector<std::string> multiplied;  // surfaces whose marks are 4x
+  };
+  for (const Case& c : {Case{"lab", "lab_rich", {"room"}},
+                        Case{"stairs", "stairs_rich", {"frame", "step05", "upper_level"}}}) {
+    SCOPED_TRACE(c.rich);
+    const World base = LoadWorld(c.base);
+    const World rich = LoadWorld(BuiltinWorldsDir() + "/" + c.rich + ".yaml");
+    EXPECT_EQ(rich.name, c.rich);
+    ASSERT_EQ(rich.surfaces.size(), base.surfaces.size());
+    for (size_t i = 0; i < base.surfaces.size(); ++i) {
+      EXPECT_EQ(rich.surfaces[i].name, base.surfaces[i].name);
+      EXPECT_MATRIX_NEAR(rich.surfaces[i].origin, base.surfaces[i].origin, 0);
+      EXPECT_EQ(rich.surfaces[i].size_u, base.surfaces[i].size_u);
+      EXPECT_EQ(rich.surfaces[i].size_v, base.surfaces[i].size_v);
+    }
+    EXPECT_MATRIX_NEAR(rich.start_position, base.start_position, 0);
+    const auto count = [](const World& w, const std::string& prefix) {
+      size_t n = 0;
+      for (const Landmark& l : SampleLandmarks(w))
+        if (w.surfaces[l.surface].name.rfind(prefix, 0) == 0) ++n;
+      return n;
+    };
+    for (const std::string& name : c.multiplied) {
+      SCOPED_TRACE(name);
+      const double nb = static_cast<double>(count(base, name));
+      const double nr = static_cast<double>(count(rich, name));
+      ASSERT_GT(nb, 10);
+      EXPECT_GT(nr / nb, 3.0);
+      EXPECT_LT(nr / nb, 5.0);
+    }
+  }
 }
 
 TEST(RandomWorld, SeededAndCollisionFreeStart) {
