@@ -36,14 +36,6 @@ variants:
   d-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, d-opt]
   e-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, e-opt]
   t-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, t-opt]
-  # The D/E/T sources with the calibrated thresholds of paper-q. Their scores
-  # are on Q's scale with equal log-odds per unit (docs/planning.md, quality
-  # sources), so lowering q_min by 0.15 lowers each criterion's threshold by
-  # the same change of the fitted log-odds of localization success as Q's
-  # (added in session 5; run where paper-q reaches goals).
-  d-opt-q: [--planner, paper, --new-keyframe-exploration, --quality-source, d-opt, --min-quality, 0.20, --improve-quality, 0.25]
-  e-opt-q: [--planner, paper, --new-keyframe-exploration, --quality-source, e-opt, --min-quality, 0.20, --improve-quality, 0.25]
-  t-opt-q: [--planner, paper, --new-keyframe-exploration, --quality-source, t-opt, --min-quality, 0.20, --improve-quality, 0.25]
 
 experiments:
   # Sec. VI-D: turn 360 degrees in place in the barely textured lab, in four
@@ -65,7 +57,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper, paper-q, naive, d-opt-q, e-opt-q, t-opt-q]
+    variants: [paper, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
   # Sec. VI-E: from the lower level up the stairs to the upper level, initial
@@ -87,7 +79,7 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, naive, d-opt-q, e-opt-q, t-opt-q]
+    variants: [paper, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # The stairs with the goal 0.7 m instead of 1.2 m above the upper level
@@ -99,7 +91,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, naive, d-opt-q, e-opt-q, t-opt-q]
+    variants: [paper, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # 100 seeded random rooms with every fault on (dropped frames, link lags up
