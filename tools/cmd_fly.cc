@@ -192,6 +192,7 @@ void Run(const FlyCliOptions& o) {
     fo.planner_options.exploration_keyframe_distance = 0.0;
     fo.planner_options.exploration_keyframe_angle = 0.0;
     fo.planner_options.goal_yaw_tiebreak = false;
+    fo.exploration_memory = false;
   }
   fo.occupancy.initial_free_size = ParseTriple(o.free_size, "--free-size");
   fo.occupancy.resolution = o.resolution;
@@ -407,9 +408,9 @@ void Setup(CLI::App& app) {
                 "keyframe (0.4 m / 15 deg from every keyframe; docs/planning.md, 'Flight "
                 "extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
-                "Goal striving and exploration with the paper's tie-breaks only: no goal-yaw "
-                "tie-break, no new-keyframe exploration (docs/planning.md, 'Flight "
-                "extensions')");
+                "Goal striving and exploration with the paper's rules only: no goal-yaw "
+                "tie-break, no new-keyframe exploration, no exploration memory (docs/planning.md, "
+                "'Flight extensions')");
   sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
   sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")
       ->capture_default_str();

@@ -324,6 +324,7 @@ TEST(FlightLoop, CollisionChecksOnTheBodyBallKeepItOffTheWalls) {
   EXPECT_GT(RandomWorldCollisions(93, 2.25, -3.25, 300,
                                   [](FlightOptions* o) {
                                     o->planner_options.goal_yaw_tiebreak = false;
+                                    o->exploration_memory = false;
                                     o->collision_at_body = false;
                                     o->collision_margin_m = 0.0;
                                     o->ki = 0.0;
@@ -332,8 +333,11 @@ TEST(FlightLoop, CollisionChecksOnTheBodyBallKeepItOffTheWalls) {
   EXPECT_EQ(RandomWorldCollisions(93, 2.25, -3.25, 300,
                                   [](FlightOptions* o) {
                                     o->planner_options.goal_yaw_tiebreak = false;
+                                    o->exploration_memory = false;
                                   }),
             0u);
+  // And with the loop's defaults (goal-yaw tie-break, exploration memory).
+  EXPECT_EQ(RandomWorldCollisions(93, 2.25, -3.25, 300, [](FlightOptions*) {}), 0u);
 }
 
 // A steady side wind of 0.3 m/s, which the simulated link's velocity hold
@@ -342,6 +346,40 @@ TEST(FlightLoop, CollisionChecksOnTheBodyBallKeepItOffTheWalls) {
 // brings it back to its dead band (0.1 m) plus a little P. (The estimate
 // itself is off by the drift during the uncontrolled settle and
 // initialisation, so the estimate, the controller's input, is compared.)
+// The flight's collision ball is the vehicle radius plus the margin; the
+// ball carved free at a keyframe (where the vehicle was) must be at least as
+// large, or a keyframe pose outside the initial free cuboid is unsafe by its
+// own unknown shell: collision avoidance then finds no target and the
+// vehicle hovers for good (the ORB `lab` flights, session 5).
+TEST(FlightLoop, AKeyframePoseIsSafeUnderTheFlightsCollisionBall) {
+  FlightOptions fo;
+  ASSERT_GT(fo.collision_margin_m, 0.0);
+  const OccupancyOptions oo = FlightOccupancyOptions(fo);
+  EXPECT_DOUBLE_EQ(oo.vehicle_radius, fo.occupancy.vehicle_radius + fo.collision_margin_m);
+  Map map;
+  map.AddCamera(Camera::Pinhole(1, 640, 360, 560, 560, 320, 180));
+  Keyframe kf;
+  kf.id = 1;
+  kf.camera_id = 1;
+  // Body at (2, 3, 1.2), yaw 0.7; camera 0.2 m ahead of it (camera_offset).
+  const Eigen::Vector3d body(2.0, 3.0, 1.2);
+  const double yaw = 0.7;
+  const Rigid3d world_from_cam =
+      sim::WorldFromBody(body, yaw) * sim::ForwardCamFromBody(fo.camera_offset).Inverse();
+  kf.cam_from_world = world_from_cam.Inverse();
+  map.AddKeyframe(kf);
+  OccupancyOptions no_cuboid = oo;
+  no_cuboid.initial_free_space = false;
+  const OccupancyMap occ = OccupancyMap::FromMap(map, no_cuboid);
+  const double c = occ.CollisionProbability(body);
+  EXPECT_LE(c, fo.planner_options.avoidance_collision);  // a valid avoidance target
+  EXPECT_LE(c, 0.12);
+  // The ball of the vehicle radius alone (the default before) leaves the
+  // margin's shell unknown.
+  no_cuboid.keyframe_free_radius = fo.occupancy.vehicle_radius;
+  EXPECT_EQ(OccupancyMap::FromMap(map, no_cuboid).CollisionProbability(body), 0.5);
+}
+
 TEST(FlightLoop, IntegralTermHoldsTheReferenceInASteadyWind) {
   const sim::World world = sim::LoadWorld("stairs");
   auto fly = [&](double ki) {

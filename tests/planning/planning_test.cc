@@ -515,6 +515,50 @@ TEST(Planner, ExplorationGoesWhereTheSlamTakesANewKeyframe) {
   EXPECT_NE(f.reason.find("no new keyframe"), std::string::npos) << f.reason;
 }
 
+// Exploration memory: a destination already reached is not chosen again (nor
+// its neighbourhood, half a grid step / half a yaw step), with or without
+// refinement; the next best is. Bad poses are one clear error.
+TEST(Planner, ExplorationMemorySkipsTheDestinationsAlreadyReached) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  ev.half_fov = 0.5;
+  ev.points = {{{1.5, 0, 1}, 1.0}};
+  std::vector<Eigen::Vector3d> line;
+  for (int i = -4; i <= 4; ++i) line.emplace_back(0.3 * i, 0, 1);
+  const Map map = MapWithKeyframes(line);
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+  for (RefineAlgorithm refine : {RefineAlgorithm::kNone, RefineAlgorithm::kCobyla}) {
+    SCOPED_TRACE(RefineAlgorithmName(refine));
+    PlannerOptions o;
+    o.refine = refine;
+    std::vector<VehicleState> chosen;
+    for (int round = 0; round < 3; ++round) {
+      const PlanResult r = Planner(map, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
+      ASSERT_EQ(r.status, PlanStatus::kOk);
+      for (const VehicleState& v : chosen) {
+        const bool moves = (r.state.head<3>() - v.head<3>()).norm() >= 0.15 - 1e-9 ||
+                           std::abs(WrapAngle(r.state[3] - v[3])) >= 0.1 - 1e-9;
+        EXPECT_TRUE(moves) << "round " << round << " went back to " << v.transpose();
+      }
+      chosen.push_back(r.state);
+      o.exploration_visited.push_back(r.world_from_cam);
+    }
+    // Without the memory the first choice comes back every time.
+    const PlanResult again =
+        Planner(map, ev, occ, PlannerOptions()).Plan(current, goal, PlanMode::kExploration);
+    EXPECT_LT((again.state.head<3>() - chosen[0].head<3>()).norm(), 0.15);
+  }
+  PlannerOptions bad;
+  bad.exploration_visited.push_back(kG.HorizontalPose({std::nan(""), 0, 1}, 0.0));
+  try {
+    Planner(map, ev, occ, bad);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("exploration_visited"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Planner, UnsafeInputsAndTheReachedGoal) {
   const OccupancyMap& occ = SharedWall();
   FakeEvaluator ev;

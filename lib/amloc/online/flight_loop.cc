@@ -75,11 +75,23 @@ PlannerOptions FlightPlannerOptions() {
   return o;
 }
 
+OccupancyOptions FlightOccupancyOptions(const FlightOptions& f) {
+  OccupancyOptions oo = f.occupancy;
+  oo.vehicle_radius += f.collision_margin_m;
+  // A keyframe pose must not collide by its own unknown surroundings (the
+  // free ball's purpose): the ball carved there is at least the checked one.
+  oo.keyframe_free_radius = std::max(oo.keyframe_free_radius, oo.vehicle_radius);
+  if (f.collision_at_body)
+    oo.keyframe_free_centre_in_cam = sim::ForwardCamFromBody(f.camera_offset).translation;
+  return oo;
+}
+
 std::string FlightOptions::Check() const {
   if (planner != "paper" && planner != "naive") return "planner must be paper or naive";
   if (!(tick_s > 0)) return "tick_s must be > 0";
   if (!(max_duration_s > 0)) return "max_duration_s must be > 0";
   if (!(replan_period_s > 0)) return "replan_period_s must be > 0";
+  if (exploration_memory_size < 0) return "exploration_memory_size must be >= 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
   if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
     return "dead_reckoning must be auto, imu or odometry";
@@ -334,6 +346,11 @@ struct FlightLoop::Impl {
   double last_plan_time = -1e30;
   bool last_plan_ok = false;
   bool new_goal_pending = true;
+  // Exploration memory: the mode of the last target and the exploration
+  // targets reached for the current goal (camera poses).
+  std::string target_mode;
+  BodyPose target_pose;
+  std::vector<Rigid3d> explored;
   size_t goal_index = 0;
   double goal_start_time = 0.0;
   double lost_since = -1.0;
@@ -354,20 +371,10 @@ struct FlightLoop::Impl {
   std::vector<Goal> goals;
 
   Impl(DroneLink* l, const FlightOptions& opts, const sim::World* w)
-      : link(l), o(opts), world(w), occupancy(BodyOccupancyOptions(opts)) {
+      : link(l), o(opts), world(w), occupancy(FlightOccupancyOptions(opts)) {
     cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
     if (o.collision_at_body) o.planner_options.collision_centre_in_cam = cam_from_body.translation;
   }
-  // The occupancy options: the collision ball grown by the margin, the
-  // keyframe free ball on the body origin (collision_at_body).
-  static OccupancyOptions BodyOccupancyOptions(const FlightOptions& f) {
-    OccupancyOptions oo = f.occupancy;
-    oo.vehicle_radius += f.collision_margin_m;
-    if (f.collision_at_body)
-      oo.keyframe_free_centre_in_cam = sim::ForwardCamFromBody(f.camera_offset).translation;
-    return oo;
-  }
-
   Rigid3d CamPose(const BodyPose& b) const {
     return sim::WorldFromBody(b.position, b.yaw) * cam_from_body.Inverse();
   }
@@ -610,6 +617,7 @@ struct FlightLoop::Impl {
     ++goal_index;
     goal_start_time = t;
     new_goal_pending = true;
+    explored.clear();
     if (goal_index >= goals.size()) {
       report.success = true;
       report.end_reason = "every goal reached";
@@ -622,6 +630,11 @@ struct FlightLoop::Impl {
     const double t = link->Now();
     last_plan_time = t;
     ++report.planner_cycles;
+    if (o.exploration_memory && trigger == "target reached" && target_mode == "explore") {
+      explored.push_back(CamPose(target_pose));
+      if (explored.size() > size_t(std::max(0, o.exploration_memory_size)))
+        explored.erase(explored.begin());
+    }
     const Goal& goal = goals[goal_index];
     const BodyPose goal_body{goal.position, goal.yaw};
     const BodyPose cur = DrPose();
@@ -641,6 +654,8 @@ struct FlightLoop::Impl {
       rec.current_collision = collision;
       rec.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       plans_out->push_back(rec);
+      target_mode = m;
+      target_pose = target;
       // A target where the vehicle already is (hover, or the same pose
       // again): wait for the period or a mode change, do not replan on
       // "target reached" every tick.
@@ -680,7 +695,9 @@ struct FlightLoop::Impl {
         (plan_mode == PlanMode::kImprovement || plan_mode == PlanMode::kAvoidance);
     PlanResult r;
     try {
-      Planner planner(*snapshot, *evaluator, occupancy, o.planner_options);
+      PlannerOptions cycle_options = o.planner_options;
+      if (o.exploration_memory) cycle_options.exploration_visited = explored;
+      Planner planner(*snapshot, *evaluator, occupancy, cycle_options);
       if (after_emergency) {
         r = planner.Plan(current_cam, goal_cam, PlanMode::kGoalStriving);
         if (r.status == PlanStatus::kNoSafePose)

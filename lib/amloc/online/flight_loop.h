@@ -125,7 +125,7 @@ struct FlightOptions {
   bool collision_at_body = true;
   // Added to occupancy.vehicle_radius (the vehicle's own ball, 0.3 m) for
   // every collision check of the planner and the loop (m, >= 0; the
-  // keyframe free balls keep the vehicle radius). It covers a surface inside
+  // keyframe free balls grow with it, FlightOccupancyOptions). It covers a surface inside
   // a cell that a grazing ray carved free (up to one 0.1 m cell) and
   // centimetres of estimate error; without it the body ball still grazed
   // obstacles in 3 of the 4 random worlds re-flown with it alone (22
@@ -140,6 +140,14 @@ struct FlightOptions {
   // The mode triggers use the mean Q over this window (s).
   double trigger_smoothing_s = 1.0;
   bool explore_on_new_goal = true;
+  // Exploration memory (our extension, PlannerOptions::exploration_visited):
+  // every exploration target the vehicle reaches is remembered until the goal
+  // is reached, and exploration does not choose its neighbourhood again
+  // (at most exploration_memory_size, the oldest forgotten first). false:
+  // the paper's planner, which may send the vehicle back and forth between
+  // the same poses.
+  bool exploration_memory = true;
+  int exploration_memory_size = 50;
   double goal_yaw_tolerance_rad = 10.0 * M_PI / 180.0;
 
   // Start-up.
@@ -193,6 +201,15 @@ struct FlightOptions {
   // "" if fine.
   std::string Check() const;
 };
+
+// The occupancy options a flight uses: occupancy.vehicle_radius grown by
+// collision_margin_m for every check; the keyframe free ball (the space the
+// vehicle filled at a keyframe) at least that checked radius, so a keyframe
+// pose is never unsafe by the shell the margin adds (without it, a pose at the
+// edge of the initial free cuboid, where the ORB front end's longer
+// initialisation manoeuvre ends in `lab`, had C = 0.5 at every keyframe and the
+// flight hovered for good); with collision_at_body, centred on the body origin.
+OccupancyOptions FlightOccupancyOptions(const FlightOptions& options);
 
 // One row of ticks.csv.
 struct TickRecord {

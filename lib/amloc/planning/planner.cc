@@ -101,6 +101,12 @@ std::string PlannerOptions::Check() const {
   if (!(refine_penalty > 0.0)) s << "refine_penalty must be > 0; ";
   if (top_k < 0) s << "top_k must be >= 0; ";
   if (!collision_centre_in_cam.allFinite()) s << "collision_centre_in_cam must be finite; ";
+  for (const Rigid3d& v : exploration_visited) {
+    if (!v.translation.allFinite() || !v.rotation.coeffs().allFinite()) {
+      s << "exploration_visited poses must be finite; ";
+      break;
+    }
+  }
   return s.str();
 }
 
@@ -138,6 +144,7 @@ Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
   for (const auto& [id, kf] : map.keyframes()) {
     keyframes_.emplace_back(id, kf.cam_from_world.Inverse());
   }
+  for (const Rigid3d& v : options.exploration_visited) visited_.push_back(StateOf(gravity_, v));
   if (options.quality_source != QualitySource::kPaper) {
     CriterionQualityOptions q;
     q.source = options.quality_source;
@@ -466,6 +473,13 @@ bool Planner::MovesFrom(const VehicleState& s0, const VehicleState& s) const {
          std::abs(WrapAngle(s[3] - s0[3])) >= 0.5 * g.step_yaw;
 }
 
+bool Planner::AlreadyExplored(const VehicleState& s) const {
+  for (const VehicleState& v : visited_) {
+    if (!MovesFrom(v, s)) return true;
+  }
+  return false;
+}
+
 bool Planner::GivesNewKeyframe(const Rigid3d& world_from_cam) const {
   if (!(options_.exploration_keyframe_distance > 0.0)) return true;
   const Eigen::Vector3d axis = world_from_cam.rotation * Eigen::Vector3d::UnitZ();
@@ -524,6 +538,14 @@ bool Planner::Exploration(Cycle& c) const {
         if (options_.record_rejections) {
           auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
           p.rejection = "the current state (exploration must move)";
+          r.rejected.push_back(std::move(p));
+        }
+        continue;
+      }
+      if (AlreadyExplored(c.grid[i])) {
+        if (options_.record_rejections) {
+          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+          p.rejection = "an exploration destination already reached (exploration memory)";
           r.rejected.push_back(std::move(p));
         }
         continue;
@@ -909,6 +931,10 @@ void Planner::Refine(Cycle& c, bool exploration) const {
   best[3] = WrapAngle(best[3]);
   if (exploration && options_.exploration_must_move && !MovesFrom(c.s0, best)) {
     VLOG(1) << "refined state rejected: it does not move from the current state";
+    return;
+  }
+  if (exploration && AlreadyExplored(best)) {
+    VLOG(1) << "refined state rejected: an exploration destination already reached";
     return;
   }
   const double best_f = prob.best_f;

@@ -149,6 +149,16 @@ struct PlannerOptions {
   // that cycle. 0: off (the paper's rule).
   double exploration_keyframe_distance = 0.0;
   double exploration_keyframe_angle = 0.0;
+  // Exploration memory (our extension; the flight loop fills it): camera
+  // poses (world_from_cam) of the exploration destinations already reached
+  // on the way to the current goal. A candidate (or refined state) that does
+  // not move from one of them (less than half a grid step away in position
+  // and half a yaw step in yaw) is not an exploration destination. The
+  // paper's L is computed from the current map, so where a visit created no
+  // point it keeps pointing to the same pose: the lab, stairs and demo
+  // flights went A -> B -> A -> ... for minutes (exploration and goal
+  // striving, or two explorations, sending each other back). Empty: off.
+  std::vector<Rigid3d> exploration_visited;
   // Spacing (m) of the poses on the straight path to the goal that select the
   // exploration mask.
   double exploration_path_spacing = 0.3;
@@ -271,6 +281,8 @@ class Planner {
   // (exploration_keyframe_distance / _angle; true when the rule is off).
   bool GivesNewKeyframe(const Rigid3d& world_from_cam) const;
   bool MovesFrom(const VehicleState& s0, const VehicleState& s) const;
+  // Whether s is within the neighbourhood of an exploration_visited pose.
+  bool AlreadyExplored(const VehicleState& s) const;
   bool Improvement(Cycle& c) const;
   bool Avoidance(Cycle& c) const;
   void ScoreGrid(Cycle& c) const;
@@ -288,6 +300,7 @@ class Planner {
   std::shared_ptr<const PlanningEvaluator> owned_evaluator_;
   const OccupancyMap* occupancy_;
   std::vector<std::pair<keyframe_t, Rigid3d>> keyframes_;  // world_from_cam
+  std::vector<VehicleState> visited_;  // exploration_visited as states
 };
 
 }  // namespace amloc
