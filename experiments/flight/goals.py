@@ -8,8 +8,18 @@ The goal is a deterministic function of the world's geometry, read from
               start height (1.2 m);
   kept        if every wall and obstacle rectangle is at least `clearance`
               (0.9 m) away (point-to-rectangle distance; floor and ceiling
-              are not counted: the height is fixed) and the straight
-              distance from the start is at most `max_distance` (4 m);
+              are not counted: the height is fixed), the straight distance
+              from the start is at most `max_distance` (4 m), and the point
+              is reachable from the start: connected to the start's cell
+              through grid cells (4-neighbours) at least `passage` (0.4 m:
+              the vehicle's 0.3 m ball, amloc fly's 0.05 m collision margin
+              and 0.05 m) from every wall and obstacle rectangle, at the
+              start height. A goal behind a wall or a closed ring of
+              obstacles, in a pocket whose way out is narrower than the
+              vehicle, or inside a large obstacle (its middle can be far
+              from all of its faces, but a path in must cross one) is not
+              kept. The 100 goals of the session-4 robustness batch all
+              pass this check (none changed when it was added);
   chosen      the farthest kept candidate from the start (ties: the grid
               order, x then y ascending); yaw = the direction from the start
               to the goal.
@@ -39,13 +49,32 @@ def rect_distance(p, origin, eu, ev):
     return np.linalg.norm(d - a[:, None] * eu - b[:, None] * ev, axis=1)
 
 
+def reachable(free, start_index):
+    """Cells of the boolean grid `free` (nx x ny) connected to start_index
+    through free 4-neighbours (a flood fill); all False if the start cell is
+    not free."""
+    seen = np.zeros_like(free, bool)
+    if not free[start_index]:
+        return seen
+    seen[start_index] = True
+    queue = [start_index]
+    while queue:
+        i, j = queue.pop()
+        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+            if 0 <= a < free.shape[0] and 0 <= b < free.shape[1] and free[a, b] and \
+                    not seen[a, b]:
+                seen[a, b] = True
+                queue.append((a, b))
+    return seen
+
+
 def world_geometry(amloc, world, seed):
     out = subprocess.run([amloc, "sim", "world", "--world", world, "--seed", str(seed),
                           "--surfaces", "--json"], check=True, capture_output=True, text=True)
     return json.loads(out.stdout)
 
 
-def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25):
+def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25, passage=0.4):
     start = np.array(geometry["start_position"], float)
     lo = np.array(geometry["bounds_min"], float)
     hi = np.array(geometry["bounds_max"], float)
@@ -61,9 +90,14 @@ def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25):
     gx, gy = np.meshgrid(xs, ys, indexing="ij")  # x slowest: the grid order
     pts = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, start[2])]
     dist = np.linalg.norm(pts - start, axis=1)
-    keep = dist <= max_distance
+    wall = np.full(len(pts), np.inf)
     for r in rects:
-        keep &= rect_distance(pts, *r) >= clearance
+        wall = np.minimum(wall, rect_distance(pts, *r))
+    # The start's cell: the grid point nearest to the start.
+    start_index = np.unravel_index(
+        int(np.argmin(np.linalg.norm(pts[:, :2] - start[:2], axis=1))), gx.shape)
+    connected = reachable((wall >= passage).reshape(gx.shape), start_index).ravel()
+    keep = (dist <= max_distance) & (wall >= clearance) & connected
     if not keep.any():
         return None
     idx = np.flatnonzero(keep)
@@ -87,10 +121,12 @@ def main():
     ap.add_argument("--amloc", default=os.path.join(ROOT, "build/bin/amloc"))
     ap.add_argument("--clearance", type=float, default=0.9)
     ap.add_argument("--max-distance", type=float, default=4.0)
+    ap.add_argument("--passage", type=float, default=0.4,
+                    help="least clearance (m) of the cells a goal must be connected through")
     ap.add_argument("-o", "--output", help="goal CSV (default: stdout)")
     args = ap.parse_args()
     g = choose_goal(world_geometry(args.amloc, args.world, args.seed), args.clearance,
-                    args.max_distance)
+                    args.max_distance, passage=args.passage)
     if g is None:
         sys.exit("goals.py: no free goal in world %s seed %d" % (args.world, args.seed))
     text = goal_csv(g[0], g[1])
