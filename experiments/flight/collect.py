@@ -378,21 +378,32 @@ def plots(out, summary, rows):
         made.append("stairs.png")
     rb = [r for r in rows if r["experiment"] == "robustness"]
     if rb:
+        variants = sorted(set(r["variant"] for r in rb),
+                          key=lambda v: VARIANT_ORDER.index(v) if v in VARIANT_ORDER else 99)
         fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-        outcome = {"reached": sum(r["success"] for r in rb),
-                   "not reached": sum(1 for r in rb if r["has_report"] and not r["success"]),
-                   "no report": sum(1 for r in rb if not r["has_report"])}
-        axes[0].bar(list(outcome), list(outcome.values()), color=["C2", "C1", "C3"])
-        axes[0].set_title("robustness: %d random worlds, faults on" % len(rb))
-        rbs = sorted(rb, key=lambda r: r["seed"])
-        axes[1].plot([r["seed"] for r in rbs], [r["localization_losses"] or 0 for r in rbs],
-                     "o", ms=3, label="losses")
-        axes[1].plot([r["seed"] for r in rbs], [r["recoveries"] or 0 for r in rbs], "x", ms=4,
-                     label="recoveries")
-        axes[1].plot([r["seed"] for r in rbs], [r["collisions"] or 0 for r in rbs], "s", ms=3,
-                     label="collisions")
+        labels = ["reached", "not reached", "no report"]
+        width = 0.8 / len(variants)
+        for k, v in enumerate(variants):
+            rv = [r for r in rb if r["variant"] == v]
+            counts = [sum(r["success"] for r in rv),
+                      sum(1 for r in rv if r["has_report"] and not r["success"]),
+                      sum(1 for r in rv if not r["has_report"])]
+            axes[0].bar([i + (k - (len(variants) - 1) / 2) * width for i in range(3)], counts,
+                        width=width, label=v)
+        axes[0].set_xticks(range(3))
+        axes[0].set_xticklabels(labels)
+        axes[0].legend(fontsize=8)
+        axes[0].set_title("robustness: %d random worlds, faults on" %
+                          len(set(r["seed"] for r in rb)))
+        for k, v in enumerate(variants):
+            rbs = sorted([r for r in rb if r["variant"] == v], key=lambda r: r["seed"])
+            axes[1].plot([r["seed"] for r in rbs], [r["localization_losses"] or 0 for r in rbs],
+                         "o", ms=3, color="C%d" % k, label="%s: losses" % v)
+            axes[1].plot([r["seed"] for r in rbs], [r["collisions"] or 0 for r in rbs], "s",
+                         ms=4, mfc="none", color="C%d" % k, label="%s: collisions" % v)
+        axes[1].set_yscale("symlog")
         axes[1].set_xlabel("world seed")
-        axes[1].legend(fontsize=8)
+        axes[1].legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(os.path.join(out, "robustness.png"), dpi=110)
         plt.close(fig)
@@ -503,34 +514,53 @@ def main():
     rb = by_exp.get("robustness", [])
     if rb:
         write_csv(os.path.join(args.out, "robustness.csv"), rb, ROW_KEYS)
-        g = group_stats(rb)
-        snaps = [r for r in rb if r["snapshots"] is not None]
-        g["snapshots_total"] = sum(r["snapshots"] for r in snaps)
-        g["snapshots_readable"] = sum(r["snapshots_readable"] for r in snaps)
-        g["flights_without_report"] = sum(1 for r in rb if not r["has_report"])
-        summary["experiments"]["robustness"]["paper_planner"] = g
+        variants = sorted(set(r["variant"] for r in rb),
+                          key=lambda v: VARIANT_ORDER.index(v) if v in VARIANT_ORDER else 99)
+        groups = {}
+        for v in variants:
+            rv = [r for r in rb if r["variant"] == v]
+            g = group_stats(rv)
+            snaps = [r for r in rv if r["snapshots"] is not None]
+            g["snapshots_total"] = sum(r["snapshots"] for r in snaps)
+            g["snapshots_readable"] = sum(r["snapshots_readable"] for r in snaps)
+            g["flights_without_report"] = sum(1 for r in rv if not r["has_report"])
+            g["recoveries_successful_total"] = total(rv, "recoveries_successful")
+            reasons = {}
+            for r in rv:
+                k = r["end_reason"] or "(no report)"
+                reasons[k] = reasons.get(k, 0) + 1
+            g["end_reasons"] = reasons
+            groups[v] = g
+        summary["experiments"]["robustness"]["by_variant"] = groups
+        if "paper" in groups:
+            summary["experiments"]["robustness"]["paper_planner"] = groups["paper"]
+        row = lambda label, f: "| %s | %s |" % (label, " | ".join(f(groups[v]) for v in variants))
         md += ["## Robustness (random worlds, faults on)", "",
-               "| | value |", "|---|---|",
-               "| worlds flown | %d (seeds %s) |" % (g["flights"], seed_ranges(g["seeds"])),
-               "| success rate | %s (%d/%d) |" % (fmt(g["success_rate"]), g["successes"],
-                                               g["flights"]),
-               "| collisions (total / flights with one) | %s / %d (goal: 0) |" % (
-                   fmt(g["collisions_total"]), g["flights_with_collision"]),
-               "| localization losses (total) | %s |" % fmt(g["localization_losses_total"]),
-               "| recoveries (total / relocalised within the recovery) | %s / %s |" % (
-                   fmt(g["recoveries_total"]), fmt(total(rb, "recoveries_successful"))),
-               "| snapshots readable by `amloc map info` | %d / %d |" % (
-                   g["snapshots_readable"], g["snapshots_total"]),
-               "| flights where amloc fly failed (no report) | %d |" %
-               g["flights_without_report"], ""]
-        reasons = {}
-        for r in rb:
-            reasons[r["end_reason"] or "(no report)"] = reasons.get(
-                r["end_reason"] or "(no report)", 0) + 1
-        g["end_reasons"] = reasons
-        g["recoveries_successful_total"] = total(rb, "recoveries_successful")
-        md += ["| how the flights ended | flights |", "|---|---|"] + [
-            "| %s | %d |" % (k, v) for k, v in sorted(reasons.items(), key=lambda kv: -kv[1])] + [""]
+               "| | " + " | ".join("`%s`" % v for v in variants) + " |",
+               "|---|" + "---|" * len(variants),
+               row("worlds flown", lambda g: "%d (seeds %s)" % (g["flights"],
+                                                                seed_ranges(g["seeds"]))),
+               row("success rate", lambda g: "%s (%d/%d)" % (fmt(g["success_rate"]),
+                                                             g["successes"], g["flights"])),
+               row("time to goal (s), successful flights", lambda g: "%s (n = %d)" % (
+                   pm(g["time_to_goal_mean_s"], g["time_to_goal_std_s"], 4),
+                   g["time_to_goal_n"])),
+               row("collisions (total / flights with one; goal: 0)", lambda g: "%s / %d" % (
+                   fmt(g["collisions_total"]), g["flights_with_collision"])),
+               row("localization losses (total)", lambda g: fmt(g["localization_losses_total"])),
+               row("recoveries (total / relocalised within the recovery)",
+                   lambda g: "%s / %s" % (fmt(g["recoveries_total"]),
+                                          fmt(g["recoveries_successful_total"]))),
+               row("snapshots readable by `amloc map info`",
+                   lambda g: "%d / %d" % (g["snapshots_readable"], g["snapshots_total"])),
+               row("flights where amloc fly failed (no report)",
+                   lambda g: "%d" % g["flights_without_report"]),
+               row("hovering (share, mean)", lambda g: fmt(g["hover_share_mean"], 2)), ""]
+        all_reasons = sorted({k for g in groups.values() for k in g["end_reasons"]})
+        md += ["| how the flights ended | " + " | ".join("`%s`" % v for v in variants) + " |",
+               "|---|" + "---|" * len(variants)] + [
+            "| %s | %s |" % (k, " | ".join(str(groups[v]["end_reasons"].get(k, 0))
+                                           for v in variants)) for k in all_reasons] + [""]
 
     det = determinism(rows)
     summary["determinism"] = det

@@ -94,13 +94,15 @@ experiments:
     variants: [paper, paper-q, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
+  # paper-q first: with the paper's q_min 0.35 most flights time out (session
+  # 4: 4 of 100; docs/flight-experiments.md, "Timeouts in the random worlds").
   # 100 seeded random rooms with every fault on (dropped frames, link lags up
   # to 20 s, latency, occlusions, gusts); every snapshot re-read afterwards.
   robustness:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper]
+    variants: [paper-q, paper]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
 
