@@ -66,6 +66,7 @@ struct FlyCliOptions {
   int drone_port = 0, local_port = 0, state_port = 0, video_port = 0;
   bool dry_run = false;
   std::string video;   // MAVLink: the vehicle's video stream URL
+  double video_latency = 0.0;  // s, capture to decode (real links' video)
   std::string camera;  // camera file or fx,fy,cx,cy,w,h
 };
 
@@ -159,6 +160,12 @@ void Run(const FlyCliOptions& o) {
       !fs::is_regular_file(o.video))
     throw InputError(o.video, "", "video", "no such video file (and not a URL: udp://, rtsp://, "
                                            "FILE.sdp, /dev/videoN)");
+  if (sim_link && o.video_latency != 0.0)
+    throw InputError("--video-latency", "", "video-latency",
+                     "is for real links' video (the simulator stamps its frames at capture)");
+  if (mavlink_link && o.video.empty() && o.video_latency != 0.0)
+    throw InputError("--video-latency", "", "video-latency",
+                     "given without --video URL: the mavlink link then has no video");
   std::optional<Camera> camera;
   if (!o.camera.empty()) camera = ParseFlyCamera(o.camera);
   std::unique_ptr<sim::World> world;
@@ -226,6 +233,7 @@ void Run(const FlyCliOptions& o) {
     ro.video_port = o.video_port;
     ro.dry_run = o.dry_run;
     ro.video_url = o.video;
+    ro.video_latency_s = o.video_latency;
     ro.camera = camera;
     link = MakeRealLink(o.link, ro);
     link->set_dry_run(o.dry_run);
@@ -450,6 +458,11 @@ void Setup(CLI::App& app) {
   sub->add_option("--video", o->video,
                   "MAVLink: the vehicle's video stream (udp://@0.0.0.0:5600, rtsp://..., FILE.sdp, "
                   "/dev/video0, a video file); needs --camera");
+  sub->add_option("--video-latency", o->video_latency,
+                  "Real links: the video's capture-to-decode latency (s, 0 to <5): frames are "
+                  "stamped this much before they were decoded, so that the dead-reckoned pose "
+                  "and the initialisation's baseline are read at the exposure (docs/online.md)")
+      ->capture_default_str();
   sub->add_option("--camera", o->camera,
                   "Real links: camera intrinsics, a camera file (amloc slam --help) or "
                   "fx,fy,cx,cy,w,h (pinhole, OpenCV pixel convention); MAVLink: required with "

@@ -109,6 +109,15 @@ TEST(FlyMavlinkVideoCli, VideoAndCameraOptionsAreChecked) {
       {mav + " --video udp://@0.0.0.0:5600 --camera " + bad_camera, "cam.yaml"},
       {"fly --link tello --goals " + goals + " --video udp://@0.0.0.0:5600 -o " + out, "--video"},
       {"fly --world lab --video udp://@0.0.0.0:5600 -o " + out, "--video"},
+      // The latency: seconds in [0, 5), for a link with video.
+      {mav + " --video udp://@0.0.0.0:5600 --camera 300,300,160,120,320,240 "
+             "--video-latency=-0.1",
+       "--video-latency"},
+      {mav + " --video udp://@0.0.0.0:5600 --camera 300,300,160,120,320,240 "
+             "--video-latency 150",
+       "not milliseconds"},
+      {mav + " --video-latency 0.15", "--video-latency"},
+      {"fly --world lab --video-latency 0.15 -o " + out, "--video-latency"},
   };
   for (const Case& c : cases) {
     const CommandResult r = RunAmloc(c.args);
@@ -143,7 +152,8 @@ TEST(FlyMavlinkVideoCli, WithoutVideoTheErrorNamesTheVideoOption) {
 TEST(FlyMavlinkVideoCli, HelpNamesTheVideoOptions) {
   const CommandResult r = RunAmloc("fly --help");
   ASSERT_EQ(r.exit_code, 0);
-  for (const char* k : {"--video", "--camera", "fx,fy,cx,cy,w,h", "udp://@0.0.0.0:5600", ".sdp"})
+  for (const char* k :
+       {"--video", "--camera", "fx,fy,cx,cy,w,h", "udp://@0.0.0.0:5600", ".sdp", "--video-latency"})
     EXPECT_NE(r.out.find(k), std::string::npos) << k;
 }
 

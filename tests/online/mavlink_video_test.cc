@@ -95,7 +95,8 @@ std::vector<std::vector<uint8_t>> RtpPackets(const std::vector<uint8_t>& annexb,
 struct Rig {
   // read_timeout_s: how long the link's video source waits for a decodable
   // frame before it reopens the stream, and the longest its shutdown waits.
-  Rig(const std::string& video_url, Camera camera, double read_timeout_s = 1.0) {
+  Rig(const std::string& video_url, Camera camera, double read_timeout_s = 1.0,
+      double video_latency_s = 0.0) {
     FakeAutopilotOptions f;
     f.heartbeat_hz = 5.0;
     std::string error;
@@ -111,6 +112,7 @@ struct Rig {
     o.video_open_timeout_s = 1.0;
     o.video_read_timeout_s = read_timeout_s;
     o.video_reopen_delay_s = 0.2;
+    o.video_latency_s = video_latency_s;
     link = std::make_unique<MavlinkLink>(o);
   }
   FakeAutopilot fake;
@@ -162,7 +164,8 @@ TEST(MavlinkVideo, DecodesRawH264FromUdpWhileTelemetryFlows) {
   if (h264.empty()) GTEST_SKIP() << "this OpenCV cannot write H.264 (no FFmpeg/libx264)";
   const int port = FreeUdpPort();
   ASSERT_GT(port, 0);
-  Rig rig(UdpVideoUrl(port), Camera::Pinhole(1, 320, 240, 300, 300, 160, 120));
+  // With the vehicle's capture-to-decode latency (0.15 s) given.
+  Rig rig(UdpVideoUrl(port), Camera::Pinhole(1, 320, 240, 300, 300, 160, 120), 1.0, 0.15);
   std::string error;
   ASSERT_TRUE(rig.link->Connect(&error)) << error;
   EXPECT_NE(rig.link->Describe().find("video udp://@0.0.0.0:" + std::to_string(port)),
@@ -175,8 +178,9 @@ TEST(MavlinkVideo, DecodesRawH264FromUdpWhileTelemetryFlows) {
     ASSERT_EQ(frames[i].gray.cols, 320);
     ASSERT_EQ(frames[i].gray.rows, 240);
     EXPECT_FALSE(frames[i].has_truth);  // no pose on a real link
-    EXPECT_GT(frames[i].capture_time, 0.0);
-    EXPECT_LE(frames[i].capture_time, now);
+    EXPECT_GT(frames[i].arrival_time, 0.0);
+    EXPECT_LE(frames[i].arrival_time, now);
+    EXPECT_NEAR(frames[i].arrival_time - frames[i].capture_time, 0.15, 1e-9);
     if (i > 0) {
       EXPECT_GT(frames[i].index, frames[i - 1].index);
       EXPECT_GE(frames[i].capture_time, frames[i - 1].capture_time);

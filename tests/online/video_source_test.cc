@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -108,6 +109,23 @@ TEST_F(VideoSourceFile, DeliversEveryFrameInOrderAsGrey) {
   EXPECT_EQ(s.decoded_height, 240);
   EXPECT_FALSE(source.running());
   EXPECT_TRUE(source.Poll().empty());
+}
+
+// The latency correction: on a clock that stands still at 100 s every frame
+// arrives at 100 s, and capture_time is 150 ms earlier (what the flight loop
+// reads the dead-reckoned pose at).
+TEST_F(VideoSourceFile, LatencyIsTakenOffTheCaptureTime) {
+  VideoSourceOptions o = Options();
+  o.latency_s = 0.15;
+  StreamVideoSource source(o, [] { return 100.0; });
+  source.Start();
+  ASSERT_TRUE(WaitFor([&] { return source.stats().finished; }, 10.0));
+  const auto frames = source.Poll();
+  ASSERT_EQ(frames.size(), static_cast<size_t>(kFrames));
+  for (const LinkFrame& f : frames) {
+    EXPECT_EQ(f.arrival_time, 100.0);
+    EXPECT_NEAR(f.capture_time, 99.85, 1e-12);
+  }
 }
 
 TEST_F(VideoSourceFile, ResizesToTheCameraSize) {
@@ -234,6 +252,15 @@ TEST(VideoSource, OptionsAreChecked) {
   EXPECT_NE(o.Check(), "");  // width without height
   o.height = 240;
   EXPECT_EQ(o.Check(), "");
+  o.latency_s = 0.15;
+  EXPECT_EQ(o.Check(), "");
+  o.latency_s = -0.01;  // the frame cannot come before its exposure
+  EXPECT_NE(o.Check().find("latency_s"), std::string::npos) << o.Check();
+  o.latency_s = 150;  // milliseconds given as seconds
+  EXPECT_NE(o.Check().find("not milliseconds"), std::string::npos) << o.Check();
+  o.latency_s = std::nan("");
+  EXPECT_NE(o.Check(), "");
+  o.latency_s = 0.0;
   o.queue_size = 0;
   EXPECT_NE(o.Check(), "");
   StreamVideoSource bad(o, Clock);

@@ -212,6 +212,7 @@ bool MavlinkLink::Connect(std::string* error) {
       v.read_timeout_s = options_.video_read_timeout_s;
       v.reopen_delay_s = options_.video_reopen_delay_s;
       v.queue_size = options_.video_queue_size;
+      v.latency_s = options_.video_latency_s;
       video_ = std::make_unique<StreamVideoSource>(v, [this] { return Now(); });
       video_->Start();
     }

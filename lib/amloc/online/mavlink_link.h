@@ -118,6 +118,9 @@ struct MavlinkLinkOptions {
   double video_read_timeout_s = 5.0;
   double video_reopen_delay_s = 0.5;
   size_t video_queue_size = 30;  // newest frames kept between PollFrames
+  // Capture-to-decode latency of the video (s; VideoSourceOptions::latency_s):
+  // subtracted from the decode time to stamp the frames' capture_time.
+  double video_latency_s = 0.0;
 };
 
 class MavlinkLink : public DroneLink {

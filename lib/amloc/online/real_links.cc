@@ -1,6 +1,7 @@
 #include "amloc/online/real_links.h"
 
 #include <cstdlib>
+#include <sstream>
 
 #include "amloc/core/error.h"
 #include "amloc/online/mavlink_link.h"
@@ -50,6 +51,11 @@ std::unique_ptr<DroneLink> MakeRealLink(const std::string& spec, const RealLinkO
   if (!(options.command_timeout_s > 0)) {
     throw InputError("--command-timeout", "", "command_timeout_s", "must be > 0");
   }
+  if (!(options.video_latency_s >= 0.0 && options.video_latency_s < kMaxVideoLatencyS)) {
+    std::ostringstream why;
+    why << "must be >= 0 and < " << kMaxVideoLatencyS << " s (seconds, not milliseconds)";
+    throw InputError("--video-latency", "", "video_latency_s", why.str());
+  }
   std::unique_ptr<DroneLink> link;
   if (spec == "tello") {
     TelloLinkOptions o;
@@ -59,6 +65,7 @@ std::unique_ptr<DroneLink> MakeRealLink(const std::string& spec, const RealLinkO
     if (options.state_port != 0) o.state_port = options.state_port;
     if (options.video_port != 0) o.video_port = options.video_port;
     o.video = options.video;
+    o.video_latency_s = options.video_latency_s;
     o.command_timeout_s = options.command_timeout_s;
     if (!options.video_url.empty()) {
       throw InputError("--video", "", "video",
@@ -87,6 +94,7 @@ std::unique_ptr<DroneLink> MakeRealLink(const std::string& spec, const RealLinkO
     // The command timeout covers all attempts of one COMMAND_LONG.
     o.ack_timeout_s = options.command_timeout_s / o.command_attempts;
     o.video_url = options.video_url;
+    o.video_latency_s = options.video_latency_s;
     if (options.camera) o.camera = *options.camera;
     link = std::make_unique<MavlinkLink>(o);
   } else {

@@ -40,6 +40,10 @@ struct RealLinkOptions {
   // a video file); empty: no video (the link then has no camera). Tello: must
   // be empty (its video is the H.264 stream on video_port).
   std::string video_url;
+  // Capture-to-decode latency of the video (s, >= 0, < kMaxVideoLatencyS of
+  // video_source.h): the frames are stamped this much before they were
+  // decoded (VideoSourceOptions::latency_s). Both links.
+  double video_latency_s = 0.0;
   // The camera's intrinsics. MAVLink: required for a flight (with
   // video_url); Tello: replaces the spec-sheet default (tello_link.h).
   std::optional<Camera> camera;

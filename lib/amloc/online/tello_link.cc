@@ -92,6 +92,7 @@ bool TelloLink::Connect(std::string* error) {
       v.queue_size = 30;  // the newest second at 30 fps
       v.open_timeout_s = 2.0;
       v.read_timeout_s = 1.0;
+      v.latency_s = options_.video_latency_s;
       video_ = std::make_unique<StreamVideoSource>(v, [this] { return Now(); });
       video_->Start();
     }

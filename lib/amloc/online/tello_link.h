@@ -53,6 +53,9 @@ struct TelloLinkOptions {
   int state_port = 8890;       // 0: ephemeral (tests; see state_port())
   int video_port = 11111;
   bool video = true;
+  // Capture-to-decode latency of the video (s; VideoSourceOptions::latency_s):
+  // subtracted from the decode time to stamp the frames' capture_time.
+  double video_latency_s = 0.0;
   double command_timeout_s = 7.0;
   int command_attempts = 3;
   double state_timeout_s = 1.0;        // no state this long: link lost

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <sstream>
 #include <stdexcept>
 
 #include "amloc/core/logging.h"
@@ -24,6 +25,12 @@ std::string Lower(std::string s) {
 bool AllDigits(const std::string& s) {
   return !s.empty() &&
          std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
+}
+
+std::string Fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
 
 int Millis(double seconds) {
@@ -55,6 +62,9 @@ std::string VideoSourceOptions::Check() const {
   if (queue_size == 0) return "video queue_size must be >= 1";
   if (!(open_timeout_s > 0) || !(read_timeout_s > 0)) return "video open/read timeouts must be > 0";
   if (!(reopen_delay_s >= 0.0)) return "video reopen_delay_s must be >= 0";
+  if (!(latency_s >= 0.0 && latency_s < kMaxVideoLatencyS))
+    return "video latency_s " + Fmt(latency_s) + " must be >= 0 and < " + Fmt(kMaxVideoLatencyS) +
+           " s (seconds, not milliseconds)";
   return "";
 }
 
@@ -246,7 +256,7 @@ void StreamVideoSource::Loop() {
       std::lock_guard<std::mutex> lock(mutex_);
       LinkFrame f;
       f.index = next_index_++;
-      f.capture_time = now;
+      f.capture_time = now - options_.latency_s;
       f.arrival_time = now;
       f.gray = sized;
       sized = cv::Mat();  // the queued frame owns its pixels

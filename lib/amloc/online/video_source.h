@@ -46,11 +46,16 @@
 //     the intrinsics then no longer match the optics).
 //   * index counts decoded frames from 0 and keeps counting across reopens,
 //     so it is strictly increasing; a gap means a frame was dropped from the
-//     queue. capture_time = arrival_time = the clock's time when the decoder
-//     returned the frame: raw H.264 and most of these streams carry no clock
-//     we could relate to the link's (an RTP timestamp's origin is unknown), so
-//     the decode time is the best pose-free timestamp there is; it lags the
-//     exposure by the network and decoder latency.
+//     queue. arrival_time = the clock's time when the decoder returned the
+//     frame; capture_time = arrival_time - latency_s. Raw H.264 and most of
+//     these streams carry no clock we could relate to the link's (an RTP
+//     timestamp's origin is unknown), so the decode time is the best
+//     pose-free timestamp there is, and it lags the exposure by the camera,
+//     encoder, network and decoder latency. latency_s (measured for the
+//     vehicle, e.g. by filming a clock) takes that lag out: the flight loop
+//     reads the dead-reckoned pose at capture_time, and a frame stamped L
+//     late while the vehicle moves at v puts its pose v L too far along (at
+//     0.5 m/s and 150 ms, 7.5 cm of a 0.4 m initialisation baseline).
 //   * The queue keeps the newest queue_size frames; older ones are dropped and
 //     counted (VideoSourceStats::dropped).
 #pragma once
@@ -67,6 +72,10 @@
 #include "amloc/online/drone_link.h"
 
 namespace amloc::online {
+
+// Upper bound of VideoSourceOptions::latency_s: a larger value is taken for
+// a unit mistake (milliseconds given as seconds), not a latency.
+constexpr double kMaxVideoLatencyS = 5.0;
 
 struct VideoSourceOptions {
   // What to open (see above). Required.
@@ -92,6 +101,10 @@ struct VideoSourceOptions {
   bool loop_files = false;
   // Files: pace to the file's frame rate (false: as fast as it decodes).
   bool pace_files = true;
+  // Capture-to-decode latency (s, >= 0, < kMaxVideoLatencyS): subtracted
+  // from the decode time to give capture_time (see above). 0: frames are
+  // stamped on decode.
+  double latency_s = 0.0;
   // Name in the log lines ("tello video", "mavlink video", ...).
   std::string name = "video";
 
