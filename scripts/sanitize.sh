@@ -68,6 +68,14 @@ else
 fi
 end=$(date +%s)
 
+# The slowest tests of both passes (ctest's cost data: seconds per test,
+# averaged over the runs), to see which long flights dominate the run.
+cost="$build/Testing/Temporary/CTestCostData.txt"
+if [[ -f "$cost" ]]; then
+  echo "== slowest tests (s):"
+  awk '$0 == "---" { exit } NF == 3 { printf "%8.1f  %s\n", $3, $1 }' "$cost" | sort -rn | head -10
+fi
+
 echo "sanitize.sh: build $((built - start)) s, C++ tests $((pass1 - built)) s," \
      "python tests $((end - pass1)) s, total $((end - start)) s;" \
      "$([[ $status == 0 ]] && echo clean || echo FAILED)"
