@@ -21,6 +21,14 @@
 #     by pass 1; pass 2 checks memory errors and undefined behaviour in the
 #     bindings and in the amloc CLI the notebooks and tests call.
 # The script exits non-zero when either pass fails; both always run.
+#
+# Cost (session 5, 2026-12-19, 2 cores at load 5-8 shared with other jobs;
+# sanitizer flags miss the Release ccache): the build of the libraries and
+# the sim and online tests alone took about 75 min; every test process spends about
+# 3 s starting under ASan, and the simulated flights run 9-14x slower than
+# in Release (FlightLoop.ASeedReproducesTheFlight 158 s against 17 s,
+# FlightLoopOdometry.InitialisesAndFliesOnLinkOdometryWithoutImu 118 s): allow
+# hours, not minutes, for the whole suite on such a machine.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
