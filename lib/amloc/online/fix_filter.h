@@ -1,0 +1,77 @@
+// The flight loop's fusion of visual fixes with IMU dead reckoning, and the
+// uncertainty of the dead-reckoned position while no fix arrives (issue 9:
+// collisions in recovery).
+//
+// Model, per world axis (the three axes share one covariance: isotropic): the
+// state x = (p, v) (m, m/s) is carried between fixes by sim::DeadReckoning,
+// which integrates the IMU's specific force; the error of that acceleration is
+// white noise of density q (m/s^2/sqrt(Hz)) plus a bias of standard deviation
+// sigma_b (m/s^2) held over the interval. Over an interval tau without fix
+//   P(t + tau) = F P F^T + q^2 [tau^3/3, tau^2/2; tau^2/2, tau]
+//                        + sigma_b^2 [tau^4/4, tau^3/2; tau^3/2, tau^2],
+//   F = [1, tau; 0, 1]
+// (the bias term is the variance of the displacement b tau^2 / 2 and velocity
+// b tau of a constant bias; between fixes 0.1 s apart it is negligible, over
+// the seconds of a recovery it dominates). A fix z of the position with
+// standard deviation r (m) at time t updates the dead-reckoned state (p, v)
+// at t by the Kalman gain:
+//   S = P00 + r^2,  K = P(:, 0) / S,  (p, v) <- (p, v) + K (z - p),
+//   P <- (I - K [1 0]) P.
+// So the velocity is corrected by K1 (z - p), a fraction of what a fix's
+// innovation says, instead of being replaced by the difference of two noisy
+// fixes; a fix after a long dead-reckoned stretch (P00 >> r^2) is taken
+// nearly as it is.
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+
+namespace amloc::online {
+
+struct FixFilterOptions {
+  // Density of the white acceleration error of the dead reckoning
+  // (m/s^2/sqrt(Hz), >= 0). The simulator's accelerometer has 0.02; the
+  // default leaves room for what a real IMU adds (tilt, vibration).
+  double accel_noise_density = 0.05;
+  // Standard deviation of the accelerometer bias (m/s^2, >= 0): the
+  // simulator's bias random walk (0.002 m/s^3/sqrt(Hz)) reaches 0.035 m/s^2
+  // after 300 s.
+  double accel_bias_sigma = 0.03;
+  // Velocity standard deviation at the start (m/s, > 0): the vehicle
+  // hovers after take-off and settle.
+  double initial_velocity_sigma = 0.1;
+  // "" if fine.
+  std::string Check() const;
+};
+
+class FixFilter {
+ public:
+  explicit FixFilter(const FixFilterOptions& options = FixFilterOptions());
+
+  // Starts at time t: position standard deviation position_sigma (m),
+  // velocity options.initial_velocity_sigma.
+  void Start(double t, double position_sigma);
+  bool started() const { return started_; }
+  // Time of the last Start or Update (s).
+  double time() const { return time_; }
+  // The covariance (per axis; position, velocity) propagated to t (t before
+  // time() is taken as time()).
+  Eigen::Matrix2d CovarianceAt(double t) const;
+  // sqrt(P00) at t (m): the standard deviation of the dead-reckoned
+  // position per axis.
+  double PositionSigmaAt(double t) const;
+  // The Kalman update by a fix `fix` (m) of standard deviation fix_sigma (m,
+  // > 0) at time t: *position and *velocity hold the dead-reckoned state at t
+  // on input, the corrected state on output. Needs started().
+  void Update(double t, double fix_sigma, const Eigen::Vector3d& fix, Eigen::Vector3d* position,
+              Eigen::Vector3d* velocity);
+
+ private:
+  FixFilterOptions options_;
+  bool started_ = false;
+  double time_ = 0.0;
+  Eigen::Matrix2d covariance_ = Eigen::Matrix2d::Zero();
+};
+
+}  // namespace amloc::online
