@@ -172,5 +172,20 @@ TEST(SimDroneLink, LandDescendsAndStops) {
   EXPECT_LT(link.State().true_position.z(), 0.2);
 }
 
+// The stairs world's upper level is a box 1.5 m high (x 6.0-9.49): a
+// vehicle above it lands on it, 0.1 m above its top, not through it at
+// 0.1 m above the lower floor.
+TEST(SimDroneLink, LandStopsOnTheSurfaceUnderTheBody) {
+  sim::World world = sim::LoadWorld("stairs");
+  world.start_position = Eigen::Vector3d(7.5, 0.0, 2.7);
+  SimDroneLink link(world, QuietOptions());
+  std::string err;
+  ASSERT_TRUE(link.Connect(&err) && link.Takeoff(&err));
+  ASSERT_TRUE(link.Land(&err));
+  link.Advance(10.0);
+  EXPECT_FALSE(link.State().flying);
+  EXPECT_NEAR(link.State().true_position.z(), 1.5 + 0.1, 0.03);
+}
+
 }  // namespace
 }  // namespace amloc::online

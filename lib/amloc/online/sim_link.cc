@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "amloc/sim/vehicle.h"
+#include "amloc/sim/world.h"
 
 namespace amloc::online {
 namespace {
@@ -15,6 +16,24 @@ uint64_t Mix(uint64_t seed, uint64_t stream) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
   return z ^ (z >> 31);
+}
+
+// The height of the highest surface under a body at `position` with the
+// horizontal footprint of radius `radius`: downward rays from the body
+// origin and from 8 points on the footprint's rim (at the body's height);
+// 0 (the floor of the world frame) if none hits.
+double GroundBelow(const sim::World& world, const Eigen::Vector3d& position, double radius) {
+  double ground = -1e30;
+  for (int i = 0; i <= 8; ++i) {
+    Eigen::Vector3d o = position;
+    if (i > 0) {
+      const double a = (i - 1) * M_PI / 4.0;
+      o += radius * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0);
+    }
+    const auto hit = sim::CastRay(world, o, Eigen::Vector3d(0, 0, -1));
+    if (hit) ground = std::max(ground, o.z() - hit->t);
+  }
+  return ground > -1e29 ? ground : 0.0;
 }
 
 }  // namespace
@@ -110,7 +129,9 @@ void SimDroneLink::Advance(double dt) {
     const auto& s = drone_->truth();
     if (!drone_->LinkDown()) {
       if (landing_) {
-        const double floor_z = 0.1;
+        // 0.1 m above the surface under the body (the upper level of the
+        // stairs, an obstacle's top), not above z = 0.
+        const double floor_z = GroundBelow(world_, s.position, v.radius) + 0.1;
         Eigen::Vector3d target = s.position;
         target.z() = std::max(floor_z, s.position.z() - v.max_vertical_speed * v.position_time_constant);
         drone_->SetSetpoint(target, s.yaw);

@@ -17,8 +17,10 @@
 //
 // Take-off: the simulated vehicle starts hovering at the world's start
 // (sim worlds put it 1.2 m above the floor), so Takeoff only marks it flying;
-// Land descends to 0.1 m above the floor under it at the vertical speed
-// limit and marks it landed. EmergencyStop drops the setpoints (the vehicle
+// Land descends to 0.1 m above the surface under it (the highest one under
+// the body origin and its footprint of the vehicle's radius: the floor, an
+// upper level, an obstacle's top) at the vertical speed limit and marks it
+// landed. EmergencyStop drops the setpoints (the vehicle
 // holds where it is: the simulator has no free fall) and marks it landed.
 //
 // Frames: rendered grey images (cv::Mat CV_8UC1 sharing nothing with the
