@@ -221,13 +221,80 @@ TEST(FlightLoop, LostTrackingStartsRecoveryAndRelocalises) {
   for (const auto& t : loop.ticks()) {
     if (t.time > 8.5 && t.time < 10.9) {
       EXPECT_EQ(t.tracking, "lost") << t.time;
-      recover = recover || t.mode == "recover";
+      recover = recover || t.mode == "recover" || t.mode == "recover_hold";
     }
   }
   EXPECT_TRUE(recover);
   const auto seq = PhaseSequence(r);
   EXPECT_NE(std::find(seq.begin(), seq.end(), "recover"), seq.end());
   EXPECT_TRUE(r.success) << r.end_reason;
+}
+
+// The lost window of the test above: the path toward the recovery keyframe
+// is checked with the vehicle's ball (0.3 m + the 0.05 m margin) grown by
+// 2 sigma of the dead-reckoned position at the path's end (fix_filter: at
+// least 2 x 0.02 m, the fix's own sigma). Near the start, beyond the initial
+// free cuboid, such a ball touches unknown cells: the vehicle stops and holds
+// (it coasts a few centimetres on its position lag) instead of flying on
+// dead reckoning. With recovery_sigma_factor 0 the ball is the plain one.
+TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto fly = [&](double factor, double* moved) {
+    ScriptedLink link(world, 4);
+    link.blank_from = 8.0;
+    link.blank_to = 11.0;
+    FlightOptions o = Options(world, 60);
+    o.recovery_sigma_factor = factor;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run(NearGoal());
+    // The true path length while recovering.
+    *moved = 0.0;
+    const TickRecord* last = nullptr;
+    for (const auto& t : loop.ticks()) {
+      if (t.phase == "recover" && last) *moved += (t.true_position - last->true_position).norm();
+      last = &t;
+    }
+    // The ball radius of the first "holding" event (-1: none).
+    for (const auto& e : r.events) {
+      const auto k = e.message.find("ball ");
+      if (e.kind == "recovery" && k != std::string::npos &&
+          e.message.find("holding the dead-reckoned position") != std::string::npos)
+        return std::stod(e.message.substr(k + 5));
+    }
+    return -1.0;
+  };
+  double moved_grown = 0.0, moved_plain = 0.0;
+  const double ball_grown = fly(2.0, &moved_grown);
+  const double ball_plain = fly(0.0, &moved_plain);
+  EXPECT_NEAR(ball_plain, 0.35, 0.005);
+  EXPECT_GT(ball_grown, 0.35 + 2 * 0.02);
+  EXPECT_LT(moved_grown, 0.2);
+}
+
+// The naive planner flies straight to its goal, here 0.2 m in front of the
+// frame's -x wall (x = -1.5 m), behind the vehicle, which faces +x and so
+// never sees that space: without the brake (the naive baseline's default)
+// it flies the body sphere (0.3 m) into the wall; with it (brake_naive) the
+// command loses its component toward the unknown cells beyond the initial
+// free cuboid, and the vehicle stops short.
+TEST(FlightLoop, BrakeStopsACommandIntoSpaceThatIsNotFree) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto fly = [&](bool brake, double* min_x) {
+    SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
+    FlightOptions o = Options(world, 40);
+    o.planner = "naive";
+    o.brake_naive = brake;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run({Goal{1, Eigen::Vector3d(-1.3, 0.0, 1.2), 0.0}});
+    *min_x = 1e9;
+    for (const auto& t : loop.ticks()) *min_x = std::min(*min_x, t.true_position.x());
+    return r.collisions;
+  };
+  double x_brake = 0.0, x_free = 0.0;
+  EXPECT_EQ(fly(true, &x_brake), 0u);
+  EXPECT_GT(x_brake, -1.5 + 0.3);
+  EXPECT_GE(fly(false, &x_free), 1u);
+  EXPECT_LT(x_free, -1.5 + 0.3);
 }
 
 TEST(FlightLoop, LostForeverHoversThenLands) {

@@ -19,6 +19,7 @@
 #include "amloc/core/progress.h"
 #include "amloc/map/map_io.h"
 #include "amloc/occupancy/gravity_frame.h"
+#include "amloc/online/fix_filter.h"
 #include "amloc/online/link_odometry.h"
 #include "amloc/planning/candidates.h"
 #include "amloc/planning/quality_source.h"
@@ -96,6 +97,13 @@ std::string FlightOptions::Check() const {
   if (!(ki >= 0)) return "ki must be >= 0";
   if (!(wind_dead_band_m >= 0)) return "wind_dead_band_m must be >= 0";
   if (!(max_command_speed >= max_speed)) return "max_command_speed must be >= max_speed";
+  if (!(fix_sigma_good_m > 0 && fix_sigma_poor_m > 0)) return "fix sigmas must be > 0";
+  if (!(brake_margin_m > -collision_margin_m - occupancy.vehicle_radius))
+    return "brake_margin_m must leave a positive brake radius";
+  if (!(recovery_sigma_factor >= 0)) return "recovery_sigma_factor must be >= 0";
+  if (!(recovery_check_period_s > 0)) return "recovery_check_period_s must be > 0";
+  const std::string df = dead_reckoning_filter.Check();
+  if (!df.empty()) return "dead_reckoning_filter: " + df;
   const std::string p = planner_options.Check();
   if (!p.empty()) return "planner: " + p;
   const std::string o = occupancy.Check();
@@ -313,8 +321,16 @@ struct FlightLoop::Impl {
   // Dead reckoning on the link's odometry instead (FlightOptions::dead_reckoning).
   bool use_odometry = false;
   OdometryPropagator odometry;
-  std::deque<std::pair<double, BodyPose>> dr_history;  // (time, pose) after each sample
-  std::deque<std::pair<double, Eigen::Vector3d>> fixes;
+  // The dead-reckoned state after each IMU sample (and at the last fix).
+  struct DrSample {
+    double time = 0.0;
+    BodyPose pose;
+    Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  };
+  std::deque<DrSample> dr_history;
+  // Fuses the fixes with the dead reckoning and says how uncertain the
+  // dead-reckoned position is (fix_filter.h).
+  FixFilter fix_filter;
   bool has_estimate = false;
   TrackingState tracking = TrackingState::kNotInitialized;
   int found = 0, attempted = 0;
@@ -349,12 +365,16 @@ struct FlightLoop::Impl {
   // The integral term of the controller (world, horizontal; FlightOptions::ki).
   Eigen::Vector3d integral = Eigen::Vector3d::Zero();
   std::optional<uint64_t> collisions_before_landing;
+  // Recovery: the time of the last path check, and whether the vehicle holds.
+  double recovery_checked_at = -1e30;
+  bool recovery_holding = false;
 
   FlightReport report;
   std::vector<Goal> goals;
 
   Impl(DroneLink* l, const FlightOptions& opts, const sim::World* w)
-      : link(l), o(opts), world(w), occupancy(BodyOccupancyOptions(opts)) {
+      : link(l), o(opts), world(w), occupancy(BodyOccupancyOptions(opts)),
+        fix_filter(opts.dead_reckoning_filter) {
     cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
     if (o.collision_at_body) o.planner_options.collision_centre_in_cam = cam_from_body.translation;
   }
@@ -405,38 +425,52 @@ struct FlightLoop::Impl {
 
   BodyPose DrPoseAt(double t) const {
     if (use_odometry) return OdometryPoseAt(t);
+    return DrSampleAt(t).pose;
+  }
+  // The IMU dead reckoning's state at time t (the last sample at or before t).
+  DrSample DrSampleAt(double t) const {
     for (auto it = dr_history.rbegin(); it != dr_history.rend(); ++it)
-      if (it->first <= t + 1e-9) return it->second;
-    return dr_history.empty() ? DrPose() : dr_history.front().second;
+      if (it->time <= t + 1e-9) return *it;
+    if (!dr_history.empty()) return dr_history.front();
+    return DrSample{t, DrPose(), dr ? dr->velocity() : Eigen::Vector3d::Zero()};
   }
 
   void Integrate(const LinkImu& m) {
     if (!dr) return;
     dr->Integrate(ToSample(m));
-    dr_history.emplace_back(m.time, DrPose());
-    while (dr_history.size() > 2 && dr_history.front().first < m.time - 5.0) dr_history.pop_front();
+    dr_history.push_back(DrSample{m.time, DrPose(), dr->velocity()});
+    while (dr_history.size() > 2 && dr_history.front().time < m.time - 5.0) dr_history.pop_front();
   }
 
-  // A visual (or known) fix of the body pose at time t.
-  void Fix(double t, const BodyPose& b, bool keep_velocity_history = true) {
-    if (!keep_velocity_history) fixes.clear();
-    fixes.emplace_back(t, b.position);
-    while (fixes.size() > 2 && fixes.front().first < t - 0.5) fixes.pop_front();
+  // A visual (or known) fix of the body pose at time t whose position has
+  // the standard deviation sigma (m). With the IMU: the dead-reckoned
+  // position and velocity at t are corrected by the Kalman gain of
+  // fix_filter (the velocity is not replaced by the difference of two noisy
+  // fixes, which drifted the recovery of session 4 by 0.5-1 m), the yaw is
+  // the fix's; then the IMU samples since t are integrated again. restart:
+  // the fix starts the filter (the known start pose).
+  void Fix(double t, const BodyPose& b, double sigma, bool restart = false) {
     if (use_odometry) {
       odometry.Fix(t, b.position, b.yaw);
       has_estimate = true;
       return;
     }
+    Eigen::Vector3d p = b.position;
     Eigen::Vector3d v = dr ? dr->velocity() : Eigen::Vector3d::Zero();
-    if (fixes.size() >= 2 && fixes.back().first - fixes.front().first >= 0.25)
-      v = (fixes.back().second - fixes.front().second) /
-          (fixes.back().first - fixes.front().first);
+    if (dr && !restart && fix_filter.started()) {
+      const DrSample prior = DrSampleAt(t);
+      p = prior.pose.position;
+      v = prior.velocity;
+      fix_filter.Update(t, sigma, b.position, &p, &v);
+    } else {
+      fix_filter.Start(t, sigma);
+    }
     if (!dr)
-      dr.emplace(b.position, v, b.yaw);
+      dr.emplace(p, v, b.yaw);
     else
-      dr->Reset(b.position, v, b.yaw);
+      dr->Reset(p, v, b.yaw);
     dr_history.clear();
-    dr_history.emplace_back(t, b);
+    dr_history.push_back(DrSample{t, BodyPose{p, b.yaw}, v});
     for (const auto& m : imu_buffer)
       if (m.time > t + 1e-9) Integrate(m);
     has_estimate = true;
@@ -523,7 +557,7 @@ struct FlightLoop::Impl {
     if (phase == Phase::kInit) {
       if (!init_first_done) {
         const BodyPose start{o.start_position, o.start_yaw};
-        Fix(f.capture_time, start, false);
+        Fix(f.capture_time, start, o.fix_sigma_good_m, true);
         std::string note;
         localizer->Initialise(f, CamPose(start), true, &note);
         init_first_done = true;
@@ -543,7 +577,7 @@ struct FlightLoop::Impl {
         const Map m = localizer->MapSnapshot();
         // The latest keyframe's pose is the fix of this frame.
         const Keyframe& kf = m.keyframes().rbegin()->second;
-        Fix(f.capture_time, BodyOf(kf.cam_from_world.Inverse()));
+        Fix(f.capture_time, BodyOf(kf.cam_from_world.Inverse()), o.fix_sigma_good_m);
         last_good = DrPose();
         occupancy.CarveFreeCuboid(CamPose(BodyPose{o.start_position, o.start_yaw}), gravity,
                                   o.occupancy.initial_free_size);
@@ -566,7 +600,8 @@ struct FlightLoop::Impl {
     const TrackingState before = tracking;
     tracking = r.state;
     if (r.has_pose) {
-      Fix(f.capture_time, BodyOf(r.world_from_cam));
+      Fix(f.capture_time, BodyOf(r.world_from_cam),
+          r.state == TrackingState::kGood ? o.fix_sigma_good_m : o.fix_sigma_poor_m);
       last_good = BodyOf(r.world_from_cam);
     }
     if (r.state == TrackingState::kLost && before != TrackingState::kLost) {
@@ -777,7 +812,49 @@ struct FlightLoop::Impl {
       c.velocity += R.transpose() * integral;
       c = ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
     }
+    if (o.brake && (o.planner != "naive" || o.brake_naive)) c.velocity = R.transpose() * Brake(e, R * c.velocity);
     return c;
+  }
+
+  // The controller's safety filter (our addition, issue 9): for every cell
+  // that is not free (P > c_max: unknown or occupied) within
+  // brake radius = the checked ball's radius (vehicle + margin) +
+  // brake_margin_m of the ball's centre, nearest first, the commanded world
+  // velocity v loses its component toward the cell's closest point,
+  //   n = (x_cell - centre) / |x_cell - centre|,  v <- v - max(0, v . n) n,
+  // so the vehicle never moves deeper into space the planner's ball must
+  // not touch (a tracking lag, a gust, a jump of the estimate), it may only
+  // slide along or move away. Two passes (a later projection may turn v back
+  // toward an earlier cell).
+  Eigen::Vector3d Brake(const BodyPose& e, Eigen::Vector3d v) const {
+    if (!snapshot || v.squaredNorm() == 0.0) return v;
+    const Eigen::Vector3d centre = BallCentre(e);
+    const double rb = occupancy.options().vehicle_radius + o.brake_margin_m;
+    const double res = occupancy.options().resolution;
+    const double c_max = o.planner_options.max_collision;
+    const Eigen::Vector3i lo = occupancy.CellIndex(centre.array() - rb);
+    const Eigen::Vector3i hi = occupancy.CellIndex(centre.array() + rb);
+    std::vector<std::pair<double, Eigen::Vector3d>> blocked;
+    for (int i = lo.x(); i <= hi.x(); ++i)
+      for (int j = lo.y(); j <= hi.y(); ++j)
+        for (int k = lo.z(); k <= hi.z(); ++k) {
+          const Eigen::Vector3i idx(i, j, k);
+          const Eigen::Vector3d cell_lo = idx.cast<double>() * res;
+          const Eigen::Vector3d cell_hi = cell_lo + Eigen::Vector3d::Constant(res);
+          const Eigen::Vector3d x = centre.cwiseMax(cell_lo).cwiseMin(cell_hi);
+          const double d = (x - centre).norm();
+          if (d > rb || d < 1e-9) continue;
+          if (occupancy.CellOccupancy(idx) <= c_max) continue;
+          blocked.emplace_back(d, (x - centre) / d);
+        }
+    std::sort(blocked.begin(), blocked.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (int pass = 0; pass < 2; ++pass)
+      for (const auto& [d, n] : blocked) {
+        const double toward = v.dot(n);
+        if (toward > 0) v -= toward * n;
+      }
+    return v;
   }
 
   // One step of the integral term after the tick's fixes: integrates the
@@ -805,6 +882,78 @@ struct FlightLoop::Impl {
     } else {
       integral *= std::exp(-o.ki * dt);
     }
+  }
+
+  // ---- Recovery on dead reckoning.
+  // The centre of the checked ball of a body pose (the body origin with
+  // collision_at_body, else the camera centre), as in ScoreCurrent.
+  Eigen::Vector3d BallCentre(const BodyPose& b) const {
+    return CamPose(b) * o.planner_options.collision_centre_in_cam;
+  }
+  // The ball radius of the recovery checks for a path that ends at t_end:
+  // the vehicle's (with the margin) + recovery_sigma_factor times the
+  // dead-reckoned position's standard deviation then.
+  double RecoveryRadius(double t_end) const {
+    double r = occupancy.options().vehicle_radius;
+    if (!use_odometry && fix_filter.started())
+      r += o.recovery_sigma_factor * fix_filter.PositionSigmaAt(t_end);
+    return r;
+  }
+  // C of the straight path from the estimate now to `target` with the
+  // recovery ball (radius at the path's end, at the controller's speeds).
+  double RecoveryPathCollision(const BodyPose& target, double* radius = nullptr) const {
+    const BodyPose cur = DrPose();
+    const Eigen::Vector3d d = target.position - cur.position;
+    const double duration =
+        std::max(d.head<2>().norm() / o.max_speed, std::abs(d.z()) / o.max_vertical_speed);
+    const double r = RecoveryRadius(link->Now() + duration);
+    if (radius) *radius = r;
+    return occupancy.TrajectoryCollisionProbability(BallCentre(cur), BallCentre(target), r);
+  }
+  // At the start of a recovery and every recovery_check_period_s: keep the
+  // path toward the recovery target if it is free with the grown ball (C <=
+  // c_max), else take the nearest keyframe (of at most 10, by distance to the
+  // estimate) whose path is, else stop: hold the dead-reckoned position,
+  // turning in place toward the target's yaw when the ball is on the body
+  // origin (a turn does not move it).
+  void CheckRecoveryPath(bool force) {
+    const double now = link->Now();
+    if (recovery_holding || !has_ref) return;
+    if (!force && now - recovery_checked_at < o.recovery_check_period_s) return;
+    recovery_checked_at = now;
+    const double c_max = o.planner_options.max_collision;
+    double radius = 0.0;
+    const double c = RecoveryPathCollision(ref.to, &radius);
+    if (c <= c_max) return;
+    const BodyPose cur = DrPose();
+    std::vector<std::pair<double, BodyPose>> candidates;
+    if (snapshot)
+      for (const auto& [id, kf] : snapshot->keyframes()) {
+        const BodyPose b = BodyOf(kf.cam_from_world.Inverse());
+        if ((b.position - ref.to.position).norm() < 1e-6) continue;
+        candidates.emplace_back((b.position - cur.position).norm(), b);
+      }
+    std::sort(candidates.begin(), candidates.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    if (candidates.size() > 10) candidates.resize(10);
+    for (const auto& [d, b] : candidates) {
+      double rb = 0.0;
+      const double cb = RecoveryPathCollision(b, &rb);
+      if (cb <= c_max) {
+        Event("recovery", "path not free (C " + Fixed(c, 2) + ", ball " + Fixed(radius, 2) +
+                              " m): toward the keyframe " + Fixed(d, 2) + " m away (C " +
+                              Fixed(cb, 2) + ", ball " + Fixed(rb, 2) + " m)");
+        SetTarget(b);
+        return;
+      }
+    }
+    BodyPose hold = cur;
+    if (o.collision_at_body) hold.yaw = ref.to.yaw;
+    Event("recovery", "no free path (C " + Fixed(c, 2) + ", ball " + Fixed(radius, 2) +
+                          " m): holding the dead-reckoned position");
+    SetTarget(hold);
+    recovery_holding = true;
+    EnterMode("recover_hold");
   }
 
   bool TargetReached() const {
@@ -1021,6 +1170,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           s.SetTarget(target);
           s.EnterMode("recover");
           s.SetPhase(Phase::kRecover, "toward the closest keyframe on dead reckoning");
+          s.recovery_holding = false;
+          s.CheckRecoveryPath(true);
           cmd = s.Control();
           break;
         }
@@ -1056,6 +1207,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           break;
         }
         if (now - s.phase_start <= o.recovery_timeout_s) {
+          s.CheckRecoveryPath(false);
           cmd = s.Control();
         } else {
           s.EnterMode("hover");

@@ -9,8 +9,9 @@
 // landing at the end (every goal reached, stop, timeouts, failures).
 //
 // Per tick (tick_s of link time): advance the link, take the IMU samples
-// (dead reckoning, sim::DeadReckoning, reset at every visual fix and
-// re-integrated from the fix's capture time, so frame latency is
+// (dead reckoning, sim::DeadReckoning, corrected at every visual fix by a
+// Kalman update, fix_filter.h, and re-integrated from the fix's capture
+// time, so frame latency is
 // compensated; or, with dead_reckoning on odometry, the link's own odometry
 // samples: the fix moved by the odometry's motion since the fix's capture
 // time, link_odometry.h) and the frames (in capture order; late ones dropped); each
@@ -26,8 +27,10 @@
 // Hierarchy of Fig. 6, emergencies first:
 //   1. localization recovery: tracking lost -> fly toward the keyframe pose
 //      closest to the last good position, on IMU dead reckoning, for up to
-//      recovery_timeout_s; then hover; land after lost_land_timeout_s
-//      without relocalisation (the flight fails).
+//      recovery_timeout_s, as long as the path is free for the vehicle's
+//      ball grown with the dead reckoning's uncertainty (else toward
+//      another keyframe, else stop and hold); then hover; land after
+//      lost_land_timeout_s without relocalisation (the flight fails).
 //   2.-5. collision avoidance, localization improvement, strategic
 //      exploration, goal striving: Planner::Plan in auto mode, every
 //      replan_period_s (10 s, the paper's) and at once when the mode the
@@ -55,7 +58,8 @@
 // limits; command = feed-forward + P on the estimated pose (position gain
 // kp, yaw gain kp_yaw), in the body frame, clamped to the controller's
 // limits; plus an integral term on the horizontal error (ki) against wind
-// the link does not reject.
+// the link does not reject; then the brake: no velocity component toward
+// space that is not free within the checked ball (brake).
 //
 // Hooks (thread-safe, callable from another thread): RequestStop (land),
 // EmergencyStop, SetPaused (hover, no planning), TakeOver / ReleaseTakeOver
@@ -75,6 +79,7 @@
 #include "amloc/map/pose_io.h"
 #include "amloc/occupancy/occupancy_map.h"
 #include "amloc/online/drone_link.h"
+#include "amloc/online/fix_filter.h"
 #include "amloc/online/localizer.h"
 #include "amloc/planning/evaluator.h"
 #include "amloc/planning/planner.h"
@@ -177,8 +182,39 @@ struct FlightOptions {
   double ki = 0.5;
   double wind_dead_band_m = 0.1;
   double max_command_speed = 1.0;
+  // Safety filter on the command (flying and recovering): no velocity
+  // component toward a cell that is not free (P > c_max) within the checked
+  // ball's radius (vehicle + collision_margin_m) + brake_margin_m of its
+  // centre (m, may be negative down to the vehicle's radius). It holds the
+  // vehicle out of space the planner's ball must not touch when the
+  // tracking lags, a gust pushes or the estimate jumps (docs/online.md,
+  // "Collisions"). brake false: off. With planner "naive" (the baseline
+  // without perception awareness, which flies into unknown space by design)
+  // only if brake_naive.
+  bool brake = true;
+  bool brake_naive = false;
+  double brake_margin_m = 0.0;
+
+  // Fusion of the visual fixes with the IMU dead reckoning (fix_filter.h):
+  // the acceleration error model, and the position standard deviation of a
+  // fix (m, > 0) when tracking is good / poor (few inliers). The known start
+  // pose and the initialisation's keyframe count as good.
+  FixFilterOptions dead_reckoning_filter;
+  double fix_sigma_good_m = 0.02;
+  double fix_sigma_poor_m = 0.1;
 
   // Recovery and link silence.
+  // While lost, the path toward the recovery keyframe is checked against
+  // the OctoMap with the vehicle's ball (radius + margin) grown by
+  // recovery_sigma_factor times the dead-reckoned position's standard
+  // deviation (fix_filter, at the time the path ends), at the start and
+  // every recovery_check_period_s; a path that is not free (C > c_max) is
+  // replaced by the one to the nearest keyframe whose path is, else the
+  // vehicle stops and holds its dead-reckoned position (docs/online.md).
+  // recovery_sigma_factor 0: the ball of the other checks. (IMU dead
+  // reckoning only; on odometry the ball is not grown.)
+  double recovery_sigma_factor = 2.0;
+  double recovery_check_period_s = 0.5;
   double recovery_timeout_s = 10.0;
   double lost_land_timeout_s = 30.0;
   double silence_hold_s = 0.5;
