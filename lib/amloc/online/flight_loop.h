@@ -185,7 +185,9 @@ struct FlightOptions {
   // Safety filter on the command (flying and recovering): no velocity
   // component toward a cell that is not free (P > c_max) within the checked
   // ball's radius (vehicle + collision_margin_m) + brake_margin_m of its
-  // centre (m, may be negative down to the vehicle's radius). It holds the
+  // centre (m, > -(vehicle + margin)). Default: the vehicle's own radius
+  // (0.3 m); the planner's 0.35 m stalled flights whose targets lie at the
+  // edge of the known free space (docs/online.md). It holds the
   // vehicle out of space the planner's ball must not touch when the
   // tracking lags, a gust pushes or the estimate jumps (docs/online.md,
   // "Collisions"). brake false: off. With planner "naive" (the baseline
@@ -193,7 +195,7 @@ struct FlightOptions {
   // only if brake_naive.
   bool brake = true;
   bool brake_naive = false;
-  double brake_margin_m = 0.0;
+  double brake_margin_m = -0.05;
 
   // Fusion of the visual fixes with the IMU dead reckoning (fix_filter.h):
   // the acceleration error model, and the position standard deviation of a
