@@ -235,8 +235,9 @@ TEST(FlightLoop, LostTrackingStartsRecoveryAndRelocalises) {
 // 2 sigma of the dead-reckoned position at the path's end (fix_filter: at
 // least 2 x 0.02 m, the fix's own sigma). Near the start, beyond the initial
 // free cuboid, such a ball touches unknown cells: the vehicle stops and holds
-// (it coasts a few centimetres on its position lag) instead of flying on
-// dead reckoning. With recovery_sigma_factor 0 the ball is the plain one.
+// with zero velocity (it coasts a few centimetres on its position lag)
+// instead of flying on dead reckoning. With recovery_sigma_factor 0 the ball
+// is the plain one, for which the path is free: it flies.
 TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
   const sim::World world = sim::LoadWorld("stairs");
   auto fly = [&](double factor, double* moved) {
@@ -258,7 +259,7 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
     for (const auto& e : r.events) {
       const auto k = e.message.find("ball ");
       if (e.kind == "recovery" && k != std::string::npos &&
-          e.message.find("holding the dead-reckoned position") != std::string::npos)
+          e.message.find("holding with zero velocity") != std::string::npos)
         return std::stod(e.message.substr(k + 5));
     }
     return -1.0;
@@ -266,9 +267,12 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
   double moved_grown = 0.0, moved_plain = 0.0;
   const double ball_grown = fly(2.0, &moved_grown);
   const double ball_plain = fly(0.0, &moved_plain);
-  EXPECT_NEAR(ball_plain, 0.35, 0.005);
   EXPECT_GT(ball_grown, 0.35 + 2 * 0.02);
   EXPECT_LT(moved_grown, 0.2);
+  // The plain ball finds the path free: the recovery flies toward the
+  // keyframe (no hold) and covers more ground.
+  EXPECT_EQ(ball_plain, -1.0);
+  EXPECT_GT(moved_plain, moved_grown + 0.05) << moved_plain << " vs " << moved_grown;
 }
 
 // The naive planner flies straight to its goal, here 0.2 m in front of the

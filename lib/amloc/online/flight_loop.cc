@@ -913,9 +913,9 @@ struct FlightLoop::Impl {
   // At the start of a recovery and every recovery_check_period_s: keep the
   // path toward the recovery target if it is free with the grown ball (C <=
   // c_max), else take the nearest keyframe (of at most 10, by distance to the
-  // estimate) whose path is, else stop: hold the dead-reckoned position,
-  // turning in place toward the target's yaw when the ball is on the body
-  // origin (a turn does not move it).
+  // estimate) whose path is, else stop and hold (HoldCommand), turning in
+  // place toward the target's yaw when the ball is on the body origin (a
+  // turn does not move it).
   void CheckRecoveryPath(bool force) {
     const double now = link->Now();
     if (recovery_holding || !has_ref) return;
@@ -950,10 +950,23 @@ struct FlightLoop::Impl {
     BodyPose hold = cur;
     if (o.collision_at_body) hold.yaw = ref.to.yaw;
     Event("recovery", "no free path (C " + Fixed(c, 2) + ", ball " + Fixed(radius, 2) +
-                          " m): holding the dead-reckoned position");
+                          " m): stopping, holding with zero velocity");
     SetTarget(hold);
     recovery_holding = true;
     EnterMode("recover_hold");
+  }
+
+  // While a recovery holds: zero velocity (the link's own hold, as the
+  // hover after a timed-out recovery), only the yaw turned toward the
+  // target's by the yaw gain. Holding the dead-reckoned position with the P
+  // and integral terms instead flew the vehicle 1 m in 8 s into an obstacle
+  // (random seed 8): the dead reckoning drifts with the accelerometer bias
+  // (0.03-0.05 m/s^2, b t^2 / 2), and the controller follows the drift.
+  VelocityCommand HoldCommand() const {
+    VelocityCommand c;
+    if (!has_ref || !has_estimate) return c;
+    c.yaw_rate = o.kp_yaw * WrapAngle(ref.to.yaw - DrPose().yaw);
+    return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
   }
 
   bool TargetReached() const {
@@ -1208,7 +1221,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         }
         if (now - s.phase_start <= o.recovery_timeout_s) {
           s.CheckRecoveryPath(false);
-          cmd = s.Control();
+          cmd = s.recovery_holding ? s.HoldCommand() : s.Control();
         } else {
           s.EnterMode("hover");
           s.SetPhase(Phase::kHover, "recovery timed out, hovering");

@@ -212,7 +212,8 @@ struct FlightOptions {
   // deviation (fix_filter, at the time the path ends), at the start and
   // every recovery_check_period_s; a path that is not free (C > c_max) is
   // replaced by the one to the nearest keyframe whose path is, else the
-  // vehicle stops and holds its dead-reckoned position (docs/online.md).
+  // vehicle stops and holds with zero velocity, turning toward the target's
+  // yaw (docs/online.md).
   // recovery_sigma_factor 0: the ball of the other checks. (IMU dead
   // reckoning only; on odometry the ball is not grown.)
   double recovery_sigma_factor = 2.0;
