@@ -190,10 +190,13 @@ struct FlightOptions {
   // edge of the known free space (docs/online.md). It holds the
   // vehicle out of space the planner's ball must not touch when the
   // tracking lags, a gust pushes or the estimate jumps (docs/online.md,
-  // "Collisions"). brake false: off. With planner "naive" (the baseline
+  // "Collisions"). Off by default: even at the vehicle's own radius it
+  // stalled the near-goal test flight after a link silence
+  // (FlightLoop.ShortLinkSilenceHoldsThenResumes: 120 s without reaching the
+  // goal, 80 s without the brake). With planner "naive" (the baseline
   // without perception awareness, which flies into unknown space by design)
-  // only if brake_naive.
-  bool brake = true;
+  // only if brake_naive too.
+  bool brake = false;
   bool brake_naive = false;
   double brake_margin_m = -0.05;
 
