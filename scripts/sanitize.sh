@@ -26,7 +26,8 @@
 # sanitizer flags miss the Release ccache): the build of the libraries and
 # the sim and online tests alone took about 75 min; every test process spends about
 # 3 s starting under ASan, and the simulated flights run 9-14x slower than
-# in Release (FlightLoop.CollisionChecksOnTheBodyBallKeepItOffTheWalls 340 s
+# in Release (FlightLoop.IntegralTermHoldsTheReferenceInASteadyWind 506 s
+# against 51 s, FlightLoop.CollisionChecksOnTheBodyBallKeepItOffTheWalls 340 s
 # against 34 s, FlightLoop.ASeedReproducesTheFlight 158 s against 17 s,
 # FlightLoopOdometry.InitialisesAndFliesOnLinkOdometryWithoutImu 118 s): allow
 # hours, not minutes, for the whole suite on such a machine.
