@@ -46,6 +46,7 @@ struct FlyCliOptions {
   double min_quality = 0.35;
   double improvement_quality = 0.4;
   bool paper_rules = false;
+  bool exploration_memory = false;
   bool new_keyframe_exploration = false;
   bool realtime = false;
   double max_duration = 600.0;
@@ -138,6 +139,9 @@ void Run(const FlyCliOptions& o) {
   if (o.paper_rules && o.new_keyframe_exploration)
     throw InputError("--new-keyframe-exploration", "", "new-keyframe-exploration",
                      "contradicts --paper-rules (which turns it off)");
+  if (o.paper_rules && o.exploration_memory)
+    throw InputError("--exploration-memory", "", "exploration-memory",
+                     "contradicts --paper-rules (which turns it off)");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -195,6 +199,7 @@ void Run(const FlyCliOptions& o) {
     fo.planner_options.exploration_keyframe_angle =
         fo.localizer.features.keyframe_angle_deg * M_PI / 180.0;
   }
+  fo.exploration_memory = o.exploration_memory;
   if (o.paper_rules) {
     fo.planner_options.exploration_keyframe_distance = 0.0;
     fo.planner_options.exploration_keyframe_angle = 0.0;
@@ -415,6 +420,9 @@ void Setup(CLI::App& app) {
                 "Strategic exploration ranks first the poses where the SLAM takes a new "
                 "keyframe (0.4 m / 15 deg from every keyframe; docs/planning.md, 'Flight "
                 "extensions')");
+  sub->add_flag("--exploration-memory", o->exploration_memory,
+                "Exploration does not go back to the destinations it already reached for the "
+                "current goal (docs/planning.md, 'Flight extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
                 "tie-break, no new-keyframe exploration, no exploration memory (docs/planning.md, "

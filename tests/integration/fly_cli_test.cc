@@ -89,6 +89,10 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--paper-rules"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --paper-rules --exploration-memory -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--exploration-memory"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
@@ -118,7 +122,7 @@ TEST(FlyCli, HelpNamesTheOptions) {
   for (const char* k : {"--world", "--goals", "--link", "--seed", "--slam", "--planner",
                         "--realtime", "--max-duration", "--dry-run", "--commands",
                         "--quality-source", "--min-quality", "--improve-quality",
-                        "--paper-rules", "--new-keyframe-exploration"})
+                        "--paper-rules", "--new-keyframe-exploration", "--exploration-memory"})
     EXPECT_NE(r.out.find(k), std::string::npos) << k;
 }
 

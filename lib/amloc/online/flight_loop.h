@@ -150,8 +150,11 @@ struct FlightOptions {
   // is reached, and exploration does not choose its neighbourhood again
   // (at most exploration_memory_size, the oldest forgotten first). false:
   // the paper's planner, which may send the vehicle back and forth between
-  // the same poses.
-  bool exploration_memory = true;
+  // the same poses (default: off, opt-in with `amloc fly
+  // --exploration-memory`; on the demo flight's seeds 1-6 it was better
+  // before the session-5 recovery changes, 5 vs 3 of 6, and worse after,
+  // 3 vs 5 of 6: docs/planning.md).
+  bool exploration_memory = false;
   int exploration_memory_size = 50;
   double goal_yaw_tolerance_rad = 10.0 * M_PI / 180.0;
 
