@@ -461,17 +461,29 @@ TEST(Planner, ExplorationMovesEvenWhenTheCurrentStateIsTheLikelihoodOptimum) {
 }
 
 // Keyframes (yaw 0) on the line y = 0, z = 1 at every grid step from -1.2 to
-// 1.2 m; a potential point at (1, 0, 1) seen head on from that line.
+// 1.2 m; a potential point at (1.5, 0, 1) seen head on from that line; the
+// vehicle at (0, 0, 1), the goal 4 m above it.
+struct KeyframeLineScene {
+  FakeEvaluator ev;
+  std::vector<Eigen::Vector3d> line;
+  Map map;
+  Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+  KeyframeLineScene() {
+    ev.half_fov = 0.5;
+    ev.points = {{{1.5, 0, 1}, 1.0}};
+    for (int i = -4; i <= 4; ++i) line.emplace_back(0.3 * i, 0, 1);
+    map = MapWithKeyframes(line);
+  }
+};
+
 TEST(Planner, ExplorationGoesWhereTheSlamTakesANewKeyframe) {
   const OccupancyMap& occ = SharedOpenSpace();
-  FakeEvaluator ev;
-  ev.half_fov = 0.5;
-  ev.points = {{{1.5, 0, 1}, 1.0}};
-  std::vector<Eigen::Vector3d> line;
-  for (int i = -4; i <= 4; ++i) line.emplace_back(0.3 * i, 0, 1);
-  const Map map = MapWithKeyframes(line);
-  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
-  const Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+  const KeyframeLineScene scene;
+  const FakeEvaluator& ev = scene.ev;
+  const std::vector<Eigen::Vector3d>& line = scene.line;
+  const Map& map = scene.map;
+  const Rigid3d current = scene.current, goal = scene.goal;
 
   // The paper's rule: the best likelihood is on the line, at a keyframe.
   const PlanResult paper =
@@ -520,14 +532,10 @@ TEST(Planner, ExplorationGoesWhereTheSlamTakesANewKeyframe) {
 // refinement; the next best is. Bad poses are one clear error.
 TEST(Planner, ExplorationMemorySkipsTheDestinationsAlreadyReached) {
   const OccupancyMap& occ = SharedOpenSpace();
-  FakeEvaluator ev;
-  ev.half_fov = 0.5;
-  ev.points = {{{1.5, 0, 1}, 1.0}};
-  std::vector<Eigen::Vector3d> line;
-  for (int i = -4; i <= 4; ++i) line.emplace_back(0.3 * i, 0, 1);
-  const Map map = MapWithKeyframes(line);
-  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
-  const Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+  const KeyframeLineScene scene;
+  const FakeEvaluator& ev = scene.ev;
+  const Map& map = scene.map;
+  const Rigid3d current = scene.current, goal = scene.goal;
   for (RefineAlgorithm refine : {RefineAlgorithm::kNone, RefineAlgorithm::kCobyla}) {
     SCOPED_TRACE(RefineAlgorithmName(refine));
     PlannerOptions o;
