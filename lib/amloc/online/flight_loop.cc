@@ -362,10 +362,8 @@ struct FlightLoop::Impl {
   double last_plan_time = -1e30;
   bool last_plan_ok = false;
   bool new_goal_pending = true;
-  // Exploration memory: the mode of the last target and the exploration
-  // targets reached for the current goal (camera poses).
-  std::string target_mode;
-  BodyPose target_pose;
+  // Exploration memory: the exploration targets reached for the current
+  // goal (camera poses).
   std::vector<Rigid3d> explored;
   size_t goal_index = 0;
   double goal_start_time = 0.0;
@@ -665,8 +663,9 @@ struct FlightLoop::Impl {
     const double t = link->Now();
     last_plan_time = t;
     ++report.planner_cycles;
-    if (o.exploration_memory && trigger == "target reached" && target_mode == "explore") {
-      explored.push_back(CamPose(target_pose));
+    // The target just reached is ref.to, set with the mode by the last plan.
+    if (o.exploration_memory && trigger == "target reached" && mode == "explore" && has_ref) {
+      explored.push_back(CamPose(ref.to));
       if (explored.size() > size_t(std::max(0, o.exploration_memory_size)))
         explored.erase(explored.begin());
     }
@@ -689,8 +688,6 @@ struct FlightLoop::Impl {
       rec.current_collision = collision;
       rec.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       plans_out->push_back(rec);
-      target_mode = m;
-      target_pose = target;
       // A target where the vehicle already is (hover, or the same pose
       // again): wait for the period or a mode change, do not replan on
       // "target reached" every tick.
