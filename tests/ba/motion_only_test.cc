@@ -97,6 +97,65 @@ TEST(MotionOnlyBundleAdjust, InitialCostIsHalfTheWhitenedSquaredErrors) {
   EXPECT_LT(s.final_cost, 1e-6 * s.initial_cost);
 }
 
+// The pose prior's cost at the start, where the image fits exactly: a
+// rotation of the prior by an angle a about the world's z axis (yaw) costs
+// 1/2 (2 sin(a/2) / sigma_yaw)^2, about the world's x axis (tilt) the same
+// with sigma_tilt, and a centre offset d costs 1/2 |d|^2 / sigma_centre^2.
+TEST(MotionOnlyBundleAdjust, PosePriorCostsTheWhitenedRotationAndCentreErrors) {
+  const Camera cam = DistortedCamera();
+  const Rigid3d truth = Truth();
+  const auto obs = ExactObservations(cam, truth, 20, 6);
+  const double a = 0.04;
+  const Eigen::Vector3d d(0.03, -0.02, 0.01);
+  for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()}) {
+    // world_from_cam of the prior: rotated by a about the world axis, moved by d.
+    const Rigid3d wc = truth.Inverse();
+    const Rigid3d prior_wc(Eigen::Quaterniond(Eigen::AngleAxisd(a, axis)) * wc.rotation,
+                           wc.translation + d);
+    MotionOnlyOptions opt;
+    opt.loss = BaLoss::kTrivial;
+    opt.prior = MotionOnlyPosePrior{prior_wc.Inverse(), 0.02, 0.005, 0.1};
+    Rigid3d pose = truth;
+    const MotionOnlySummary s = MotionOnlyBundleAdjust(cam, obs, opt, &pose);
+    ASSERT_TRUE(s.usable);
+    const double sigma = axis.z() == 1.0 ? 0.005 : 0.02;
+    const double expected = 0.5 * std::pow(2 * std::sin(a / 2) / sigma, 2) +
+                            0.5 * d.squaredNorm() / (0.1 * 0.1);
+    EXPECT_NEAR(s.initial_cost, expected, 1e-9 * expected) << axis.transpose();
+  }
+}
+
+// A tight prior holds the pose at the prior against the image; a loose one
+// leaves the image's pose (nearly) where it was.
+TEST(MotionOnlyBundleAdjust, TightPriorHoldsTheLooseOneYields) {
+  const Camera cam = DistortedCamera();
+  const Rigid3d truth = Truth();
+  const auto obs = ExactObservations(cam, truth, 40, 7);
+  const Rigid3d prior = Perturbed(truth);
+  auto solve = [&](double scale) {
+    MotionOnlyOptions opt;
+    opt.loss = BaLoss::kTrivial;
+    opt.max_iterations = 50;
+    opt.prior = MotionOnlyPosePrior{prior, 1e-6 * scale, 1e-6 * scale, 1e-6 * scale};
+    Rigid3d pose = prior;
+    EXPECT_TRUE(MotionOnlyBundleAdjust(cam, obs, opt, &pose).usable);
+    return pose;
+  };
+  const Rigid3d tight = solve(1.0), loose = solve(1e7);
+  EXPECT_LT((tight.CentreOfCamFromWorld() - prior.CentreOfCamFromWorld()).norm(), 1e-3);
+  EXPECT_LT(tight.rotation.angularDistance(prior.rotation), 1e-3);
+  EXPECT_LT((loose.CentreOfCamFromWorld() - truth.CentreOfCamFromWorld()).norm(), 1e-3);
+  EXPECT_LT(loose.rotation.angularDistance(truth.rotation), 1e-3);
+}
+
+TEST(MotionOnlyBundleAdjust, PriorWithANonPositiveSigmaIsRejected) {
+  MotionOnlyOptions opt;
+  opt.prior = MotionOnlyPosePrior{};
+  EXPECT_EQ(opt.Check(), "");
+  opt.prior->sigma_yaw_rad = 0.0;
+  EXPECT_NE(opt.Check(), "");
+}
+
 TEST(MotionOnlyBundleAdjust, RoundsFlagExactlyTheGrossOutliers) {
   const Camera cam = DistortedCamera();
   const Rigid3d truth = Truth();

@@ -385,6 +385,46 @@ uint64_t RandomWorldCollisions(uint64_t seed, double goal_x, double goal_y, doub
   return loop.Run({goal}).collisions;
 }
 
+// Video latency alone (80 ms + U[0, 40 ms], the all-on preset's) in random
+// world 60, flown toward its goals.py goal: without the IMU prior in the
+// feature SLAM's pose refinement, the refined yaw drifted 1-2 degrees while
+// the vehicle flew sideways, its estimate stayed within 0.1 m of the start
+// while it flew 2 m, and the points triangulated from that keyframe chain
+// kept it there (session 6: position error 1.9 m at 7.5 s, then a contact).
+// With the prior the estimate follows.
+TEST(FlightLoop, VideoLatencyDoesNotFreezeTheFeatureSlamEstimate) {
+  auto max_error = [](bool motion_prior) {
+    const sim::World world = sim::LoadWorld("random", 60);
+    const Eigen::Vector3d p(-2.25, -3.25, 1.2);
+    const Goal goal{1, p, std::atan2(p.y() - world.start_position.y(),
+                                     p.x() - world.start_position.x())};
+    SimLinkOptions so = DefaultSimLinkOptions(60, true, false);
+    so.drone.faults.latency_s = 0.08;
+    so.drone.faults.latency_jitter_s = 0.04;
+    SimDroneLink link(world, so);
+    FlightOptions o = Options(world, 12.0);
+    o.camera_offset = so.drone.vehicle.camera_offset;
+    o.localizer.features.seed = 60;
+    o.localizer.features.motion_prior = motion_prior;
+    o.planner_options.min_quality = 0.2;
+    o.planner_options.improvement_quality = 0.25;
+    o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
+    o.planner_options.exploration_keyframe_angle =
+        o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
+    FlightLoop loop(&link, o, &world);
+    loop.Run({goal});
+    double worst = 0.0;
+    for (const auto& t : loop.ticks())
+      if (t.phase == "fly" && t.has_truth && t.has_estimate)
+        worst = std::max(worst, (t.est_position - t.true_position).norm());
+    return worst;
+  };
+  EXPECT_LT(max_error(true), 0.25);
+  // The scenario still shows the failure without the prior (else this test
+  // would no longer test anything).
+  EXPECT_GT(max_error(false), 0.5);
+}
+
 // Seed 93: with the collision ball on the camera, the vehicle's back (its
 // body origin is 0.2 m behind the camera) touched an obstacle's top and
 // side 5 times in 300 s (session 4). With the body ball: none. (The

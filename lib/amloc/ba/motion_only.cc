@@ -21,6 +21,13 @@ std::string MotionOnlyOptions::Check() const {
   }
   if (!std::isfinite(outlier_chi2)) return "outlier_chi2 must be finite";
   if (min_observations < 3) return "min_observations must be >= 3";
+  if (prior) {
+    for (double v : {prior->sigma_tilt_rad, prior->sigma_yaw_rad, prior->sigma_centre_m})
+      if (!(v > 0) || !std::isfinite(v)) return "prior sigmas must be > 0 and finite";
+    if (!prior->cam_from_world.translation.allFinite() ||
+        !prior->cam_from_world.rotation.coeffs().allFinite())
+      return "prior pose must be finite";
+  }
   return "";
 }
 
@@ -68,6 +75,35 @@ class PoseOnlyCost final : public ceres::SizedCostFunction<2, 7> {
   CameraModelId model_;
   const double* params_;
   const MotionOnlyObservation& o_;
+};
+
+// The pose prior's six residuals (header), autodiff on the 7-vector block.
+struct PosePriorCost {
+  PosePriorCost(const MotionOnlyPosePrior& p)
+      : q_wc_prior(p.cam_from_world.rotation.normalized().conjugate()),
+        c_prior(p.cam_from_world.CentreOfCamFromWorld()),
+        inv_rot(1.0 / p.sigma_tilt_rad, 1.0 / p.sigma_tilt_rad, 1.0 / p.sigma_yaw_rad),
+        inv_centre(1.0 / p.sigma_centre_m) {}
+
+  template <typename T>
+  bool operator()(const T* pose, T* residuals) const {
+    const Eigen::Quaternion<T> q_cw(pose[3], pose[0], pose[1], pose[2]);
+    const Eigen::Quaternion<T> q_wc = q_cw.conjugate();
+    const Eigen::Quaternion<T> q_e = q_wc * q_wc_prior.conjugate().cast<T>();
+    const T sign = q_e.w() < T(0) ? T(-1) : T(1);
+    const Eigen::Matrix<T, 3, 1> t(pose[4], pose[5], pose[6]);
+    const Eigen::Matrix<T, 3, 1> c = -(q_wc * t);
+    for (int k = 0; k < 3; ++k) {
+      residuals[k] = T(2) * sign * q_e.vec()[k] * T(inv_rot[k]);
+      residuals[3 + k] = (c[k] - T(c_prior[k])) * T(inv_centre);
+    }
+    return true;
+  }
+
+  Eigen::Quaterniond q_wc_prior;
+  Eigen::Vector3d c_prior;
+  Eigen::Vector3d inv_rot;
+  double inv_centre;
 };
 
 }  // namespace
@@ -124,6 +160,11 @@ MotionOnlySummary MotionOnlyBundleAdjust(const Camera& camera,
       ++used;
     }
     if (used < options.min_observations) break;
+    if (options.prior) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<PosePriorCost, 6, 7>(new PosePriorCost(*options.prior)),
+          nullptr, pose.data());
+    }
     problem.SetManifold(pose.data(), manifold.get());
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;

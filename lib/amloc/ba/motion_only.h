@@ -24,8 +24,19 @@
 // over the inliers only (an outlier may come back if it fits again).
 // Observations behind the camera at the start of a round are left out of it
 // (their residual is undefined).
+//
+// Pose prior (optional, MotionOnlyOptions::prior; e.g. the IMU-propagated
+// pose of a visual-inertial tracker): six more residuals, no robust loss,
+//   r_rot = D_rot^-1 2 vec(q_E) sign(w_E),  q_E = q_wc q_wc_prior^-1
+//           (the rotation error in world axes: x, y tilt, z yaw; D_rot =
+//           diag(sigma_tilt, sigma_tilt, sigma_yaw) in radians),
+//   r_c   = (c - c_prior) / sigma_centre   (camera centres, metres),
+// added to every round. It holds the directions the image leaves loose (a
+// distant, roughly planar scene trades yaw for sideways translation) and
+// barely moves the others.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +55,13 @@ struct MotionOnlyObservation {
   Eigen::Matrix2d sqrt_information = Eigen::Matrix2d::Identity();
 };
 
+struct MotionOnlyPosePrior {
+  Rigid3d cam_from_world;
+  double sigma_tilt_rad = 0.01;   // > 0
+  double sigma_yaw_rad = 0.01;    // > 0, about the world's z axis
+  double sigma_centre_m = 0.05;   // > 0
+};
+
 struct MotionOnlyOptions {
   BaLoss loss = BaLoss::kHuber;
   // Loss scale a in whitened units (Huber rho(s) = s for s <= a^2, else
@@ -60,6 +78,8 @@ struct MotionOnlyOptions {
   double outlier_chi2 = 0.0;
   // A round with fewer usable observations is not solved (the pose stays).
   int min_observations = 3;
+  // Pose prior (see the header); none by default.
+  std::optional<MotionOnlyPosePrior> prior;
   // "" if fine.
   std::string Check() const;
 };

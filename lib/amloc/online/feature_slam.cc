@@ -30,6 +30,9 @@ std::string FeatureSlamOptions::Check() const {
   if (max_frames_between_keyframes < min_frames_between_keyframes)
     return "max_frames_between_keyframes must be >= min_frames_between_keyframes";
   if (!(max_reprojection_px > 0)) return "max_reprojection_px must be > 0";
+  if (motion_prior && !(prior_sigma_tilt_deg > 0 && prior_sigma_yaw_deg > 0 &&
+                        prior_sigma_position_m > 0))
+    return "prior sigmas must be > 0";
   if (ba_window < 2) return "ba_window must be >= 2";
   if (reloc_min_matches < 4 || reloc_min_inliers < 3) return "relocalisation minima too small";
   return pose.Check();
@@ -195,7 +198,8 @@ int FeatureSlam::Attempted(const Rigid3d& cam_from_world) const {
 }
 
 int FeatureSlam::Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* attempted,
-                        std::vector<char>* inlier) const {
+                        std::vector<char>* inlier,
+                        const std::optional<Rigid3d>& prior_cam_from_world) const {
   std::vector<slam::PoseObservation> obs;
   std::vector<size_t> which;
   for (size_t i = 0; i < frame.features.size(); ++i) {
@@ -213,7 +217,15 @@ int FeatureSlam::Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* at
     *attempted = Attempted(*cam_from_world);
     return 0;
   }
-  const auto r = slam::RefinePose(*cam_from_world, obs, focal_, options_.pose);
+  std::optional<MotionOnlyPosePrior> prior;
+  if (prior_cam_from_world && options_.motion_prior) {
+    prior.emplace();
+    prior->cam_from_world = *prior_cam_from_world;
+    prior->sigma_tilt_rad = options_.prior_sigma_tilt_deg * kDeg;
+    prior->sigma_yaw_rad = options_.prior_sigma_yaw_deg * kDeg;
+    prior->sigma_centre_m = options_.prior_sigma_position_m;
+  }
+  const auto r = slam::RefinePose(*cam_from_world, obs, focal_, options_.pose, prior);
   *cam_from_world = r.cam_from_world;
   for (size_t k = 0; k < which.size(); ++k) (*inlier)[which[k]] = r.inlier[k];
   *attempted = Attempted(*cam_from_world);
@@ -319,7 +331,8 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   std::vector<char> inlier;
   Rigid3d pose = prior ? prior->Inverse() : last_pose_;
   int attempted = 0;
-  int found = Refine(frame, &pose, &attempted, &inlier);
+  int found = Refine(frame, &pose, &attempted, &inlier,
+                     prior && !was_lost ? std::optional<Rigid3d>(pose) : std::nullopt);
   slam::TrackingState state = Classify(found, attempted);
   if (state == slam::TrackingState::kLost || (was_lost && found < options_.reloc_min_inliers)) {
     // Relocalisation: EPnP RANSAC on the frame's mapped features.

@@ -19,7 +19,13 @@
 //   Tracking, per frame: the prior pose (the caller's IMU-propagated
 //     estimate, else the last pose) is refined against the frame's features
 //     whose landmark is a map point (slam::RefinePose: Ceres motion-only,
-//     Huber, outlier rounds, the SLAM front end's own refinement). PTAM's
+//     Huber, outlier rounds, the SLAM front end's own refinement). A prior
+//     from the caller also enters the refinement as a soft pose prior
+//     (`motion_prior`, sigmas prior_sigma_*; not while lost): a distant,
+//     roughly planar view trades yaw for sideways translation, and without
+//     the IMU's word the tracker drifted along that direction (session 6:
+//     with 80 ms video latency a flight's estimate stayed put while the
+//     vehicle flew 2 m, its keyframes and new points following the error). PTAM's
 //     found / attempted ratio gives the state: attempted = the map points
 //     that project into the image at the refined pose (in front, inside the
 //     image; the SLAM knows no occlusion), found = the inliers; good if
@@ -69,6 +75,11 @@ struct FeatureSlamOptions {
   slam::PoseRefineOptions pose;
   // Pixel standard deviation assumed for every feature (px).
   double sigma_px = 1.0;
+  // Soft prior on the tracked pose from the caller's prior (see above).
+  bool motion_prior = true;
+  double prior_sigma_tilt_deg = 0.5;
+  double prior_sigma_yaw_deg = 0.5;
+  double prior_sigma_position_m = 0.05;
   // PTAM's thresholds on found / attempted, and the least inliers.
   double good_ratio = 0.3;
   double lost_ratio = 0.13;
@@ -148,7 +159,8 @@ class FeatureSlam {
   // Refines `cam_from_world` against the frame's mapped features; returns
   // found (inliers), sets attempted and per-feature inlier flags.
   int Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* attempted,
-             std::vector<char>* inlier) const;
+             std::vector<char>* inlier,
+             const std::optional<Rigid3d>& prior_cam_from_world = std::nullopt) const;
   int Attempted(const Rigid3d& cam_from_world) const;
   slam::TrackingState Classify(int found, int attempted) const;
   bool NeedKeyframe(const Rigid3d& cam_from_world, int found) const;

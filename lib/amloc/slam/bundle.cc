@@ -33,7 +33,8 @@ double ReprojectionChi2(const Rigid3d& cam_from_world, const Eigen::Vector3d& po
 }
 
 PoseRefineResult RefinePose(const Rigid3d& initial, const std::vector<PoseObservation>& obs,
-                            double focal, const PoseRefineOptions& o) {
+                            double focal, const PoseRefineOptions& o,
+                            const std::optional<MotionOnlyPosePrior>& prior) {
   THROW_CHECK_MSG(o.Check().empty(), o.Check());
   // ba's motion-only BA on a PINHOLE camera (f, f, 0, 0): observing f * n
   // with W = I / sigma gives exactly the residual (f / sigma) (pi - n).
@@ -50,6 +51,7 @@ PoseRefineResult RefinePose(const Rigid3d& initial, const std::vector<PoseObserv
   mopt.max_iterations = o.max_iterations;
   mopt.rounds = o.rounds;
   mopt.outlier_chi2 = o.outlier_chi2;
+  mopt.prior = prior;
   PoseRefineResult result;
   result.cam_from_world = Rigid3d(initial.rotation.normalized(), initial.translation);
   const MotionOnlySummary s = MotionOnlyBundleAdjust(camera, mo, mopt, &result.cam_from_world);

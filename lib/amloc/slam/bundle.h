@@ -20,11 +20,13 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "amloc/ba/motion_only.h"
 #include "amloc/geometry/rigid3.h"
 
 namespace amloc::slam {
@@ -57,9 +59,11 @@ struct PoseRefineResult {
 // (MotionOnlyBundleAdjust, DENSE_QR, `rounds` rounds of `max_iterations`).
 // `focal` is the mean focal length (px). Needs >= 3 observations (otherwise
 // returns the initial pose with every observation an outlier).
+// `prior`: an optional pose prior (ba/motion_only.h, MotionOnlyPosePrior).
 PoseRefineResult RefinePose(const Rigid3d& initial_cam_from_world,
                             const std::vector<PoseObservation>& observations, double focal,
-                            const PoseRefineOptions& options);
+                            const PoseRefineOptions& options,
+                            const std::optional<MotionOnlyPosePrior>& prior = std::nullopt);
 
 struct BundleObservation {
   int camera = 0;  // index into BundleProblem::cams_from_world
