@@ -48,6 +48,8 @@ struct FlyCliOptions {
   bool paper_rules = false;
   bool exploration_memory = false;
   bool new_keyframe_exploration = false;
+  bool no_motion_prior = false;
+  double avoidance_trigger_margin = 0.0;
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;
@@ -188,6 +190,8 @@ void Run(const FlyCliOptions& o) {
   FlightOptions fo;
   fo.localizer.kind = o.slam;
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
+  fo.localizer.features.motion_prior = !o.no_motion_prior;
+  fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
@@ -427,6 +431,13 @@ void Setup(CLI::App& app) {
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
                 "tie-break, no new-keyframe exploration, no exploration memory (docs/planning.md, "
                 "'Flight extensions')");
+  sub->add_flag("--no-motion-prior", o->no_motion_prior,
+                "--slam features: track without the soft IMU pose prior in the pose refinement "
+                "(the tracker before session 6; docs/online.md)");
+  sub->add_option("--avoidance-trigger-margin", o->avoidance_trigger_margin,
+                  "Collision avoidance starts when the ball of the vehicle radius plus this (m, "
+                  "0 to the 0.05 m planning margin) around the current pose is not free")
+      ->capture_default_str();
   sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
   sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")
       ->capture_default_str();

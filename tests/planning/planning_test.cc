@@ -370,6 +370,25 @@ TEST(Planner, CollisionCentreOffTheCameraChecksTheBallThatCanTouchTheWall) {
   EXPECT_NE(o.Check().find("collision_centre_in_cam"), std::string::npos);
 }
 
+// The avoidance trigger's ball (current_collision_radius): a camera 0.33 m
+// from the wall's cells (x = 0.17, cells from x = 0.5) is safe for the
+// occupancy's 0.3 m ball and in collision for a 0.35 m one.
+TEST(Planner, CurrentCollisionRadiusSetsTheAvoidanceTriggersBall) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{-0.5, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({0.17, 0, 1}, M_PI);
+  const Rigid3d goal = kG.HorizontalPose({-2, 0, 1}, M_PI);
+  PlannerOptions o;
+  const PlanResult own = Planner(map, ev, occ, o).Plan(current, goal);
+  EXPECT_NEAR(own.current_collision, 0.1192, 1e-4);
+  EXPECT_NE(own.mode, PlanMode::kAvoidance);
+  o.current_collision_radius = 0.35;
+  const PlanResult wide = Planner(map, ev, occ, o).Plan(current, goal);
+  EXPECT_GT(wide.current_collision, 0.9);
+  EXPECT_EQ(wide.mode, PlanMode::kAvoidance);
+}
+
 TEST(Planner, LocalizationImprovementFliesBackToAGoodKeyframeOnAFreePath) {
   OccupancyMap occ = OpenSpace();
   FakeEvaluator ev;

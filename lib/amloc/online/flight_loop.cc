@@ -106,6 +106,8 @@ std::string FlightOptions::Check() const {
     return "need 0 < silence_hold_s <= silence_land_s";
   if (snapshot_every < 1) return "snapshot_every must be >= 1";
   if (!(collision_margin_m >= 0)) return "collision_margin_m must be >= 0";
+  if (!(avoidance_trigger_margin_m >= 0 && avoidance_trigger_margin_m <= collision_margin_m))
+    return "avoidance_trigger_margin_m must be in [0, collision_margin_m]";
   if (!(ki >= 0)) return "ki must be >= 0";
   if (!(wind_dead_band_m >= 0)) return "wind_dead_band_m must be >= 0";
   if (!(max_command_speed >= max_speed)) return "max_command_speed must be >= max_speed";
@@ -392,6 +394,8 @@ struct FlightLoop::Impl {
         fix_filter(opts.dead_reckoning_filter) {
     cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
     if (o.collision_at_body) o.planner_options.collision_centre_in_cam = cam_from_body.translation;
+    o.planner_options.current_collision_radius =
+        o.occupancy.vehicle_radius + o.avoidance_trigger_margin_m;
   }
   Rigid3d CamPose(const BodyPose& b) const {
     return sim::WorldFromBody(b.position, b.yaw) * cam_from_body.Inverse();
@@ -519,7 +523,8 @@ struct FlightLoop::Impl {
   void ScoreCurrent() {
     if (!has_estimate || !snapshot) return;
     const Rigid3d wc = CamPose(DrPose());
-    collision = occupancy.CollisionProbability(wc * o.planner_options.collision_centre_in_cam);
+    collision = occupancy.CollisionProbability(wc * o.planner_options.collision_centre_in_cam,
+                                               o.planner_options.current_collision_radius);
     if (evaluator) {
       quality = QualityEvaluator().Quality(wc.Inverse());
       recent_quality.emplace_back(link->Now(), quality);

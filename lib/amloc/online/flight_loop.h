@@ -137,6 +137,15 @@ struct FlightOptions {
   // contacts); 0.1 m slowed the stairs demo flight from 48 to 170 s (our
   // choice).
   double collision_margin_m = 0.05;
+  // The avoidance trigger (the current pose's C, in the loop and the
+  // planner) checks the vehicle's radius plus this (m, in [0,
+  // collision_margin_m]), not the planning ball: targets are planned with
+  // the margin, and arriving a few centimetres off one (tracking error, the
+  // target tolerance) put the 0.35 m ball into unknown cells (C = 0.5): in
+  // the session-5 batch 1,752 of the ~1,780 avoidance triggers of the
+  // paper-q robustness flights were such unknown cells, each a flight back
+  // to a keyframe (session 6). collision_margin_m restores the old trigger.
+  double avoidance_trigger_margin_m = 0.0;
 
   double tick_s = 0.1;
   double max_duration_s = 600.0;

@@ -191,7 +191,11 @@ PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
       hi = hi.cwiseMax(w);
     }
     c.field = std::make_unique<CollisionField>(*occupancy_, lo, hi);
-    r.current_collision = c.field->CollisionProbability(CollisionCentre(current_world_from_cam));
+    r.current_collision = c.field->CollisionProbability(
+        CollisionCentre(current_world_from_cam),
+        options_.current_collision_radius > 0
+            ? std::optional<double>(options_.current_collision_radius)
+            : std::nullopt);
     r.timings.collision_ms += t.ElapsedMs();
   }
   {

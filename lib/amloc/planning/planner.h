@@ -98,6 +98,13 @@ struct PlannerOptions {
   // c_max: largest collision probability of a candidate and its trajectory;
   // above it at the current pose, collision avoidance starts (paper: 0.4).
   double max_collision = 0.4;
+  // Radius of the ball of the current pose's C, the avoidance trigger (m);
+  // <= 0 (default): the occupancy's vehicle radius, the ball of every other
+  // check. The flight loop passes its vehicle's own radius without the
+  // planning margin (FlightOptions::avoidance_trigger_margin_m), so that a
+  // target planned with the margin is not "unsafe" on arrival by a few
+  // centimetres of tracking error (our extension).
+  double current_collision_radius = 0.0;
   // c_avoid: a collision avoidance target keyframe must have C below this
   // (paper: 0.3).
   double avoidance_collision = 0.3;
