@@ -50,6 +50,7 @@ struct FlyCliOptions {
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   double avoidance_trigger_margin = 0.0;
+  double collision_margin = 0.05;
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;
@@ -192,6 +193,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
+  fo.collision_margin_m = o.collision_margin;
   fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
@@ -434,9 +436,13 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "--slam features: track without the soft IMU pose prior in the pose refinement "
                 "(the tracker before session 6; docs/online.md)");
+  sub->add_option("--collision-margin", o->collision_margin,
+                  "Added to the vehicle's 0.3 m radius for every planned target and trajectory "
+                  "(m, >= 0; docs/online.md, 'Collisions')")
+      ->capture_default_str();
   sub->add_option("--avoidance-trigger-margin", o->avoidance_trigger_margin,
                   "Collision avoidance starts when the ball of the vehicle radius plus this (m, "
-                  "0 to the 0.05 m planning margin) around the current pose is not free")
+                  "0 to the collision margin) around the current pose is not free")
       ->capture_default_str();
   sub->add_flag("--realtime", o->realtime, "Pace the simulation to the wall clock");
   sub->add_option("--max-duration", o->max_duration, "End (land) after this flight time (s)")

@@ -59,6 +59,29 @@ TEST(SimDroneLink, BodyFrameCommandsFollowTheYaw) {
   EXPECT_NEAR(d.y(), 0.5 * std::cos(yaw), 0.03);
 }
 
+// A steady wind w with zero velocity commands: the onboard hold point keeps
+// the vehicle at the lag's steady offset w tau (1 - exp(-t / tau)), as the
+// lag of a fixed setpoint does (sim/vehicle.h); without it the vehicle
+// drifts with the wind, w t.
+TEST(SimDroneLink, OnboardHoldKeepsTheVehicleNearItsHoldPointInWind) {
+  const sim::World world = sim::LoadWorld("lab");
+  for (const bool hold : {true, false}) {
+    SimLinkOptions o = QuietOptions();
+    o.drone.vehicle.mean_wind = Eigen::Vector3d(0.3, 0, 0);
+    o.onboard_hold = hold;
+    SimDroneLink link(world, o);
+    std::string err;
+    ASSERT_TRUE(link.Connect(&err) && link.Takeoff(&err));
+    Fly(&link, VelocityCommand(), 5.0);
+    const double tau = o.drone.vehicle.position_time_constant;
+    const double drift = link.State().true_position.x() - world.start_position.x();
+    if (hold)
+      EXPECT_NEAR(drift, 0.3 * tau * (1 - std::exp(-5.0 / tau)), 0.01);
+    else
+      EXPECT_NEAR(drift, 0.3 * 5.0, 0.01);
+  }
+}
+
 TEST(SimDroneLink, StaleCommandBecomesHover) {
   const sim::World world = sim::LoadWorld("lab");
   SimDroneLink link(world, QuietOptions());

@@ -129,6 +129,7 @@ void SimDroneLink::Advance(double dt) {
     const auto& s = drone_->truth();
     if (!drone_->LinkDown()) {
       if (landing_) {
+        hold_valid_ = false;
         // 0.1 m above the surface under the body (the upper level of the
         // stairs, an obstacle's top), not above z = 0.
         const double floor_z = GroundBelow(world_, s.position, v.radius) + 0.1;
@@ -145,7 +146,13 @@ void SimDroneLink::Advance(double dt) {
         if (Now() - command_time_ > options_.command_timeout_s) c = VelocityCommand();
         const Eigen::Vector3d world_v = sim::WorldFromBody(Eigen::Vector3d::Zero(), s.yaw).rotation *
                                         c.velocity;
-        drone_->SetSetpoint(s.position + world_v * v.position_time_constant,
+        if (!options_.onboard_hold || !hold_valid_) hold_point_ = s.position;
+        hold_valid_ = true;
+        hold_point_ += world_v * v.dt;
+        const Eigen::Vector3d lead = hold_point_ - s.position;
+        if (lead.norm() > options_.hold_max_offset_m)
+          hold_point_ = s.position + lead * (options_.hold_max_offset_m / lead.norm());
+        drone_->SetSetpoint(hold_point_ + world_v * v.position_time_constant,
                             s.yaw + c.yaw_rate * v.yaw_time_constant);
       }
     }

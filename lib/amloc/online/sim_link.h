@@ -5,10 +5,17 @@
 // (sim/vehicle.h, first-order lag tau). A body-frame velocity command
 // (v, omega) is turned into setpoints at every vehicle step, as a drone's own
 // velocity hold would do:
-//   p_sp = p + R(yaw) v tau,   yaw_sp = yaw + omega tau_yaw
-// with the vehicle's true position and yaw (the onboard controller's own
-// state, not the SLAM estimate), so that the lag's steady speed is v and
-// omega exactly (below the vehicle's limits). The flight loop closes its
+//   p_sp = p_h + R(yaw) v tau,   yaw_sp = yaw + omega tau_yaw
+// with the vehicle's true yaw (the onboard controller's own state, not the
+// SLAM estimate), so that the lag's steady speed is v and omega exactly
+// (below the vehicle's limits). p_h is the onboard hold point (an AR.Drone
+// or Tello holds its ground position by its downward optical flow): it
+// starts at the vehicle's position, advances by R(yaw) v dt every step and
+// is kept within `hold_max_offset_m` of the vehicle, so wind pushes the
+// vehicle off it by at most w tau and the lag brings it back when the wind
+// drops. With onboard_hold = false (before session 6) p_h is the vehicle's
+// position at every step: the vehicle drifts with the wind at the wind's
+// speed. The flight loop closes its
 // outer loop on the SLAM estimate, so estimation error shows up as a real
 // deviation of the vehicle. A command older than `command_timeout_s` becomes
 // zero (hover), as real drones do. While the fault schedule has the link down,
@@ -44,6 +51,9 @@ struct SimLinkOptions {
   sim::SimDroneOptions drone;
   // A command older than this (s) is replaced by zero velocity (hover).
   double command_timeout_s = 0.5;
+  // The onboard hold point (above); the most it may lead the vehicle (m).
+  bool onboard_hold = true;
+  double hold_max_offset_m = 0.5;
 };
 
 // The simulator options for a flight on `seed`: every random stream of the
@@ -85,6 +95,8 @@ class SimDroneLink : public DroneLink {
   bool flying_ = false;
   bool landing_ = false;
   bool stopped_ = false;
+  bool hold_valid_ = false;
+  Eigen::Vector3d hold_point_ = Eigen::Vector3d::Zero();
   VelocityCommand command_;
   double command_time_ = -1e30;
   std::string status_;
