@@ -146,12 +146,15 @@ void SimDroneLink::Advance(double dt) {
         if (Now() - command_time_ > options_.command_timeout_s) c = VelocityCommand();
         const Eigen::Vector3d world_v = sim::WorldFromBody(Eigen::Vector3d::Zero(), s.yaw).rotation *
                                         c.velocity;
-        if (!options_.onboard_hold || !hold_valid_) hold_point_ = s.position;
-        hold_valid_ = true;
-        hold_point_ += world_v * v.dt;
-        const Eigen::Vector3d lead = hold_point_ - s.position;
-        if (lead.norm() > options_.hold_max_offset_m)
-          hold_point_ = s.position + lead * (options_.hold_max_offset_m / lead.norm());
+        if (!options_.onboard_hold || !hold_valid_) {
+          hold_point_ = s.position;
+          hold_valid_ = options_.onboard_hold;
+        } else {
+          hold_point_ += world_v * v.dt;
+          const Eigen::Vector3d lead = hold_point_ - s.position;
+          if (lead.norm() > options_.hold_max_offset_m)
+            hold_point_ = s.position + lead * (options_.hold_max_offset_m / lead.norm());
+        }
         drone_->SetSetpoint(hold_point_ + world_v * v.position_time_constant,
                             s.yaw + c.yaw_rate * v.yaw_time_constant);
       }
