@@ -50,7 +50,8 @@ struct FlyCliOptions {
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   double avoidance_trigger_margin = 0.0;
-  double collision_margin = 0.05;
+  double collision_margin = 0.10;
+  double narrow_collision_margin = 0.05;
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;
@@ -194,6 +195,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
+  fo.narrow_collision_margin_m = o.narrow_collision_margin;
   fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
@@ -439,6 +441,11 @@ void Setup(CLI::App& app) {
   sub->add_option("--collision-margin", o->collision_margin,
                   "Added to the vehicle's 0.3 m radius for every planned target and trajectory "
                   "(m, >= 0; docs/online.md, 'Collisions')")
+      ->capture_default_str();
+  sub->add_option("--narrow-collision-margin", o->narrow_collision_margin,
+                  "When the collision margin leaves no safe pose, the planning cycle is planned "
+                  "once more with this margin (m; negative or >= --collision-margin: off; "
+                  "docs/online.md, 'Collisions')")
       ->capture_default_str();
   sub->add_option("--avoidance-trigger-margin", o->avoidance_trigger_margin,
                   "Collision avoidance starts when the ball of the vehicle radius plus this (m, "

@@ -32,11 +32,11 @@ variants:
   paper: [--planner, paper, --new-keyframe-exploration]
   paper-rules: [--planner, paper, --paper-rules]
   paper-q: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25]
-  # paper-q with a 0.10 m collision margin instead of 0.05 (targets and
-  # trajectories planned with a 0.40 m ball; the avoidance trigger stays at
-  # the vehicle's 0.30 m). Added in session 6: on the first 40 robustness
-  # seeds it had 0 contacts against 2 (docs/flight-experiments.md).
-  paper-q-m10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --collision-margin, 0.10]
+  # paper-q with session 6's collision margin, 0.05 m (targets and
+  # trajectories planned with a 0.35 m ball, no narrow-margin fallback)
+  # instead of the default 0.10 m with the 0.05 m fallback (session 7:
+  # docs/flight-experiments.md).
+  paper-q-m05: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --collision-margin, 0.05]
   naive: [--planner, naive]
   d-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, d-opt]
   e-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, e-opt]
@@ -84,7 +84,7 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, paper-q-m10, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-m05, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # The stairs with the goal 0.7 m instead of 1.2 m above the upper level
@@ -96,7 +96,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, paper-q-m10, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-m05, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # paper-q first: with the paper's q_min 0.35 most flights time out (session
@@ -107,7 +107,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q, paper-q-m10, paper]
+    variants: [paper-q, paper-q-m05, paper]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
 

@@ -23,7 +23,7 @@ TEST(FlyCli, ShortFlightWritesTheReportAndLogs) {
   const std::string goals = WriteGoals(dir, "1,1.2,0,1.2,1,0,0,0\n");
   const std::string out = dir.File("flight");
   const CommandResult r = RunAmloc("fly --world stairs --goals " + goals +
-                                   " --seed 1 --max-duration 60 --no-plots --json -o " + out);
+                                   " --seed 1 --max-duration 120 --no-plots --json -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* k : {"success", "goals_reached", "collisions", "localization_losses",
@@ -34,7 +34,7 @@ TEST(FlyCli, ShortFlightWritesTheReportAndLogs) {
   EXPECT_EQ(j["goals_reached"], 1);
   EXPECT_EQ(j["goals_total"], 1);
   EXPECT_EQ(j["collisions"], 0);
-  EXPECT_LE(j["duration_s"].get<double>(), 60.0 + 10.0);
+  EXPECT_LE(j["duration_s"].get<double>(), 120.0 + 10.0);
   EXPECT_GT(j["map_points"].get<int>(), 50);
   EXPECT_LT(j["map_wall_rms_m"].get<double>(), 0.2);
   // The same report on disk, the logs, the snapshots.

@@ -279,6 +279,35 @@ TEST(CollisionField, GivesExactlyTheTreeAnswers) {
             occ.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}));
 }
 
+// A field built with a default radius answers the radius-less queries with
+// that ball (the planner's narrow-margin cycle), the explicit ones as given;
+// a smaller ball is never more likely to collide, and somewhere near the
+// walls it is strictly less.
+TEST(CollisionField, DefaultRadiusIsTheBallOfTheQueriesWithoutOne) {
+  SynthOptions so;
+  so.texture = TextureDensity::kSparse;
+  const Map map = SynthesizeRoom(so).map;
+  OccupancyOptions oo;
+  oo.vehicle_radius = 0.4;
+  const OccupancyMap occ = OccupancyMap::FromMap(map, oo);
+  const Eigen::Vector3d lo(-1.5, -1.5, 0.2), hi(1.5, 1.5, 2.2);
+  const CollisionField narrow(occ, lo, hi, 0.25);
+  const CollisionField wide(occ, lo, hi);
+  Rng rng(9);
+  int strictly_less = 0;
+  for (int n = 0; n < 2000; ++n) {
+    const Eigen::Vector3d p(rng.Uniform(-2.5, 2.5), rng.Uniform(-2.5, 2.5), rng.Uniform(0, 3));
+    const double pn = narrow.CollisionProbability(p);
+    ASSERT_EQ(pn, occ.CollisionProbability(p, 0.25)) << p.transpose();
+    ASSERT_EQ(narrow.CollisionProbability(p, 0.4), occ.CollisionProbability(p)) << p.transpose();
+    ASSERT_LE(pn, wide.CollisionProbability(p)) << p.transpose();
+    strictly_less += pn < wide.CollisionProbability(p);
+  }
+  EXPECT_GT(strictly_less, 20);
+  EXPECT_EQ(narrow.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}),
+            occ.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}, 0.25));
+}
+
 TEST(OccupancyOptions, CheckNamesBadValues) {
   OccupancyOptions o;
   EXPECT_EQ(o.Check(), "");

@@ -231,7 +231,7 @@ TEST(FlightLoop, LostTrackingStartsRecoveryAndRelocalises) {
 }
 
 // The lost window of the test above: the path toward the recovery keyframe
-// is checked with the vehicle's ball (0.3 m + the 0.05 m margin) grown by
+// is checked with the vehicle's ball (0.3 m + the 0.10 m margin) grown by
 // 2 sigma of the dead-reckoned position at the path's end (fix_filter: at
 // least 2 x 0.02 m, the fix's own sigma). Near the start, beyond the initial
 // free cuboid, such a ball touches unknown cells: the vehicle stops and holds
@@ -264,14 +264,18 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
     }
     return -1.0;
   };
+  const FlightOptions defaults;
+  const double ball = defaults.occupancy.vehicle_radius + defaults.collision_margin_m;
+  ASSERT_NEAR(ball, 0.40, 1e-12);
   double moved_grown = 0.0, moved_plain = 0.0;
   const double ball_grown = fly(2.0, &moved_grown);
   const double ball_plain = fly(0.0, &moved_plain);
-  EXPECT_GT(ball_grown, 0.35 + 2 * 0.02);
+  // (The event prints the ball with 2 decimals.)
+  EXPECT_GE(ball_grown, ball + 2 * 0.02 - 0.005);
   EXPECT_LT(moved_grown, 0.2);
   // The plain ball: either the path is free (no hold, -1) or the hold
-  // names the vehicle's ball with the margin, 0.35 m.
-  EXPECT_TRUE(ball_plain == -1.0 || std::abs(ball_plain - 0.35) < 0.005) << ball_plain;
+  // names the vehicle's ball with the margin, 0.40 m.
+  EXPECT_TRUE(ball_plain == -1.0 || std::abs(ball_plain - ball) < 0.005) << ball_plain;
 }
 
 // The naive planner flies straight to its goal, here 0.2 m in front of the
@@ -580,8 +584,38 @@ TEST(FlightLoop, DemoFlightReachesItsGoals) {
   EXPECT_TRUE(r.success) << r.end_reason;
   EXPECT_EQ(r.goals_reached, 2u);
   EXPECT_EQ(r.collisions, 0u);
-  EXPECT_LE(r.duration_s, 90.0 + 10.0);
+  EXPECT_LE(r.duration_s, 150.0 + 10.0);
   EXPECT_TRUE(std::ifstream(dir.File("demo/report.json")).good());
+}
+
+// The demo flight's second goal lies past a passage of the stairs frame
+// that the 0.40 m ball (the 0.10 m margin) does not fit through on seed 1:
+// without the narrow-margin cycle the vehicle hovers in a dead end from
+// about 60 s on; with it (the default, 0.05 m) that cycle plans with the
+// 0.35 m ball and the flight reaches both goals.
+TEST(FlightLoop, NarrowMarginCycleFliesWhereTheWideBallHovers) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto fly = [&](double narrow) {
+    const SimLinkOptions lo = DefaultSimLinkOptions(1, true, false);
+    SimDroneLink link(world, lo);
+    FlightOptions o;
+    o.start_position = world.start_position;
+    o.start_yaw = world.start_yaw;
+    o.camera_offset = lo.drone.vehicle.camera_offset;
+    o.max_duration_s = 150.0;
+    o.localizer.features.seed = 1;
+    o.narrow_collision_margin_m = narrow;
+    FlightLoop loop(&link, o, &world);
+    return loop.Run(BuiltinGoals(world));
+  };
+  const FlightReport wide = fly(-1.0);
+  EXPECT_FALSE(wide.success);
+  EXPECT_EQ(wide.narrow_margin_plans, 0);
+  EXPECT_GT(wide.mode_time_s.at("hover"), 30.0);
+  const FlightReport both = fly(FlightOptions().narrow_collision_margin_m);
+  EXPECT_TRUE(both.success) << both.end_reason;
+  EXPECT_GE(both.narrow_margin_plans, 1);
+  EXPECT_EQ(both.collisions, 0u);
 }
 
 }  // namespace

@@ -389,6 +389,35 @@ TEST(Planner, CurrentCollisionRadiusSetsTheAvoidanceTriggersBall) {
   EXPECT_EQ(wide.mode, PlanMode::kAvoidance);
 }
 
+// collision_radius is the ball of the candidates and trajectories: the
+// wall's cells x in [0.5, 0.6] keep the 0.3 m ball of a candidate at x = 0.3
+// unsafe (the planner explores, as in the test above), a 0.15 m ball there
+// clears it by 5 cm, so goal striving goes there (and since the wall is
+// one cell thick, the candidates behind it are safe too, their trajectories
+// not).
+TEST(Planner, CollisionRadiusIsTheBallOfTheCandidates) {
+  const OccupancyMap& occ = SharedWall();
+  FakeEvaluator ev;
+  ev.points = {{{3, 2.5, 1}, 1.0}};
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({5, 0, 1}, 0.0);
+  PlannerOptions o;
+  const PlanResult wide = Planner(map, ev, occ, o).Plan(current, goal);
+  EXPECT_EQ(wide.mode, PlanMode::kExploration);
+  EXPECT_LE(wide.world_from_cam.translation.x(), 1e-9);
+  o.collision_radius = 0.15;
+  // The candidates behind the one-cell wall are safe for this ball too, and
+  // every trajectory to them crosses it: let them all be checked.
+  o.max_trajectory_checks = 10000;
+  const PlanResult narrow = Planner(map, ev, occ, o).Plan(current, goal);
+  ASSERT_EQ(narrow.status, PlanStatus::kOk);
+  EXPECT_EQ(narrow.mode, PlanMode::kGoalStriving) << narrow.reason;
+  EXPECT_MATRIX_NEAR(narrow.world_from_cam.translation, Eigen::Vector3d(0.3, 0, 1), 1e-9);
+  EXPECT_LE(narrow.collision, 0.4 + 1e-6);
+  EXPECT_GT(occ.CollisionProbability(narrow.world_from_cam.translation), 0.9);
+}
+
 TEST(Planner, LocalizationImprovementFliesBackToAGoodKeyframeOnAFreePath) {
   OccupancyMap occ = OpenSpace();
   FakeEvaluator ev;

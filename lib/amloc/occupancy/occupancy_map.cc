@@ -206,15 +206,23 @@ void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
 
 size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius) {
   const double res = options_.resolution;
-  const Eigen::Vector3i lo = CellIndex(centre.array() - radius);
-  const Eigen::Vector3i hi = CellIndex(centre.array() + radius);
+  // One cell more on each side than the ball's box (the distance test
+  // decides): CellIndex (OctoMap's coordToKey) of centre +- radius on a cell
+  // boundary can be one cell short of the box BallMax checks.
+  const Eigen::Vector3i lo = CellIndex(centre.array() - radius).array() - 1;
+  const Eigen::Vector3i hi = CellIndex(centre.array() + radius).array() + 1;
   const float delta = static_cast<float>(Logit(options_.initial_free_probability));
+  // 1 nm more than the radius: the centre comes out of a pose product
+  // (keyframe_free_centre_in_cam) a few ulps off the position the vehicle's
+  // ball is later checked at, and a cell touching the ball exactly (a 0.4 m
+  // ball around (2, 3, 1.2) at 0.1 m cells) must be carved for the check.
+  const double carve2 = (radius + 1e-9) * (radius + 1e-9);
   size_t n = 0;
   for (int i = lo.x(); i <= hi.x(); ++i) {
     for (int j = lo.y(); j <= hi.y(); ++j) {
       for (int k = lo.z(); k <= hi.z(); ++k) {
         const Eigen::Vector3d cell_lo(i * res, j * res, k * res);
-        if (SquaredDistanceToCell(centre, cell_lo, res) > radius * radius) continue;
+        if (SquaredDistanceToCell(centre, cell_lo, res) > carve2) continue;
         const Eigen::Vector3i key = Eigen::Vector3i(i, j, k).array() + kKeyOffset;
         impl_->tree.updateNode(octomap::OcTreeKey(key.x(), key.y(), key.z()), delta, true);
         ++n;
@@ -357,9 +365,11 @@ OccupancyMap OccupancyMap::ReadBinary(const std::string& path, OccupancyOptions 
 // --- CollisionField
 
 CollisionField::CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo,
-                               const Eigen::Vector3d& hi)
-    : map_(&map) {
-  const double margin = map.options().vehicle_radius + map.options().resolution;
+                               const Eigen::Vector3d& hi, std::optional<double> default_radius)
+    : map_(&map), default_radius_(default_radius.value_or(map.options().vehicle_radius)) {
+  THROW_CHECK(std::isfinite(default_radius_) && default_radius_ >= 0.0);
+  const double margin = std::max(default_radius_, map.options().vehicle_radius) +
+                        map.options().resolution;
   min_index_ = map.CellIndex(lo.array() - margin);
   const Eigen::Vector3i max_index = map.CellIndex(hi.array() + margin);
   dims_ = (max_index - min_index_).array() + 1;
@@ -399,7 +409,7 @@ double CollisionField::CellOccupancy(const Eigen::Vector3i& index) const {
 
 double CollisionField::CollisionProbability(const Eigen::Vector3d& position,
                                             std::optional<double> radius) const {
-  const double r = radius.value_or(map_->options().vehicle_radius);
+  const double r = radius.value_or(default_radius_);
   return BallMax(position, r, map_->options().resolution,
                  [this](const Eigen::Vector3i& i) { return CellOccupancy(i); });
 }

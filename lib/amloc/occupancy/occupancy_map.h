@@ -199,8 +199,11 @@ class OccupancyMap {
 class CollisionField {
  public:
   // Copies the cells covering [lo - margin, hi + margin] with margin =
-  // vehicle_radius + resolution. `map` must outlive the field.
-  CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+  // max(vehicle_radius, default_radius) + resolution. `map` must outlive the
+  // field. default_radius: the ball radius of the queries that give none
+  // (unset: the map's vehicle_radius).
+  CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                 std::optional<double> default_radius = std::nullopt);
 
   double CellOccupancy(const Eigen::Vector3i& index) const;
   double CollisionProbability(const Eigen::Vector3d& position,
@@ -211,6 +214,7 @@ class CollisionField {
 
  private:
   const OccupancyMap* map_;
+  double default_radius_;
   Eigen::Vector3i min_index_, dims_;
   std::vector<double> cells_;
 };

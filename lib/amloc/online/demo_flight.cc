@@ -13,7 +13,7 @@ FlightReport RunDemoFlight(const std::string& output_dir, uint64_t seed) {
   o.start_position = world.start_position;
   o.start_yaw = world.start_yaw;
   o.camera_offset = link_options.drone.vehicle.camera_offset;
-  o.max_duration_s = 90.0;
+  o.max_duration_s = 150.0;
   o.output_dir = output_dir;
   o.localizer.features.seed = seed;
   FlightLoop loop(&link, o, &world);

@@ -1,7 +1,7 @@
 // A short simulated flight for the main command (`amloc demo`): the
 // built-in `stairs` world, its built-in goals (1.2 m ahead, then 2 m ahead
 // and 0.2 m up), the feature-level SLAM, the paper's planner, no faults, at
-// most 90 s of simulated time; about 3 s of wall time on one loaded core.
+// most 150 s of simulated time; about 4 s of wall time on one loaded core.
 // Writes the flight's outputs (docs/online.md) into `output_dir` (created).
 #pragma once
 

@@ -106,6 +106,7 @@ std::string FlightOptions::Check() const {
     return "need 0 < silence_hold_s <= silence_land_s";
   if (snapshot_every < 1) return "snapshot_every must be >= 1";
   if (!(collision_margin_m >= 0)) return "collision_margin_m must be >= 0";
+  if (std::isnan(narrow_collision_margin_m)) return "narrow_collision_margin_m must not be NaN";
   if (!(avoidance_trigger_margin_m >= 0 && avoidance_trigger_margin_m <= collision_margin_m))
     return "avoidance_trigger_margin_m must be in [0, collision_margin_m]";
   if (!(ki >= 0)) return "ki must be >= 0";
@@ -190,6 +191,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["mode_entries"] = r.mode_entries;
   j["mode_time_s"] = r.mode_time_s;
   j["planner_cycles"] = r.planner_cycles;
+  j["narrow_margin_plans"] = r.narrow_margin_plans;
   j["link_silences"] = r.link_silences;
   j["link_silence_s"] = r.link_silence_s;
   j["initialised"] = r.initialised;
@@ -731,74 +733,91 @@ struct FlightLoop::Impl {
         trigger == "target reached" &&
         (plan_mode == PlanMode::kImprovement || plan_mode == PlanMode::kAvoidance);
     PlanResult r;
-    try {
-      PlannerOptions cycle_options = o.planner_options;
-      if (o.exploration_memory) cycle_options.exploration_visited = explored;
-      Planner planner(*snapshot, *evaluator, occupancy, cycle_options);
-      if (after_emergency) {
-        r = planner.Plan(current_cam, goal_cam, PlanMode::kGoalStriving);
-        if (r.status == PlanStatus::kNoSafePose)
+    // The margin the loop flies with first; if it leaves no safe pose, the
+    // same cycle once more with narrow_collision_margin_m (a passage too
+    // narrow for the wide ball).
+    std::vector<double> radii = {0.0};  // 0: the occupancy's (vehicle + margin)
+    if (o.narrow_collision_margin_m >= 0 && o.narrow_collision_margin_m < o.collision_margin_m)
+      radii.push_back(o.occupancy.vehicle_radius + o.narrow_collision_margin_m);
+    for (size_t attempt = 0; attempt < radii.size(); ++attempt) {
+      try {
+        PlannerOptions cycle_options = o.planner_options;
+        cycle_options.collision_radius = radii[attempt];
+        if (o.exploration_memory) cycle_options.exploration_visited = explored;
+        Planner planner(*snapshot, *evaluator, occupancy, cycle_options);
+        if (after_emergency) {
+          r = planner.Plan(current_cam, goal_cam, PlanMode::kGoalStriving);
+          if (r.status == PlanStatus::kNoSafePose)
+            r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
+          r.reason = "after the " + PlanModeName(plan_mode) + " target: " + r.reason;
+        } else {
+          r = planner.Plan(current_cam, goal_cam, forced);
+        }
+        if (r.status == PlanStatus::kGoalReached) {
+          const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
+          if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
+            GoalReached();
+            if (phase == Phase::kFly) Plan("next goal");
+            return;
+          }
+          // Turn toward the goal's yaw in place: the largest step of the
+          // grid's yaw steps (up to its yaw range) whose samples, every
+          // quality_sample_yaw, all keep Q >= q_min.
+          const auto& po = o.planner_options;
+          const VehicleState s0 = StateOf(planner.gravity(), current_cam);
+          const int max_steps = po.grid.NumYaws() / 2;
+          double tried = -1.0;
+          for (int k = max_steps; k >= 1; --k) {
+            const double step = std::min(std::abs(yaw_err), k * po.grid.step_yaw);
+            if (std::abs(step - tried) < 1e-9) continue;
+            tried = step;
+            bool ok = true;
+            double q_end = 0.0;
+            const int n = std::max(1, static_cast<int>(std::ceil(step / po.quality_sample_yaw)));
+            for (int i = 1; i <= n && ok; ++i) {
+              VehicleState si = s0;
+              si[3] = WrapAngle(s0[3] + std::copysign(step * i / n, yaw_err));
+              q_end = QualityEvaluator().Quality(PoseOf(planner.gravity(), si).Inverse());
+              ok = q_end >= po.min_quality;
+            }
+            if (!ok) continue;
+            VehicleState s1 = s0;
+            s1[3] = WrapAngle(s0[3] + std::copysign(step, yaw_err));
+            rec.quality = q_end;
+            finish(BodyOf(PoseOf(planner.gravity(), s1)), "goal", "ok",
+                   "turning toward the goal's yaw by " + Fixed(std::copysign(step, yaw_err), 2) +
+                       " rad");
+            return;
+          }
           r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
-        r.reason = "after the " + PlanModeName(plan_mode) + " target: " + r.reason;
-      } else {
-        r = planner.Plan(current_cam, goal_cam, forced);
-      }
-      if (r.status == PlanStatus::kGoalReached) {
-        const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
-        if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
-          GoalReached();
-          if (phase == Phase::kFly) Plan("next goal");
-          return;
+          r.reason = "turning toward the goal's yaw needs exploration: " + r.reason;
         }
-        // Turn toward the goal's yaw in place: the largest step of the
-        // grid's yaw steps (up to its yaw range) whose samples, every
-        // quality_sample_yaw, all keep Q >= q_min.
-        const auto& po = o.planner_options;
-        const VehicleState s0 = StateOf(planner.gravity(), current_cam);
-        const int max_steps = po.grid.NumYaws() / 2;
-        double tried = -1.0;
-        for (int k = max_steps; k >= 1; --k) {
-          const double step = std::min(std::abs(yaw_err), k * po.grid.step_yaw);
-          if (std::abs(step - tried) < 1e-9) continue;
-          tried = step;
-          bool ok = true;
-          double q_end = 0.0;
-          const int n = std::max(1, static_cast<int>(std::ceil(step / po.quality_sample_yaw)));
-          for (int i = 1; i <= n && ok; ++i) {
-            VehicleState si = s0;
-            si[3] = WrapAngle(s0[3] + std::copysign(step * i / n, yaw_err));
-            q_end = QualityEvaluator().Quality(PoseOf(planner.gravity(), si).Inverse());
-            ok = q_end >= po.min_quality;
-          }
-          if (!ok) continue;
-          VehicleState s1 = s0;
-          s1[3] = WrapAngle(s0[3] + std::copysign(step, yaw_err));
-          rec.quality = q_end;
-          finish(BodyOf(PoseOf(planner.gravity(), s1)), "goal", "ok",
-                 "turning toward the goal's yaw by " + Fixed(std::copysign(step, yaw_err), 2) +
-                     " rad");
-          return;
-        }
-        r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
-        r.reason = "turning toward the goal's yaw needs exploration: " + r.reason;
-      }
-      if (r.status == PlanStatus::kNoSafePose &&
-          (r.mode == PlanMode::kImprovement || r.mode == PlanMode::kAvoidance)) {
-        // No keyframe to fall back to: the lower levels of the hierarchy
-        // (our choice; the planner would leave the vehicle hovering).
-        const std::string why = r.reason;
-        for (PlanMode m : {PlanMode::kGoalStriving, PlanMode::kExploration}) {
-          PlanResult f = planner.Plan(current_cam, goal_cam, m);
-          if (f.status == PlanStatus::kOk) {
-            f.reason = why + "; fell back to " + PlanModeName(m) + ": " + f.reason;
-            r = std::move(f);
-            break;
+        if (r.status == PlanStatus::kNoSafePose &&
+            (r.mode == PlanMode::kImprovement || r.mode == PlanMode::kAvoidance)) {
+          // No keyframe to fall back to: the lower levels of the hierarchy
+          // (our choice; the planner would leave the vehicle hovering).
+          const std::string why = r.reason;
+          for (PlanMode m : {PlanMode::kGoalStriving, PlanMode::kExploration}) {
+            PlanResult f = planner.Plan(current_cam, goal_cam, m);
+            if (f.status == PlanStatus::kOk) {
+              f.reason = why + "; fell back to " + PlanModeName(m) + ": " + f.reason;
+              r = std::move(f);
+              break;
+            }
           }
         }
+      } catch (const InputError& e) {
+        finish(cur, "hover", "error", e.what());
+        return;
       }
-    } catch (const InputError& e) {
-      finish(cur, "hover", "error", e.what());
-      return;
+      if (r.status != PlanStatus::kNoSafePose) {
+        if (attempt > 0) {
+          r.reason = "with the narrow margin " + Fixed(o.narrow_collision_margin_m, 2) +
+                     " m (none safe with " + Fixed(o.collision_margin_m, 2) + " m): " + r.reason;
+          ++report.narrow_margin_plans;
+        }
+        break;
+      }
     }
     rec.quality = r.quality;
     rec.likelihood = r.likelihood;

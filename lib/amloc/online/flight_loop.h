@@ -134,9 +134,21 @@ struct FlightOptions {
   // a cell that a grazing ray carved free (up to one 0.1 m cell) and
   // centimetres of estimate error; without it the body ball still grazed
   // obstacles in 3 of the 4 random worlds re-flown with it alone (22
-  // contacts); 0.1 m slowed the stairs demo flight from 48 to 170 s (our
-  // choice).
-  double collision_margin_m = 0.05;
+  // contacts). 0.10 m since session 7: in the 100 random worlds with every
+  // fault on it left 0 contacts against 11 in 4 flights with 0.05 m (the
+  // grazes had the estimate 0.06-0.58 m off), at about the same success
+  // (docs/flight-experiments.md, "Session 7 batch"; in session 4, before
+  // the trigger and hold changes, 0.1 m slowed the stairs demo flight from
+  // 48 to 170 s).
+  double collision_margin_m = 0.10;
+  // When collision_margin_m leaves no safe pose in a planning cycle (the
+  // planner would hover), the cycle is planned once more with this margin
+  // instead (m; in [0, collision_margin_m) to take effect, < 0 or >=
+  // collision_margin_m: off). A passage the wide ball does not fit through
+  // is flown with the narrow one, open space keeps the wide one (our
+  // choice, session 7: with 0.10 m alone the stairs demo flight of seed 1
+  // hovered in a dead end from 60 s on).
+  double narrow_collision_margin_m = 0.05;
   // The avoidance trigger (the current pose's C, in the loop and the
   // planner) checks the vehicle's radius plus this (m, in [0,
   // collision_margin_m]), not the planning ball: targets are planned with
@@ -325,6 +337,9 @@ struct FlightReport {
   std::map<std::string, int64_t> mode_entries;
   std::map<std::string, double> mode_time_s;
   int64_t planner_cycles = 0;
+  // Planning cycles whose pose came from the narrow margin
+  // (FlightOptions::narrow_collision_margin_m).
+  int64_t narrow_margin_plans = 0;
   int64_t link_silences = 0;
   double link_silence_s = 0.0;
   bool initialised = false;

@@ -99,6 +99,7 @@ std::string PlannerOptions::Check() const {
   if (refine_max_evaluations < 1) s << "refine_max_evaluations must be >= 1; ";
   if (!(refine_xtol > 0.0)) s << "refine_xtol must be > 0; ";
   if (!(refine_penalty > 0.0)) s << "refine_penalty must be > 0; ";
+  if (!std::isfinite(collision_radius)) s << "collision_radius must be finite; ";
   if (top_k < 0) s << "top_k must be >= 0; ";
   if (!collision_centre_in_cam.allFinite()) s << "collision_centre_in_cam must be finite; ";
   for (const Rigid3d& v : exploration_visited) {
@@ -190,7 +191,10 @@ PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
       lo = lo.cwiseMin(w);
       hi = hi.cwiseMax(w);
     }
-    c.field = std::make_unique<CollisionField>(*occupancy_, lo, hi);
+    c.field = std::make_unique<CollisionField>(
+        *occupancy_, lo, hi,
+        options_.collision_radius > 0 ? std::optional<double>(options_.collision_radius)
+                                      : std::nullopt);
     r.current_collision = c.field->CollisionProbability(
         CollisionCentre(current_world_from_cam),
         options_.current_collision_radius > 0

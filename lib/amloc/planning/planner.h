@@ -105,6 +105,12 @@ struct PlannerOptions {
   // target planned with the margin is not "unsafe" on arrival by a few
   // centimetres of tracking error (our extension).
   double current_collision_radius = 0.0;
+  // Radius of the ball of every other collision check (candidates,
+  // trajectories, keyframe targets, refinement; m); <= 0 (default): the
+  // occupancy's vehicle radius. The flight loop sets it to plan once more
+  // with a smaller margin when the margin it flies with leaves no safe pose
+  // (FlightOptions::narrow_collision_margin_m).
+  double collision_radius = 0.0;
   // c_avoid: a collision avoidance target keyframe must have C below this
   // (paper: 0.3).
   double avoidance_collision = 0.3;
