@@ -596,14 +596,8 @@ TEST(FlightLoop, DemoFlightReachesItsGoals) {
 TEST(FlightLoop, NarrowMarginCycleFliesWhereTheWideBallHovers) {
   const sim::World world = sim::LoadWorld("stairs");
   auto fly = [&](double narrow) {
-    const SimLinkOptions lo = DefaultSimLinkOptions(1, true, false);
-    SimDroneLink link(world, lo);
-    FlightOptions o;
-    o.start_position = world.start_position;
-    o.start_yaw = world.start_yaw;
-    o.camera_offset = lo.drone.vehicle.camera_offset;
-    o.max_duration_s = 150.0;
-    o.localizer.features.seed = 1;
+    SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
+    FlightOptions o = DemoFlightOptions(world, 1);
     o.narrow_collision_margin_m = narrow;
     FlightLoop loop(&link, o, &world);
     return loop.Run(BuiltinGoals(world));

@@ -9,8 +9,14 @@
 #include <string>
 
 #include "amloc/online/flight_loop.h"
+#include "amloc/sim/world.h"
 
 namespace amloc::online {
+
+// The demo flight's options for `world` (its start pose, the sim link's
+// camera offset, 150 s, the SLAM seeded with `seed`), without an output
+// directory: RunDemoFlight's, for tests that fly it with one option changed.
+FlightOptions DemoFlightOptions(const sim::World& world, uint64_t seed = 1);
 
 FlightReport RunDemoFlight(const std::string& output_dir, uint64_t seed = 1);
 
