@@ -49,9 +49,10 @@ struct FlyCliOptions {
   bool exploration_memory = false;
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
-  double avoidance_trigger_margin = 0.0;
-  double collision_margin = 0.10;
-  double narrow_collision_margin = 0.05;
+  // The flight loop's own defaults, so that --help and FlightOptions agree.
+  double avoidance_trigger_margin = online::FlightOptions().avoidance_trigger_margin_m;
+  double collision_margin = online::FlightOptions().collision_margin_m;
+  double narrow_collision_margin = online::FlightOptions().narrow_collision_margin_m;
   bool realtime = false;
   double max_duration = 600.0;
   std::string output;

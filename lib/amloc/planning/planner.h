@@ -99,8 +99,8 @@ struct PlannerOptions {
   // above it at the current pose, collision avoidance starts (paper: 0.4).
   double max_collision = 0.4;
   // Radius of the ball of the current pose's C, the avoidance trigger (m);
-  // <= 0 (default): the occupancy's vehicle radius, the ball of every other
-  // check. The flight loop passes its vehicle's own radius without the
+  // <= 0 (default): the ball of every other check (collision_radius, or the
+  // occupancy's vehicle radius). The flight loop passes its vehicle's own radius without the
   // planning margin (FlightOptions::avoidance_trigger_margin_m), so that a
   // target planned with the margin is not "unsafe" on arrival by a few
   // centimetres of tracking error (our extension).
