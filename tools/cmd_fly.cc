@@ -49,6 +49,7 @@ struct FlyCliOptions {
   bool exploration_memory = false;
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
+  bool no_recovery_retreat = false;
   // The flight loop's own defaults, so that --help and FlightOptions agree.
   double avoidance_trigger_margin = online::FlightOptions().avoidance_trigger_margin_m;
   double collision_margin = online::FlightOptions().collision_margin_m;
@@ -194,6 +195,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.kind = o.slam;
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
+  fo.recovery_retreat = !o.no_recovery_retreat;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
   fo.narrow_collision_margin_m = o.narrow_collision_margin;
@@ -439,6 +441,9 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "--slam features: track without the soft IMU pose prior in the pose refinement "
                 "(the tracker before session 6; docs/online.md)");
+  sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
+                "When lost and no keyframe's path is free, hold at once instead of retreating "
+                "along the flown trajectory (the recovery before session 8; docs/online.md)");
   sub->add_option("--collision-margin", o->collision_margin,
                   "Added to the vehicle's 0.3 m radius for every planned target and trajectory "
                   "(m, >= 0; docs/online.md, 'Collisions')")

@@ -246,6 +246,7 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
     link.blank_to = 11.0;
     FlightOptions o = Options(world, 60);
     o.recovery_sigma_factor = factor;
+    o.recovery_retreat = false;  // the hold itself (the retreat: the test below)
     FlightLoop loop(&link, o, &world);
     const FlightReport r = loop.Run(NearGoal());
     // The true path length while recovering.
@@ -276,6 +277,75 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
   // The plain ball: either the path is free (no hold, -1) or the hold
   // names the vehicle's ball with the margin, 0.40 m.
   EXPECT_TRUE(ball_plain == -1.0 || std::abs(ball_plain - ball) < 0.005) << ball_plain;
+}
+
+// The same lost window with the retreat (the default): no keyframe's path
+// is free for the grown ball, so the vehicle flies back along the
+// trajectory it was on, toward where that trajectory started (the last plan
+// before the loss), checked with the 0.40 m ball it was planned with; it
+// holds there (zero velocity) while still lost and flies on after the
+// camera comes back. Without the retreat it holds where it lost tracking.
+TEST(FlightLoop, RecoveryRetreatsAlongTheFlownTrajectory) {
+  const sim::World world = sim::LoadWorld("stairs");
+  struct Outcome {
+    bool retreat_event = false;
+    double ball = -1.0;
+    double d_loss = 0.0, d_end = 0.0;  // true distances to the trajectory's start
+    FlightReport report;
+  };
+  auto fly = [&](bool retreat) {
+    ScriptedLink link(world, 4);
+    link.blank_from = 7.4;
+    link.blank_to = 10.4;
+    FlightOptions o = Options(world, 120);
+    o.recovery_retreat = retreat;
+    FlightLoop loop(&link, o, &world);
+    Outcome out;
+    out.report = loop.Run(NearGoal());
+    for (const auto& e : out.report.events) {
+      const auto k = e.message.find("ball ", e.message.find("retreating"));
+      if (e.kind == "recovery" && e.message.find("retreating") != std::string::npos &&
+          k != std::string::npos) {
+        out.retreat_event = true;
+        out.ball = std::stod(e.message.substr(k + 5));
+        break;
+      }
+    }
+    // The last plan before the loss started the trajectory; the vehicle's
+    // true position then, at the loss and at the end of the recovery.
+    double lost_at = -1.0;
+    for (const auto& e : out.report.events)
+      if (e.kind == "lost") {
+        lost_at = e.time;
+        break;
+      }
+    EXPECT_GE(lost_at, 7.4);
+    double plan_at = -1.0;
+    for (const auto& p : loop.plans())
+      if (p.time < lost_at) plan_at = p.time;
+    EXPECT_GT(plan_at, 0.0);
+    Eigen::Vector3d start = Eigen::Vector3d::Zero(), at_loss = start, at_end = start;
+    for (const auto& t : loop.ticks()) {
+      if (t.time <= plan_at + 1e-9) start = t.true_position;
+      if (t.time <= lost_at + 1e-9) at_loss = t.true_position;
+      if (t.time <= 10.3) at_end = t.true_position;
+    }
+    out.d_loss = (at_loss - start).norm();
+    out.d_end = (at_end - start).norm();
+    return out;
+  };
+  const Outcome with = fly(true);
+  const Outcome without = fly(false);
+  ASSERT_TRUE(with.retreat_event);
+  EXPECT_NEAR(with.ball, 0.40, 0.005);
+  EXPECT_GE(with.report.recovery_retreats, 1);
+  EXPECT_GT(with.d_loss, 0.2);
+  EXPECT_LT(with.d_end, with.d_loss - 0.15) << with.d_loss;
+  EXPECT_EQ(with.report.collisions, 0u);
+  EXPECT_TRUE(with.report.success) << with.report.end_reason;
+  EXPECT_FALSE(without.retreat_event);
+  EXPECT_EQ(without.report.recovery_retreats, 0);
+  EXPECT_GT(without.d_end, without.d_loss - 0.05);
 }
 
 // The naive planner flies straight to its goal, here 0.2 m in front of the

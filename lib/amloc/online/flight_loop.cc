@@ -116,6 +116,7 @@ std::string FlightOptions::Check() const {
   if (!(brake_margin_m > -collision_margin_m - occupancy.vehicle_radius))
     return "brake_margin_m must leave a positive brake radius";
   if (!(recovery_sigma_factor >= 0)) return "recovery_sigma_factor must be >= 0";
+  if (!(recovery_retreat_min_m > 0)) return "recovery_retreat_min_m must be > 0";
   if (!(recovery_check_period_s > 0)) return "recovery_check_period_s must be > 0";
   const std::string df = dead_reckoning_filter.Check();
   if (!df.empty()) return "dead_reckoning_filter: " + df;
@@ -192,6 +193,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["mode_time_s"] = r.mode_time_s;
   j["planner_cycles"] = r.planner_cycles;
   j["narrow_margin_plans"] = r.narrow_margin_plans;
+  j["recovery_retreats"] = r.recovery_retreats;
   j["link_silences"] = r.link_silences;
   j["link_silence_s"] = r.link_silence_s;
   j["initialised"] = r.initialised;
@@ -387,6 +389,15 @@ struct FlightLoop::Impl {
   // Recovery: the time of the last path check, and whether the vehicle holds.
   double recovery_checked_at = -1e30;
   bool recovery_holding = false;
+  // The ball radius of the current plan cycle, and that of the trajectory
+  // being flown (set with it); the retreat target and its ball, taken when
+  // tracking is lost (FlightOptions::recovery_retreat).
+  double plan_radius = 0.0;
+  double segment_radius = 0.0;
+  bool has_retreat = false;
+  BodyPose retreat_to;
+  double retreat_radius = 0.0;
+  bool recovery_retreating = false;
 
   FlightReport report;
   std::vector<Goal> goals;
@@ -682,6 +693,7 @@ struct FlightLoop::Impl {
     PlanRecord rec;
     rec.time = t;
     rec.trigger = trigger;
+    plan_radius = occupancy.options().vehicle_radius;
     const auto t0 = std::chrono::steady_clock::now();
     auto finish = [&](const BodyPose& target, const std::string& m, const std::string& status,
                       const std::string& reason) {
@@ -703,6 +715,7 @@ struct FlightLoop::Impl {
           m != "improve" && m != "avoid")
         last_plan_ok = false;
       SetTarget(target);
+      segment_radius = plan_radius;
       EnterMode(m);
     };
     if (o.planner == "naive") {
@@ -743,6 +756,7 @@ struct FlightLoop::Impl {
       try {
         PlannerOptions cycle_options = o.planner_options;
         cycle_options.collision_radius = radii[attempt];
+        plan_radius = radii[attempt] > 0 ? radii[attempt] : occupancy.options().vehicle_radius;
         if (o.exploration_memory) cycle_options.exploration_visited = explored;
         Planner planner(*snapshot, *evaluator, occupancy, cycle_options);
         if (after_emergency) {
@@ -948,22 +962,80 @@ struct FlightLoop::Impl {
     if (radius) *radius = r;
     return occupancy.TrajectoryCollisionProbability(BallCentre(cur), BallCentre(target), r);
   }
+  // C of the straight path a -> b for a ball of `radius`, at every
+  // resolution / 2 after a (the planner's trajectory check: the ball where
+  // the vehicle already is does not count).
+  double PathCollisionAfterStart(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                 double radius) const {
+    const double step = 0.5 * occupancy.options().resolution;
+    const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
+    double c = 0.0;
+    for (int i = 1; i <= n; ++i)
+      c = std::max(c, occupancy.CollisionProbability(a + (b - a) * (double(i) / n), radius));
+    return c;
+  }
+  // How far the straight path cur -> to keeps C <= c_max for a ball of
+  // `radius` (samples every resolution / 2 after cur, as
+  // PathCollisionAfterStart), and the body pose there in *target (yaw: the
+  // end's with the ball on the body origin, where a turn does not move it,
+  // else interpolated like the position).
+  double FreeRetreat(const BodyPose& cur, const BodyPose& to, double radius,
+                     BodyPose* target) const {
+    const double c_max = o.planner_options.max_collision;
+    const double length = (to.position - cur.position).norm();
+    const int n = std::max(1, static_cast<int>(std::ceil(length / (0.5 * occupancy.options().resolution))));
+    const double dyaw = WrapAngle(to.yaw - cur.yaw);
+    auto at = [&](double a) {
+      BodyPose b;
+      b.position = cur.position + a * (to.position - cur.position);
+      b.yaw = o.collision_at_body ? to.yaw : WrapAngle(cur.yaw + a * dyaw);
+      return b;
+    };
+    int last = 0;
+    for (int i = 1; i <= n; ++i) {
+      if (occupancy.CollisionProbability(BallCentre(at(double(i) / n)), radius) > c_max) break;
+      last = i;
+    }
+    *target = at(double(last) / n);
+    return length * last / n;
+  }
   // At the start of a recovery and every recovery_check_period_s: keep the
   // path toward the recovery target if it is free with the grown ball (C <=
   // c_max), else take the nearest keyframe (of at most 10, by distance to the
   // estimate) whose path is, else stop and hold (HoldCommand), turning in
   // place toward the target's yaw when the ball is on the body origin (a
   // turn does not move it).
+  //
+  // Before holding (recovery_retreat): back along the trajectory being flown
+  // at the loss, to its start, if the straight path there is free for the
+  // ball that trajectory was planned with. Once retreating, the periodic
+  // checks keep that ball; a retreat that is no longer free holds.
   void CheckRecoveryPath(bool force) {
     const double now = link->Now();
     if (recovery_holding || !has_ref) return;
     if (!force && now - recovery_checked_at < o.recovery_check_period_s) return;
     recovery_checked_at = now;
     const double c_max = o.planner_options.max_collision;
+    const BodyPose cur = DrPose();
+    auto hold = [&](const std::string& why) {
+      BodyPose h = cur;
+      if (o.collision_at_body) h.yaw = ref.to.yaw;
+      Event("recovery", why + ": stopping, holding with zero velocity");
+      SetTarget(h);
+      recovery_holding = true;
+      recovery_retreating = false;
+      EnterMode("recover_hold");
+    };
+    if (recovery_retreating) {
+      const double cr = PathCollisionAfterStart(BallCentre(cur), BallCentre(ref.to), retreat_radius);
+      if (cr > c_max)
+        hold("retreat not free any more (C " + Fixed(cr, 2) + ", ball " + Fixed(retreat_radius, 2) +
+             " m)");
+      return;
+    }
     double radius = 0.0;
     const double c = RecoveryPathCollision(ref.to, &radius);
     if (c <= c_max) return;
-    const BodyPose cur = DrPose();
     std::vector<std::pair<double, BodyPose>> candidates;
     if (snapshot)
       for (const auto& [id, kf] : snapshot->keyframes()) {
@@ -985,13 +1057,25 @@ struct FlightLoop::Impl {
         return;
       }
     }
-    BodyPose hold = cur;
-    if (o.collision_at_body) hold.yaw = ref.to.yaw;
-    Event("recovery", "no free path (C " + Fixed(c, 2) + ", ball " + Fixed(radius, 2) +
-                          " m): stopping, holding with zero velocity");
-    SetTarget(hold);
-    recovery_holding = true;
-    EnterMode("recover_hold");
+    std::string why = "no free path (C " + Fixed(c, 2) + ", ball " + Fixed(radius, 2) + " m)";
+    if (o.recovery_retreat && has_retreat) {
+      BodyPose target;
+      const double back = (retreat_to.position - cur.position).norm();
+      const double free = FreeRetreat(cur, retreat_to, retreat_radius, &target);
+      if (free >= o.recovery_retreat_min_m) {
+        Event("recovery", why + ": retreating along the flown trajectory toward its start, " +
+                              Fixed(free, 2) + " of " + Fixed(back, 2) + " m back (ball " +
+                              Fixed(retreat_radius, 2) + " m)");
+        SetTarget(target);
+        recovery_retreating = true;
+        has_retreat = false;  // once per loss
+        ++report.recovery_retreats;
+        return;
+      }
+      why += "; the retreat toward the trajectory's start (" + Fixed(back, 2) + " m back) is free for " +
+             Fixed(free, 2) + " m only (ball " + Fixed(retreat_radius, 2) + " m)";
+    }
+    hold(why);
   }
 
   // While a recovery holds: zero velocity (the link's own hold, as the
@@ -1206,6 +1290,11 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         if (s.tracking == TrackingState::kLost) {
           ++s.report.recoveries;
           s.lost_since = now;
+          // The start of the trajectory being flown, for the retreat.
+          s.has_retreat = s.has_ref;
+          s.retreat_to = s.ref.from;
+          s.retreat_radius =
+              s.segment_radius > 0 ? s.segment_radius : s.occupancy.options().vehicle_radius;
           // The keyframe closest to the last good position.
           BodyPose target = s.last_good;
           double best = 1e30;
@@ -1222,6 +1311,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           s.EnterMode("recover");
           s.SetPhase(Phase::kRecover, "toward the closest keyframe on dead reckoning");
           s.recovery_holding = false;
+          s.recovery_retreating = false;
           s.CheckRecoveryPath(true);
           cmd = s.Control();
           break;
@@ -1259,6 +1349,14 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         }
         if (now - s.phase_start <= o.recovery_timeout_s) {
           s.CheckRecoveryPath(false);
+          if (!s.recovery_holding && o.recovery_retreat && s.TargetReached()) {
+            // At the recovery target and still lost: hold with zero velocity
+            // rather than the drifting dead-reckoned position.
+            s.Event("recovery", "at the recovery target, still lost: holding with zero velocity");
+            s.recovery_holding = true;
+            s.recovery_retreating = false;
+            s.EnterMode("recover_hold");
+          }
           cmd = s.recovery_holding ? s.HoldCommand() : s.Control();
         } else {
           s.EnterMode("hover");

@@ -251,7 +251,17 @@ struct FlightOptions {
   // yaw (docs/online.md).
   // recovery_sigma_factor 0: the ball of the other checks. (IMU dead
   // reckoning only; on odometry the ball is not grown.)
+  // recovery_retreat (our addition, session 8): before holding, retreat
+  // along the trajectory being flown when tracking was lost, back toward its
+  // start (the pose at planning time, where tracking was not lost), as far
+  // as the straight path there keeps C <= c_max on the current OctoMap for
+  // the ball the trajectory was planned with (its own check at planning
+  // time, not grown: the vehicle has just flown it), if that is at least
+  // recovery_retreat_min_m. Any recovery target reached while still lost is
+  // then held with zero velocity (not the dead-reckoned position).
   double recovery_sigma_factor = 2.0;
+  bool recovery_retreat = true;
+  double recovery_retreat_min_m = 0.15;
   double recovery_check_period_s = 0.5;
   double recovery_timeout_s = 10.0;
   double lost_land_timeout_s = 30.0;
@@ -340,6 +350,9 @@ struct FlightReport {
   // Planning cycles whose pose came from the narrow margin
   // (FlightOptions::narrow_collision_margin_m).
   int64_t narrow_margin_plans = 0;
+  // Recoveries that retreated along the flown trajectory
+  // (FlightOptions::recovery_retreat).
+  int64_t recovery_retreats = 0;
   int64_t link_silences = 0;
   double link_silence_s = 0.0;
   bool initialised = false;
