@@ -178,6 +178,12 @@ def total(rows, key):
     return sum(vals) if vals else None
 
 
+def display_path(path):
+    """`path` relative to the repository when inside it, else as given."""
+    rel = os.path.relpath(os.path.abspath(path), ROOT)
+    return path if rel.startswith("..") else rel
+
+
 def group_stats(rows):
     n = len(rows)
     ok = [r for r in rows if r["success"]]
@@ -423,8 +429,8 @@ def main():
     write_csv(os.path.join(args.out, "rows.csv"), rows, ROW_KEYS)
     summary = {"runs": len(rows), "paper": PAPER, "experiments": {}, "baselines": []}
     md = ["# Flight experiments: summary", "",
-          "%d runs (`notebooks-data/flight/rows.csv`); simulated times (`duration_s`)." %
-          len(rows), ""]
+          "%d runs (`%s`); simulated times (`duration_s`)." %
+          (len(rows), display_path(os.path.join(args.out, "rows.csv"))), ""]
     by_exp = {}
     for r in rows:
         by_exp.setdefault(r["experiment"], []).append(r)
