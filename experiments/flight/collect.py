@@ -319,15 +319,16 @@ def plots(out, summary, rows):
     made = []
     base = summary["baselines"]
     worlds = sorted(set(b["experiment"] for b in base))
+    # The variants of experiments.yaml in their order, then any other
+    # (ablations.yaml's).
+    order = VARIANT_ORDER + sorted(set(b["variant"] for b in base) - set(VARIANT_ORDER))
     if base:
         fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
         width = 0.8 / max(1, len(worlds))
         for k, w in enumerate(worlds):
             bs = [b for b in base if b["experiment"] == w]
-            bs.sort(key=lambda b: VARIANT_ORDER.index(b["variant"])
-                    if b["variant"] in VARIANT_ORDER else 99)
-            x = [VARIANT_ORDER.index(b["variant"]) + (k - (len(worlds) - 1) / 2) * width
-                 for b in bs]
+            bs.sort(key=lambda b: order.index(b["variant"]))
+            x = [order.index(b["variant"]) + (k - (len(worlds) - 1) / 2) * width for b in bs]
             axes[0].bar(x, [b["success_rate"] or 0 for b in bs], width, label=w)
             for xi, b in zip(x, bs):
                 axes[0].text(xi, (b["success_rate"] or 0) + 0.02,
@@ -339,8 +340,9 @@ def plots(out, summary, rows):
         for ax, title in zip(axes, ["success rate", "localization losses / flight",
                                     "time to goal (s, successful flights)",
                                     "closest approach to the goal (m, mean)"]):
-            ax.set_xticks(range(len(VARIANT_ORDER)))
-            ax.set_xticklabels(VARIANT_ORDER)
+            ax.set_xticks(range(len(order)))
+            ax.set_xticklabels(order, rotation=30 if len(order) > len(VARIANT_ORDER) else 0,
+                               fontsize=8 if len(order) > len(VARIANT_ORDER) else None)
             ax.set_title(title)
             ax.grid(axis="y", alpha=0.3)
         axes[0].set_ylim(0, 1.05)
@@ -481,9 +483,13 @@ def main():
                       fmt(g["map_wall_rms_mean_m"]))
         md.append("")
 
-    # Baselines: every (experiment with several variants) x variant.
+    # Baselines: every experiment but robustness and determinism (those of
+    # experiments.yaml first, in this order, then any other, e.g. of
+    # ablations.yaml) x variant.
     base_rows = []
-    for name in ("lab360", "lab360_rich", "stairs", "stairs_low", "stairs_rich"):
+    known = ["lab360", "lab360_rich", "stairs", "stairs_low", "stairs_rich"]
+    others = sorted(e for e in by_exp if e not in known and e not in ("robustness", "determinism"))
+    for name in known + others:
         rs = by_exp.get(name, [])
         for v in sorted(set(r["variant"] for r in rs),
                         key=lambda v: VARIANT_ORDER.index(v) if v in VARIANT_ORDER else 99):

@@ -1007,9 +1007,11 @@ struct FlightLoop::Impl {
   // turn does not move it).
   //
   // Before holding (recovery_retreat): back along the trajectory being flown
-  // at the loss, to its start, if the straight path there is free for the
-  // ball that trajectory was planned with. Once retreating, the periodic
-  // checks keep that ball; a retreat that is no longer free holds.
+  // at the loss, toward its start, as far as the straight path there keeps
+  // C <= c_max for the ball that trajectory was planned with (FreeRetreat),
+  // if that is at least recovery_retreat_min_m; once per loss. Once
+  // retreating, the periodic checks keep that ball; a retreat that is no
+  // longer free holds.
   void CheckRecoveryPath(bool force) {
     const double now = link->Now();
     if (recovery_holding || !has_ref) return;

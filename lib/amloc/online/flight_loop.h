@@ -29,7 +29,9 @@
 //      closest to the last good position, on IMU dead reckoning, for up to
 //      recovery_timeout_s, as long as the path is free for the vehicle's
 //      ball grown with the dead reckoning's uncertainty (else toward
-//      another keyframe, else stop and hold); then hover; land after
+//      another keyframe, else back along the trajectory flown at the loss
+//      as far as its own ball is free (recovery_retreat), else stop and
+//      hold); then hover; land after
 //      lost_land_timeout_s without relocalisation (the flight fails).
 //   2.-5. collision avoidance, localization improvement, strategic
 //      exploration, goal striving: Planner::Plan in auto mode, every

@@ -1,0 +1,32 @@
+# Ablations of the flight experiments, kept apart from experiments.yaml so
+# that the main batch stays what the docs describe. Same format (run.py's
+# --definition); results in their own folder:
+#
+#   /usr/bin/python3 experiments/flight/run.py --definition experiments/flight/ablations.yaml \
+#       -o notebooks-data/flight-ablations
+#   /usr/bin/python3 experiments/flight/collect.py -o notebooks-data/flight-ablations
+#
+# stairs_low_24: stairs_low (experiments.yaml) with 24 seeds instead of 6, to
+# tell whether its drop from 4 of 6 (session 5) to 1-2 of 6 (sessions 6-7)
+# is a change of the flight loop or the spread of six flights, and which of
+# session 6's changes matter: the IMU pose prior of the feature SLAM
+# (paper-q-nomp turns it off) and the avoidance trigger on the vehicle's own
+# ball (paper-q-trig10: the trigger ball with the 0.10 m margin, as before
+# session 6); paper-q-m05 is session 6's collision margin (0.05 m, no
+# narrow-margin cycle). docs/flight-experiments.md has the results.
+
+common_args: [--slam, features]
+
+variants:
+  paper-q: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25]
+  paper-q-m05: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --collision-margin, 0.05]
+  paper-q-nomp: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --no-motion-prior]
+  paper-q-trig10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --avoidance-trigger-margin, 0.10]
+
+experiments:
+  stairs_low_24:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper_low.csv
+    seeds: {from: 1, to: 24}
+    variants: [paper-q, paper-q-m05, paper-q-nomp, paper-q-trig10]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
