@@ -47,6 +47,7 @@ struct FlyCliOptions {
   double improvement_quality = 0.4;
   bool paper_rules = false;
   bool exploration_memory = false;
+  bool loss_memory = false;
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   bool no_recovery_retreat = false;
@@ -148,6 +149,9 @@ void Run(const FlyCliOptions& o) {
   if (o.paper_rules && o.exploration_memory)
     throw InputError("--exploration-memory", "", "exploration-memory",
                      "contradicts --paper-rules (which turns it off)");
+  if (o.paper_rules && o.loss_memory)
+    throw InputError("--loss-memory", "", "loss-memory",
+                     "contradicts --paper-rules (the paper's rules only)");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -211,6 +215,7 @@ void Run(const FlyCliOptions& o) {
         fo.localizer.features.keyframe_angle_deg * M_PI / 180.0;
   }
   fo.exploration_memory = o.exploration_memory;
+  fo.loss_memory = o.loss_memory;
   if (o.paper_rules) {
     fo.planner_options.exploration_keyframe_distance = 0.0;
     fo.planner_options.exploration_keyframe_angle = 0.0;
@@ -434,9 +439,12 @@ void Setup(CLI::App& app) {
   sub->add_flag("--exploration-memory", o->exploration_memory,
                 "Exploration does not go back to the destinations it already reached for the "
                 "current goal (docs/planning.md, 'Flight extensions')");
+  sub->add_flag("--loss-memory", o->loss_memory,
+                "Goal striving and exploration avoid the poses where tracking was lost on the way "
+                "to the current goal (0.3 m, 0.4 rad; docs/planning.md, 'Flight extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
-                "tie-break, no new-keyframe exploration, no exploration memory (docs/planning.md, "
+                "tie-break, no new-keyframe exploration, no exploration or loss memory (docs/planning.md, "
                 "'Flight extensions')");
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "--slam features: track without the soft IMU pose prior in the pose refinement "

@@ -13,7 +13,13 @@
 # (paper-q-nomp turns it off) and the avoidance trigger on the vehicle's own
 # ball (paper-q-trig10: the trigger ball with the 0.10 m margin, as before
 # session 6); paper-q-m05 is session 6's collision margin (0.05 m, no
-# narrow-margin cycle). docs/flight-experiments.md has the results.
+# narrow-margin cycle).
+#
+# robustness: the 100 random worlds of experiments.yaml (every fault on) with
+# the loss memory (paper-q-lm, `amloc fly --loss-memory`), to compare with
+# experiments.yaml's paper-q on the same seeds; without the snapshot check.
+#
+# docs/flight-experiments.md has the results.
 
 common_args: [--slam, features]
 
@@ -22,6 +28,7 @@ variants:
   paper-q-m05: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --collision-margin, 0.05]
   paper-q-nomp: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --no-motion-prior]
   paper-q-trig10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --avoidance-trigger-margin, 0.10]
+  paper-q-lm: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --loss-memory]
 
 experiments:
   stairs_low_24:
@@ -30,3 +37,10 @@ experiments:
     seeds: {from: 1, to: 24}
     variants: [paper-q, paper-q-m05, paper-q-nomp, paper-q-trig10]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+
+  robustness:
+    world: random
+    goals: auto
+    seeds: {from: 1, to: 100}
+    variants: [paper-q-lm]
+    args: [--faults, all-on, --max-duration, 300, --no-plots]

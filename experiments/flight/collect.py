@@ -564,7 +564,8 @@ def main():
                    lambda g: "%s / %s" % (fmt(g["recoveries_total"]),
                                           fmt(g["recoveries_successful_total"]))),
                row("snapshots readable by `amloc map info`",
-                   lambda g: "%d / %d" % (g["snapshots_readable"], g["snapshots_total"])),
+                   lambda g: "%d / %d" % (g["snapshots_readable"], g["snapshots_total"])
+                   if g["snapshots_total"] else "not checked"),
                row("flights where amloc fly failed (no report)",
                    lambda g: "%d" % g["flights_without_report"]),
                row("hovering (share, mean)", lambda g: fmt(g["hover_share_mean"], 2)), ""]

@@ -615,6 +615,55 @@ TEST(Planner, ExplorationMemorySkipsTheDestinationsAlreadyReached) {
   }
 }
 
+// Loss memory: goal striving and exploration do not choose a candidate (nor
+// a refined state) within 0.3 m and 0.4 rad of a pose where tracking was
+// lost; the next best is. Bad poses are one clear error.
+TEST(Planner, LossMemoryAvoidsThePosesWhereTrackingWasLost) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{0, 0, 1}});
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({5, 0, 1}, 0.0);
+  for (RefineAlgorithm refine : {RefineAlgorithm::kNone, RefineAlgorithm::kCobyla}) {
+    SCOPED_TRACE(RefineAlgorithmName(refine));
+    PlannerOptions o;
+    o.refine = refine;
+    const PlanResult plain = Planner(map, ev, occ, o).Plan(current, goal);
+    ASSERT_EQ(plain.status, PlanStatus::kOk);
+    ASSERT_EQ(plain.mode, PlanMode::kGoalStriving);
+    o.loss_poses.push_back(plain.world_from_cam);
+    const PlanResult r = Planner(map, ev, occ, o).Plan(current, goal);
+    ASSERT_EQ(r.status, PlanStatus::kOk);
+    EXPECT_EQ(r.mode, PlanMode::kGoalStriving);
+    const bool away = (r.state.head<3>() - plain.state.head<3>()).norm() >= 0.3 - 1e-9 ||
+                      std::abs(WrapAngle(r.state[3] - plain.state[3])) >= 0.4 - 1e-9;
+    EXPECT_TRUE(away) << r.state.transpose() << " vs " << plain.state.transpose();
+    // Still the best of the rest: as close to the goal as the grid allows
+    // (another yaw at the same position).
+    EXPECT_NEAR(r.goal_distance, plain.goal_distance, 1e-9);
+    // Exploration too.
+    const PlanResult e0 =
+        Planner(map, ev, occ, PlannerOptions()).Plan(current, goal, PlanMode::kExploration);
+    PlannerOptions oe;
+    oe.refine = refine;
+    oe.loss_poses.push_back(e0.world_from_cam);
+    const PlanResult e = Planner(map, ev, occ, oe).Plan(current, goal, PlanMode::kExploration);
+    ASSERT_EQ(e0.status, PlanStatus::kOk);
+    ASSERT_EQ(e.status, PlanStatus::kOk);
+    EXPECT_TRUE((e.state.head<3>() - e0.state.head<3>()).norm() >= 0.3 - 1e-9 ||
+                std::abs(WrapAngle(e.state[3] - e0.state[3])) >= 0.4 - 1e-9)
+        << e.state.transpose() << " vs " << e0.state.transpose();
+  }
+  PlannerOptions bad;
+  bad.loss_poses.push_back(kG.HorizontalPose({std::nan(""), 0, 1}, 0.0));
+  try {
+    Planner(map, ev, occ, bad);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("loss_poses"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Planner, UnsafeInputsAndTheReachedGoal) {
   const OccupancyMap& occ = SharedWall();
   FakeEvaluator ev;

@@ -93,6 +93,7 @@ std::string FlightOptions::Check() const {
   if (!(max_duration_s > 0)) return "max_duration_s must be > 0";
   if (!(replan_period_s > 0)) return "replan_period_s must be > 0";
   if (exploration_memory_size < 0) return "exploration_memory_size must be >= 0";
+  if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
   if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
     return "dead_reckoning must be auto, imu or odometry";
@@ -371,6 +372,7 @@ struct FlightLoop::Impl {
   // Exploration memory: the exploration targets reached for the current
   // goal (camera poses).
   std::vector<Rigid3d> explored;
+  std::vector<Rigid3d> loss_poses;  // loss memory (camera poses)
   size_t goal_index = 0;
   double goal_start_time = 0.0;
   double lost_since = -1.0;
@@ -630,6 +632,11 @@ struct FlightLoop::Impl {
     if (r.state == TrackingState::kLost && before != TrackingState::kLost) {
       ++report.localization_losses;
       lost_since = link->Now();
+      if (o.loss_memory && has_estimate) {
+        loss_poses.push_back(CamPose(DrPose()));
+        if (loss_poses.size() > size_t(std::max(0, o.loss_memory_size)))
+          loss_poses.erase(loss_poses.begin());
+      }
       Event("lost", "tracking lost (" + std::to_string(r.found) + " of " +
                         std::to_string(r.attempted) + " found)");
     }
@@ -669,6 +676,7 @@ struct FlightLoop::Impl {
     goal_start_time = t;
     new_goal_pending = true;
     explored.clear();
+    loss_poses.clear();
     if (goal_index >= goals.size()) {
       report.success = true;
       report.end_reason = "every goal reached";
@@ -758,6 +766,7 @@ struct FlightLoop::Impl {
         cycle_options.collision_radius = radii[attempt];
         plan_radius = radii[attempt] > 0 ? radii[attempt] : occupancy.options().vehicle_radius;
         if (o.exploration_memory) cycle_options.exploration_visited = explored;
+        if (o.loss_memory) cycle_options.loss_poses = loss_poses;
         Planner planner(*snapshot, *evaluator, occupancy, cycle_options);
         if (after_emergency) {
           r = planner.Plan(current_cam, goal_cam, PlanMode::kGoalStriving);

@@ -179,6 +179,13 @@ struct FlightOptions {
   // 3 vs 5 of 6: docs/planning.md).
   bool exploration_memory = false;
   int exploration_memory_size = 50;
+  // Loss memory (our extension, session 8, PlannerOptions::loss_poses): the
+  // camera pose (dead-reckoned) at every loss of tracking is remembered until
+  // the goal is reached (at most loss_memory_size, the oldest forgotten
+  // first), and goal striving and exploration do not choose its
+  // neighbourhood. Opt-in (`amloc fly --loss-memory`; docs/planning.md).
+  bool loss_memory = false;
+  int loss_memory_size = 20;
   double goal_yaw_tolerance_rad = 10.0 * M_PI / 180.0;
 
   // Start-up.

@@ -108,6 +108,14 @@ std::string PlannerOptions::Check() const {
       break;
     }
   }
+  for (const Rigid3d& v : loss_poses) {
+    if (!v.translation.allFinite() || !v.rotation.coeffs().allFinite()) {
+      s << "loss_poses must be finite; ";
+      break;
+    }
+  }
+  if (!(loss_memory_radius >= 0.0)) s << "loss_memory_radius must be >= 0; ";
+  if (!(loss_memory_yaw >= 0.0)) s << "loss_memory_yaw must be >= 0; ";
   return s.str();
 }
 
@@ -146,6 +154,7 @@ Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
     keyframes_.emplace_back(id, kf.cam_from_world.Inverse());
   }
   for (const Rigid3d& v : options.exploration_visited) visited_.push_back(StateOf(gravity_, v));
+  for (const Rigid3d& v : options.loss_poses) losses_.push_back(StateOf(gravity_, v));
   if (options.quality_source != QualitySource::kPaper) {
     CriterionQualityOptions q;
     q.source = options.quality_source;
@@ -406,6 +415,8 @@ bool Planner::GoalStriving(Cycle& c) const {
     } else if (!(c.distance[i] < d_needed)) {
       reject(i, "no progress: goal distance " + Fmt(c.distance[i]) + " m >= " +
                     Fmt(r.current_goal_distance) + " m - " + Fmt(options_.min_progress));
+    } else if (NearLoss(c.grid[i])) {
+      reject(i, "near a pose where tracking was lost (loss memory)");
     } else {
       closer.push_back(i);
     }
@@ -488,6 +499,15 @@ bool Planner::AlreadyExplored(const VehicleState& s) const {
   return false;
 }
 
+bool Planner::NearLoss(const VehicleState& s) const {
+  for (const VehicleState& v : losses_) {
+    if ((s.head<3>() - v.head<3>()).norm() < options_.loss_memory_radius &&
+        std::abs(WrapAngle(s[3] - v[3])) < options_.loss_memory_yaw)
+      return true;
+  }
+  return false;
+}
+
 bool Planner::GivesNewKeyframe(const Rigid3d& world_from_cam) const {
   if (!(options_.exploration_keyframe_distance > 0.0)) return true;
   const Eigen::Vector3d axis = world_from_cam.rotation * Eigen::Vector3d::UnitZ();
@@ -554,6 +574,14 @@ bool Planner::Exploration(Cycle& c) const {
         if (options_.record_rejections) {
           auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
           p.rejection = "an exploration destination already reached (exploration memory)";
+          r.rejected.push_back(std::move(p));
+        }
+        continue;
+      }
+      if (NearLoss(c.grid[i])) {
+        if (options_.record_rejections) {
+          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+          p.rejection = "near a pose where tracking was lost (loss memory)";
           r.rejected.push_back(std::move(p));
         }
         continue;
@@ -943,6 +971,10 @@ void Planner::Refine(Cycle& c, bool exploration) const {
   }
   if (exploration && AlreadyExplored(best)) {
     VLOG(1) << "refined state rejected: an exploration destination already reached";
+    return;
+  }
+  if (NearLoss(best)) {
+    VLOG(1) << "refined state rejected: near a pose where tracking was lost";
     return;
   }
   const double best_f = prob.best_f;

@@ -172,6 +172,16 @@ struct PlannerOptions {
   // flights went A -> B -> A -> ... for minutes (exploration and goal
   // striving, or two explorations, sending each other back). Empty: off.
   std::vector<Rigid3d> exploration_visited;
+  // Loss memory (our extension, session 8; the flight loop fills it): camera
+  // poses (world_from_cam) where tracking was lost on the way to the current
+  // goal. A goal-striving or exploration candidate (or refined state) within
+  // loss_memory_radius (m, position) and loss_memory_yaw (rad) of one is not
+  // a destination: what made tracking fail there (in the simulator's random
+  // worlds mostly an obstacle hiding the map) is not in Q, so the planner
+  // would send the vehicle back. Empty: off.
+  std::vector<Rigid3d> loss_poses;
+  double loss_memory_radius = 0.3;
+  double loss_memory_yaw = 0.4;
   // Spacing (m) of the poses on the straight path to the goal that select the
   // exploration mask.
   double exploration_path_spacing = 0.3;
@@ -296,6 +306,8 @@ class Planner {
   bool MovesFrom(const VehicleState& s0, const VehicleState& s) const;
   // Whether s is within the neighbourhood of an exploration_visited pose.
   bool AlreadyExplored(const VehicleState& s) const;
+  // Whether s is within the loss memory's neighbourhood of a loss pose.
+  bool NearLoss(const VehicleState& s) const;
   bool Improvement(Cycle& c) const;
   bool Avoidance(Cycle& c) const;
   void ScoreGrid(Cycle& c) const;
@@ -314,6 +326,7 @@ class Planner {
   const OccupancyMap* occupancy_;
   std::vector<std::pair<keyframe_t, Rigid3d>> keyframes_;  // world_from_cam
   std::vector<VehicleState> visited_;  // exploration_visited as states
+  std::vector<VehicleState> losses_;   // loss_poses as states
 };
 
 }  // namespace amloc
