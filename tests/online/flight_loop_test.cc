@@ -348,6 +348,51 @@ TEST(FlightLoop, RecoveryRetreatsAlongTheFlownTrajectory) {
   EXPECT_GT(without.d_end, without.d_loss - 0.05);
 }
 
+// The loss memory in the loop: the pose estimated when tracking was lost
+// (here by a blank camera) is handed to every later planning cycle of the
+// goal, so no goal-striving or exploration target comes within 0.3 m and
+// 0.4 rad of it; without the memory the planner does send the vehicle back
+// there.
+TEST(FlightLoop, LossMemoryKeepsTheTargetsAwayFromWhereTrackingWasLost) {
+  const sim::World world = sim::LoadWorld("stairs");
+  // Returns the number of goal / explore targets planned after the loss
+  // within the neighbourhood of the pose estimated at the loss.
+  auto fly = [&](bool memory, int* after) {
+    ScriptedLink link(world, 4);
+    link.blank_from = 7.4;
+    link.blank_to = 10.4;
+    FlightOptions o = Options(world, 60);
+    o.loss_memory = memory;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run(NearGoal());
+    double lost_at = -1.0;
+    for (const auto& e : r.events)
+      if (e.kind == "lost") {
+        lost_at = e.time;
+        break;
+      }
+    EXPECT_GE(lost_at, 7.4);
+    const TickRecord* at_loss = nullptr;
+    for (const auto& t : loop.ticks())
+      if (t.time <= lost_at + 1e-9 && t.has_estimate) at_loss = &t;
+    EXPECT_NE(at_loss, nullptr);
+    int near = 0;
+    *after = 0;
+    for (const auto& p : loop.plans()) {
+      if (p.time <= lost_at || (p.mode != "goal" && p.mode != "explore") || !at_loss) continue;
+      ++*after;
+      if ((p.target_position - at_loss->est_position).norm() < 0.3 &&
+          std::abs(sim::WrapAngle(p.target_yaw - at_loss->est_yaw)) < 0.4)
+        ++near;
+    }
+    return near;
+  };
+  int after_without = 0, after_with = 0;
+  ASSERT_GE(fly(false, &after_without), 1);
+  EXPECT_EQ(fly(true, &after_with), 0);
+  EXPECT_GE(after_with, 1);
+}
+
 // The naive planner flies straight to its goal, here 0.2 m in front of the
 // frame's -x wall (x = -1.5 m), behind the vehicle, which faces +x and so
 // never sees that space: without the brake (the naive baseline's default)
