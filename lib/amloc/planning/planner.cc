@@ -561,37 +561,29 @@ bool Planner::Exploration(Cycle& c) const {
   std::vector<uint8_t> novel(c.grid.size(), 1);
   {
     std::vector<Rigid3d> cams;
+    // Records why candidate i is no destination (record_rejections).
+    auto reject = [&](size_t i, std::string why) {
+      if (!options_.record_rejections) return;
+      auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
+      p.rejection = std::move(why);
+      r.rejected.push_back(std::move(p));
+    };
     for (size_t i = 0; i < c.grid.size(); ++i) {
       if (options_.exploration_must_move && !MovesFrom(c.s0, c.grid[i])) {
-        if (options_.record_rejections) {
-          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-          p.rejection = "the current state (exploration must move)";
-          r.rejected.push_back(std::move(p));
-        }
+        reject(i, "the current state (exploration must move)");
         continue;
       }
       if (AlreadyExplored(c.grid[i])) {
-        if (options_.record_rejections) {
-          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-          p.rejection = "an exploration destination already reached (exploration memory)";
-          r.rejected.push_back(std::move(p));
-        }
+        reject(i, "an exploration destination already reached (exploration memory)");
         continue;
       }
       if (NearLoss(c.grid[i])) {
-        if (options_.record_rejections) {
-          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-          p.rejection = "near a pose where tracking was lost (loss memory)";
-          r.rejected.push_back(std::move(p));
-        }
+        reject(i, "near a pose where tracking was lost (loss memory)");
         continue;
       }
       if (c.collision[i] > c_max) {
-        if (options_.record_rejections) {
-          auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, i);
-          p.rejection = "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision);
-          r.rejected.push_back(std::move(p));
-        }
+        if (options_.record_rejections)  // (no formatting otherwise: thousands per cycle)
+          reject(i, "collision " + Fmt(c.collision[i]) + " > " + Fmt(options_.max_collision));
         continue;
       }
       const Rigid3d world_from_cam = PoseOf(gravity_, c.grid[i]);
