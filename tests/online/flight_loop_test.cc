@@ -86,6 +86,13 @@ FlightOptions Options(const sim::World& world, double max_duration) {
 
 std::vector<Goal> NearGoal() { return {Goal{1, Eigen::Vector3d(1.2, 0.0, 1.2), 0.0}}; }
 
+// The time of the first event of `kind` (-1: none).
+double FirstEventTime(const FlightReport& r, const std::string& kind) {
+  for (const auto& e : r.events)
+    if (e.kind == kind) return e.time;
+  return -1.0;
+}
+
 std::vector<std::string> PhaseSequence(const FlightReport& r) {
   std::vector<std::string> out;
   for (const auto& e : r.events)
@@ -313,12 +320,7 @@ TEST(FlightLoop, RecoveryRetreatsAlongTheFlownTrajectory) {
     }
     // The last plan before the loss started the trajectory; the vehicle's
     // true position then, at the loss and at the end of the recovery.
-    double lost_at = -1.0;
-    for (const auto& e : out.report.events)
-      if (e.kind == "lost") {
-        lost_at = e.time;
-        break;
-      }
+    const double lost_at = FirstEventTime(out.report, "lost");
     EXPECT_GE(lost_at, 7.4);
     double plan_at = -1.0;
     for (const auto& p : loop.plans())
@@ -365,12 +367,7 @@ TEST(FlightLoop, LossMemoryKeepsTheTargetsAwayFromWhereTrackingWasLost) {
     o.loss_memory = memory;
     FlightLoop loop(&link, o, &world);
     const FlightReport r = loop.Run(NearGoal());
-    double lost_at = -1.0;
-    for (const auto& e : r.events)
-      if (e.kind == "lost") {
-        lost_at = e.time;
-        break;
-      }
+    const double lost_at = FirstEventTime(r, "lost");
     EXPECT_GE(lost_at, 7.4);
     const TickRecord* at_loss = nullptr;
     for (const auto& t : loop.ticks())

@@ -391,10 +391,9 @@ struct FlightLoop::Impl {
   // Recovery: the time of the last path check, and whether the vehicle holds.
   double recovery_checked_at = -1e30;
   bool recovery_holding = false;
-  // The ball radius of the current plan cycle, and that of the trajectory
-  // being flown (set with it); the retreat target and its ball, taken when
-  // tracking is lost (FlightOptions::recovery_retreat).
-  double plan_radius = 0.0;
+  // The ball radius the trajectory being flown was planned with (set with
+  // it); the retreat target and its ball, taken when tracking is lost
+  // (FlightOptions::recovery_retreat).
   double segment_radius = 0.0;
   bool has_retreat = false;
   BodyPose retreat_to;
@@ -701,7 +700,8 @@ struct FlightLoop::Impl {
     PlanRecord rec;
     rec.time = t;
     rec.trigger = trigger;
-    plan_radius = occupancy.options().vehicle_radius;
+    // The ball of this cycle's attempt (below), for the trajectory it sets.
+    double plan_radius = occupancy.options().vehicle_radius;
     const auto t0 = std::chrono::steady_clock::now();
     auto finish = [&](const BodyPose& target, const std::string& m, const std::string& status,
                       const std::string& reason) {
@@ -971,21 +971,10 @@ struct FlightLoop::Impl {
     if (radius) *radius = r;
     return occupancy.TrajectoryCollisionProbability(BallCentre(cur), BallCentre(target), r);
   }
-  // C of the straight path a -> b for a ball of `radius`, at every
-  // resolution / 2 after a (the planner's trajectory check: the ball where
-  // the vehicle already is does not count).
-  double PathCollisionAfterStart(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                 double radius) const {
-    const double step = 0.5 * occupancy.options().resolution;
-    const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
-    double c = 0.0;
-    for (int i = 1; i <= n; ++i)
-      c = std::max(c, occupancy.CollisionProbability(a + (b - a) * (double(i) / n), radius));
-    return c;
-  }
   // How far the straight path cur -> to keeps C <= c_max for a ball of
-  // `radius` (samples every resolution / 2 after cur, as
-  // PathCollisionAfterStart), and the body pose there in *target (yaw: the
+  // `radius` (samples every resolution / 2 after cur, as the planner's
+  // trajectory check: the ball where the vehicle already is does not count),
+  // and the body pose there in *target (yaw: the
   // end's with the ball on the body origin, where a turn does not move it,
   // else interpolated like the position).
   double FreeRetreat(const BodyPose& cur, const BodyPose& to, double radius,
@@ -1038,10 +1027,12 @@ struct FlightLoop::Impl {
       EnterMode("recover_hold");
     };
     if (recovery_retreating) {
-      const double cr = PathCollisionAfterStart(BallCentre(cur), BallCentre(ref.to), retreat_radius);
-      if (cr > c_max)
-        hold("retreat not free any more (C " + Fixed(cr, 2) + ", ball " + Fixed(retreat_radius, 2) +
-             " m)");
+      BodyPose end;
+      const double left = (ref.to.position - cur.position).norm();
+      const double free = FreeRetreat(cur, ref.to, retreat_radius, &end);
+      if (free < left - 1e-9)
+        hold("retreat not free any more (free for " + Fixed(free, 2) + " of " + Fixed(left, 2) +
+             " m, ball " + Fixed(retreat_radius, 2) + " m)");
       return;
     }
     double radius = 0.0;
