@@ -110,6 +110,49 @@ TEST(FaultSchedule, DropRateLatencyOcclusionAndGustShape) {
   EXPECT_TRUE(saw_gust);
 }
 
+// Scripted events join the generated ones as given: a gust of 0.6 m/s in
+// +x over [2, 4] s (peak at 3 s, half at 2.5 s) and a lag over [5, 6) s,
+// merged in start order with the lags a rate generates.
+TEST(FaultSchedule, ScriptedEventsAreAddedAsGiven) {
+  FaultOptions o;
+  FaultEvent gust;
+  gust.kind = FaultKind::kGust;
+  gust.start = 2.0;
+  gust.end = 4.0;
+  gust.wind_peak = Eigen::Vector3d(0.6, 0.0, 0.0);
+  FaultEvent lag;
+  lag.kind = FaultKind::kLag;
+  lag.start = 5.0;
+  lag.end = 6.0;
+  o.scripted = {lag, gust};
+  const FaultSchedule s(o);
+  ASSERT_EQ(s.events().size(), 2u);
+  EXPECT_EQ(s.events()[0].kind, FaultKind::kGust);
+  EXPECT_NEAR(s.GustAt(3.0).x(), 0.6, 1e-12);
+  EXPECT_NEAR(s.GustAt(2.5).x(), 0.3, 1e-12);
+  EXPECT_EQ(s.GustAt(1.9).norm(), 0.0);
+  EXPECT_EQ(s.GustAt(4.0).norm(), 0.0);
+  EXPECT_FALSE(s.LinkDown(4.9));
+  EXPECT_TRUE(s.LinkDown(5.5));
+  EXPECT_FALSE(s.LinkDown(6.0));
+  // With generated lags too: every event is there, sorted by start.
+  FaultOptions g = o;
+  g.lag_rate_per_min = 2.0;
+  g.horizon_s = 600.0;
+  const FaultSchedule m(g);
+  EXPECT_GT(m.events().size(), 3u);
+  for (size_t i = 1; i < m.events().size(); ++i)
+    EXPECT_LE(m.events()[i - 1].start, m.events()[i].start);
+  EXPECT_NEAR(m.GustAt(3.0).x(), 0.6, 1e-12);
+  // Bad events.
+  FaultOptions bad = o;
+  bad.scripted[0].end = bad.scripted[0].start;
+  EXPECT_THROW(FaultSchedule{bad}, InputError);
+  bad = o;
+  bad.scripted[1].wind_peak.x() = std::nan("");
+  EXPECT_THROW(FaultSchedule{bad}, InputError);
+}
+
 TEST(FaultSchedule, OptionsAreChecked) {
   FaultOptions o;
   o.frame_drop_probability = 1.5;

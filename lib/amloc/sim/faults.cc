@@ -39,6 +39,9 @@ void FaultOptions::Check() const {
   if (!(latency_s >= 0)) bad("latency_s", "must be >= 0");
   if (!(latency_jitter_s >= 0)) bad("latency_jitter_s", "must be >= 0");
   if (occlusion_grey < 0 || occlusion_grey > 255) bad("occlusion_grey", "must be in [0, 255]");
+  for (const FaultEvent& e : scripted)
+    if (!(e.start >= 0 && e.end > e.start && std::isfinite(e.end) && e.wind_peak.allFinite()))
+      bad("scripted", "every event needs 0 <= start < end and a finite wind");
   if (!(gust_max_speed >= 0)) bad("gust_max_speed", "must be >= 0");
   if (!(horizon_s > 0 && horizon_s <= 1e7)) bad("horizon_s", "must be in (0, 1e7]");
 }
@@ -88,8 +91,13 @@ FaultSchedule::FaultSchedule(const FaultOptions& options) : options_(options) {
       t = e.end;
     }
   }
-  std::stable_sort(events_.begin(), events_.end(),
-                   [](const FaultEvent& a, const FaultEvent& b) { return a.start < b.start; });
+  for (const FaultEvent& e : options_.scripted) {
+    by_kind_[static_cast<int>(e.kind)].push_back(e);
+    events_.push_back(e);
+  }
+  const auto by_start = [](const FaultEvent& a, const FaultEvent& b) { return a.start < b.start; };
+  std::stable_sort(events_.begin(), events_.end(), by_start);
+  for (auto& k : by_kind_) std::stable_sort(k.begin(), k.end(), by_start);
 }
 
 namespace {

@@ -31,6 +31,16 @@
 
 namespace amloc::sim {
 
+enum class FaultKind { kLag = 0, kOcclusion = 1, kGust = 2 };
+std::string FaultKindName(FaultKind kind);
+
+struct FaultEvent {
+  FaultKind kind = FaultKind::kLag;
+  double start = 0.0;  // s
+  double end = 0.0;    // s, > start
+  Eigen::Vector3d wind_peak = Eigen::Vector3d::Zero();  // gusts only (m/s)
+};
+
 struct FaultOptions {
   // Seed of every fault stream.
   uint64_t seed = 1;
@@ -57,22 +67,16 @@ struct FaultOptions {
   double gust_max_speed = 1.0;
   // Events are generated on [0, horizon_s] (s, > 0).
   double horizon_s = 3600.0;
+  // Scripted events added to the generated ones as given (tests, scripted
+  // experiments): 0 <= start < end, finite wind. Where two events of a kind
+  // overlap, the later one is in effect from its start to its end.
+  std::vector<FaultEvent> scripted;
 
   void Check() const;
   // A moderate everything-on preset (used by the robustness experiments):
   // 2% drops, a lag every 5 min (1..20 s), 80 ms +- 40 ms latency, an
   // occlusion every 2 min (0.2..2 s), a gust every minute (up to 1 m/s).
   static FaultOptions AllOn(uint64_t seed);
-};
-
-enum class FaultKind { kLag = 0, kOcclusion = 1, kGust = 2 };
-std::string FaultKindName(FaultKind kind);
-
-struct FaultEvent {
-  FaultKind kind = FaultKind::kLag;
-  double start = 0.0;  // s
-  double end = 0.0;    // s, > start
-  Eigen::Vector3d wind_peak = Eigen::Vector3d::Zero();  // gusts only (m/s)
 };
 
 class FaultSchedule {
