@@ -51,9 +51,11 @@ struct FlyCliOptions {
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   bool no_recovery_retreat = false;
+  bool no_accel_bias = false;
   // The flight loop's own defaults, so that --help and FlightOptions agree.
   double avoidance_trigger_margin = online::FlightOptions().avoidance_trigger_margin_m;
   double collision_margin = online::FlightOptions().collision_margin_m;
+  double hold_damping = online::FlightOptions().hold_damping;
   double narrow_collision_margin = online::FlightOptions().narrow_collision_margin_m;
   bool realtime = false;
   double max_duration = 600.0;
@@ -200,6 +202,8 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.recovery_retreat = !o.no_recovery_retreat;
+  fo.dead_reckoning_filter.estimate_accel_bias = !o.no_accel_bias;
+  fo.hold_damping = o.hold_damping;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
   fo.narrow_collision_margin_m = o.narrow_collision_margin;
@@ -452,6 +456,15 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");
+  sub->add_flag("--no-accel-bias", o->no_accel_bias,
+                "IMU dead reckoning without the accelerometer bias estimated from the visual "
+                "fixes (before session 9; docs/online.md, 'Dead reckoning')");
+  sub->add_option("--hold-damping", o->hold_damping,
+                  "While lost and holding, oppose this many times the dead-reckoned velocity "
+                  "(gusts, the coast into the hold; 0: off, the hold before session 9; "
+                  "docs/online.md, 'Lost holds')")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_option("--collision-margin", o->collision_margin,
                   "Added to the vehicle's 0.3 m radius for every planned target and trajectory "
                   "(m, >= 0; docs/online.md, 'Collisions')")

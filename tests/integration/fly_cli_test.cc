@@ -18,12 +18,18 @@ std::string WriteGoals(const TempDir& dir, const std::string& rows) {
   return path;
 }
 
+// The stairs flights below use the exploration memory: without it, seed 1
+// (with the accelerometer bias estimated, session 9) goes back and forth
+// between a goal-striving target and an exploration target that sees
+// nothing new until the time runs out (docs/online.md, "Built-in goals and
+// the demo flight").
 TEST(FlyCli, ShortFlightWritesTheReportAndLogs) {
   TempDir dir;
   const std::string goals = WriteGoals(dir, "1,1.2,0,1.2,1,0,0,0\n");
   const std::string out = dir.File("flight");
-  const CommandResult r = RunAmloc("fly --world stairs --goals " + goals +
-                                   " --seed 1 --max-duration 120 --no-plots --json -o " + out);
+  const CommandResult r =
+      RunAmloc("fly --world stairs --goals " + goals +
+               " --seed 1 --exploration-memory --max-duration 120 --no-plots --json -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   for (const char* k : {"success", "goals_reached", "collisions", "localization_losses",
@@ -101,7 +107,8 @@ TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
   const std::string cmds = dir.File("commands.txt");
   std::ofstream(cmds) << "# client\ngoal 2.0,0,1.4,1,0,0,0\n";
   CommandResult r = RunAmloc("fly --world stairs --goals " + goals + " --commands " + cmds +
-                             " --max-duration 90 --no-plots --json -o " + dir.File("a"));
+                             " --exploration-memory --max-duration 240 --no-plots --json -o " +
+                             dir.File("a"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["goals_total"], 2);

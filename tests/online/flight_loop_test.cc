@@ -24,8 +24,9 @@ namespace {
 // blank window frames arrive without features (a covered lens).
 class ScriptedLink : public DroneLink {
  public:
-  ScriptedLink(const sim::World& world, uint64_t seed)
-      : sim_(world, DefaultSimLinkOptions(seed, true, false)) {}
+  ScriptedLink(const sim::World& world, uint64_t seed,
+               const std::vector<sim::FaultEvent>& scripted_faults = {})
+      : sim_(world, WithFaults(DefaultSimLinkOptions(seed, true, false), scripted_faults)) {}
   double blackout_from = 1e30, blackout_to = 1e30;
   double blank_from = 1e30, blank_to = 1e30;
   bool Dark() const { return Now() >= blackout_from && Now() < blackout_to; }
@@ -73,6 +74,10 @@ class ScriptedLink : public DroneLink {
   VelocityCommand last_command;
 
  private:
+  static SimLinkOptions WithFaults(SimLinkOptions o, const std::vector<sim::FaultEvent>& events) {
+    o.drone.faults.scripted = events;
+    return o;
+  }
   SimDroneLink sim_;
 };
 
@@ -106,6 +111,11 @@ TEST(FlightLoop, StartUpReachesANearGoalAndLands) {
   testing::TempDir dir;
   FlightOptions o = Options(world, 120);
   o.output_dir = dir.path();
+  // Without the exploration memory this seed's flight (with the bias
+  // estimate of session 9) goes back and forth between a goal-striving
+  // target 0.75 m short of the goal and an exploration target that sees
+  // nothing new, for the whole 120 s (docs/planning.md, "Flight extensions").
+  o.exploration_memory = true;
   FlightLoop loop(&link, o, &world);
   const FlightReport r = loop.Run(NearGoal());
   EXPECT_TRUE(r.success) << r.end_reason;
@@ -284,6 +294,50 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
   // The plain ball: either the path is free (no hold, -1) or the hold
   // names the vehicle's ball with the margin, 0.40 m.
   EXPECT_TRUE(ball_plain == -1.0 || std::abs(ball_plain - ball) < 0.005) << ball_plain;
+}
+
+// The hold of the test above (no retreat) with a gust of 0.8 m/s across
+// the stairs' frame while the vehicle holds, lost: the simulated vehicle's
+// own hold lets the wind push it off (sim_link.h, up to w tau); the gust
+// damping opposes the dead-reckoned velocity beyond its wash-out and keeps
+// the vehicle nearer to where it stopped.
+TEST(FlightLoop, LostHoldDampsAGust) {
+  const sim::World world = sim::LoadWorld("stairs");
+  sim::FaultEvent gust;
+  gust.kind = sim::FaultKind::kGust;
+  gust.start = 8.8;
+  gust.end = 10.8;
+  gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
+  auto fly = [&](double damping, double* hold_start) {
+    ScriptedLink link(world, 4, {gust});
+    link.blank_from = 8.0;
+    link.blank_to = 11.0;
+    FlightOptions o = Options(world, 30);
+    o.recovery_retreat = false;
+    o.hold_damping = damping;
+    FlightLoop loop(&link, o, &world);
+    loop.Run(NearGoal());
+    // The largest horizontal distance from where the hold started, over
+    // the hold.
+    const TickRecord* first = nullptr;
+    double worst = 0.0;
+    for (const auto& t : loop.ticks()) {
+      if (t.mode != "recover_hold") continue;
+      if (!first) first = &t;
+      worst = std::max(worst, (t.true_position - first->true_position).head<2>().norm());
+    }
+    *hold_start = first ? first->time : -1.0;
+    return worst;
+  };
+  double start_damped = -1.0, start_free = -1.0;
+  const double damped = fly(FlightOptions().hold_damping, &start_damped);
+  const double free = fly(0.0, &start_free);
+  // Both held before the gust came (the same flight up to the loss).
+  ASSERT_GE(start_damped, 8.0 - 1e-9);
+  ASSERT_LT(start_damped, gust.start);
+  EXPECT_NEAR(start_free, start_damped, 1e-9);
+  EXPECT_GT(free, 0.2);
+  EXPECT_LT(damped, 0.5 * free) << damped << " vs " << free;
 }
 
 // The same lost window with the retreat (the default): no keyframe's path
@@ -527,6 +581,9 @@ TEST(FlightLoop, VideoLatencyDoesNotFreezeTheFeatureSlamEstimate) {
     o.camera_offset = so.drone.vehicle.camera_offset;
     o.localizer.features.seed = 60;
     o.localizer.features.motion_prior = motion_prior;
+    // The dead reckoning of session 5 too: with the bias estimate (session
+    // 9) the estimate without the prior stays within 0.17 m here.
+    o.dead_reckoning_filter.estimate_accel_bias = false;
     o.avoidance_trigger_margin_m = o.collision_margin_m;
     o.planner_options.min_quality = 0.2;
     o.planner_options.improvement_quality = 0.25;
@@ -696,7 +753,7 @@ TEST(FlightLoop, DemoFlightReachesItsGoals) {
   EXPECT_TRUE(r.success) << r.end_reason;
   EXPECT_EQ(r.goals_reached, 2u);
   EXPECT_EQ(r.collisions, 0u);
-  EXPECT_LE(r.duration_s, 150.0 + 10.0);
+  EXPECT_LE(r.duration_s, DemoFlightOptions(sim::LoadWorld("stairs")).max_duration_s + 5.0);
   EXPECT_TRUE(std::ifstream(dir.File("demo/report.json")).good());
 }
 
@@ -711,6 +768,11 @@ TEST(FlightLoop, NarrowMarginCycleFliesWhereTheWideBallHovers) {
     SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
     FlightOptions o = DemoFlightOptions(world, 1);
     o.narrow_collision_margin_m = narrow;
+    // The demo flight of session 7, where the dead end was found: without
+    // the bias estimate and the exploration memory (session 9), 150 s.
+    o.dead_reckoning_filter.estimate_accel_bias = false;
+    o.exploration_memory = false;
+    o.max_duration_s = 150.0;
     FlightLoop loop(&link, o, &world);
     return loop.Run(BuiltinGoals(world));
   };

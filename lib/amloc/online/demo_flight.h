@@ -1,7 +1,8 @@
 // A short simulated flight for the main command (`amloc demo`): the
 // built-in `stairs` world, its built-in goals (1.2 m ahead, then 2 m ahead
-// and 0.2 m up), the feature-level SLAM, the paper's planner, no faults, at
-// most 150 s of simulated time; about 4 s of wall time on one loaded core.
+// and 0.2 m up), the feature-level SLAM, the paper's planner with the
+// exploration memory, no faults, at most 240 s of simulated time; a few
+// seconds of wall time on one core.
 // Writes the flight's outputs (docs/online.md) into `output_dir` (created).
 #pragma once
 
@@ -14,7 +15,8 @@
 namespace amloc::online {
 
 // The demo flight's options for `world` (its start pose, the sim link's
-// camera offset, 150 s, the SLAM seeded with `seed`), without an output
+// camera offset, 240 s, the exploration memory, the SLAM seeded with
+// `seed`), without an output
 // directory: RunDemoFlight's, for tests that fly it with one option changed.
 FlightOptions DemoFlightOptions(const sim::World& world, uint64_t seed = 1);
 

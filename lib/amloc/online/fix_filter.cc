@@ -11,6 +11,8 @@ std::string FixFilterOptions::Check() const {
   if (!(accel_noise_density >= 0)) return "accel_noise_density must be >= 0";
   if (!(accel_bias_sigma >= 0)) return "accel_bias_sigma must be >= 0";
   if (!(initial_velocity_sigma > 0)) return "initial_velocity_sigma must be > 0";
+  if (!(accel_bias_random_walk >= 0)) return "accel_bias_random_walk must be >= 0";
+  if (!(max_accel_bias > 0)) return "max_accel_bias must be > 0";
   return "";
 }
 
@@ -23,39 +25,70 @@ void FixFilter::Start(double t, double position_sigma) {
   THROW_CHECK_GT(position_sigma, 0.0);
   started_ = true;
   time_ = t;
-  covariance_ = Eigen::Vector2d(position_sigma * position_sigma,
-                                options_.initial_velocity_sigma * options_.initial_velocity_sigma)
+  const double b = options_.estimate_accel_bias ? options_.accel_bias_sigma : 0.0;
+  covariance_ = Eigen::Vector3d(position_sigma * position_sigma,
+                                options_.initial_velocity_sigma * options_.initial_velocity_sigma, b * b)
                     .asDiagonal();
+  accel_bias_.setZero();
 }
 
-Eigen::Matrix2d FixFilter::CovarianceAt(double t) const {
+Eigen::Matrix3d FixFilter::FullCovarianceAt(double t) const {
   const double tau = std::max(0.0, t - time_);
-  Eigen::Matrix2d f;
-  f << 1.0, tau, 0.0, 1.0;
+  const double t2 = tau * tau, t3 = t2 * tau, t4 = t3 * tau, t5 = t4 * tau;
   const double q2 = options_.accel_noise_density * options_.accel_noise_density;
-  const double b2 = options_.accel_bias_sigma * options_.accel_bias_sigma;
-  const double t2 = tau * tau, t3 = t2 * tau, t4 = t3 * tau;
-  Eigen::Matrix2d noise;
-  noise << q2 * t3 / 3.0 + b2 * t4 / 4.0, q2 * t2 / 2.0 + b2 * t3 / 2.0,
-      q2 * t2 / 2.0 + b2 * t3 / 2.0, q2 * tau + b2 * t2;
+  Eigen::Matrix3d f = Eigen::Matrix3d::Identity();
+  f(0, 1) = tau;
+  Eigen::Matrix3d noise = Eigen::Matrix3d::Zero();
+  noise(0, 0) = q2 * t3 / 3.0;
+  noise(0, 1) = noise(1, 0) = q2 * t2 / 2.0;
+  noise(1, 1) = q2 * tau;
+  if (options_.estimate_accel_bias) {
+    f(0, 2) = -t2 / 2.0;
+    f(1, 2) = -tau;
+    const double w2 = options_.accel_bias_random_walk * options_.accel_bias_random_walk;
+    Eigen::Matrix3d walk;
+    walk << t5 / 20.0, t4 / 8.0, -t3 / 6.0,  //
+        t4 / 8.0, t3 / 3.0, -t2 / 2.0,       //
+        -t3 / 6.0, -t2 / 2.0, tau;
+    noise += w2 * walk;
+  } else {
+    // A fresh bias of sigma_b held over the interval.
+    const double b2 = options_.accel_bias_sigma * options_.accel_bias_sigma;
+    noise(0, 0) += b2 * t4 / 4.0;
+    noise(0, 1) += b2 * t3 / 2.0;
+    noise(1, 0) += b2 * t3 / 2.0;
+    noise(1, 1) += b2 * t2;
+  }
   return f * covariance_ * f.transpose() + noise;
 }
 
-double FixFilter::PositionSigmaAt(double t) const { return std::sqrt(CovarianceAt(t)(0, 0)); }
+Eigen::Matrix2d FixFilter::CovarianceAt(double t) const {
+  return FullCovarianceAt(t).topLeftCorner<2, 2>();
+}
 
-void FixFilter::Update(double t, double fix_sigma, const Eigen::Vector3d& fix,
+double FixFilter::PositionSigmaAt(double t) const { return std::sqrt(FullCovarianceAt(t)(0, 0)); }
+
+void FixFilter::Update(double t, double fix_sigma, const Eigen::Vector3d& fix, double yaw,
                        Eigen::Vector3d* position, Eigen::Vector3d* velocity) {
   THROW_CHECK_MSG(started_, "FixFilter::Update before Start");
   THROW_CHECK_GT(fix_sigma, 0.0);
-  const Eigen::Matrix2d p = CovarianceAt(t);
+  const Eigen::Matrix3d p = FullCovarianceAt(t);
   const double s = p(0, 0) + fix_sigma * fix_sigma;
-  const Eigen::Vector2d k = p.col(0) / s;
+  const Eigen::Vector3d k = p.col(0) / s;
   const Eigen::Vector3d innovation = fix - *position;
   *position += k(0) * innovation;
   *velocity += k(1) * innovation;
-  Eigen::Matrix2d i_kh = Eigen::Matrix2d::Identity();
-  i_kh(0, 0) -= k(0);
-  i_kh(1, 0) -= k(1);
+  if (options_.estimate_accel_bias) {
+    // World correction -> body frame (level body: rotation about z by yaw).
+    const Eigen::Vector3d world = k(2) * innovation;
+    const double c = std::cos(yaw), sn = std::sin(yaw);
+    accel_bias_ += Eigen::Vector3d(c * world.x() + sn * world.y(), -sn * world.x() + c * world.y(),
+                                   world.z());
+    const double n = accel_bias_.norm();
+    if (n > options_.max_accel_bias) accel_bias_ *= options_.max_accel_bias / n;
+  }
+  Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity();
+  i_kh.col(0) -= k;
   covariance_ = i_kh * p;
   covariance_ = 0.5 * (covariance_ + covariance_.transpose()).eval();
   time_ = std::max(time_, t);

@@ -21,6 +21,26 @@
 // innovation says, instead of being replaced by the difference of two noisy
 // fixes; a fix after a long dead-reckoned stretch (P00 >> r^2) is taken
 // nearly as it is.
+//
+// Accelerometer bias (estimate_accel_bias, default on since session 9): the
+// state per axis is x = (p, v, b) with b the bias the dead reckoning
+// subtracts from the accelerometer (it integrates accel - b), so
+//   F = [1, tau, -tau^2/2; 0, 1, -tau; 0, 0, 1],
+//   Q = q^2 [tau^3/3, tau^2/2, 0; tau^2/2, tau, 0; 0, 0, 0]
+//     + w^2 [tau^5/20, tau^4/8, -tau^3/6; tau^4/8, tau^3/3, -tau^2/2;
+//            -tau^3/6, -tau^2/2, tau]
+// (w: the bias random walk, m/s^3/sqrt(Hz); the prior of b has standard
+// deviation sigma_b and replaces the held-bias term above), H = [1, 0, 0].
+// The bias is the IMU's, in the body frame: the update's world correction
+// K2 (z - p) is rotated into the body by the fix's yaw (the body is level:
+// body z = world z) and added to the body-frame estimate, whose norm is then
+// clamped to max_accel_bias (a relocalisation's jump must not become a
+// large bias). The covariance stays one per-axis 3 x 3 matrix shared by the
+// axes; the horizontal axes' rotation into each other by the yaw is not
+// modelled in it (the p-b cross terms of an isotropic covariance change under
+// a rotation; the diagonal does not). Without the estimate, in session 8's
+// random world 48 the dead-reckoned position of a hovering vehicle drifted
+// 1 m in 5 s after tracking was lost.
 #pragma once
 
 #include <string>
@@ -41,6 +61,15 @@ struct FixFilterOptions {
   // Velocity standard deviation at the start (m/s, > 0): the vehicle
   // hovers after take-off and settle.
   double initial_velocity_sigma = 0.1;
+  // Estimate the accelerometer bias (above); off: the bias is a fresh one
+  // of accel_bias_sigma held over every interval between fixes (before
+  // session 9).
+  bool estimate_accel_bias = true;
+  // Random walk of the bias (m/s^3/sqrt(Hz), >= 0): the simulator's is
+  // 0.002; the default leaves room for a real IMU's temperature drift.
+  double accel_bias_random_walk = 0.005;
+  // Upper bound on the norm of the bias estimate (m/s^2, > 0).
+  double max_accel_bias = 0.2;
   // "" if fine.
   std::string Check() const;
 };
@@ -58,20 +87,29 @@ class FixFilter {
   // The covariance (per axis; position, velocity) propagated to t (t before
   // time() is taken as time()).
   Eigen::Matrix2d CovarianceAt(double t) const;
+  // The same with the bias (position, velocity, bias; the bias row and
+  // column are zero without estimate_accel_bias).
+  Eigen::Matrix3d FullCovarianceAt(double t) const;
   // sqrt(P00) at t (m): the standard deviation of the dead-reckoned
   // position per axis.
   double PositionSigmaAt(double t) const;
   // The Kalman update by a fix `fix` (m) of standard deviation fix_sigma (m,
-  // > 0) at time t: *position and *velocity hold the dead-reckoned state at t
-  // on input, the corrected state on output. Needs started().
-  void Update(double t, double fix_sigma, const Eigen::Vector3d& fix, Eigen::Vector3d* position,
-              Eigen::Vector3d* velocity);
+  // > 0) at time t of a body with yaw `yaw` (rad; it turns the bias
+  // correction into the body frame): *position and *velocity hold the
+  // dead-reckoned state at t on input, the corrected state on output; the
+  // bias estimate is corrected too. Needs started().
+  void Update(double t, double fix_sigma, const Eigen::Vector3d& fix, double yaw,
+              Eigen::Vector3d* position, Eigen::Vector3d* velocity);
+  // The accelerometer bias estimate (body frame, m/s^2) to subtract from
+  // the samples; zero without estimate_accel_bias.
+  const Eigen::Vector3d& accel_bias() const { return accel_bias_; }
 
  private:
   FixFilterOptions options_;
   bool started_ = false;
   double time_ = 0.0;
-  Eigen::Matrix2d covariance_ = Eigen::Matrix2d::Zero();
+  Eigen::Matrix3d covariance_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d accel_bias_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace amloc::online

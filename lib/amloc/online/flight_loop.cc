@@ -116,6 +116,9 @@ std::string FlightOptions::Check() const {
   if (!(fix_sigma_good_m > 0 && fix_sigma_poor_m > 0)) return "fix sigmas must be > 0";
   if (!(brake_margin_m > -collision_margin_m - occupancy.vehicle_radius))
     return "brake_margin_m must leave a positive brake radius";
+  if (!(hold_damping >= 0)) return "hold_damping must be >= 0";
+  if (!(hold_damping_dead_band >= 0)) return "hold_damping_dead_band must be >= 0";
+  if (!(hold_damping_washout_s > 0)) return "hold_damping_washout_s must be > 0";
   if (!(recovery_sigma_factor >= 0)) return "recovery_sigma_factor must be >= 0";
   if (!(recovery_retreat_min_m > 0)) return "recovery_retreat_min_m must be > 0";
   if (!(recovery_check_period_s > 0)) return "recovery_check_period_s must be > 0";
@@ -201,6 +204,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["init_time_s"] = r.init_time_s;
   j["init_baseline_m"] = Opt(r.init_baseline_m);
   j["dead_reckoning"] = r.dead_reckoning;
+  j["accel_bias_estimate"] = {r.accel_bias_estimate.x(), r.accel_bias_estimate.y(),
+                              r.accel_bias_estimate.z()};
   j["landed"] = r.landed;
   j["duration_s"] = r.duration_s;
   j["wall_time_s"] = r.wall_time_s;
@@ -391,6 +396,14 @@ struct FlightLoop::Impl {
   // Recovery: the time of the last path check, and whether the vehicle holds.
   double recovery_checked_at = -1e30;
   bool recovery_holding = false;
+  // Gust damping of a lost hold (FlightOptions::hold_damping): active since
+  // the hold's first tick; the washed-out reference of the dead-reckoned
+  // velocity.
+  bool damping = false;
+  Eigen::Vector3d damping_ref = Eigen::Vector3d::Zero();
+  // The velocity command of the last tick in the world frame (by the
+  // dead-reckoned yaw; zero when nothing was sent).
+  Eigen::Vector3d last_command_world = Eigen::Vector3d::Zero();
   // The ball radius the trajectory being flown was planned with (set with
   // it); the retreat target and its ball, taken when tracking is lost
   // (FlightOptions::recovery_retreat).
@@ -460,7 +473,10 @@ struct FlightLoop::Impl {
 
   void Integrate(const LinkImu& m) {
     if (!dr) return;
-    dr->Integrate(ToSample(m));
+    // The accelerometer bias the fixes estimated (zero if not estimated).
+    sim::ImuSample sample = ToSample(m);
+    sample.accel -= fix_filter.accel_bias();
+    dr->Integrate(sample);
     dr_history.push_back(DrSample{m.time, DrPose(), dr->velocity()});
     while (dr_history.size() > 2 && dr_history.front().time < m.time - 5.0) dr_history.pop_front();
   }
@@ -484,7 +500,7 @@ struct FlightLoop::Impl {
       const DrSample prior = DrSampleAt(t);
       p = prior.pose.position;
       v = prior.velocity;
-      fix_filter.Update(t, sigma, b.position, &p, &v);
+      fix_filter.Update(t, sigma, b.position, b.yaw, &p, &v);
     } else {
       fix_filter.Start(t, sigma);
     }
@@ -1093,6 +1109,38 @@ struct FlightLoop::Impl {
     return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
   }
 
+  // Gust damping while lost and holding (FlightOptions::hold_damping), a
+  // disturbance observer on the IMU: what moved the vehicle beyond the last
+  // command, d = v_DR - c_prev (world; a gust, the coast into the hold, the
+  // onboard hold's pull back), less its wash-out (a first-order low-pass of
+  // time constant hold_damping_washout_s, from zero at the hold's start:
+  // the hold is meant to stand still), is cancelled by the fraction
+  // hold_damping beyond the dead band, within the controller's speed
+  // limits. The slow drift of the dead reckoning (its velocity error at the
+  // loss, what is left of the bias) is washed out instead of being
+  // followed. (Opposing the measured velocity itself instead rang: the
+  // link's velocity hold answers within a tick, so a gain above 1 on it
+  // oscillated at the tick rate.)
+  VelocityCommand DampGusts(VelocityCommand c, double dt) {
+    const Eigen::Vector3d d = dr->velocity() - last_command_world;
+    if (!damping) {
+      damping = true;
+      damping_ref = d;
+    } else if (dt > 0) {
+      damping_ref += (1.0 - std::exp(-dt / o.hold_damping_washout_s)) * (d - damping_ref);
+    }
+    const Eigen::Vector3d e = d - damping_ref;
+    const double n = e.norm(), band = o.hold_damping_dead_band;
+    if (n <= band) return c;
+    Eigen::Vector3d u = -o.hold_damping * (1.0 - band / n) * e;
+    const double h = std::hypot(u.x(), u.y());
+    if (h > o.max_speed) u.head<2>() *= o.max_speed / h;
+    u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
+    const double yaw = dr->yaw(), cs = std::cos(yaw), sn = std::sin(yaw);
+    c.velocity += Eigen::Vector3d(cs * u.x() + sn * u.y(), -sn * u.x() + cs * u.y(), u.z());
+    return c;
+  }
+
   bool TargetReached() const {
     if (!has_ref || !ref.Finished(link->Now())) return false;
     const BodyPose e = DrPose();
@@ -1407,9 +1455,23 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       cmd = takeover_command_;
       s.EnterMode("takeover");
     }
+    const bool lost_hold = (s.phase == Phase::kRecover && s.recovery_holding) || s.phase == Phase::kHover;
+    if (lost_hold && o.hold_damping > 0 && s.dr && !s.use_odometry && !s.silent && !takeover_ &&
+        !paused_)
+      cmd = s.DampGusts(cmd, now - now0);
+    else
+      s.damping = false;
     if (s.phase != Phase::kLand && s.phase != Phase::kDone && s.phase != Phase::kTakeoff) {
       if (s.silent) cmd = VelocityCommand();
       link.SendVelocity(cmd);
+      if (s.dr) {
+        const double yaw = s.dr->yaw();
+        s.last_command_world = Eigen::Vector3d(std::cos(yaw) * cmd.velocity.x() - std::sin(yaw) * cmd.velocity.y(),
+                                               std::sin(yaw) * cmd.velocity.x() + std::cos(yaw) * cmd.velocity.y(),
+                                               cmd.velocity.z());
+      }
+    } else {
+      s.last_command_world.setZero();
     }
 
     // Mode time.
@@ -1465,6 +1527,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   // Report.
   FlightReport& r = s.report;
   r.duration_s = link.Now();
+  if (!s.use_odometry) r.accel_bias_estimate = s.fix_filter.accel_bias();
   r.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (r.end_reason.empty()) r.end_reason = "ended";

@@ -239,6 +239,18 @@ struct FlightOptions {
   // only if brake_naive too.
   bool brake = false;
   bool brake_naive = false;
+  // Gust damping while lost and holding (session 9; recover_hold and the
+  // hover after a timed-out recovery, on the IMU dead reckoning): the
+  // command cancels the fraction hold_damping (>= 0; 0: off) of what moved
+  // the vehicle beyond the last command (dead-reckoned velocity minus that
+  // command) beyond hold_damping_dead_band (m/s, >= 0), less its wash-out of
+  // time constant hold_damping_washout_s (s, > 0), within max_speed and
+  // max_vertical_speed (docs/online.md, "Lost holds"). Without it the
+  // simulated vehicle's own hold (sim_link.h) lets a 1 m/s gust push it up
+  // to 0.5 m off: session 8's contact in random world 48.
+  double hold_damping = 1.0;
+  double hold_damping_dead_band = 0.05;
+  double hold_damping_washout_s = 4.0;
   double brake_margin_m = -0.05;
 
   // Fusion of the visual fixes with the IMU dead reckoning (fix_filter.h):
@@ -371,6 +383,9 @@ struct FlightReport {
   // ("imu" or "odometry").
   std::optional<double> init_baseline_m;
   std::string dead_reckoning;
+  // The accelerometer bias estimate at the end (body frame, m/s^2;
+  // FixFilterOptions::estimate_accel_bias; zero without it or on odometry).
+  Eigen::Vector3d accel_bias_estimate = Eigen::Vector3d::Zero();
   bool landed = false;
   double duration_s = 0.0;   // link time
   double wall_time_s = 0.0;
