@@ -460,9 +460,9 @@ void Setup(CLI::App& app) {
                 "IMU dead reckoning without the accelerometer bias estimated from the visual "
                 "fixes (before session 9; docs/online.md, 'Dead reckoning')");
   sub->add_option("--hold-damping", o->hold_damping,
-                  "While lost and holding, oppose this many times the dead-reckoned velocity "
-                  "(gusts, the coast into the hold; 0: off, the hold before session 9; "
-                  "docs/online.md, 'Lost holds')")
+                  "While lost and holding, cancel this fraction (1: all) of what the IMU says "
+                  "moved the vehicle beyond the last command (gusts, the coast into the hold; "
+                  "0: off, the default; docs/online.md, 'Localization recovery')")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--collision-margin", o->collision_margin,

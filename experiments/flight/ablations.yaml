@@ -18,6 +18,11 @@
 # robustness: the 100 random worlds of experiments.yaml (every fault on) with
 # the loss memory (paper-q-lm, `amloc fly --loss-memory`), to compare with
 # experiments.yaml's paper-q on the same seeds; without the snapshot check.
+# paper-q-em (session 9, `amloc fly --exploration-memory`): the same with
+# the exploration memory, which the demo flight uses since session 9. The
+# two variants ran with different binaries (paper-q-lm: session 8's 1fded06;
+# paper-q-em: session 9's, with the accelerometer bias estimate and the
+# lost-hold gust damping), each to compare with its own session's paper-q.
 #
 # docs/flight-experiments.md has the results.
 
@@ -29,6 +34,7 @@ variants:
   paper-q-nomp: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --no-motion-prior]
   paper-q-trig10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --avoidance-trigger-margin, 0.10]
   paper-q-lm: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --loss-memory]
+  paper-q-em: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --exploration-memory]
 
 experiments:
   stairs_low_24:
@@ -42,5 +48,5 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm]
+    variants: [paper-q-lm, paper-q-em]
     args: [--faults, all-on, --max-duration, 300, --no-plots]

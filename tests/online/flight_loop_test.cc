@@ -299,8 +299,8 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
 // The hold of the test above (no retreat) with a gust of 0.8 m/s across
 // the stairs' frame while the vehicle holds, lost: the simulated vehicle's
 // own hold lets the wind push it off (sim_link.h, up to w tau); the gust
-// damping opposes the dead-reckoned velocity beyond its wash-out and keeps
-// the vehicle nearer to where it stopped.
+// damping (opt-in, gain 1) cancels the dead-reckoned disturbance beyond its
+// wash-out and keeps the vehicle nearer to where it stopped.
 TEST(FlightLoop, LostHoldDampsAGust) {
   const sim::World world = sim::LoadWorld("stairs");
   sim::FaultEvent gust;
@@ -330,7 +330,7 @@ TEST(FlightLoop, LostHoldDampsAGust) {
     return worst;
   };
   double start_damped = -1.0, start_free = -1.0;
-  const double damped = fly(FlightOptions().hold_damping, &start_damped);
+  const double damped = fly(1.0, &start_damped);
   const double free = fly(0.0, &start_free);
   // Both held before the gust came (the same flight up to the loss).
   ASSERT_GE(start_damped, 8.0 - 1e-9);

@@ -239,16 +239,22 @@ struct FlightOptions {
   // only if brake_naive too.
   bool brake = false;
   bool brake_naive = false;
-  // Gust damping while lost and holding (session 9; recover_hold and the
-  // hover after a timed-out recovery, on the IMU dead reckoning): the
+  // Gust damping while lost and holding (session 9, opt-in: `amloc fly
+  // --hold-damping 1`; recover_hold and the hover after a timed-out
+  // recovery, on the IMU dead reckoning): the
   // command cancels the fraction hold_damping (>= 0; 0: off) of what moved
   // the vehicle beyond the last command (dead-reckoned velocity minus that
   // command) beyond hold_damping_dead_band (m/s, >= 0), less its wash-out of
   // time constant hold_damping_washout_s (s, > 0), within max_speed and
   // max_vertical_speed (docs/online.md, "Lost holds"). Without it the
   // simulated vehicle's own hold (sim_link.h) lets a 1 m/s gust push it up
-  // to 0.5 m off: session 8's contact in random world 48.
-  double hold_damping = 1.0;
+  // to 0.5 m off: session 8's contact in random world 48. Off by default:
+  // over a long hold the wash-out lags the dead reckoning's velocity drift
+  // (an acceleration error a leaves a T) and the vehicle follows it: in the
+  // 100 random worlds the lost holds of 10 s or more moved the vehicle 0.17 m
+  // (median; 0.05 m without, max 0.67 m against 0.34 m), and with the
+  // exploration memory up to 1.75 m, into an obstacle.
+  double hold_damping = 0.0;
   double hold_damping_dead_band = 0.05;
   double hold_damping_washout_s = 4.0;
   double brake_margin_m = -0.05;
