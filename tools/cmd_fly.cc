@@ -458,7 +458,7 @@ void Setup(CLI::App& app) {
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");
   sub->add_flag("--no-accel-bias", o->no_accel_bias,
                 "IMU dead reckoning without the accelerometer bias estimated from the visual "
-                "fixes (before session 9; docs/online.md, 'Dead reckoning')");
+                "fixes (before session 9; docs/online.md, 'The loop', accelerometer bias)");
   sub->add_option("--hold-damping", o->hold_damping,
                   "While lost and holding, cancel this fraction (1: all) of what the IMU says "
                   "moved the vehicle beyond the last command (gusts, the coast into the hold; "
