@@ -397,8 +397,7 @@ struct FlightLoop::Impl {
   double recovery_checked_at = -1e30;
   bool recovery_holding = false;
   // Gust damping of a lost hold (FlightOptions::hold_damping): active since
-  // the hold's first tick; the washed-out reference of the dead-reckoned
-  // velocity.
+  // the hold's first tick; the wash-out (low-pass) of the disturbance.
   bool damping = false;
   Eigen::Vector3d damping_ref = Eigen::Vector3d::Zero();
   // The velocity command of the last tick in the world frame (by the
@@ -1113,8 +1112,9 @@ struct FlightLoop::Impl {
   // disturbance observer on the IMU: what moved the vehicle beyond the last
   // command, d = v_DR - c_prev (world; a gust, the coast into the hold, the
   // onboard hold's pull back), less its wash-out (a first-order low-pass of
-  // time constant hold_damping_washout_s, from zero at the hold's start:
-  // the hold is meant to stand still), is cancelled by the fraction
+  // time constant hold_damping_washout_s, started at d on the hold's first
+  // tick, so that the dead reckoning's velocity error at the loss is not
+  // flown), is cancelled by the fraction
   // hold_damping beyond the dead band, within the controller's speed
   // limits. The slow drift of the dead reckoning (its velocity error at the
   // loss, what is left of the bias) is washed out instead of being
@@ -1136,8 +1136,7 @@ struct FlightLoop::Impl {
     const double h = std::hypot(u.x(), u.y());
     if (h > o.max_speed) u.head<2>() *= o.max_speed / h;
     u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
-    const double yaw = dr->yaw(), cs = std::cos(yaw), sn = std::sin(yaw);
-    c.velocity += Eigen::Vector3d(cs * u.x() + sn * u.y(), -sn * u.x() + cs * u.y(), u.z());
+    c.velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
     return c;
   }
 
@@ -1464,12 +1463,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     if (s.phase != Phase::kLand && s.phase != Phase::kDone && s.phase != Phase::kTakeoff) {
       if (s.silent) cmd = VelocityCommand();
       link.SendVelocity(cmd);
-      if (s.dr) {
-        const double yaw = s.dr->yaw();
-        s.last_command_world = Eigen::Vector3d(std::cos(yaw) * cmd.velocity.x() - std::sin(yaw) * cmd.velocity.y(),
-                                               std::sin(yaw) * cmd.velocity.x() + std::cos(yaw) * cmd.velocity.y(),
-                                               cmd.velocity.z());
-      }
+      if (s.dr)
+        s.last_command_world = Eigen::AngleAxisd(s.dr->yaw(), Eigen::Vector3d::UnitZ()) * cmd.velocity;
     } else {
       s.last_command_world.setZero();
     }
