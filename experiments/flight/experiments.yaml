@@ -21,9 +21,9 @@ common_args: [--slam, features]
 # tie-break, new-keyframe exploration); `paper-q` has q_min / q_improve
 # calibrated to the simulator's feature SLAM by calibrate_qmin.py from the
 # naive flights' tracking (notebooks-data/flight/qmin_calibration.json): the
-# ROC-optimal Q threshold was 0.191 in session 4's first batch and 0.135 in
-# the committed one (it falls in a gap of the data between Q = 0.10 and
-# 0.15); 0.20 is the conservative end; q_improve = q_min + 0.05 as in the
+# ROC-optimal Q threshold was 0.191 in session 4's first batch, 0.106-0.164
+# in sessions 5-8 and 0.139 in the committed one (session 9; it falls in a
+# gap of the data between Q = 0.10 and 0.15); 0.20 is the conservative end; q_improve = q_min + 0.05 as in the
 # paper (docs/flight-experiments.md).
 # The session-4 batch ran with a binary (c5718a0) in which new-keyframe
 # exploration was amloc fly's default; it is opt-in now, so the variants that

@@ -246,7 +246,7 @@ struct FlightOptions {
   // the vehicle beyond the last command (dead-reckoned velocity minus that
   // command) beyond hold_damping_dead_band (m/s, >= 0), less its wash-out of
   // time constant hold_damping_washout_s (s, > 0), within max_speed and
-  // max_vertical_speed (docs/online.md, "Lost holds"). Without it the
+  // max_vertical_speed (docs/online.md, "Localization recovery"). Without it the
   // simulated vehicle's own hold (sim_link.h) lets a 1 m/s gust push it up
   // to 0.5 m off: session 8's contact in random world 48. Off by default:
   // over a long hold the wash-out lags the dead reckoning's velocity drift
