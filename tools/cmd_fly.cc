@@ -48,6 +48,7 @@ struct FlyCliOptions {
   bool paper_rules = false;
   bool exploration_memory = false;
   bool loss_memory = false;
+  bool final_approach = false;
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   bool no_recovery_retreat = false;
@@ -151,6 +152,9 @@ void Run(const FlyCliOptions& o) {
   if (o.paper_rules && o.exploration_memory)
     throw InputError("--exploration-memory", "", "exploration-memory",
                      "contradicts --paper-rules (which turns it off)");
+  if (o.paper_rules && o.final_approach)
+    throw InputError("--final-approach", "", "final-approach",
+                     "contradicts --paper-rules (the paper's rules only)");
   if (o.paper_rules && o.loss_memory)
     throw InputError("--loss-memory", "", "loss-memory",
                      "contradicts --paper-rules (the paper's rules only)");
@@ -220,6 +224,7 @@ void Run(const FlyCliOptions& o) {
   }
   fo.exploration_memory = o.exploration_memory;
   fo.loss_memory = o.loss_memory;
+  fo.final_approach_on_tracking = o.final_approach;
   if (o.paper_rules) {
     fo.planner_options.exploration_keyframe_distance = 0.0;
     fo.planner_options.exploration_keyframe_angle = 0.0;
@@ -446,6 +451,10 @@ void Setup(CLI::App& app) {
   sub->add_flag("--loss-memory", o->loss_memory,
                 "Goal striving and exploration avoid the poses where tracking was lost on the way "
                 "to the current goal (0.3 m, 0.4 rad; docs/planning.md, 'Flight extensions')");
+  sub->add_flag("--final-approach", o->final_approach,
+                "At the goal's position, turn to the goal's yaw while tracking stays good when no "
+                "yaw step keeps Q >= q_min, instead of exploring (docs/planning.md, 'Flight "
+                "extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
                 "tie-break, no new-keyframe exploration, no exploration or loss memory (docs/planning.md, "

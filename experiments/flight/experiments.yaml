@@ -37,6 +37,11 @@ variants:
   # instead of the default 0.10 m with the 0.05 m fallback (session 7:
   # docs/flight-experiments.md).
   paper-q-m05: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --collision-margin, 0.05]
+  # paper-q with the final approach on tracking (session 10, `amloc fly
+  # --final-approach`): near the goal, when the predicted Q stops the planner
+  # short of the goal's pose (its yaw, or the last 0.5 m on a path the map
+  # has free), fly it while tracking stays good instead of exploring.
+  paper-q-fa: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach]
   naive: [--planner, naive]
   d-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, d-opt]
   e-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, e-opt]
@@ -49,7 +54,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper, paper-rules, paper-q, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-rules, paper-q, paper-q-fa, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
   # Sensitivity to texture: the same turn in the lab with four times the
@@ -62,7 +67,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper, paper-q, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-fa, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
   # Sec. VI-E: from the lower level up the stairs to the upper level, initial
@@ -72,7 +77,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-rules, paper-q, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-rules, paper-q, paper-q-fa, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # Sensitivity to texture: the same stairs with four times the marks per m^2
@@ -84,7 +89,7 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, paper-q-m05, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-fa, paper-q-m05, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # The stairs with the goal 0.7 m instead of 1.2 m above the upper level
@@ -96,7 +101,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, paper-q-m05, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-fa, paper-q-m05, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # paper-q first: with the paper's q_min 0.35 most flights time out (session
@@ -107,7 +112,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q, paper-q-m05, paper]
+    variants: [paper-q, paper-q-fa, paper-q-m05, paper]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
 

@@ -1,6 +1,7 @@
 // End-to-end tests of `amloc fly` (short simulated flights).
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -123,13 +124,80 @@ TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
   EXPECT_LT(j["duration_s"].get<double>(), 10.0);
 }
 
+// Random world 22 of the robustness batch (every fault on), its goal 4 m
+// behind the start, facing the room's -x wall, which no keyframe looks at
+// when the vehicle arrives from the side. Without the final approach the vehicle
+// reaches the goal's position and cannot turn: no yaw step keeps Q >= q_min
+// and exploration finds nothing to map there (session 9's batch: timed out
+// after 300 s). With it the vehicle turns on its tracking and the goal is
+// reached (session 10, the turn of FlightOptions::final_approach_on_tracking).
+TEST(FlyCli, FinalApproachOnTrackingReachesAYawExplorationCannot) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir, "1,-4,0,1.2,6.123233995736766e-17,0,0,1\n");
+  auto fly = [&](const std::string& name, const std::string& extra) {
+    const std::string out = dir.File(name);
+    const CommandResult r = RunAmloc(
+        "fly --world random --seed 22 --goals " + goals +
+        " --slam features --faults all-on --planner paper --new-keyframe-exploration"
+        " --min-quality 0.2 --improve-quality 0.25 --max-duration 130 --no-plots --json " +
+        extra + " -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return std::make_pair(nlohmann::json::parse(r.out), ReadFile(out + "/plans.csv"));
+  };
+  const auto [without, without_plans] = fly("without", "");
+  EXPECT_FALSE(without["success"].get<bool>());
+  EXPECT_EQ(without["final_approaches"], 0);
+  EXPECT_NE(without_plans.find("turning toward the goal's yaw needs exploration"),
+            std::string::npos);
+  const auto [with, with_plans] = fly("with", "--final-approach");
+  EXPECT_TRUE(with["success"].get<bool>()) << with["end_reason"];
+  EXPECT_GE(with["final_approaches"].get<int>(), 1);
+  EXPECT_EQ(with["final_approaches_completed"], 1);
+  EXPECT_EQ(with["collisions"], 0);
+  EXPECT_NE(with_plans.find("final approach on tracking: turn by"), std::string::npos);
+}
+
+// The 360 degree turn in the textured lab, seed 2: the first goal's yaw
+// (+90 deg) is unmapped, and the turn on tracking loses its points (fewer
+// than 30 found) on the way. The vehicle then flies back to the yaw where
+// the approach started, where Q was what the planner asks for, before the
+// loop plans again (without the return it hovered at Q 0.004 for the rest
+// of the 600 s: no plan found a safe pose there).
+TEST(FlyCli, FinalApproachThatLosesItsPointsFliesBackWhereItStarted) {
+  TempDir dir;
+  const std::string out = dir.File("flight");
+  const CommandResult r = RunAmloc(
+      "fly --world " + std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/lab_rich.yaml" + " --goals " +
+      std::string(AMLOC_SOURCE_DIR) + "/datasets/goals/lab_360.csv" +
+      " --seed 2 --slam features --planner paper --new-keyframe-exploration --min-quality 0.2"
+      " --improve-quality 0.25 --final-approach --max-duration 12 --no-plots --json -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GE(j["final_approaches"].get<int>(), 2);
+  EXPECT_EQ(j["collisions"], 0);
+  const std::string events = j["events"].dump();
+  EXPECT_NE(events.find("found; back to where it started"), std::string::npos);
+  // The return is flown to its end and the next cycle plans from there.
+  const std::string plans = ReadFile(out + "/plans.csv");
+  const size_t back = plans.find("final approach: back where it started");
+  ASSERT_NE(back, std::string::npos);
+  // That cycle's current Q (the 13th field) is back above q_min.
+  const size_t line_start = plans.rfind('\n', back) + 1;
+  std::stringstream row(plans.substr(line_start, plans.find('\n', back) - line_start));
+  std::string field;
+  for (int k = 0; k < 13 && std::getline(row, field, ','); ++k) {
+  }
+  EXPECT_GE(std::stod(field), 0.2) << plans.substr(line_start, 200);
+}
+
 TEST(FlyCli, HelpNamesTheOptions) {
   const CommandResult r = RunAmloc("fly --help");
   ASSERT_EQ(r.exit_code, 0);
   for (const char* k : {"--world", "--goals", "--link", "--seed", "--slam", "--planner",
                         "--realtime", "--max-duration", "--dry-run", "--commands",
                         "--quality-source", "--min-quality", "--improve-quality",
-                        "--paper-rules", "--new-keyframe-exploration", "--exploration-memory"})
+                        "--paper-rules", "--new-keyframe-exploration", "--exploration-memory",
+                        "--final-approach"})
     EXPECT_NE(r.out.find(k), std::string::npos) << k;
 }
 

@@ -93,6 +93,9 @@ std::string FlightOptions::Check() const {
   if (!(max_duration_s > 0)) return "max_duration_s must be > 0";
   if (!(replan_period_s > 0)) return "replan_period_s must be > 0";
   if (exploration_memory_size < 0) return "exploration_memory_size must be >= 0";
+  if (final_approach_attempts < 0) return "final_approach_attempts must be >= 0";
+  if (final_approach_min_found < 0) return "final_approach_min_found must be >= 0";
+  if (!(final_approach_distance_m >= 0)) return "final_approach_distance_m must be >= 0";
   if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
   if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
@@ -197,6 +200,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["mode_time_s"] = r.mode_time_s;
   j["planner_cycles"] = r.planner_cycles;
   j["narrow_margin_plans"] = r.narrow_margin_plans;
+  j["final_approaches"] = r.final_approaches;
+  j["final_approaches_completed"] = r.final_approaches_completed;
   j["recovery_retreats"] = r.recovery_retreats;
   j["link_silences"] = r.link_silences;
   j["link_silence_s"] = r.link_silence_s;
@@ -374,6 +379,14 @@ struct FlightLoop::Impl {
   double last_plan_time = -1e30;
   bool last_plan_ok = false;
   bool new_goal_pending = true;
+  // The current target is a final approach on tracking (FlightOptions::
+  // final_approach_on_tracking), and how many the current goal has had.
+  bool final_approach = false;
+  int final_approaches_for_goal = 0;
+  // Where the current final approach started, and whether the vehicle is
+  // flying back there (the approach ended on bad tracking).
+  BodyPose final_approach_from;
+  bool final_approach_returning = false;
   // Exploration memory: the exploration targets reached for the current
   // goal (camera poses).
   std::vector<Rigid3d> explored;
@@ -691,6 +704,7 @@ struct FlightLoop::Impl {
     new_goal_pending = true;
     explored.clear();
     loss_poses.clear();
+    final_approaches_for_goal = 0;
     if (goal_index >= goals.size()) {
       report.success = true;
       report.end_reason = "every goal reached";
@@ -700,6 +714,10 @@ struct FlightLoop::Impl {
 
   void Plan(const std::string& trigger) {
     if (phase != Phase::kFly || goal_index >= goals.size()) return;
+    // Every plan ends a final approach; this plan may start one.
+    const bool was_final_approach = final_approach && !final_approach_returning;
+    final_approach = false;
+    final_approach_returning = false;
     const double t = link->Now();
     last_plan_time = t;
     ++report.planner_cycles;
@@ -794,6 +812,7 @@ struct FlightLoop::Impl {
         if (r.status == PlanStatus::kGoalReached) {
           const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
           if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
+            if (was_final_approach) ++report.final_approaches_completed;
             GoalReached();
             if (phase == Phase::kFly) Plan("next goal");
             return;
@@ -827,6 +846,26 @@ struct FlightLoop::Impl {
                        " rad");
             return;
           }
+          if (FinalApproachAllowed()) {
+            // No yaw step keeps the predicted Q >= q_min: turn on the
+            // SLAM's tracking instead (FlightOptions::final_approach_on_tracking).
+            ++final_approaches_for_goal;
+            ++report.final_approaches;
+            final_approach = true;
+            final_approach_from = cur;
+            VehicleState s1 = s0;
+            s1[3] = WrapAngle(s0[3] + yaw_err);
+            const Rigid3d end = PoseOf(planner.gravity(), s1);
+            rec.quality = QualityEvaluator().Quality(end.Inverse());
+            const std::string why = "final approach on tracking: turn by " + Fixed(yaw_err, 2) +
+                                    " rad (attempt " + std::to_string(final_approaches_for_goal) +
+                                    "): no yaw step keeps Q >= " + Fixed(po.min_quality, 2) +
+                                    ", Q at the goal's yaw " + Fixed(rec.quality, 3);
+            Event("final_approach", why);
+            trigger_class = TriggerClass();
+            finish(BodyOf(end), "goal", "ok", why);
+            return;
+          }
           r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
           r.reason = "turning toward the goal's yaw needs exploration: " + r.reason;
         }
@@ -855,6 +894,33 @@ struct FlightLoop::Impl {
           ++report.narrow_margin_plans;
         }
         break;
+      }
+    }
+    // Near the goal and goal striving has no candidate: the final approach
+    // on tracking, if the straight path is free (FlightOptions).
+    const double goal_left = (cur.position - goal.position).norm();
+    if (r.mode == PlanMode::kExploration && forced != PlanMode::kExploration &&
+        goal_left <= o.final_approach_distance_m && FinalApproachAllowed()) {
+      BodyPose end;
+      const double free = FreeRetreat(cur, BodyPose{goal.position, cur.yaw}, plan_radius, &end);
+      if (free >= goal_left - 1e-9) {
+        ++final_approaches_for_goal;
+        ++report.final_approaches;
+        final_approach = true;
+        final_approach_from = cur;
+        // The position only: the goal's yaw, if it is not reached on
+        // arrival, is the goal-reached branch's turn.
+        const BodyPose target{goal.position, cur.yaw};
+        rec.quality = QualityEvaluator().Quality(CamPose(target).Inverse());
+        rec.goal_distance = 0.0;
+        const std::string why =
+            "final approach on tracking over " + Fixed(goal_left, 2) + " m (attempt " +
+            std::to_string(final_approaches_for_goal) + "): goal striving has no candidate (" +
+            r.reason + "), the straight path is free, Q there " + Fixed(rec.quality, 3);
+        Event("final_approach", why);
+        trigger_class = TriggerClass();
+        finish(target, "goal", "ok", why);
+        return;
       }
     }
     rec.quality = r.quality;
@@ -1140,6 +1206,13 @@ struct FlightLoop::Impl {
     return c;
   }
 
+  // Whether a final approach on tracking may start now (FlightOptions).
+  bool FinalApproachAllowed() const {
+    return o.final_approach_on_tracking && tracking == TrackingState::kGood &&
+           found >= o.final_approach_min_found &&
+           final_approaches_for_goal < o.final_approach_attempts;
+  }
+
   bool TargetReached() const {
     if (!has_ref || !ref.Finished(link->Now())) return false;
     const BodyPose e = DrPose();
@@ -1375,6 +1448,27 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         }
         if (s.mode == "hold" || s.mode == "paused") s.Plan("resume");
         const std::string tc = s.TriggerClass();
+        if (s.final_approach) {
+          // A final approach on tracking: only bad tracking, a collision
+          // emergency or its end interrupt it.
+          if (!s.final_approach_returning &&
+              (s.tracking != TrackingState::kGood || s.found < o.final_approach_min_found)) {
+            // Back to where it started, where Q was what the planner asks
+            // for; then the loop plans as usual.
+            s.Event("final_approach", "ended: tracking " + slam::TrackingStateName(s.tracking) +
+                                          ", " + std::to_string(s.found) +
+                                          " found; back to where it started");
+            s.final_approach_returning = true;
+            s.SetTarget(s.final_approach_from);
+          } else if (tc == "avoid" && s.trigger_class != "avoid") {
+            s.Plan("mode change (" + s.trigger_class + " -> avoid)");
+          } else if (s.TargetReached()) {
+            s.Plan(s.final_approach_returning ? "final approach: back where it started"
+                                              : "target reached");
+          }
+          if (s.phase == Phase::kFly) cmd = s.Control();
+          break;
+        }
         const bool mode_changed = o.planner == "paper" && !s.trigger_class.empty() &&
                                   tc != s.trigger_class;
         if (now - s.last_plan_time >= o.replan_period_s) {

@@ -187,6 +187,32 @@ struct FlightOptions {
   bool loss_memory = false;
   int loss_memory_size = 20;
   double goal_yaw_tolerance_rad = 10.0 * M_PI / 180.0;
+  // Final approach on tracking (our extension, session 10). Near the goal
+  // the predicted Q can stop the planner short of it: the goal's
+  // surroundings or its yaw face a part of the room no keyframe has seen,
+  // so there are neither map points nor potential points there, and
+  // strategic exploration has nothing to aim at. Then, instead of exploring,
+  // the loop flies to the goal's pose on the SLAM's tracking:
+  //   turn   at the goal's position (goal_tolerance), when no yaw step
+  //          toward the goal's yaw keeps Q >= q_min: turn in place to it;
+  //   reach  within final_approach_distance_m of the goal's position, when
+  //          goal striving has no candidate: fly straight to the goal's
+  //          pose, if that straight path keeps C <= c_max for the cycle's
+  //          ball (the occupancy alone; Q is not asked for).
+  // Either is started only while tracking is good with at least
+  // final_approach_min_found map points found, and is one target; the
+  // improvement trigger and the periodic replan wait for it (collision
+  // avoidance does not). It ends when the target is reached (then the goal
+  // is, or the turn follows) or at the first frame whose tracking is not
+  // good or that finds fewer than final_approach_min_found points (then the
+  // loop plans as usual: good tracking alone let the count fall to 16 and
+  // the next frames lose it, random seed 10). At most
+  // final_approach_attempts per goal. Off: the paper's hierarchy (explore).
+  // `amloc fly --final-approach`.
+  bool final_approach_on_tracking = false;
+  int final_approach_attempts = 3;
+  int final_approach_min_found = 30;
+  double final_approach_distance_m = 0.5;
 
   // Start-up.
   double settle_s = 1.0;
@@ -377,6 +403,10 @@ struct FlightReport {
   // Planning cycles whose pose came from the narrow margin
   // (FlightOptions::narrow_collision_margin_m).
   int64_t narrow_margin_plans = 0;
+  // Final approaches on tracking started (FlightOptions::
+  // final_approach_on_tracking) and those that ended with the goal reached.
+  int64_t final_approaches = 0;
+  int64_t final_approaches_completed = 0;
   // Recoveries that retreated along the flown trajectory
   // (FlightOptions::recovery_retreat).
   int64_t recovery_retreats = 0;
