@@ -452,8 +452,10 @@ void Setup(CLI::App& app) {
                 "Goal striving and exploration avoid the poses where tracking was lost on the way "
                 "to the current goal (0.3 m, 0.4 rad; docs/planning.md, 'Flight extensions')");
   sub->add_flag("--final-approach", o->final_approach,
-                "At the goal's position, turn to the goal's yaw while tracking stays good when no "
-                "yaw step keeps Q >= q_min, instead of exploring (docs/planning.md, 'Flight "
+                "Near the goal, when the predicted Q stops the planner (no yaw step toward the "
+                "goal's yaw keeps Q >= q_min, or no candidate within the last 0.5 m), fly it on "
+                "the SLAM's tracking while at least 30 points are found, instead of exploring; "
+                "back to the start of it if tracking thins (docs/planning.md, 'Flight "
                 "extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "

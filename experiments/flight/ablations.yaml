@@ -35,7 +35,6 @@ variants:
   paper-q-trig10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --avoidance-trigger-margin, 0.10]
   paper-q-lm: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --loss-memory]
   paper-q-em: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --exploration-memory]
-  paper-q-fa: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach]
 
 experiments:
   stairs_low_24:
@@ -49,5 +48,5 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa]
+    variants: [paper-q-lm, paper-q-em]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
