@@ -454,9 +454,8 @@ void Setup(CLI::App& app) {
   sub->add_flag("--final-approach", o->final_approach,
                 "Near the goal, when the predicted Q stops the planner (no yaw step toward the "
                 "goal's yaw keeps Q >= q_min, or no candidate within the last 0.5 m), fly it on "
-                "the SLAM's tracking while at least 30 points are found, instead of exploring; "
-                "back to the start of it if tracking thins (docs/planning.md, 'Flight "
-                "extensions')");
+                "the SLAM's tracking while at least 30 points are found, instead of exploring "
+                "(docs/planning.md, 'Flight extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
                 "tie-break, no new-keyframe exploration, no exploration or loss memory (docs/planning.md, "

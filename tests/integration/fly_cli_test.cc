@@ -159,10 +159,10 @@ TEST(FlyCli, FinalApproachOnTrackingReachesAYawExplorationCannot) {
 
 // The 360 degree turn in the textured lab, seed 2: the first goal's yaw
 // (+90 deg) is unmapped, and the turn on tracking loses its points (fewer
-// than 30 found) on the way. The vehicle then flies back to the yaw where
-// the approach started, where Q was what the planner asks for, before the
-// loop plans again (without the return it hovered at Q 0.004 for the rest
-// of the 600 s: no plan found a safe pose there).
+// than 30 found) on the way, and no plan finds a safe pose from there. The
+// vehicle then flies back to the yaw where the approach started, where Q was
+// what the planner asks for, before the loop plans again (without the
+// return it hovered at Q 0.004 for the rest of the 600 s).
 TEST(FlyCli, FinalApproachThatLosesItsPointsFliesBackWhereItStarted) {
   TempDir dir;
   const std::string out = dir.File("flight");
@@ -176,7 +176,8 @@ TEST(FlyCli, FinalApproachThatLosesItsPointsFliesBackWhereItStarted) {
   EXPECT_GE(j["final_approaches"].get<int>(), 2);
   EXPECT_EQ(j["collisions"], 0);
   const std::string events = j["events"].dump();
-  EXPECT_NE(events.find("found; back to where it started"), std::string::npos);
+  EXPECT_NE(events.find("no safe pose from where it ended: back to where it started"),
+            std::string::npos);
   // The return is flown to its end and the next cycle plans from there.
   const std::string plans = ReadFile(out + "/plans.csv");
   const size_t back = plans.find("final approach: back where it started");

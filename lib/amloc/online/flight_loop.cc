@@ -1453,13 +1453,21 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           // emergency or its end interrupt it.
           if (!s.final_approach_returning &&
               (s.tracking != TrackingState::kGood || s.found < o.final_approach_min_found)) {
-            // Back to where it started, where Q was what the planner asks
-            // for; then the loop plans as usual.
-            s.Event("final_approach", "ended: tracking " + slam::TrackingStateName(s.tracking) +
-                                          ", " + std::to_string(s.found) +
-                                          " found; back to where it started");
-            s.final_approach_returning = true;
-            s.SetTarget(s.final_approach_from);
+            // The loop plans as usual from here (the goal may be reached
+            // already); if that finds no safe pose, the vehicle flies back
+            // to where the approach started, where Q was what the planner
+            // asks for, and plans there.
+            const std::string why = "tracking " + slam::TrackingStateName(s.tracking) + ", " +
+                                    std::to_string(s.found) + " found";
+            s.Event("final_approach", "ended: " + why);
+            const BodyPose from = s.final_approach_from;
+            s.Plan("final approach: " + why);
+            if (s.phase == Phase::kFly && s.mode == "hover") {
+              s.Event("final_approach", "no safe pose from where it ended: back to where it started");
+              s.final_approach = true;
+              s.final_approach_returning = true;
+              s.SetTarget(from);
+            }
           } else if (tc == "avoid" && s.trigger_class != "avoid") {
             s.Plan("mode change (" + s.trigger_class + " -> avoid)");
           } else if (s.TargetReached()) {
