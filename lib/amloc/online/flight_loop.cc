@@ -899,11 +899,23 @@ struct FlightLoop::Impl {
     // Near the goal and goal striving has no candidate: the final approach
     // on tracking, if the straight path is free (FlightOptions).
     const double goal_left = (cur.position - goal.position).norm();
-    if (r.mode == PlanMode::kExploration && forced != PlanMode::kExploration &&
-        goal_left <= o.final_approach_distance_m && FinalApproachAllowed()) {
+    if (o.final_approach_on_tracking && r.mode == PlanMode::kExploration &&
+        forced != PlanMode::kExploration && goal_left <= o.final_approach_distance_m) {
       BodyPose end;
-      const double free = FreeRetreat(cur, BodyPose{goal.position, cur.yaw}, plan_radius, &end);
-      if (free >= goal_left - 1e-9) {
+      const double free = FinalApproachAllowed()
+          ? FreeRetreat(cur, BodyPose{goal.position, cur.yaw}, plan_radius, &end)
+          : 0.0;
+      // Why not, in the plan's reason.
+      if (!FinalApproachAllowed())
+        r.reason += "; no final approach: " +
+                    (final_approaches_for_goal >= o.final_approach_attempts
+                         ? std::to_string(final_approaches_for_goal) + " made for this goal"
+                         : "tracking " + slam::TrackingStateName(tracking) + ", " +
+                               std::to_string(found) + " found");
+      else if (free < goal_left - 1e-9)
+        r.reason += "; no final approach: the straight path is free for " + Fixed(free, 2) +
+                    " of " + Fixed(goal_left, 2) + " m";
+      if (FinalApproachAllowed() && free >= goal_left - 1e-9) {
         ++final_approaches_for_goal;
         ++report.final_approaches;
         final_approach = true;
