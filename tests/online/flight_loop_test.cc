@@ -49,8 +49,12 @@ class ScriptedLink : public DroneLink {
   }
   bool SendVelocity(const VelocityCommand& c) override {
     last_command = c;
-    return !Dark() && sim_.SendVelocity(c);
+    VelocityCommand sent = c;
+    // A vehicle that does not turn (a stuck yaw) from yaw_frozen_from on.
+    if (Now() >= yaw_frozen_from) sent.yaw_rate = 0.0;
+    return !Dark() && sim_.SendVelocity(sent);
   }
+  double yaw_frozen_from = 1e30;
   void Advance(double dt) override { sim_.Advance(dt); }
   double Now() const override { return sim_.Now(); }
   std::vector<LinkFrame> PollFrames() override {
@@ -784,6 +788,59 @@ TEST(FlightLoop, NarrowMarginCycleFliesWhereTheWideBallHovers) {
   EXPECT_TRUE(both.success) << both.end_reason;
   EXPECT_GE(both.narrow_margin_plans, 1);
   EXPECT_EQ(both.collisions, 0u);
+}
+
+// The final approach suspends the periodic replan, so a target the vehicle
+// does not reach must end it: the 360 degree turn in `lab_rich`, seed 2, as
+// `amloc fly --slam features --planner paper --new-keyframe-exploration
+// --min-quality 0.2 --improve-quality 0.25 --final-approach` flies it (its
+// first goal's yaw is unmapped: a turn on tracking starts at 4.1 s), with a
+// vehicle that stops turning at 4 s. With final_approach_slack_s the loop
+// plans again 5 s after the turn's reference ends; with the slack infinite
+// it would wait for the rest of the flight.
+TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
+  const sim::World world =
+      sim::LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/lab_rich.yaml");
+  const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + M_PI / 2}};
+  auto fly = [&](double slack) {
+    ScriptedLink link(world, 2);
+    link.yaw_frozen_from = 4.0;
+    FlightOptions o = Options(world, 25.0);
+    o.camera_offset = DefaultSimLinkOptions(2, true, false).drone.vehicle.camera_offset;
+    o.localizer.features.seed = 2;
+    o.planner_options.min_quality = 0.2;
+    o.planner_options.improvement_quality = 0.25;
+    o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
+    o.planner_options.exploration_keyframe_angle =
+        o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
+    o.final_approach_on_tracking = true;
+    o.final_approach_slack_s = slack;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run(goals);
+    return std::make_pair(r, loop.plans());
+  };
+  auto turn_start = [](const std::vector<PlanRecord>& plans) {
+    for (const auto& p : plans)
+      if (p.reason.rfind("final approach on tracking: turn by", 0) == 0 && p.time >= 4.0)
+        return p.time;
+    return -1.0;
+  };
+  const auto [ends, ends_plans] = fly(5.0);
+  const double t_turn = turn_start(ends_plans);
+  ASSERT_GT(t_turn, 0.0) << "no turn on tracking after 4 s";
+  double t_next = -1.0;
+  for (const auto& p : ends_plans)
+    if (p.time > t_turn && t_next < 0) {
+      t_next = p.time;
+      EXPECT_EQ(p.trigger, "final approach: not at its target in time");
+    }
+  // The turn's reference (at most pi / max_yaw_rate = 9 s) plus the slack.
+  EXPECT_GT(t_next, t_turn + 5.0) << "turn at " << t_turn << ", next plan at " << t_next;
+  EXPECT_LT(t_next, t_turn + 9.0 + 5.0 + 0.5);
+  EXPECT_GE(FirstEventTime(ends, "final_approach"), 0.0);
+  const auto [waits, waits_plans] = fly(1e9);
+  EXPECT_EQ(turn_start(waits_plans), t_turn);
+  for (const auto& p : waits_plans) EXPECT_LE(p.time, t_turn) << p.trigger << ": " << p.reason;
 }
 
 }  // namespace

@@ -96,6 +96,7 @@ std::string FlightOptions::Check() const {
   if (final_approach_attempts < 0) return "final_approach_attempts must be >= 0";
   if (final_approach_min_found < 0) return "final_approach_min_found must be >= 0";
   if (!(final_approach_distance_m >= 0)) return "final_approach_distance_m must be >= 0";
+  if (!(final_approach_slack_s >= 0)) return "final_approach_slack_s must be >= 0";
   if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
   if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
@@ -1485,6 +1486,13 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           } else if (s.TargetReached()) {
             s.Plan(s.final_approach_returning ? "final approach: back where it started"
                                               : "target reached");
+          } else if (now - s.ref.t0 > s.ref.duration + o.final_approach_slack_s) {
+            // Not there in time (the brake, a gust): the period's replan
+            // waits for the approach, so this is what ends it.
+            s.Event("final_approach", "ended: not at its target " +
+                                          Fixed(o.final_approach_slack_s, 1) +
+                                          " s after the reference's end");
+            s.Plan("final approach: not at its target in time");
           }
           if (s.phase == Phase::kFly) cmd = s.Control();
           break;

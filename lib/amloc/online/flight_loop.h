@@ -213,6 +213,9 @@ struct FlightOptions {
   int final_approach_attempts = 3;
   int final_approach_min_found = 30;
   double final_approach_distance_m = 0.5;
+  // An approach (or the flight back) not at its target this long after its
+  // reference ends is over too, and the loop plans (s).
+  double final_approach_slack_s = 5.0;
 
   // Start-up.
   double settle_s = 1.0;
