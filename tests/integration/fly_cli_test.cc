@@ -1,4 +1,5 @@
 // End-to-end tests of `amloc fly` (short simulated flights).
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -180,6 +181,11 @@ TEST(FlyCli, FinalApproachThatLosesItsPointsFliesBackWhereItStarted) {
             std::string::npos);
   // The return is flown to its end and the next cycle plans from there.
   const std::string plans = ReadFile(out + "/plans.csv");
+  // Every row has the header's 16 fields, the free-text trigger ("final
+  // approach: tracking good, 21 found") and reason included.
+  std::stringstream lines(plans);
+  for (std::string line; std::getline(lines, line);)
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 15) << line;
   const size_t back = plans.find("final approach: back where it started");
   ASSERT_NE(back, std::string::npos);
   // That cycle's current Q (the 13th field) is back above q_min.

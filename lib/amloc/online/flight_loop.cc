@@ -760,6 +760,20 @@ struct FlightLoop::Impl {
       segment_radius = plan_radius;
       EnterMode(m);
     };
+    // A final approach on tracking to `target` (FlightOptions::
+    // final_approach_on_tracking); `why` gets the attempt's number.
+    auto start_final_approach = [&](const BodyPose& target, const std::string& what,
+                                    const std::string& why) {
+      ++final_approaches_for_goal;
+      ++report.final_approaches;
+      final_approach = true;
+      final_approach_from = cur;
+      const std::string reason = "final approach on tracking" + what + " (attempt " +
+                                 std::to_string(final_approaches_for_goal) + "): " + why;
+      Event("final_approach", reason);
+      trigger_class = TriggerClass();
+      finish(target, "goal", "ok", reason);
+    };
     if (o.planner == "naive") {
       if ((cur.position - goal.position).norm() <= o.planner_options.goal_tolerance &&
           std::abs(WrapAngle(goal.yaw - cur.yaw)) <= o.goal_yaw_tolerance_rad) {
@@ -849,22 +863,14 @@ struct FlightLoop::Impl {
           }
           if (FinalApproachAllowed()) {
             // No yaw step keeps the predicted Q >= q_min: turn on the
-            // SLAM's tracking instead (FlightOptions::final_approach_on_tracking).
-            ++final_approaches_for_goal;
-            ++report.final_approaches;
-            final_approach = true;
-            final_approach_from = cur;
+            // SLAM's tracking instead.
             VehicleState s1 = s0;
             s1[3] = WrapAngle(s0[3] + yaw_err);
             const Rigid3d end = PoseOf(planner.gravity(), s1);
             rec.quality = QualityEvaluator().Quality(end.Inverse());
-            const std::string why = "final approach on tracking: turn by " + Fixed(yaw_err, 2) +
-                                    " rad (attempt " + std::to_string(final_approaches_for_goal) +
-                                    "): no yaw step keeps Q >= " + Fixed(po.min_quality, 2) +
-                                    ", Q at the goal's yaw " + Fixed(rec.quality, 3);
-            Event("final_approach", why);
-            trigger_class = TriggerClass();
-            finish(BodyOf(end), "goal", "ok", why);
+            start_final_approach(BodyOf(end), ": turn by " + Fixed(yaw_err, 2) + " rad",
+                                 "no yaw step keeps Q >= " + Fixed(po.min_quality, 2) +
+                                     ", Q at the goal's yaw " + Fixed(rec.quality, 3));
             return;
           }
           r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
@@ -917,22 +923,15 @@ struct FlightLoop::Impl {
         r.reason += "; no final approach: the straight path is free for " + Fixed(free, 2) +
                     " of " + Fixed(goal_left, 2) + " m";
       if (FinalApproachAllowed() && free >= goal_left - 1e-9) {
-        ++final_approaches_for_goal;
-        ++report.final_approaches;
-        final_approach = true;
-        final_approach_from = cur;
         // The position only: the goal's yaw, if it is not reached on
         // arrival, is the goal-reached branch's turn.
         const BodyPose target{goal.position, cur.yaw};
         rec.quality = QualityEvaluator().Quality(CamPose(target).Inverse());
         rec.goal_distance = 0.0;
-        const std::string why =
-            "final approach on tracking over " + Fixed(goal_left, 2) + " m (attempt " +
-            std::to_string(final_approaches_for_goal) + "): goal striving has no candidate (" +
-            r.reason + "), the straight path is free, Q there " + Fixed(rec.quality, 3);
-        Event("final_approach", why);
-        trigger_class = TriggerClass();
-        finish(target, "goal", "ok", why);
+        start_final_approach(target, " over " + Fixed(goal_left, 2) + " m",
+                             "goal striving has no candidate (" + r.reason +
+                                 "), the straight path is free, Q there " +
+                                 Fixed(rec.quality, 3));
         return;
       }
     }
@@ -1684,11 +1683,15 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       std::ostringstream p;
       p << "time,trigger,mode,status,target_x,target_y,target_z,target_yaw,quality,likelihood,"
            "collision,goal_distance,current_quality,current_collision,ms,reason\n";
+      // Free text (the trigger, the reason) without the separator.
+      auto field = [](std::string text) {
+        std::replace(text.begin(), text.end(), ',', ';');
+        std::replace(text.begin(), text.end(), '\n', ' ');
+        return text;
+      };
       for (const auto& q : plans_) {
-        std::string reason = q.reason;
-        std::replace(reason.begin(), reason.end(), ',', ';');
-        std::replace(reason.begin(), reason.end(), '\n', ' ');
-        p << Fixed(q.time, 3) << "," << q.trigger << "," << q.mode << "," << q.status << ","
+        const std::string reason = field(q.reason);
+        p << Fixed(q.time, 3) << "," << field(q.trigger) << "," << q.mode << "," << q.status << ","
           << Fixed(q.target_position.x()) << "," << Fixed(q.target_position.y()) << ","
           << Fixed(q.target_position.z()) << "," << Fixed(q.target_yaw) << "," << Fixed(q.quality)
           << "," << Fixed(q.likelihood) << "," << Fixed(q.collision) << ","
