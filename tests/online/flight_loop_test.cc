@@ -155,6 +155,36 @@ TEST(FlightLoop, StartUpReachesANearGoalAndLands) {
   EXPECT_LT(*r.position_rmse_m, 0.15);
 }
 
+// A covered lens when the initialisation manoeuvre begins (frames without
+// features until 1.6 s; the manoeuvre starts at 1.1 s): a frame with fewer
+// features than the initialisation must triangulate is not taken as the
+// first keyframe, the loop waits for one that has them, and the map
+// initialises (random seed 55's failure of session 9: the first keyframe was
+// an occluded frame, and no later frame could triangulate against it).
+TEST(FlightLoop, CoveredLensAtTheStartDelaysTheFirstKeyframe) {
+  const sim::World world = sim::LoadWorld("stairs");
+  ScriptedLink link(world, 1);
+  link.blank_from = 0.0;
+  link.blank_to = 1.6;
+  FlightOptions o = Options(world, 12);
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(NearGoal());
+  EXPECT_TRUE(r.initialised) << r.end_reason;
+  const double waited = FirstEventTime(r, "init");
+  ASSERT_GE(waited, 0.0);
+  std::string first_init;
+  double first_keyframe_time = -1.0;
+  for (const auto& e : r.events)
+    if (e.kind == "init") {
+      if (first_init.empty()) first_init = e.message;
+      if (e.message.rfind("first keyframe", 0) == 0 && first_keyframe_time < 0)
+        first_keyframe_time = e.time;
+    }
+  EXPECT_NE(first_init.find("0 features: waiting"), std::string::npos) << first_init;
+  EXPECT_GE(first_keyframe_time, 1.6);
+  EXPECT_LT(first_keyframe_time, 2.0);
+}
+
 TEST(FlightLoop, ASeedReproducesTheFlight) {
   const sim::World world = sim::LoadWorld("stairs");
   std::string csv[2];

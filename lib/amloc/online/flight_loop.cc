@@ -396,6 +396,7 @@ struct FlightLoop::Impl {
   double goal_start_time = 0.0;
   double lost_since = -1.0;
   bool init_first_done = false;
+  bool init_first_waiting = false;
   std::string last_init_note;
   Eigen::Vector3d init_start = Eigen::Vector3d::Zero();
   double quality = -1, likelihood = -1, collision = -1;
@@ -609,6 +610,19 @@ struct FlightLoop::Impl {
           f.true_cam_from_world.CentreOfCamFromWorld();
     if (phase == Phase::kInit) {
       if (!init_first_done) {
+        // A feature-level frame with fewer features than the initialisation
+        // must triangulate (a covered lens at the start) cannot be the
+        // first keyframe: wait for the next (our choice; random seed 55's
+        // first frame fell in an occlusion and every initialisation failed).
+        if (o.localizer.kind == "features" &&
+            static_cast<int>(f.features.size()) < o.localizer.features.init_min_points) {
+          if (!init_first_waiting)
+            Event("init", "frame " + std::to_string(f.index) + " has " +
+                              std::to_string(f.features.size()) +
+                              " features: waiting for a frame to be the first keyframe");
+          init_first_waiting = true;
+          return;
+        }
         const BodyPose start{o.start_position, o.start_yaw};
         Fix(f.capture_time, start, o.fix_sigma_good_m, true);
         std::string note;
