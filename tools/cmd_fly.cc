@@ -458,7 +458,8 @@ void Setup(CLI::App& app) {
                 "(docs/planning.md, 'Flight extensions')");
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
-                "tie-break, no new-keyframe exploration, no exploration or loss memory (docs/planning.md, "
+                "tie-break, no new-keyframe exploration, no exploration or loss memory, no final "
+                "approach (docs/planning.md, "
                 "'Flight extensions')");
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "--slam features: track without the soft IMU pose prior in the pose refinement "

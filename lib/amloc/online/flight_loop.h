@@ -197,18 +197,22 @@ struct FlightOptions {
   //          toward the goal's yaw keeps Q >= q_min: turn in place to it;
   //   reach  within final_approach_distance_m of the goal's position, when
   //          goal striving has no candidate: fly straight to the goal's
-  //          pose, if that straight path keeps C <= c_max for the cycle's
-  //          ball (the occupancy alone; Q is not asked for).
+  //          position at the current yaw (the turn follows if needed), if
+  //          that straight path keeps C <= c_max for the cycle's ball (the
+  //          occupancy alone; Q is not asked for).
   // Either is started only while tracking is good with at least
   // final_approach_min_found map points found, and is one target; the
   // improvement trigger and the periodic replan wait for it (collision
   // avoidance does not). It ends when the target is reached (then the goal
-  // is, or the turn follows) or at the first frame whose tracking is not
-  // good or that finds fewer than final_approach_min_found points (then the
-  // loop plans as usual: good tracking alone let the count fall to 16 and
-  // the next frames lose it, random seed 10). At most
-  // final_approach_attempts per goal. Off: the paper's hierarchy (explore).
-  // `amloc fly --final-approach`.
+  // is, or the turn follows), final_approach_slack_s after its reference
+  // ends, or at the first frame whose tracking is not good or that finds
+  // fewer than final_approach_min_found points (good tracking alone let the
+  // count fall to 16 and the next frames lose it, random seed 10): then the
+  // loop plans from where the vehicle is, and if that cycle finds no safe
+  // pose, the vehicle flies back to where the approach started and plans
+  // there. At most final_approach_attempts per goal. Off: the paper's
+  // hierarchy (explore). `amloc fly --final-approach`; docs/planning.md,
+  // "Flight extensions".
   bool final_approach_on_tracking = false;
   int final_approach_attempts = 3;
   int final_approach_min_found = 30;
