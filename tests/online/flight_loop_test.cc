@@ -159,8 +159,9 @@ TEST(FlightLoop, StartUpReachesANearGoalAndLands) {
 // features until 1.6 s; the manoeuvre starts at 1.1 s): a frame with fewer
 // features than the initialisation must triangulate is not taken as the
 // first keyframe, the loop waits for one that has them, and the map
-// initialises (random seed 55's failure of session 9: the first keyframe was
-// an occluded frame, and no later frame could triangulate against it).
+// initialises (in session 9's batch random seed 55's first keyframe was an
+// occluded frame and seed 23's had 14 features: no later frame could
+// triangulate 15 points against them).
 TEST(FlightLoop, CoveredLensAtTheStartDelaysTheFirstKeyframe) {
   const sim::World world = sim::LoadWorld("stairs");
   ScriptedLink link(world, 1);
