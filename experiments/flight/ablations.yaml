@@ -23,6 +23,9 @@
 # two variants ran with different binaries (paper-q-lm: session 8's 1fded06;
 # paper-q-em: session 9's, with the accelerometer bias estimate and the
 # lost-hold gust damping), each to compare with its own session's paper-q.
+# paper-q-fa-lm and paper-q-fa-em (session 10): experiments.yaml's
+# paper-q-fa (the final approach on tracking) with the loss memory or the
+# exploration memory as well, to compare with paper-q-fa.
 #
 # docs/flight-experiments.md has the results.
 
@@ -35,6 +38,8 @@ variants:
   paper-q-trig10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --avoidance-trigger-margin, 0.10]
   paper-q-lm: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --loss-memory]
   paper-q-em: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --exploration-memory]
+  paper-q-fa-lm: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --loss-memory]
+  paper-q-fa-em: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --exploration-memory]
 
 experiments:
   stairs_low_24:
@@ -48,5 +53,5 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
