@@ -612,8 +612,9 @@ struct FlightLoop::Impl {
       if (!init_first_done) {
         // A feature-level frame with fewer features than the initialisation
         // must triangulate (a covered lens at the start) cannot be the
-        // first keyframe: wait for the next (our choice; random seed 55's
-        // first frame fell in an occlusion and every initialisation failed).
+        // first keyframe: wait for the next (our choice; in session 9 random
+        // seed 23's first frame had 14 features and seed 55's fell in an
+        // occlusion, and every initialisation failed).
         if (o.localizer.kind == "features" &&
             static_cast<int>(f.features.size()) < o.localizer.features.init_min_points) {
           if (!init_first_waiting)
@@ -922,21 +923,11 @@ struct FlightLoop::Impl {
     const double goal_left = (cur.position - goal.position).norm();
     if (o.final_approach_on_tracking && r.mode == PlanMode::kExploration &&
         forced != PlanMode::kExploration && goal_left <= o.final_approach_distance_m) {
+      const bool allowed = FinalApproachAllowed();
       BodyPose end;
-      const double free = FinalApproachAllowed()
-          ? FreeRetreat(cur, BodyPose{goal.position, cur.yaw}, plan_radius, &end)
-          : 0.0;
-      // Why not, in the plan's reason.
-      if (!FinalApproachAllowed())
-        r.reason += "; no final approach: " +
-                    (final_approaches_for_goal >= o.final_approach_attempts
-                         ? std::to_string(final_approaches_for_goal) + " made for this goal"
-                         : "tracking " + slam::TrackingStateName(tracking) + ", " +
-                               std::to_string(found) + " found");
-      else if (free < goal_left - 1e-9)
-        r.reason += "; no final approach: the straight path is free for " + Fixed(free, 2) +
-                    " of " + Fixed(goal_left, 2) + " m";
-      if (FinalApproachAllowed() && free >= goal_left - 1e-9) {
+      const double free =
+          allowed ? FreeRetreat(cur, BodyPose{goal.position, cur.yaw}, plan_radius, &end) : 0.0;
+      if (allowed && free >= goal_left - 1e-9) {
         // The position only: the goal's yaw, if it is not reached on
         // arrival, is the goal-reached branch's turn.
         const BodyPose target{goal.position, cur.yaw};
@@ -948,6 +939,16 @@ struct FlightLoop::Impl {
                                  Fixed(rec.quality, 3));
         return;
       }
+      // Why not, in the plan's reason.
+      if (!allowed)
+        r.reason += "; no final approach: " +
+                    (final_approaches_for_goal >= o.final_approach_attempts
+                         ? std::to_string(final_approaches_for_goal) + " made for this goal"
+                         : "tracking " + slam::TrackingStateName(tracking) + ", " +
+                               std::to_string(found) + " found");
+      else
+        r.reason += "; no final approach: the straight path is free for " + Fixed(free, 2) +
+                    " of " + Fixed(goal_left, 2) + " m";
     }
     rec.quality = r.quality;
     rec.likelihood = r.likelihood;
