@@ -1,6 +1,7 @@
 #include "amloc/occupancy/occupancy_map.h"
 
 #include <cmath>
+#include <set>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -206,6 +207,73 @@ TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
   int occupied = 0;
   for (const auto& [id, pt] : full.points()) occupied += built.IsOccupied(pt.xyz);
   EXPECT_GT(occupied, int(full.points().size() * 9 / 10));
+}
+
+// A SLAM triangulates a point between a keyframe already in the tree and a
+// newer one: the old keyframe's ray to it comes with the next InsertKeyframes.
+TEST(OccupancyMap, PointsTriangulatedLaterGetTheirRaysFromOlderKeyframes) {
+  SynthOptions so;
+  so.texture = TextureDensity::kSparse;
+  so.num_keyframes = 6;
+  const Map full = SynthesizeRoom(so).map;
+  OccupancyOptions o;
+  const OccupancyMap built = OccupancyMap::FromMap(full, o);
+
+  // The first snapshot: keyframes 1-3 without the points they share with
+  // keyframes 4-6 (those come later, with the newer keyframes).
+  std::vector<keyframe_t> ids;
+  for (const auto& [id, kf] : full.keyframes()) ids.push_back(id);
+  const std::set<keyframe_t> later(ids.begin() + 3, ids.end());
+  Map partial = full;
+  size_t shared_rays = 0;  // observations by keyframes 1-3 of the removed points
+  std::vector<point3D_t> removed;
+  for (const auto& [pid, pt] : full.points()) {
+    bool seen_later = false;
+    size_t early = 0;
+    for (const TrackElement& e : pt.track) {
+      if (later.count(e.keyframe_id)) seen_later = true; else ++early;
+    }
+    if (!seen_later || early == 0) continue;
+    removed.push_back(pid);
+    shared_rays += early;
+  }
+  for (const point3D_t pid : removed) partial.DeletePoint(pid);
+  for (const keyframe_t id : later) partial.DeleteKeyframe(id);
+  ASSERT_GT(shared_rays, 20u);
+
+  OccupancyMap grown = OccupancyMap::FromMap(partial, o);
+  EXPECT_EQ(grown.Stats().num_late_rays_inserted, 0u);
+  EXPECT_EQ(grown.InsertKeyframes(full), 3u);
+  EXPECT_EQ(grown.Stats().num_late_rays_inserted, shared_rays);
+  EXPECT_EQ(grown.Stats().num_rays_inserted, built.Stats().num_rays_inserted);
+  EXPECT_EQ(grown.InsertKeyframes(full), 0u);  // nothing new, no ray twice
+  EXPECT_EQ(grown.Stats().num_rays_inserted, built.Stats().num_rays_inserted);
+
+  // Every cell is known exactly when it is in the one-shot build, and free or
+  // occupied as there (the order of the scans differs, so a cell's log-odds
+  // may differ where clamping met it).
+  Rng rng(5);
+  int mismatched = 0, known = 0;
+  for (int n = 0; n < 4000; ++n) {
+    const Eigen::Vector3d p(rng.Uniform(-4, 4), rng.Uniform(-3, 3), rng.Uniform(0, 3));
+    ASSERT_EQ(grown.IsKnown(p), built.IsKnown(p)) << p.transpose();
+    mismatched += grown.IsOccupied(p) != built.IsOccupied(p);
+    known += built.IsKnown(p);
+  }
+  EXPECT_GT(known, 100);
+  EXPECT_LE(mismatched, 4000 / 100);
+  // Without the late rays (each keyframe's scan only when it is new) the
+  // tree misses cells that only the old keyframes' rays to the later points
+  // cross.
+  OccupancyMap keyframes_only = OccupancyMap::FromMap(partial, o);
+  for (const keyframe_t id : later) keyframes_only.InsertKeyframe(full, id);
+  int unknown_without = 0;
+  Rng rng2(5);
+  for (int n = 0; n < 4000; ++n) {
+    const Eigen::Vector3d p(rng2.Uniform(-4, 4), rng2.Uniform(-3, 3), rng2.Uniform(0, 3));
+    unknown_without += built.IsKnown(p) && !keyframes_only.IsKnown(p);
+  }
+  EXPECT_GT(unknown_without, 0);
 }
 
 TEST(OccupancyMap, KeyframeFreeBallSitsOnTheVehicleCentre) {

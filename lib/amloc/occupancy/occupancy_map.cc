@@ -190,10 +190,12 @@ void OccupancyMap::InsertRay(const Eigen::Vector3d& origin, const Eigen::Vector3
 
 void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
   const Keyframe& kf = map.keyframe(keyframe_id);
+  std::set<point3D_t>& rays = inserted_keyframes_[keyframe_id];
   std::vector<Eigen::Vector3d> ends;
   for (const Feature& f : kf.features) {
     if (!f.IsMapped() || !map.HasPoint(f.point3D_id)) continue;
     ends.push_back(map.point(f.point3D_id).xyz);
+    rays.insert(f.point3D_id);
   }
   if (!ends.empty()) InsertScan(kf.Centre(), ends);
   if (options_.keyframe_free_radius > 0.0)
@@ -201,7 +203,6 @@ void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
                       ? kf.Centre()
                       : kf.cam_from_world.Inverse() * options_.keyframe_free_centre_in_cam,
                   options_.keyframe_free_radius);
-  inserted_keyframes_.insert(keyframe_id);
 }
 
 size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius) {
@@ -234,13 +235,29 @@ size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius)
 }
 
 size_t OccupancyMap::InsertKeyframes(const Map& map) {
-  size_t n = 0;
+  size_t n = 0, late = 0;
+  std::vector<Eigen::Vector3d> ends;
   for (const auto& [id, kf] : map.keyframes()) {
-    if (HasKeyframe(id)) continue;
-    InsertKeyframe(map, id);
-    ++n;
+    const auto it = inserted_keyframes_.find(id);
+    if (it == inserted_keyframes_.end()) {
+      InsertKeyframe(map, id);
+      ++n;
+      continue;
+    }
+    // Observations added since: one scan from the keyframe's centre.
+    ends.clear();
+    for (const Feature& f : kf.features) {
+      if (!f.IsMapped() || !map.HasPoint(f.point3D_id)) continue;
+      if (!it->second.insert(f.point3D_id).second) continue;
+      ends.push_back(map.point(f.point3D_id).xyz);
+    }
+    if (ends.empty()) continue;
+    InsertScan(kf.Centre(), ends);
+    late += ends.size();
   }
-  VLOG(1) << "occupancy: inserted " << n << " keyframes";
+  num_late_rays_ += late;
+  VLOG(1) << "occupancy: inserted " << n << " keyframes, " << late
+          << " rays from keyframes inserted before";
   return n;
 }
 
@@ -314,6 +331,7 @@ OccupancyStats OccupancyMap::Stats() const {
   }
   s.num_keyframes_inserted = inserted_keyframes_.size();
   s.num_rays_inserted = num_rays_;
+  s.num_late_rays_inserted = num_late_rays_;
   return s;
 }
 

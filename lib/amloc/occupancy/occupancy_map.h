@@ -10,9 +10,13 @@
 //   unknown   if no ray ever touched it (probability = the prior 0.5),
 //   occupied  if its probability > occupancy_threshold (0.5),
 //   free      otherwise.
-// Keyframes are integrated incrementally (InsertKeyframes only adds the
-// keyframes not yet inserted), so a growing map updates the tree without a
-// rebuild.
+// Keyframes are integrated incrementally, so a growing map updates the tree
+// without a rebuild: InsertKeyframes adds the keyframes not yet inserted and,
+// for those inserted before, the rays to the points they observe that had no
+// ray from them yet (a point triangulated after its keyframe was inserted,
+// e.g. between that keyframe and the next one). A map grown snapshot by
+// snapshot so gets the rays of a one-shot build of its last snapshot (the
+// earlier rays keep the point and centre estimates they were inserted with).
 //
 // Keyframe centres: the vehicle was there, so the cells touching a ball of
 // keyframe_free_radius around each inserted keyframe's centre (or the
@@ -39,6 +43,7 @@
 
 #include <cstdint>
 #include <istream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -107,6 +112,9 @@ struct OccupancyStats {
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero();
   size_t num_keyframes_inserted = 0;
   size_t num_rays_inserted = 0;
+  // Of those, rays from a keyframe inserted before, to a point it observed
+  // later (InsertKeyframes).
+  size_t num_late_rays_inserted = 0;
 };
 
 class OccupancyMap {
@@ -131,9 +139,11 @@ class OccupancyMap {
   size_t CarveFreeCuboid(const Rigid3d& start_world_from_cam, const GravityFrame& gravity,
                          const Eigen::Vector3d& size);
 
-  // Inserts the keyframes of `map` that have not been inserted yet (by id);
-  // returns how many were inserted. Keyframes without observed points count
-  // as inserted (they carve nothing).
+  // Inserts the keyframes of `map` that have not been inserted yet (by id),
+  // and for each keyframe inserted before one scan from its centre to the
+  // points it now observes that had no ray from it yet; returns how many
+  // keyframes were new. Keyframes without observed points count as inserted
+  // (they carve nothing).
   size_t InsertKeyframes(const Map& map);
   // Inserts one keyframe's rays (again, if it was inserted before), then the
   // free ball of keyframe_free_radius around its centre.
@@ -188,8 +198,10 @@ class OccupancyMap {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   OccupancyOptions options_;
-  std::set<keyframe_t> inserted_keyframes_;
+  // Keyframe id -> the points it has a ray to.
+  std::map<keyframe_t, std::set<point3D_t>> inserted_keyframes_;
   size_t num_rays_ = 0;
+  size_t num_late_rays_ = 0;
 };
 
 // A dense copy of the cell probabilities inside an axis-aligned box of cells,
