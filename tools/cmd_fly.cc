@@ -49,6 +49,9 @@ struct FlyCliOptions {
   bool exploration_memory = false;
   bool loss_memory = false;
   bool final_approach = false;
+  bool goal_space_exploration = false;
+  bool goal_space_corridor = false;
+  double goal_space_distance = 1.0;
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   bool no_recovery_retreat = false;
@@ -225,6 +228,9 @@ void Run(const FlyCliOptions& o) {
   fo.exploration_memory = o.exploration_memory;
   fo.loss_memory = o.loss_memory;
   fo.final_approach_on_tracking = o.final_approach;
+  fo.planner_options.goal_space_exploration = o.goal_space_exploration;
+  fo.planner_options.goal_space_corridor = o.goal_space_corridor;
+  fo.planner_options.goal_space_distance = o.goal_space_distance;
   if (o.paper_rules) {
     fo.planner_options.exploration_keyframe_distance = 0.0;
     fo.planner_options.exploration_keyframe_angle = 0.0;
@@ -456,6 +462,18 @@ void Setup(CLI::App& app) {
                 "goal's yaw keeps Q >= q_min, or no candidate within the last 0.5 m), fly it on "
                 "the SLAM's tracking while at least 30 points are found, instead of exploring "
                 "(docs/planning.md, 'Flight extensions')");
+  sub->add_flag("--goal-space-exploration", o->goal_space_exploration,
+                "Near the goal (--goal-space-distance), when goal striving has no candidate and "
+                "the goal's own collision ball touches unknown cells, exploration aims at the "
+                "potential points whose rays cross those cells, then at views of them, before the "
+                "paper's mask (docs/planning.md, 'Flight extensions')");
+  sub->add_flag("--goal-space-corridor", o->goal_space_corridor,
+                "With --goal-space-exploration: the unknown cells of every ball on the straight "
+                "line from the vehicle to the goal, not only of the goal's");
+  sub->add_option("--goal-space-distance", o->goal_space_distance,
+                  "With --goal-space-exploration: the largest distance to the goal (m) at which it "
+                  "acts")
+      ->capture_default_str();
   sub->add_flag("--paper-rules", o->paper_rules,
                 "Goal striving and exploration with the paper's rules only: no goal-yaw "
                 "tie-break, no new-keyframe exploration, no exploration or loss memory, no final "

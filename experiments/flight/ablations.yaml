@@ -40,6 +40,9 @@ variants:
   paper-q-em: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --exploration-memory]
   paper-q-fa-lm: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --loss-memory]
   paper-q-fa-em: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --exploration-memory]
+  paper-q-fa-gs25: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-distance, 2.5]
+  paper-q-fa-gsc10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-corridor]
+  paper-q-fa-gsc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-corridor, --goal-space-distance, 2.5]
 
 experiments:
   stairs_low_24:
@@ -53,5 +56,5 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10]
     args: [--faults, all-on, --max-duration, 300, --no-plots]

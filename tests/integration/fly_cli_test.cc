@@ -158,6 +158,39 @@ TEST(FlyCli, FinalApproachOnTrackingReachesAYawExplorationCannot) {
   EXPECT_NE(with_plans.find("final approach on tracking: turn by"), std::string::npos);
 }
 
+// Random world 87 of the robustness batch (every fault on), its goal 4 m
+// behind the start. The vehicle gets within 1 m of it, and the goal's own
+// collision ball still touches cells no ray has crossed (unknown, C = 0.5),
+// so goal striving has no candidate; the paper's exploration mask (the
+// potential points seen from the path) does not aim behind them, and the
+// flight times out. Goal-space exploration aims at the potential points
+// whose rays cross those cells; once they are triangulated, their rays make
+// the cells free and the goal is reached (session 11).
+TEST(FlyCli, GoalSpaceExplorationMapsTheUnknownCellsAroundTheGoal) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir, "1,-4,0,1.2,6.123233995736766e-17,0,0,1\n");
+  auto fly = [&](const std::string& name, const std::string& extra) {
+    const std::string out = dir.File(name);
+    const CommandResult r = RunAmloc(
+        "fly --world random --seed 87 --goals " + goals +
+        " --slam features --faults all-on --planner paper --new-keyframe-exploration"
+        " --min-quality 0.2 --improve-quality 0.25 --final-approach --max-duration 180"
+        " --no-plots --json " + extra + " -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return std::make_pair(nlohmann::json::parse(r.out), ReadFile(out + "/plans.csv"));
+  };
+  const auto [without, without_plans] = fly("without", "");
+  EXPECT_FALSE(without["success"].get<bool>());
+  EXPECT_EQ(without["goal_space_plans"], 0);
+  EXPECT_EQ(without_plans.find("goal-space"), std::string::npos);
+  const auto [with, with_plans] = fly("with", "--goal-space-exploration");
+  EXPECT_TRUE(with["success"].get<bool>()) << with["end_reason"];
+  EXPECT_GE(with["goal_space_plans"].get<int>(), 1);
+  EXPECT_EQ(with["collisions"], 0);
+  EXPECT_NE(with_plans.find("unknown cells in the goal's ball"), std::string::npos);
+  EXPECT_NE(with_plans.find("potential points behind them"), std::string::npos);
+}
+
 // The 360 degree turn in the textured lab, seed 2: the first goal's yaw
 // (+90 deg) is unmapped, and the turn on tracking loses its points (fewer
 // than 30 found) on the way, and no plan finds a safe pose from there. The

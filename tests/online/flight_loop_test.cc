@@ -793,15 +793,17 @@ TEST(FlightLoop, DemoFlightReachesItsGoals) {
 }
 
 // The demo flight's second goal lies past a passage of the stairs frame
-// that the 0.40 m ball (the 0.10 m margin) does not fit through on seed 1:
-// without the narrow-margin cycle the vehicle hovers in a dead end from
-// about 60 s on; with it (the default, 0.05 m) that cycle plans with the
-// 0.35 m ball and the flight reaches both goals.
+// that the 0.40 m ball (the 0.10 m margin) does not fit through on seed 2:
+// without the narrow-margin cycle the vehicle hovers in a dead end (72 s of
+// the 150); with it (the default, 0.05 m) that cycle plans with the 0.35 m
+// ball and the flight reaches both goals. (Seed 1 showed it until session
+// 11; since the OctoMap also has the rays of points triangulated after their
+// older keyframe, seed 1's wide ball gets through.)
 TEST(FlightLoop, NarrowMarginCycleFliesWhereTheWideBallHovers) {
   const sim::World world = sim::LoadWorld("stairs");
   auto fly = [&](double narrow) {
-    SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
-    FlightOptions o = DemoFlightOptions(world, 1);
+    SimDroneLink link(world, DefaultSimLinkOptions(2, true, false));
+    FlightOptions o = DemoFlightOptions(world, 2);
     o.narrow_collision_margin_m = narrow;
     // The demo flight of session 7, where the dead end was found: without
     // the bias estimate and the exploration memory (session 9), 150 s.

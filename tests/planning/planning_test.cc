@@ -98,6 +98,23 @@ class FakeEvaluator : public PlanningEvaluator {
   };
   std::vector<Pot> points;
   double half_fov = 1.0;
+  // Where each potential point's ray starts (goal-space exploration); empty:
+  // PotentialPoints() gives nullptr, as an evaluator without geometry.
+  std::vector<Eigen::Vector3d> sources;
+  std::vector<PotentialPoint> geometry;
+  const std::vector<PotentialPoint>* PotentialPoints() const override {
+    return geometry.empty() ? nullptr : &geometry;
+  }
+  void SetSources(const std::vector<Eigen::Vector3d>& from) {
+    geometry.clear();
+    for (size_t j = 0; j < points.size(); ++j) {
+      PotentialPoint p;
+      p.position = points[j].x;
+      p.source_centre = from[j];
+      p.probability = 1.0;
+      geometry.push_back(p);
+    }
+  }
 
   double Quality(const Rigid3d& cam_from_world) const override {
     return quality(cam_from_world.Inverse().translation);
@@ -573,6 +590,140 @@ TEST(Planner, ExplorationGoesWhereTheSlamTakesANewKeyframe) {
   EXPECT_MATRIX_NEAR(f.world_from_cam.translation, fp.world_from_cam.translation, 1e-12);
   EXPECT_NEAR(f.state[3], fp.state[3], 1e-12);
   EXPECT_NE(f.reason.find("no new keyframe"), std::string::npos) << f.reason;
+}
+
+// Goal-space exploration: the goal's ball lies in unknown space (free
+// space ends at x = 0.4), so goal striving has no candidate, and the
+// potential points behind the goal's unknown cells, then the views of those
+// cells, choose the exploration destination instead of the paper's mask.
+struct UnknownGoalScene {
+  OccupancyMap occ;
+  FakeEvaluator ev;
+  Map map = MapWithKeyframes({{0, 0, 1}});
+  Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  Rigid3d goal = kG.HorizontalPose({0.95, 0, 1}, 0.0);
+  UnknownGoalScene() {
+    // Free: cell centres x in [-3, 0.4], |y| <= 3.5, z in [-0.8, 2.8].
+    occ.CarveFreeCuboid(kG.HorizontalPose({-1.3, 0, 1}, 0.0), kG, Eigen::Vector3d(3.4, 7, 3.6));
+    // Bad localization beyond x = 0.5: the paper's mask is what the path's
+    // poses there see.
+    ev.quality = [](const Eigen::Vector3d& c) { return c.x() > 0.5 ? 0.2 : 1.0; };
+    // A: behind the goal, its ray from (0, 0, 1) through the goal's cells;
+    // C: heavier, seen from the same path, its ray along y = 2.5.
+    ev.points = {{{3, 0, 1}, 1.0}, {{3, 2.5, 1}, 10.0}};
+    ev.SetSources({{0, 0, 1}, {-2, 2.5, 1}});
+  }
+};
+
+// The unknown cells whose box touches the ball B(centre, r), counted here
+// from the cell boxes.
+std::vector<Eigen::Vector3d> UnknownCellsTouching(const OccupancyMap& occ,
+                                                  const Eigen::Vector3d& centre, double r) {
+  std::vector<Eigen::Vector3d> out;
+  for (int i = -20; i <= 40; ++i)
+    for (int j = -20; j <= 20; ++j)
+      for (int k = -10; k <= 30; ++k) {
+        const Eigen::Vector3d lo(0.1 * i, 0.1 * j, 0.1 * k);
+        double d2 = 0;
+        for (int a = 0; a < 3; ++a) {
+          const double v = std::max({lo[a] - centre[a], 0.0, centre[a] - lo[a] - 0.1});
+          d2 += v * v;
+        }
+        const Eigen::Vector3d mid = lo + Eigen::Vector3d::Constant(0.05);
+        if (d2 <= r * r && !occ.IsKnown(mid)) out.push_back(mid);
+      }
+  return out;
+}
+
+TEST(Planner, GoalSpaceExplorationLooksBehindTheGoalsUnknownCells) {
+  const UnknownGoalScene scene;
+  const OccupancyMap& occ = scene.occ;
+  const FakeEvaluator& ev = scene.ev;
+  const auto unknown = UnknownCellsTouching(occ, {0.95, 0, 1}, 0.3);
+  ASSERT_GT(unknown.size(), 50u);
+
+  const PlanResult paper = Planner(scene.map, ev, occ, PlannerOptions()).Plan(scene.current, scene.goal);
+  ASSERT_EQ(paper.status, PlanStatus::kOk);
+  ASSERT_EQ(paper.mode, PlanMode::kExploration);
+  EXPECT_EQ(paper.mask_size, 2u);
+  EXPECT_EQ(paper.goal_space_cells, 0u);
+
+  PlannerOptions o;
+  o.goal_space_exploration = true;
+  const PlanResult r = Planner(scene.map, ev, occ, o).Plan(scene.current, scene.goal);
+  ASSERT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  EXPECT_EQ(r.goal_space_cells, unknown.size());
+  EXPECT_EQ(r.goal_space_points, 1u);  // A only
+  EXPECT_NE(r.reason.find("goal-space exploration"), std::string::npos) << r.reason;
+  // The best safe candidate for A alone, by brute force over the grid; the
+  // paper's choice looks toward C instead.
+  const std::vector<uint8_t> only_a = {1, 0};
+  double best = -1;
+  for (const auto& s : CandidateGrid(StateOf(kG, scene.current), CandidateGridOptions())) {
+    const Rigid3d pose = PoseOf(kG, s);
+    if (occ.CollisionProbability(pose.translation) > 0.4 + 1e-6) continue;
+    if (ev.quality(pose.translation) < 0.35) continue;
+    if ((pose.translation - scene.current.translation).norm() < 0.15 && std::abs(s[3]) < 0.1)
+      continue;  // exploration moves
+    best = std::max(best, ev.Likelihood(pose.Inverse(), &only_a));
+  }
+  EXPECT_NEAR(r.likelihood, best, 1e-12);
+  EXPECT_NEAR(ev.Likelihood(r.world_from_cam.Inverse(), &only_a), best, 1e-12);
+  EXPECT_GT(best, 0.9);
+  EXPECT_LT(ev.Likelihood(paper.world_from_cam.Inverse(), &only_a), best - 0.05);
+
+  // Farther from the goal than goal_space_distance: the paper's choice.
+  o.goal_space_distance = 0.9;
+  const PlanResult far = Planner(scene.map, ev, occ, o).Plan(scene.current, scene.goal);
+  EXPECT_EQ(far.goal_space_cells, 0u);
+  EXPECT_MATRIX_NEAR(far.world_from_cam.translation, paper.world_from_cam.translation, 1e-12);
+  EXPECT_NEAR(far.state[3], paper.state[3], 1e-12);
+}
+
+TEST(Planner, GoalSpaceExplorationWithoutPointsBehindGoesWhereItSeesTheCells) {
+  UnknownGoalScene scene;
+  scene.ev.points.resize(1);  // C only: nothing lies behind the goal
+  scene.ev.points[0] = {{3, 2.5, 1}, 10.0};
+  scene.ev.SetSources({{-2, 2.5, 1}});
+  const OccupancyMap& occ = scene.occ;
+  const auto unknown = UnknownCellsTouching(occ, {0.95, 0, 1}, 0.3);
+  PlannerOptions o;
+  o.goal_space_exploration = true;
+  const PlanResult r = Planner(scene.map, scene.ev, occ, o).Plan(scene.current, scene.goal);
+  ASSERT_EQ(r.status, PlanStatus::kOk);
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  EXPECT_EQ(r.goal_space_points, 0u);
+  EXPECT_NE(r.reason.find("no potential point behind them"), std::string::npos) << r.reason;
+  // Cells in view of a pose: in front, in the 640 x 360 image (f = 500),
+  // within 4 m.
+  auto in_view = [&](const Rigid3d& world_from_cam) {
+    int n = 0;
+    for (const auto& x : unknown) {
+      const Eigen::Vector3d p = world_from_cam.Inverse() * x;
+      if (p.z() <= 0 || p.norm() > 4.0) continue;
+      const double u = 500 * p.x() / p.z() + 320, v = 500 * p.y() / p.z() + 180;
+      n += u >= 0 && u < 640 && v >= 0 && v < 360;
+    }
+    return n;
+  };
+  int best = -1;
+  for (const auto& s : CandidateGrid(StateOf(kG, scene.current), CandidateGridOptions())) {
+    const Rigid3d pose = PoseOf(kG, s);
+    if (occ.CollisionProbability(pose.translation) > 0.4 + 1e-6) continue;
+    if (scene.ev.quality(pose.translation) < 0.35) continue;
+    if ((pose.translation - scene.current.translation).norm() < 0.15 && std::abs(s[3]) < 0.1)
+      continue;
+    best = std::max(best, in_view(pose));
+  }
+  EXPECT_EQ(best, int(unknown.size()));  // some pose sees all of them
+  EXPECT_EQ(in_view(r.world_from_cam), best);
+  EXPECT_NE(r.reason.find(std::to_string(best) + " of them in view"), std::string::npos) << r.reason;
+  // Without the option, the paper's view toward C sees fewer of them.
+  const PlanResult paper =
+      Planner(scene.map, scene.ev, occ, PlannerOptions()).Plan(scene.current, scene.goal);
+  ASSERT_EQ(paper.status, PlanStatus::kOk);
+  EXPECT_LT(in_view(paper.world_from_cam), best);
 }
 
 // Exploration memory: a destination already reached is not chosen again (nor

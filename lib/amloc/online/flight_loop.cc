@@ -201,6 +201,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["mode_time_s"] = r.mode_time_s;
   j["planner_cycles"] = r.planner_cycles;
   j["narrow_margin_plans"] = r.narrow_margin_plans;
+  j["goal_space_plans"] = r.goal_space_plans;
   j["final_approaches"] = r.final_approaches;
   j["final_approaches_completed"] = r.final_approaches_completed;
   j["recovery_retreats"] = r.recovery_retreats;
@@ -960,6 +961,7 @@ struct FlightLoop::Impl {
       finish(cur, "hover", PlanStatusName(r.status), r.reason);
       return;
     }
+    if (r.mode == PlanMode::kExploration && r.goal_space_cells > 0) ++report.goal_space_plans;
     finish(BodyOf(r.world_from_cam), PlanModeName(r.mode), PlanStatusName(r.status), r.reason);
   }
 

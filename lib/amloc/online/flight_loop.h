@@ -410,6 +410,9 @@ struct FlightReport {
   // Planning cycles whose pose came from the narrow margin
   // (FlightOptions::narrow_collision_margin_m).
   int64_t narrow_margin_plans = 0;
+  // Planning cycles whose exploration was goal-space exploration
+  // (PlannerOptions::goal_space_exploration).
+  int64_t goal_space_plans = 0;
   // Final approaches on tracking started (FlightOptions::
   // final_approach_on_tracking) and those that ended with the goal reached.
   int64_t final_approaches = 0;

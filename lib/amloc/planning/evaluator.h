@@ -40,6 +40,9 @@ class PlanningEvaluator {
                                              int num_threads) const;
   // Ascending indices of the potential points projecting into the view.
   virtual std::vector<uint32_t> VisiblePotentialPoints(const Rigid3d& cam_from_world) const = 0;
+  // The potential points themselves (index = the mask's), for masks built
+  // from their geometry (goal-space exploration); nullptr: not available.
+  virtual const std::vector<PotentialPoint>* PotentialPoints() const { return nullptr; }
 };
 
 struct MeasuresEvaluatorOptions {
@@ -65,6 +68,9 @@ class MeasuresEvaluator : public PlanningEvaluator {
                                      const std::vector<uint8_t>* mask,
                                      int num_threads) const override;
   std::vector<uint32_t> VisiblePotentialPoints(const Rigid3d& cam_from_world) const override;
+  const std::vector<PotentialPoint>* PotentialPoints() const override {
+    return &potential_.points();
+  }
 
   const LocalizationQuality& quality() const { return quality_; }
   const PotentialPointMap& potential_points() const { return potential_; }

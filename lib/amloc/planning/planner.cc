@@ -1,11 +1,13 @@
 #include "amloc/planning/planner.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <set>
 #include <sstream>
 
 #include <nlopt.h>
@@ -115,6 +117,8 @@ std::string PlannerOptions::Check() const {
     }
   }
   if (!(loss_memory_radius >= 0.0)) s << "loss_memory_radius must be >= 0; ";
+  if (!(goal_space_distance >= 0.0)) s << "goal_space_distance must be >= 0; ";
+  if (!(goal_space_view_depth > 0.0)) s << "goal_space_view_depth must be > 0; ";
   if (!(loss_memory_yaw >= 0.0)) s << "loss_memory_yaw must be >= 0; ";
   return s.str();
 }
@@ -124,6 +128,7 @@ struct Planner::Cycle {
   VehicleState s0;
   Rigid3d current;
   Eigen::Vector3d goal_world;
+  Rigid3d goal;
   VehicleState goal_state;
   std::unique_ptr<CollisionField> field;
   // Grid.
@@ -153,6 +158,7 @@ Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
   for (const auto& [id, kf] : map.keyframes()) {
     keyframes_.emplace_back(id, kf.cam_from_world.Inverse());
   }
+  if (!map.cameras().empty()) camera_ = map.cameras().begin()->second;
   for (const Rigid3d& v : options.exploration_visited) visited_.push_back(StateOf(gravity_, v));
   for (const Rigid3d& v : options.loss_poses) losses_.push_back(StateOf(gravity_, v));
   if (options.quality_source != QualitySource::kPaper) {
@@ -173,6 +179,7 @@ PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
   c.current = current_world_from_cam;
   c.s0 = StateOf(gravity_, current_world_from_cam);
   c.goal_world = goal_world_from_cam.translation;
+  c.goal = goal_world_from_cam;
   c.goal_state = StateOf(gravity_, goal_world_from_cam);
   PlanResult& r = c.result;
 
@@ -552,12 +559,31 @@ bool Planner::Exploration(Cycle& c) const {
     r.mask_size = size_t(std::count(c.mask.begin(), c.mask.end(), uint8_t(1)));
     r.timings.likelihood_ms += tl.ElapsedMs();
   }
+  // Goal-space exploration (PlannerOptions::goal_space_exploration): the
+  // unknown cells U of the goal's ball and the potential points behind them.
+  std::vector<Eigen::Vector3d> unknown;
+  std::vector<uint8_t> goal_mask;
+  if (options_.goal_space_exploration &&
+      r.current_goal_distance <= options_.goal_space_distance) {
+    Timer t;
+    unknown = GoalSpaceUnknownCells(c);
+    r.goal_space_cells = unknown.size();
+    if (!unknown.empty()) {
+      goal_mask = GoalSpaceMask(unknown);
+      r.goal_space_points = size_t(std::count(goal_mask.begin(), goal_mask.end(), uint8_t(1)));
+    }
+    r.timings.likelihood_ms += t.ElapsedMs();
+  }
+  const bool goal_space = !unknown.empty();
   // Collision-safe candidates ranked by where the SLAM takes a new keyframe
-  // (exploration_keyframe_distance: those first), then masked likelihood,
-  // then distance, then grid order; quality is evaluated lazily in rank
-  // order, in chunks.
+  // (exploration_keyframe_distance: those first), then (goal space) the
+  // likelihood over the potential points behind U and the cells of U in
+  // view, then masked likelihood, then distance, then grid order; quality is
+  // evaluated lazily in rank order, in chunks.
   std::vector<size_t> safe;
   std::vector<double> likelihood(c.grid.size(), -1.0);
+  std::vector<double> goal_likelihood(c.grid.size(), 0.0);
+  std::vector<int> in_view(c.grid.size(), 0);
   std::vector<uint8_t> novel(c.grid.size(), 1);
   {
     std::vector<Rigid3d> cams;
@@ -594,10 +620,19 @@ bool Planner::Exploration(Cycle& c) const {
     Timer t;
     const auto l = evaluator_->LikelihoodMany(cams, &c.mask, options_.num_threads);
     for (size_t k = 0; k < safe.size(); ++k) likelihood[safe[k]] = l[k];
+    if (r.goal_space_points > 0) {
+      const auto lu = evaluator_->LikelihoodMany(cams, &goal_mask, options_.num_threads);
+      for (size_t k = 0; k < safe.size(); ++k) goal_likelihood[safe[k]] = lu[k];
+    }
+    if (goal_space) {
+      for (size_t k = 0; k < safe.size(); ++k) in_view[safe[k]] = CellsInView(cams[k], unknown);
+    }
     r.timings.likelihood_ms += t.ElapsedMs();
   }
   std::stable_sort(safe.begin(), safe.end(), [&](size_t a, size_t b) {
     if (novel[a] != novel[b]) return novel[a] > novel[b];
+    if (goal_likelihood[a] != goal_likelihood[b]) return goal_likelihood[a] > goal_likelihood[b];
+    if (in_view[a] != in_view[b]) return in_view[a] > in_view[b];
     if (likelihood[a] != likelihood[b]) return likelihood[a] > likelihood[b];
     return c.distance[a] < c.distance[b];
   });
@@ -652,12 +687,125 @@ bool Planner::Exploration(Cycle& c) const {
   }
   auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, *chosen);
   p.likelihood = likelihood[*chosen];
+  const bool behind = goal_likelihood[*chosen] > 0.0;
+  if (behind) p.likelihood = goal_likelihood[*chosen];
   Adopt(r, p, PlanMode::kExploration);
-  r.reason = "exploration: masked likelihood " + Fmt(p.likelihood) + " over " +
-             std::to_string(r.mask_size) + " potential points";
+  if (goal_space) {
+    r.reason = "goal-space exploration: " + std::to_string(r.goal_space_cells) +
+               " unknown cells in the goal's ball, " + std::to_string(in_view[*chosen]) +
+               " of them in view; ";
+    r.reason += behind ? "masked likelihood " + Fmt(p.likelihood) + " over the " +
+                             std::to_string(r.goal_space_points) + " potential points behind them"
+                       : "no potential point behind them (" +
+                             std::to_string(r.goal_space_points) +
+                             " in the map), masked likelihood " + Fmt(p.likelihood) + " over " +
+                             std::to_string(r.mask_size) + " potential points";
+  } else {
+    r.reason = "exploration: masked likelihood " + Fmt(p.likelihood) + " over " +
+               std::to_string(r.mask_size) + " potential points";
+  }
   if (!novel[*chosen]) r.reason += " (no new keyframe there: no novel candidate was feasible)";
+  // The refinement maximises the likelihood the candidate was chosen by; a
+  // candidate chosen for its view of U is not refined (the count is not a
+  // smooth objective).
+  if (goal_space && !behind) return true;
+  if (behind) c.mask = std::move(goal_mask);
   Refine(c, /*exploration=*/true);
   return true;
+}
+
+std::vector<Eigen::Vector3d> Planner::GoalSpaceUnknownCells(const Cycle& c) const {
+  const double radius = options_.collision_radius > 0 ? options_.collision_radius
+                                                      : occupancy_->options().vehicle_radius;
+  const double res = occupancy_->options().resolution;
+  const Eigen::Vector3d goal = CollisionCentre(c.goal);
+  // The balls to look at: the goal's, or (goal_space_corridor) every ball on
+  // the straight line from the current one to it, at half-cell spacing.
+  std::vector<Eigen::Vector3d> centres{goal};
+  if (options_.goal_space_corridor) {
+    const Eigen::Vector3d from = CollisionCentre(c.current);
+    const int n = std::max(1, int(std::ceil((goal - from).norm() / (0.5 * res))));
+    centres.clear();
+    for (int i = 0; i <= n; ++i) centres.push_back(from + (goal - from) * (double(i) / n));
+  }
+  std::set<std::array<int, 3>> seen;
+  std::vector<Eigen::Vector3d> cells;
+  for (const Eigen::Vector3d& centre : centres) {
+    const Eigen::Vector3i lo = occupancy_->CellIndex(centre.array() - radius).array() - 1;
+    const Eigen::Vector3i hi = occupancy_->CellIndex(centre.array() + radius).array() + 1;
+    for (int i = lo.x(); i <= hi.x(); ++i) {
+      for (int j = lo.y(); j <= hi.y(); ++j) {
+        for (int k = lo.z(); k <= hi.z(); ++k) {
+          // The cells the collision check counts: the box touches the ball.
+          const Eigen::Vector3d box_lo = Eigen::Vector3d(i, j, k) * res;
+          const Eigen::Vector3d nearest =
+              centre.cwiseMax(box_lo).cwiseMin(box_lo + Eigen::Vector3d::Constant(res));
+          if ((nearest - centre).squaredNorm() > radius * radius) continue;
+          if (!seen.insert({i, j, k}).second) continue;
+          const Eigen::Vector3d cell = occupancy_->CellCentre(Eigen::Vector3i(i, j, k));
+          if (!occupancy_->IsKnown(cell)) cells.push_back(cell);
+        }
+      }
+    }
+  }
+  return cells;
+}
+
+std::vector<uint8_t> Planner::GoalSpaceMask(const std::vector<Eigen::Vector3d>& unknown) const {
+  std::vector<uint8_t> mask(evaluator_->NumPotentialPoints(), 0);
+  const std::vector<PotentialPoint>* points = evaluator_->PotentialPoints();
+  if (!points || points->size() != mask.size() || unknown.empty()) return mask;
+  const double res = occupancy_->options().resolution;
+  std::set<std::array<int, 3>> cells;
+  Eigen::Vector3d lo = unknown.front(), hi = unknown.front();
+  for (const Eigen::Vector3d& u : unknown) {
+    const Eigen::Vector3i k = occupancy_->CellIndex(u);
+    cells.insert({k.x(), k.y(), k.z()});
+    lo = lo.cwiseMin(u);
+    hi = hi.cwiseMax(u);
+  }
+  lo.array() -= res;
+  hi.array() += res;
+  for (size_t j = 0; j < points->size(); ++j) {
+    const Eigen::Vector3d a = (*points)[j].source_centre, b = (*points)[j].position;
+    // The segment's parameter range inside the cells' box (slab test).
+    double t0 = 0.0, t1 = 1.0;
+    const Eigen::Vector3d d = b - a;
+    for (int ax = 0; ax < 3 && t0 <= t1; ++ax) {
+      if (std::abs(d[ax]) < 1e-12) {
+        if (a[ax] < lo[ax] || a[ax] > hi[ax]) t1 = -1.0;
+        continue;
+      }
+      double ta = (lo[ax] - a[ax]) / d[ax], tb = (hi[ax] - a[ax]) / d[ax];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+    }
+    if (t0 > t1) continue;
+    const double length = d.norm() * (t1 - t0);
+    const int n = std::max(1, int(std::ceil(length / (0.5 * res))));
+    for (int i = 0; i <= n; ++i) {
+      const Eigen::Vector3i k = occupancy_->CellIndex(a + d * (t0 + (t1 - t0) * i / n));
+      if (cells.count({k.x(), k.y(), k.z()})) {
+        mask[j] = 1;
+        break;
+      }
+    }
+  }
+  return mask;
+}
+
+int Planner::CellsInView(const Rigid3d& cam_from_world,
+                         const std::vector<Eigen::Vector3d>& cells) const {
+  if (camera_.width <= 0 || camera_.height <= 0) return 0;
+  int n = 0;
+  for (const Eigen::Vector3d& x : cells) {
+    const Eigen::Vector3d p = cam_from_world * x;
+    if (!(p.z() > 0.0) || p.norm() > options_.goal_space_view_depth) continue;
+    const auto pixel = camera_.Project(p);
+    if (pixel && camera_.InImage(*pixel)) ++n;
+  }
+  return n;
 }
 
 namespace {

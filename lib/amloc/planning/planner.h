@@ -182,6 +182,36 @@ struct PlannerOptions {
   std::vector<Rigid3d> loss_poses;
   double loss_memory_radius = 0.3;
   double loss_memory_yaw = 0.4;
+  // Goal-space exploration (our extension, session 11). Collision checks
+  // count unknown cells as C = 0.5 > c_max, and the sparse map's rays leave
+  // cells unknown where no map point lies behind them: in the random worlds
+  // most flights that timed out ended with the goal's own ball touching
+  // unknown cells (38 of 44; none occupied), so no pose near the goal was
+  // safe, and the paper's exploration mask (the potential points seen from
+  // the path to the goal) aims at the path, not at those cells. With this on,
+  // when goal striving has no candidate and d(s_0) <= goal_space_distance,
+  // U = the unknown cells touching the goal's collision ball (the ball of
+  // every other check, around the goal pose's collision centre). If U is not
+  // empty, exploration ranks the safe candidates (after the new-keyframe
+  // rule) by
+  //   1. the masked likelihood L_U over the potential points whose viewing
+  //      ray, from their keyframe's centre to the point, crosses a cell of U
+  //      (triangulating one inserts that ray: the cells it crosses become
+  //      free);
+  //   2. the number of U's cell centres in the candidate's view (in front,
+  //      inside the image, at most goal_space_view_depth away; occlusion is
+  //      not tested): a keyframe there sees what lies behind U, and its
+  //      features there become such potential points;
+  //   3. the paper's masked likelihood, then the distance;
+  // and the refinement, when L_U > 0 at the chosen candidate, maximises L_U.
+  // U empty, or farther from the goal: the paper's exploration. Off: the
+  // paper's rule.
+  bool goal_space_exploration = false;
+  double goal_space_distance = 1.0;    // m
+  // U from every ball on the straight line from the current pose's to the
+  // goal's, not only the goal's.
+  bool goal_space_corridor = false;
+  double goal_space_view_depth = 4.0;  // m
   // Spacing (m) of the poses on the straight path to the goal that select the
   // exploration mask.
   double exploration_path_spacing = 0.3;
@@ -272,6 +302,11 @@ struct PlanResult {
   size_t quality_evaluations = 0;
   size_t trajectories_checked = 0;
   size_t mask_size = 0;  // potential points in the exploration mask
+  // Goal-space exploration (goal_space_exploration): the unknown cells of the
+  // goal's ball (0: not active in this cycle) and the potential points
+  // behind them.
+  size_t goal_space_cells = 0;
+  size_t goal_space_points = 0;
   PlanTimings timings;
   // The best candidates in rank order (at most top_k), passing or not.
   std::vector<PlanCandidate> top;
@@ -315,6 +350,13 @@ class Planner {
   Eigen::Vector3d CollisionCentre(const Rigid3d& world_from_cam) const;
   Eigen::Vector3d CollisionCentre(const VehicleState& s) const;
   void EnsureQuality(Cycle& c, const std::vector<size_t>& indices) const;
+  // Goal-space exploration: the centres of the unknown cells touching the
+  // goal's collision ball; the mask of the potential points whose ray from
+  // their keyframe's centre crosses one of them; how many of them a view
+  // sees (in front, in the image, within goal_space_view_depth).
+  std::vector<Eigen::Vector3d> GoalSpaceUnknownCells(const Cycle& c) const;
+  std::vector<uint8_t> GoalSpaceMask(const std::vector<Eigen::Vector3d>& unknown) const;
+  int CellsInView(const Rigid3d& cam_from_world, const std::vector<Eigen::Vector3d>& cells) const;
   std::string CheckTrajectory(Cycle& c, const VehicleState& to) const;
   void Refine(Cycle& c, bool exploration) const;
 
@@ -325,6 +367,7 @@ class Planner {
   std::shared_ptr<const PlanningEvaluator> owned_evaluator_;
   const OccupancyMap* occupancy_;
   std::vector<std::pair<keyframe_t, Rigid3d>> keyframes_;  // world_from_cam
+  Camera camera_;  // the map's camera with the smallest id (goal-space views)
   std::vector<VehicleState> visited_;  // exploration_visited as states
   std::vector<VehicleState> losses_;   // loss_poses as states
 };

@@ -115,6 +115,9 @@ class CriterionQualityEvaluator : public PlanningEvaluator {
                                      const std::vector<uint8_t>* mask,
                                      int num_threads) const override;
   std::vector<uint32_t> VisiblePotentialPoints(const Rigid3d& cam_from_world) const override;
+  const std::vector<PotentialPoint>* PotentialPoints() const override {
+    return base_->PotentialPoints();
+  }
 
   // The criteria of a view (cam_from_world, the map's convention).
   FisherCriteria Criteria(const Rigid3d& cam_from_world) const;
