@@ -134,6 +134,8 @@ void Run(const PlanCliOptions& o) {
     j["goal_distance"] = r.goal_distance;
     j["refined_gain"] = r.refined_gain;
     j["candidates_evaluated"] = r.candidates_evaluated;
+    j["goal_space_cells"] = r.goal_space_cells;
+    j["goal_space_points"] = r.goal_space_points;
     j["time_ms"] = r.timings.total_ms;
     j["top"] = nlohmann::json::array();
     for (const auto& c : r.top) j["top"].push_back(CandidateJson(c));
@@ -247,6 +249,17 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--refine-evaluations", p.refine_max_evaluations,
                   "Objective evaluations of the refinement")
+      ->capture_default_str();
+  sub->add_flag("--goal-space-exploration", p.goal_space_exploration,
+                "Exploration near the goal whose collision ball touches unknown cells aims at "
+                "the potential points behind those cells, then at views of them (our extension; "
+                "docs/planning.md, 'Flight extensions')");
+  sub->add_flag("--goal-space-corridor", p.goal_space_corridor,
+                "With --goal-space-exploration: the unknown cells of every ball on the straight "
+                "line from the pose to the goal");
+  sub->add_option("--goal-space-distance", p.goal_space_distance,
+                  "With --goal-space-exploration: the largest distance to the goal (m) at which "
+                  "it acts")
       ->capture_default_str();
   sub->add_option("--threads", o->threads, "Threads (<= 0: all cores)")->capture_default_str();
   sub->add_option("--seed", o->seed, "Seed of the likelihood's feature subset")

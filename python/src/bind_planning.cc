@@ -52,6 +52,8 @@ py::dict ResultDict(const PlanResult& r) {
   d["quality_evaluations"] = r.quality_evaluations;
   d["trajectories_checked"] = r.trajectories_checked;
   d["mask_size"] = r.mask_size;
+  d["goal_space_cells"] = r.goal_space_cells;
+  d["goal_space_points"] = r.goal_space_points;
   d["time_ms"] = r.timings.total_ms;
   py::dict t;
   t["collision"] = r.timings.collision_ms;
@@ -111,7 +113,8 @@ class PyPlanner {
                 double yaw_step, double yaw_range, double min_quality, double max_collision,
                 double avoid_collision, double improve_quality, double goal_tolerance,
                 int refine_evaluations, int threads, bool explain,
-                const std::string& quality_source_name) const {
+                const std::string& quality_source_name, bool goal_space_exploration,
+                double goal_space_distance) const {
     const Rigid3d current = PoseFromObject(pose, "--pose");
     const Rigid3d goal_pose = PoseFromObject(goal, "--goal");
     const auto mode = PlanModeFromName(mode_name);
@@ -141,6 +144,8 @@ class PyPlanner {
     po.top_k = top;
     po.num_threads = threads;
     po.record_rejections = explain;
+    po.goal_space_exploration = goal_space_exploration;
+    po.goal_space_distance = goal_space_distance;
     PlanResult r;
     {
       py::gil_scoped_release release;
@@ -192,10 +197,12 @@ void BindPlanning(py::module_& m) {
            py::arg("improve_quality") = 0.4, py::arg("goal_tolerance") = 0.1,
            py::arg("refine_evaluations") = 100, py::arg("threads") = 0,
            py::arg("explain") = false, py::arg("quality_source") = "paper",
+           py::arg("goal_space_exploration") = false, py::arg("goal_space_distance") = 1.0,
            "One cycle from world_from_cam `pose` towards `goal` ((7,), (4, 4) or "
            "'tx,ty,tz,qw,qx,qy,qz'). Returns a dict: status (ok, goal_reached, no_safe_pose; "
            "the CLI exits 4 on no_safe_pose), mode, reason, pose (7,), quality, likelihood, "
-           "collision, goal_distance, refined_gain, candidates_evaluated, time_ms, top (list "
+           "collision, goal_distance, refined_gain, candidates_evaluated, mask_size, "
+           "goal_space_cells, goal_space_points, time_ms, top (list "
            "of candidates), and with explain=True every rejected candidate in `rejected`.")
       .def("collision", &PyPlanner::Collision, py::arg("positions"),
            "Collision probability (N,) of vehicle positions (N, 3) (ball of the radius).")
@@ -221,7 +228,8 @@ void BindPlanning(py::module_& m) {
          double resolution, double radius, int top, double step, double range, double yaw_step,
          double yaw_range, double min_quality, double max_collision, double avoid_collision,
          double improve_quality, double goal_tolerance, int refine_evaluations, int threads,
-         uint64_t seed, bool explain, const std::string& quality_source) {
+         uint64_t seed, bool explain, const std::string& quality_source,
+         bool goal_space_exploration, double goal_space_distance) {
         // The CLI parses the poses and names before building anything.
         PoseFromObject(pose, "--pose");
         PoseFromObject(goal, "--goal");
@@ -239,7 +247,7 @@ void BindPlanning(py::module_& m) {
         return planner.Plan(pose, goal, mode, refine, top, step, range, yaw_step, yaw_range,
                             min_quality, max_collision, avoid_collision, improve_quality,
                             goal_tolerance, refine_evaluations, threads, explain,
-                            quality_source);
+                            quality_source, goal_space_exploration, goal_space_distance);
       },
       py::arg("map"), py::arg("pose"), py::arg("goal"), py::kw_only(), py::arg("mode") = "auto",
       py::arg("octomap") = py::none(), py::arg("refine") = "none", py::arg("resolution") = 0.1,
@@ -249,6 +257,7 @@ void BindPlanning(py::module_& m) {
       py::arg("improve_quality") = 0.4, py::arg("goal_tolerance") = 0.1,
       py::arg("refine_evaluations") = 100, py::arg("threads") = 0, py::arg("seed") = 1,
       py::arg("explain") = false, py::arg("quality_source") = "paper",
+      py::arg("goal_space_exploration") = false, py::arg("goal_space_distance") = 1.0,
       "`amloc plan` from Python: one planning cycle on a map (see Planner.plan for the "
       "result). Keywords and defaults are the CLI's long options.");
 }

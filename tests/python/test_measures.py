@@ -216,6 +216,21 @@ def test_plan_equals_cli(room_path, room, cli_json):
     assert planner.collision(np.array([pose[:3]]))[0] == got.current_collision
     with pytest.raises(amloc.InputError, match="expected auto, goal"):
         amloc.plan(room, pose, goal, mode="fly")
+    # Goal-space exploration: the keywords are the CLI's options (a goal 1 m
+    # to the side, whose ball reaches space the room's rays did not cross).
+    side = pose.copy()
+    side[1] += 1.0
+    side_s = amloc.format_pose(side)
+    expected = cli_json("plan", room_path, "--pose", pose_s, "--goal", side_s, "--threads", 1,
+                        "--mode", "explore", "--goal-space-exploration",
+                        "--goal-space-distance", 5)
+    got = amloc.plan(room_path, pose_s, side_s, threads=1, mode="explore",
+                     goal_space_exploration=True, goal_space_distance=5)
+    assert got.goal_space_cells > 0 and got.goal_space_points > 0
+    assert got.mode == expected["mode"]
+    np.testing.assert_array_equal(got.pose, expected["pose"])
+    for key in ["likelihood", "goal_space_cells", "goal_space_points"]:
+        assert got[key] == expected[key], key
 
 
 def test_plan_quality_source_equals_cli(room_path, room, cli):
