@@ -26,6 +26,11 @@
 # paper-q-fa-lm and paper-q-fa-em (session 10): experiments.yaml's
 # paper-q-fa (the final approach on tracking) with the loss memory or the
 # exploration memory as well, to compare with paper-q-fa.
+# paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-gsc (session 11): goal-space
+# exploration (`amloc fly --goal-space-exploration`, experiments.yaml's
+# paper-q-fa-gs: the goal's ball, within 1 m) within 2.5 m of the goal, with
+# the unknown cells of the whole straight line to the goal
+# (--goal-space-corridor) within 1 m, and both.
 #
 # docs/flight-experiments.md has the results.
 
