@@ -134,8 +134,10 @@ void Run(const PlanCliOptions& o) {
     j["goal_distance"] = r.goal_distance;
     j["refined_gain"] = r.refined_gain;
     j["candidates_evaluated"] = r.candidates_evaluated;
-    j["goal_space_cells"] = r.goal_space_cells;
-    j["goal_space_points"] = r.goal_space_points;
+    if (po.goal_space_exploration) {  // the keys only, unless asked for
+      j["goal_space_cells"] = r.goal_space_cells;
+      j["goal_space_points"] = r.goal_space_points;
+    }
     j["time_ms"] = r.timings.total_ms;
     j["top"] = nlohmann::json::array();
     for (const auto& c : r.top) j["top"].push_back(CandidateJson(c));
