@@ -125,6 +125,20 @@ TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
   EXPECT_LT(j["duration_s"].get<double>(), 10.0);
 }
 
+// `amloc fly` in random world `seed` with every fault on and the planner of
+// the batch's paper-q variant, into dir/name: the JSON report and plans.csv.
+std::pair<nlohmann::json, std::string> FlyRandomWorld(const TempDir& dir, const std::string& name,
+                                                      int seed, const std::string& goals,
+                                                      const std::string& extra) {
+  const std::string out = dir.File(name);
+  const CommandResult r = RunAmloc(
+      "fly --world random --seed " + std::to_string(seed) + " --goals " + goals +
+      " --slam features --faults all-on --planner paper --new-keyframe-exploration"
+      " --min-quality 0.2 --improve-quality 0.25 --no-plots --json " + extra + " -o " + out);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return std::make_pair(nlohmann::json::parse(r.out), ReadFile(out + "/plans.csv"));
+}
+
 // Random world 22 of the robustness batch (every fault on), its goal 4 m
 // behind the start, facing the room's -x wall, which no keyframe looks at
 // when the vehicle arrives from the side. Without the final approach the vehicle
@@ -136,14 +150,7 @@ TEST(FlyCli, FinalApproachOnTrackingReachesAYawExplorationCannot) {
   TempDir dir;
   const std::string goals = WriteGoals(dir, "1,-4,0,1.2,6.123233995736766e-17,0,0,1\n");
   auto fly = [&](const std::string& name, const std::string& extra) {
-    const std::string out = dir.File(name);
-    const CommandResult r = RunAmloc(
-        "fly --world random --seed 22 --goals " + goals +
-        " --slam features --faults all-on --planner paper --new-keyframe-exploration"
-        " --min-quality 0.2 --improve-quality 0.25 --max-duration 130 --no-plots --json " +
-        extra + " -o " + out);
-    EXPECT_EQ(r.exit_code, 0) << r.err;
-    return std::make_pair(nlohmann::json::parse(r.out), ReadFile(out + "/plans.csv"));
+    return FlyRandomWorld(dir, name, 22, goals, "--max-duration 130 " + extra);
   };
   const auto [without, without_plans] = fly("without", "");
   EXPECT_FALSE(without["success"].get<bool>());
@@ -170,14 +177,7 @@ TEST(FlyCli, GoalSpaceExplorationMapsTheUnknownCellsAroundTheGoal) {
   TempDir dir;
   const std::string goals = WriteGoals(dir, "1,-4,0,1.2,6.123233995736766e-17,0,0,1\n");
   auto fly = [&](const std::string& name, const std::string& extra) {
-    const std::string out = dir.File(name);
-    const CommandResult r = RunAmloc(
-        "fly --world random --seed 87 --goals " + goals +
-        " --slam features --faults all-on --planner paper --new-keyframe-exploration"
-        " --min-quality 0.2 --improve-quality 0.25 --final-approach --max-duration 180"
-        " --no-plots --json " + extra + " -o " + out);
-    EXPECT_EQ(r.exit_code, 0) << r.err;
-    return std::make_pair(nlohmann::json::parse(r.out), ReadFile(out + "/plans.csv"));
+    return FlyRandomWorld(dir, name, 87, goals, "--final-approach --max-duration 180 " + extra);
   };
   const auto [without, without_plans] = fly("without", "");
   EXPECT_FALSE(without["success"].get<bool>());

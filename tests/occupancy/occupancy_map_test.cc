@@ -162,11 +162,16 @@ TEST(OccupancyMap, InitialFreeCuboidFollowsTheStartYaw) {
   EXPECT_NEAR(turned.Occupancy({0.75, 0.05, 1.25}), o.initial_free_probability, 1e-6);
 }
 
-TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
+// The synthetic room with sparse texture seen by 6 keyframes.
+Map SparseRoomOfSixKeyframes() {
   SynthOptions so;
   so.texture = TextureDensity::kSparse;
   so.num_keyframes = 6;
-  const Map full = SynthesizeRoom(so).map;
+  return SynthesizeRoom(so).map;
+}
+
+TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
+  const Map full = SparseRoomOfSixKeyframes();
   OccupancyOptions o;
   const OccupancyMap built = OccupancyMap::FromMap(full, o);
   EXPECT_EQ(built.Stats().num_keyframes_inserted, 6u);
@@ -212,10 +217,7 @@ TEST(OccupancyMap, FromMapIsIncrementalAndEqualsAFullBuild) {
 // A SLAM triangulates a point between a keyframe already in the tree and a
 // newer one: the old keyframe's ray to it comes with the next InsertKeyframes.
 TEST(OccupancyMap, PointsTriangulatedLaterGetTheirRaysFromOlderKeyframes) {
-  SynthOptions so;
-  so.texture = TextureDensity::kSparse;
-  so.num_keyframes = 6;
-  const Map full = SynthesizeRoom(so).map;
+  const Map full = SparseRoomOfSixKeyframes();
   OccupancyOptions o;
   const OccupancyMap built = OccupancyMap::FromMap(full, o);
 
