@@ -117,9 +117,9 @@ std::string PlannerOptions::Check() const {
     }
   }
   if (!(loss_memory_radius >= 0.0)) s << "loss_memory_radius must be >= 0; ";
+  if (!(loss_memory_yaw >= 0.0)) s << "loss_memory_yaw must be >= 0; ";
   if (!(goal_space_distance >= 0.0)) s << "goal_space_distance must be >= 0; ";
   if (!(goal_space_view_depth > 0.0)) s << "goal_space_view_depth must be > 0; ";
-  if (!(loss_memory_yaw >= 0.0)) s << "loss_memory_yaw must be >= 0; ";
   return s.str();
 }
 
