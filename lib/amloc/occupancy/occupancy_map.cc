@@ -190,12 +190,14 @@ void OccupancyMap::InsertRay(const Eigen::Vector3d& origin, const Eigen::Vector3
 
 void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
   const Keyframe& kf = map.keyframe(keyframe_id);
-  std::set<point3D_t>& rays = inserted_keyframes_[keyframe_id];
+  std::vector<point3D_t>& rays = inserted_keyframes_[keyframe_id];
+  rays.assign(kf.features.size(), kInvalidPoint3DId);
   std::vector<Eigen::Vector3d> ends;
-  for (const Feature& f : kf.features) {
+  for (size_t i = 0; i < kf.features.size(); ++i) {
+    const Feature& f = kf.features[i];
     if (!f.IsMapped() || !map.HasPoint(f.point3D_id)) continue;
     ends.push_back(map.point(f.point3D_id).xyz);
-    rays.insert(f.point3D_id);
+    rays[i] = f.point3D_id;
   }
   if (!ends.empty()) InsertScan(kf.Centre(), ends);
   if (options_.keyframe_free_radius > 0.0)
@@ -246,9 +248,12 @@ size_t OccupancyMap::InsertKeyframes(const Map& map) {
     }
     // Observations added since: one scan from the keyframe's centre.
     ends.clear();
-    for (const Feature& f : kf.features) {
-      if (!f.IsMapped() || !map.HasPoint(f.point3D_id)) continue;
-      if (!it->second.insert(f.point3D_id).second) continue;
+    std::vector<point3D_t>& rays = it->second;
+    if (rays.size() < kf.features.size()) rays.resize(kf.features.size(), kInvalidPoint3DId);
+    for (size_t i = 0; i < kf.features.size(); ++i) {
+      const Feature& f = kf.features[i];
+      if (!f.IsMapped() || rays[i] == f.point3D_id || !map.HasPoint(f.point3D_id)) continue;
+      rays[i] = f.point3D_id;
       ends.push_back(map.point(f.point3D_id).xyz);
     }
     if (ends.empty()) continue;

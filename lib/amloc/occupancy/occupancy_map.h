@@ -198,8 +198,9 @@ class OccupancyMap {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   OccupancyOptions options_;
-  // Keyframe id -> the points it has a ray to.
-  std::map<keyframe_t, std::set<point3D_t>> inserted_keyframes_;
+  // Keyframe id -> per feature index, the point its ray was inserted to
+  // (kInvalidPoint3DId: none), so a refresh checks each feature in O(1).
+  std::map<keyframe_t, std::vector<point3D_t>> inserted_keyframes_;
   size_t num_rays_ = 0;
   size_t num_late_rays_ = 0;
 };

@@ -1,0 +1,118 @@
+// OctoMap refresh of a growing map (session 11): what one snapshot's
+// OccupancyMap::InsertKeyframes costs when the map gains its newest keyframe,
+// now that it also walks every older keyframe's features for observations
+// that have no ray yet ("late rays"), side by side with the former rule
+// (the newest keyframe's scan only, InsertKeyframe).
+//
+// The scene: the synthetic room of bench_planning (64,000 wall landmarks, a
+// full turn) seen by N keyframes; the tree holds keyframes 1..N-1 (built
+// from the snapshot without the newest keyframe and without the points only
+// it and the older ones share, as a SLAM that triangulates them with the new
+// keyframe would have it); the timed call inserts snapshot N.
+//
+//   build/bin/bench_occupancy --benchmark_counters_tabular=true
+#include <map>
+#include <memory>
+#include <set>
+
+#include <benchmark/benchmark.h>
+
+#include "amloc/map/synthetic.h"
+#include "amloc/occupancy/occupancy_map.h"
+
+namespace amloc {
+namespace {
+
+struct Growth {
+  Map full;     // N keyframes
+  Map partial;  // the first N - 1, without the points they share with the newest
+  keyframe_t newest = kInvalidKeyframeId;
+  size_t shared = 0;  // observations of the older keyframes of those points
+};
+
+const Growth& GetGrowth(int keyframes) {
+  static std::map<int, std::unique_ptr<Growth>> cache;
+  auto& slot = cache[keyframes];
+  if (!slot) {
+    slot = std::make_unique<Growth>();
+    SynthOptions so;
+    so.num_landmarks = 64000;
+    so.num_keyframes = keyframes;
+    so.full_turn = true;
+    so.keep_truth = false;
+    slot->full = SynthesizeRoom(so).map;
+    slot->newest = slot->full.keyframes().rbegin()->first;
+    slot->partial = slot->full;
+    std::vector<point3D_t> shared;
+    for (const auto& [pid, pt] : slot->full.points()) {
+      bool newest = false;
+      size_t older = 0;
+      for (const TrackElement& e : pt.track) {
+        if (e.keyframe_id == slot->newest) newest = true; else ++older;
+      }
+      if (newest && older > 0) {
+        shared.push_back(pid);
+        slot->shared += older;
+      }
+    }
+    for (const point3D_t pid : shared) slot->partial.DeletePoint(pid);
+    slot->partial.DeleteKeyframe(slot->newest);
+  }
+  return *slot;
+}
+
+size_t Observations(const Map& map) {
+  size_t n = 0;
+  for (const auto& [id, kf] : map.keyframes())
+    for (const Feature& f : kf.features) n += f.IsMapped();
+  return n;
+}
+
+void BM_RefreshWithLateRays(benchmark::State& state) {
+  const Growth& g = GetGrowth(static_cast<int>(state.range(0)));
+  size_t late = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    OccupancyMap occ = OccupancyMap::FromMap(g.partial, OccupancyOptions());
+    state.ResumeTiming();
+    occ.InsertKeyframes(g.full);
+    state.PauseTiming();
+    late = occ.Stats().num_late_rays_inserted;
+    state.ResumeTiming();
+  }
+  state.counters["keyframes"] = double(g.full.keyframes().size());
+  state.counters["observations"] = double(Observations(g.full));
+  state.counters["late_rays"] = double(late);
+}
+BENCHMARK(BM_RefreshWithLateRays)->Arg(25)->Arg(100)->Unit(benchmark::kMillisecond);
+
+// The former rule, for comparison: only the newest keyframe's scan.
+void BM_RefreshNewestKeyframeOnly(benchmark::State& state) {
+  const Growth& g = GetGrowth(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    state.PauseTiming();
+    OccupancyMap occ = OccupancyMap::FromMap(g.partial, OccupancyOptions());
+    state.ResumeTiming();
+    occ.InsertKeyframe(g.full, g.newest);
+  }
+  state.counters["keyframes"] = double(g.full.keyframes().size());
+  state.counters["observations"] = double(Observations(g.full));
+  state.counters["late_rays"] = 0;
+}
+BENCHMARK(BM_RefreshNewestKeyframeOnly)->Arg(25)->Arg(100)->Unit(benchmark::kMillisecond);
+
+// The walk alone: a snapshot with nothing new (every keyframe inserted, every
+// observation has its ray), the cost each refresh pays now.
+void BM_RefreshNothingNew(benchmark::State& state) {
+  const Growth& g = GetGrowth(static_cast<int>(state.range(0)));
+  OccupancyMap occ = OccupancyMap::FromMap(g.full, OccupancyOptions());
+  for (auto _ : state) benchmark::DoNotOptimize(occ.InsertKeyframes(g.full));
+  state.counters["keyframes"] = double(g.full.keyframes().size());
+  state.counters["observations"] = double(Observations(g.full));
+}
+BENCHMARK(BM_RefreshNothingNew)->Arg(25)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace amloc
+
+BENCHMARK_MAIN();
