@@ -1,4 +1,6 @@
-# libFuzzer harnesses for the map readers (docs/snapshot-format.md, "Fuzzing").
+# libFuzzer harnesses for the map readers (docs/snapshot-format.md, "Fuzzing")
+# and for the flight's inputs: world files, pose/goal files, the MAVLink and
+# Tello link protocols (docs/online.md, "Fuzzing the flight's inputs").
 # Configure with -DAMLOC_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++ (scripts/fuzz.sh
 # does this in build-fuzz/). The readers are compiled a second time here, into
 # amloc_fuzz_support, with coverage instrumentation and ASan+UBSan, so the
@@ -22,14 +24,28 @@ target_include_directories(amloc_fuzz_support PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(amloc_fuzz_support PUBLIC Eigen3::Eigen glog::glog)
 target_compile_options(amloc_fuzz_support PRIVATE ${AMLOC_FUZZ_FLAGS})
 
-foreach(harness native colmap_text colmap_bin bal)
+# The flight's readers: the world YAML (sim), the MAVLink codec and the Tello
+# text protocol (online), compiled the same way.
+set(flight_sources
+  ${PROJECT_SOURCE_DIR}/lib/amloc/sim/world.cc
+  ${PROJECT_SOURCE_DIR}/lib/amloc/sim/texture.cc
+  ${PROJECT_SOURCE_DIR}/lib/amloc/online/mavlink_codec.cc
+  ${PROJECT_SOURCE_DIR}/lib/amloc/online/tello_protocol.cc
+  ${PROJECT_SOURCE_DIR}/lib/amloc/online/drone_link.cc)
+add_library(amloc_fuzz_flight STATIC ${flight_sources})
+target_link_libraries(amloc_fuzz_flight PUBLIC amloc_fuzz_support amloc::opencv yaml-cpp)
+target_compile_definitions(amloc_fuzz_flight PRIVATE
+  AMLOC_WORLDS_DIR="${PROJECT_SOURCE_DIR}/datasets/worlds")
+target_compile_options(amloc_fuzz_flight PRIVATE ${AMLOC_FUZZ_FLAGS})
+
+foreach(harness native colmap_text colmap_bin bal poses world mavlink tello)
   add_executable(fuzz_${harness} fuzz_${harness}.cc)
-  target_link_libraries(fuzz_${harness} PRIVATE amloc_fuzz_support)
+  target_link_libraries(fuzz_${harness} PRIVATE amloc_fuzz_flight)
   target_compile_options(fuzz_${harness} PRIVATE
     -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   target_link_options(fuzz_${harness} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
 
 # Writes the seed corpora (small synthetic maps in every format).
-add_executable(fuzz_seeds fuzz_seeds.cc)
+add_executable(fuzz_seeds fuzz_seeds.cc ${PROJECT_SOURCE_DIR}/lib/amloc/online/mavlink_codec.cc)
 target_link_libraries(fuzz_seeds PRIVATE amloc::map)

@@ -4,10 +4,11 @@
 # corpora generated from small synthetic maps.
 #
 #   scripts/fuzz.sh [SECONDS_PER_HARNESS] [HARNESS ...]
-#   scripts/fuzz.sh 600                       # all four, 10 minutes each
+#   scripts/fuzz.sh 600                       # all eight, 10 minutes each
 #   scripts/fuzz.sh 60 native colmap_text     # two of them, 1 minute each
 #
-# Harnesses: native, colmap_text, colmap_bin, bal. Corpora persist in
+# Harnesses: native, colmap_text, colmap_bin, bal (the map readers), poses,
+# world, mavlink, tello (the flight's inputs). Corpora persist in
 # build-fuzz/corpus/<harness>/, crashes land in build-fuzz/artifacts/, logs in
 # build-fuzz/fuzz_<harness>.log. A unit takes about a millisecond; the
 # per-unit timeout is a generous 60 s because the machine may be shared (a
@@ -23,7 +24,9 @@ BUILD=${AMLOC_FUZZ_BUILD:-$ROOT/build-fuzz}
 SECONDS_PER=${1:-60}
 shift || true
 HARNESSES=("$@")
-if [ ${#HARNESSES[@]} -eq 0 ]; then HARNESSES=(native colmap_text colmap_bin bal); fi
+if [ ${#HARNESSES[@]} -eq 0 ]; then
+  HARNESSES=(native colmap_text colmap_bin bal poses world mavlink tello)
+fi
 
 mkdir -p "$BUILD"
 cmake -S "$SRC" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
@@ -32,7 +35,7 @@ cmake -S "$SRC" -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPIL
 targets=(fuzz_seeds)
 for h in "${HARNESSES[@]}"; do targets+=("fuzz_$h"); done
 cmake --build "$BUILD" -j"${AMLOC_FUZZ_JOBS:-2}" --target "${targets[@]}"
-"$BUILD/bin/fuzz_seeds" "$BUILD/seeds"
+"$BUILD/bin/fuzz_seeds" "$BUILD/seeds" "$SRC/datasets/worlds"
 
 status=0
 mkdir -p "$BUILD/artifacts"

@@ -47,6 +47,25 @@ TEST(PoseIo, CsvRoundTripIsExact) {
                      poses[1].world_from_cam.rotation.coeffs(), 1e-16);
 }
 
+// Found by fuzz/fuzz_poses.cc: a quaternion normalised on reading was
+// normalised again when its file was read back, and its last bits changed.
+TEST(PoseIo, AReadPoseWrittenAndReadBackIsBitIdentical) {
+  std::stringstream in(
+      "id,tx,ty,tz,qw,qx,qy,qz\n"
+      "2,2.5,1.5,1.2,0.7071067811865476,0,0,0.707106781555555551865476\n");
+  const auto first = ReadPosesCsv(in, "mem");
+  ASSERT_EQ(first.size(), 1u);
+  std::stringstream again;
+  WritePosesCsv(again, first);
+  const auto second = ReadPosesCsv(again, "mem again");
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].world_from_cam.rotation.coeffs(), first[0].world_from_cam.rotation.coeffs());
+  // A unit quaternion written by this library is kept as is.
+  const Eigen::Quaterniond q(0.52573111211913359, 0, 0, -0.85065080835203988);
+  const Rigid3d p = ParsePoseString("0,0,0,0.52573111211913359,0,0,-0.85065080835203988", "--pose");
+  EXPECT_EQ(p.rotation.coeffs(), q.coeffs());
+}
+
 TEST(PoseIo, CsvErrorsNameLineAndField) {
   {
     std::istringstream s("id,tx,ty,tz,qw,qx,qy,qz\n1,0,0,0,1,0,0,0\n2,0,0,x,1,0,0,0\n");

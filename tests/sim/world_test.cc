@@ -199,6 +199,47 @@ TEST(WorldYaml, ErrorsNameTheFileAndTheKey) {
   EXPECT_NE(e.message().find("YAML"), std::string::npos);
 }
 
+// Limits on what a world may ask of the simulator (world.h, "Limits"). The
+// first two generator inputs were undefined behaviour before (UBSan, found
+// while writing fuzz/fuzz_world.cc): a float-to-int cast out of range, and
+// an int overflow in the placement loop.
+TEST(WorldYaml, LimitsAreInputErrors) {
+  const std::string gen = "format: amloc-world\nversion: 1\nname: g\ngenerator: {type: random, ";
+  InputError e = ErrorOf(gen + "obstacles: [0, 1e300]}\n");
+  EXPECT_EQ(e.field(), "obstacles");
+  EXPECT_NE(e.message().find("1000"), std::string::npos) << e.message();
+  e = ErrorOf(gen + "obstacles: [0, 2000000000]}\n");
+  EXPECT_EQ(e.field(), "obstacles");
+  e = ErrorOf(gen + "size: [3, 1e300]}\n");
+  EXPECT_EQ(e.field(), "size");
+  e = ErrorOf(gen + "density: [1, 1e9]}\n");
+  EXPECT_EQ(e.field(), "density");
+  // The limits themselves are accepted.
+  EXPECT_NO_THROW(WorldFromYamlString(gen + "seed: 2, obstacles: [0, 1000]}\n", "g.yaml"));
+
+  e = ErrorOf(Replace(kMinimalWorld, "u: [0, -2, 0]", "u: [0, -20000, 0]"));
+  EXPECT_EQ(e.record(), "surface 'wall'");
+  EXPECT_EQ(e.field(), "corners");
+  e = ErrorOf(Replace(kMinimalWorld, "position: [0, 0, 1]", "position: [0, 1e5, 1]"));
+  EXPECT_EQ(e.field(), "position");
+  // A checker of 0.1 mm cells on the 2 x 2 m wall: 4e8 landmarks.
+  e = ErrorOf(Replace(kMinimalWorld, "cell: 0.5", "cell: 0.0001"));
+  EXPECT_EQ(e.record(), "surface 'wall'");
+  EXPECT_EQ(e.field(), "texture");
+  EXPECT_NE(e.message().find("landmarks"), std::string::npos) << e.message();
+  // Blobs at the maximum density on a 100 x 100 m wall: 5e8.
+  e = ErrorOf(Replace(Replace(Replace(kMinimalWorld, "type: checker", "type: blobs, density: 1e4"),
+                              "u: [0, -2, 0]", "u: [0, -100, 0]"),
+                      "v: [0, 0, 2]", "v: [0, 0, 100]"));
+  EXPECT_EQ(e.record(), "surface 'wall'");
+  EXPECT_EQ(e.field(), "texture");
+  // 5000 m at 1 mm texels: beyond the renderer's 2^22 texels per side.
+  e = ErrorOf(Replace(Replace(kMinimalWorld, "texel_size: 0.01", "texel_size: 0.001"),
+                      "u: [0, -2, 0]", "u: [0, -5000, 0]"));
+  EXPECT_EQ(e.record(), "surface 'wall'");
+  EXPECT_EQ(e.field(), "texel_size");
+}
+
 TEST(WorldYaml, BuiltinWorlds) {
   const World lab = LoadWorld("lab");
   EXPECT_EQ(lab.name, "lab");

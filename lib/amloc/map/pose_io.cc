@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "amloc/core/atomic_file.h"
@@ -24,6 +25,12 @@ Eigen::Quaterniond CheckedQuaternion(double w, double x, double y, double z,
       << ", tolerance " << tolerance << ")";
     throw InputError(source, record, "qw,qx,qy,qz", s.str());
   }
+  // A quaternion already unit to rounding (e.g. one this library wrote) is
+  // kept bit for bit: dividing by its computed norm could change its last
+  // bits, so a pose file would not survive write -> read -> write (found by
+  // fuzz/fuzz_poses.cc).
+  if (std::abs(norm - 1.0) <= 4 * std::numeric_limits<double>::epsilon())
+    return Eigen::Quaterniond(w, x, y, z);
   return Eigen::Quaterniond(w / norm, x / norm, y / norm, z / norm);
 }
 

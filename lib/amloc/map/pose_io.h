@@ -5,7 +5,8 @@
 //
 // Pose CSV files have the header `id,tx,ty,tz,qw,qx,qy,qz` and one pose per
 // row. A quaternion whose norm differs from 1 by more than 1e-6 is rejected
-// (it is normalised otherwise).
+// (it is normalised otherwise; one whose norm is 1 to within 4 machine
+// epsilons is kept bit for bit, so a file written and read back is the same).
 #pragma once
 
 #include <cstdint>

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <set>
 #include <sstream>
 
@@ -192,15 +193,21 @@ void RandomWorldOptions::Check() const {
   auto bad = [](const std::string& field, const std::string& msg) {
     throw InputError("random world options", "", field, msg);
   };
-  if (!(min_size > 2.0 && max_size >= min_size)) bad("size", "need 2 < min_size <= max_size");
-  if (!(min_height > 1.5 && max_height >= min_height))
-    bad("height", "need 1.5 < min_height <= max_height");
-  if (!(min_obstacles >= 0 && max_obstacles >= min_obstacles))
-    bad("obstacles", "need 0 <= min_obstacles <= max_obstacles");
-  if (!(max_obstacle_size >= 0.3)) bad("max_obstacle_size", "must be >= 0.3");
-  if (!(start_clearance >= 0.0)) bad("start_clearance", "must be >= 0");
-  if (!(min_density >= 0.0 && max_density >= min_density))
-    bad("density", "need 0 <= min_density <= max_density");
+  const std::string extent = std::to_string(static_cast<int>(kMaxWorldExtent));
+  if (!(min_size > 2.0 && max_size >= min_size && max_size <= kMaxWorldExtent))
+    bad("size", "need 2 < min_size <= max_size <= " + extent);
+  if (!(min_height > 1.5 && max_height >= min_height && max_height <= kMaxWorldExtent))
+    bad("height", "need 1.5 < min_height <= max_height <= " + extent);
+  if (!(min_obstacles >= 0 && max_obstacles >= min_obstacles &&
+        max_obstacles <= kMaxRandomObstacles))
+    bad("obstacles", "need 0 <= min_obstacles <= max_obstacles <= " +
+                         std::to_string(kMaxRandomObstacles));
+  if (!(max_obstacle_size >= 0.3 && max_obstacle_size <= kMaxWorldExtent))
+    bad("max_obstacle_size", "must be in [0.3, " + extent + "]");
+  if (!(start_clearance >= 0.0 && start_clearance <= kMaxWorldExtent))
+    bad("start_clearance", "must be in [0, " + extent + "]");
+  if (!(min_density >= 0.0 && max_density >= min_density && max_density <= 1e4))
+    bad("density", "need 0 <= min_density <= max_density <= 1e4");
   if (!(texel_size > 0.0)) bad("texel_size", "must be > 0");
 }
 
@@ -407,6 +414,58 @@ TextureSpec ParseTexture(const YamlContext& y, const YAML::Node& node, const std
   return t;
 }
 
+std::string Num(double v) {
+  std::ostringstream o;
+  o << std::setprecision(6) << v;
+  return o.str();
+}
+
+// Upper bound of the landmarks the feature-level mode samples on `s`
+// (sim/features.cc: a square blob adds up to four corners).
+double LandmarkBound(const TextureSpec& spec, const Surface& s) {
+  switch (spec.type) {
+    case TextureType::kBlobs: return 5.0 * spec.density * s.Area();
+    case TextureType::kMarks: return 5.0 * static_cast<double>(spec.marks.size());
+    case TextureType::kChecker: return (s.size_u / spec.cell + 1) * (s.size_v / spec.cell + 1);
+    default: return spec.feature_density * s.Area();
+  }
+}
+
+// What a world file may ask of the simulator (world.h, "Limits"): beyond
+// these a flight would exhaust memory or time sampling landmarks or baking
+// textures instead of failing with one clear line.
+void CheckWorldLimits(const World& w, const std::string& source) {
+  auto fail = [&](const std::string& record, const std::string& field, const std::string& msg) {
+    throw InputError(source, record, field, msg);
+  };
+  const std::string extent = std::to_string(static_cast<int>(kMaxWorldExtent));
+  if (!(w.start_position.cwiseAbs().maxCoeff() <= kMaxWorldExtent))
+    fail("key start", "position", "must lie within +-" + extent + " m");
+  if (!std::isfinite(w.start_yaw)) fail("key start", "yaw_deg", "not a finite number");
+  double landmarks = 0.0;
+  for (const Surface& s : w.surfaces) {
+    const std::string record = "surface '" + s.name + "'";
+    const Eigen::Vector3d far = s.PointAt(s.size_u, s.size_v);
+    if (!(s.origin.cwiseAbs().maxCoeff() <= kMaxWorldExtent &&
+          far.cwiseAbs().maxCoeff() <= kMaxWorldExtent))
+      fail(record, "corners", "must lie within +-" + extent + " m");
+    const TextureSpec& spec = w.textures[static_cast<size_t>(s.texture)].spec;
+    if (spec.type != TextureType::kUniform &&
+        !(std::max(s.size_u, s.size_v) / w.texel_size < kMaxTexelsPerSide))
+      fail(record, "texel_size",
+           "the renderer bakes at most 2^22 texels per side (this surface at texel_size " +
+               Num(w.texel_size) + " m needs " +
+               Num(std::max(s.size_u, s.size_v) / w.texel_size) + ")");
+    const double n = LandmarkBound(spec, s);
+    landmarks += n;
+    if (!(landmarks <= kMaxWorldLandmarks))
+      fail(record, "texture",
+           "texture '" + w.textures[static_cast<size_t>(s.texture)].name +
+               "' asks for up to " + Num(n) + " landmarks here; a world may have " +
+               Num(kMaxWorldLandmarks) + " in all");
+  }
+}
+
 RandomWorldOptions ParseGenerator(const YamlContext& y, const YAML::Node& node,
                                   const std::string& path) {
   y.CheckKeys(node, path,
@@ -436,6 +495,10 @@ RandomWorldOptions ParseGenerator(const YamlContext& y, const YAML::Node& node,
   range("obstacles", &omin, &omax);
   if (omin != std::floor(omin) || omax != std::floor(omax))
     y.Fail(YamlContext::Join(path, "obstacles"), "obstacles", "expected integers");
+  // Before the cast to int (a value beyond int's range is undefined there).
+  if (!(omin >= 0 && omax >= omin && omax <= kMaxRandomObstacles))
+    y.Fail(YamlContext::Join(path, "obstacles"), "obstacles",
+           "need 0 <= min <= max <= " + std::to_string(kMaxRandomObstacles));
   o.min_obstacles = static_cast<int>(omin);
   o.max_obstacles = static_cast<int>(omax);
   o.max_obstacle_size = y.OptDouble(node, path, "max_obstacle_size", o.max_obstacle_size);
@@ -548,6 +611,7 @@ World WorldFromYamlImpl(const std::string& text, const std::string& source) {
     w.start_position = y.Vec3(y.Required(st, "start", "position"), "start", "position");
     w.start_yaw = y.OptDouble(st, "start", "yaw_deg", 0.0) * M_PI / 180.0;
   }
+  CheckWorldLimits(w, source);
   w.Check();
   return w;
 }

@@ -49,6 +49,17 @@
 // A plane's `u` and `v` are its edge vectors (m), which must be orthogonal and
 // non-zero. Unknown keys, missing keys, wrong types and bad numbers raise
 // InputError(path, "key <path>", field, message).
+//
+// Limits (InputError(path, "surface '<name>'", field, message) beyond them):
+// every corner and the start within +-kMaxWorldExtent (m) of the origin; at
+// most 2^22 texels per side of a textured surface (the renderer's bake);
+// at most kMaxWorldLandmarks landmarks the feature-level mode could sample
+// (blobs: 5 x density x area, the corners of square marks included; marks: 5
+// per mark; checker: (size / cell + 1)^2; the others: feature_density x
+// area); a generator's room and obstacle sizes within kMaxWorldExtent and at
+// most kMaxRandomObstacles obstacles. Without them (found while writing
+// fuzz/fuzz_world.cc) a file could ask for 10^10 landmarks, or an obstacle
+// count beyond int's range.
 #pragma once
 
 #include <cstdint>
@@ -60,6 +71,12 @@
 #include <Eigen/Geometry>
 
 namespace amloc::sim {
+
+// World limits (see "Limits" above).
+constexpr double kMaxWorldExtent = 10000.0;   // m
+constexpr double kMaxWorldLandmarks = 2e7;
+constexpr double kMaxTexelsPerSide = 4194304.0;  // 2^22
+constexpr int kMaxRandomObstacles = 1000;
 
 enum class TextureType { kUniform, kBlobs, kChecker, kNoise, kMarks, kImage };
 enum class BlobShapes { kDiscs, kSquares, kMixed };
