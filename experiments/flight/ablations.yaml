@@ -31,6 +31,15 @@
 # paper-q-fa-gs: the goal's ball, within 1 m) within 2.5 m of the goal, with
 # the unknown cells of the whole straight line to the goal
 # (--goal-space-corridor) within 1 m, and both.
+# paper-q-fa-res05 (session 12): experiments.yaml's paper-q-fa with OctoMap
+# cells of 0.05 m instead of 0.1 m (`amloc fly --resolution 0.05`): the
+# contacts of sessions 11's paper-q variants graze box edges whose straddling
+# cells rays or keyframe free balls carved free.
+# paper-q-fa-m15 (session 12): paper-q-fa with a collision margin of 0.15 m
+# (`--collision-margin 0.15`; the narrow-margin cycle keeps 0.05 m): a cell
+# straddling an obstacle's face that a grazing ray carved free lets the 0.4
+# m ball reach to 0.3 m of the face with a 0.1 m margin, i.e. to contact with
+# no estimate error left; 0.15 m leaves 5 cm.
 #
 # docs/flight-experiments.md has the results.
 
@@ -48,6 +57,8 @@ variants:
   paper-q-fa-gs25: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-distance, 2.5]
   paper-q-fa-gsc10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-corridor]
   paper-q-fa-gsc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-corridor, --goal-space-distance, 2.5]
+  paper-q-fa-m15: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --collision-margin, 0.15]
+  paper-q-fa-res05: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --resolution, 0.05]
 
 experiments:
   stairs_low_24:
@@ -61,5 +72,5 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
