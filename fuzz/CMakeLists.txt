@@ -24,21 +24,25 @@ target_include_directories(amloc_fuzz_support PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(amloc_fuzz_support PUBLIC Eigen3::Eigen glog::glog)
 target_compile_options(amloc_fuzz_support PRIVATE ${AMLOC_FUZZ_FLAGS})
 
-# The flight's readers: the world YAML (sim), the MAVLink codec and the Tello
-# text protocol (online), compiled the same way.
+# The flight's readers: the world YAML (sim), the OctoMap reader (occupancy),
+# the MAVLink codec and the Tello text protocol (online), compiled the same
+# way (liboctomap itself is Debian's, not instrumented).
 set(flight_sources
+  ${PROJECT_SOURCE_DIR}/lib/amloc/occupancy/occupancy_map.cc
+  ${PROJECT_SOURCE_DIR}/lib/amloc/occupancy/gravity_frame.cc
   ${PROJECT_SOURCE_DIR}/lib/amloc/sim/world.cc
   ${PROJECT_SOURCE_DIR}/lib/amloc/sim/texture.cc
   ${PROJECT_SOURCE_DIR}/lib/amloc/online/mavlink_codec.cc
   ${PROJECT_SOURCE_DIR}/lib/amloc/online/tello_protocol.cc
   ${PROJECT_SOURCE_DIR}/lib/amloc/online/drone_link.cc)
 add_library(amloc_fuzz_flight STATIC ${flight_sources})
-target_link_libraries(amloc_fuzz_flight PUBLIC amloc_fuzz_support amloc::opencv yaml-cpp)
+target_link_libraries(amloc_fuzz_flight PUBLIC amloc_fuzz_support amloc::opencv amloc::octomap
+                                               yaml-cpp)
 target_compile_definitions(amloc_fuzz_flight PRIVATE
   AMLOC_WORLDS_DIR="${PROJECT_SOURCE_DIR}/datasets/worlds")
 target_compile_options(amloc_fuzz_flight PRIVATE ${AMLOC_FUZZ_FLAGS})
 
-foreach(harness native colmap_text colmap_bin bal poses world mavlink tello)
+foreach(harness native colmap_text colmap_bin bal poses world octomap mavlink tello)
   add_executable(fuzz_${harness} fuzz_${harness}.cc)
   target_link_libraries(fuzz_${harness} PRIVATE amloc_fuzz_flight)
   target_compile_options(fuzz_${harness} PRIVATE
@@ -48,4 +52,4 @@ endforeach()
 
 # Writes the seed corpora (small synthetic maps in every format).
 add_executable(fuzz_seeds fuzz_seeds.cc ${PROJECT_SOURCE_DIR}/lib/amloc/online/mavlink_codec.cc)
-target_link_libraries(fuzz_seeds PRIVATE amloc::map)
+target_link_libraries(fuzz_seeds PRIVATE amloc::map amloc::occupancy)

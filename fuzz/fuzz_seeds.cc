@@ -1,10 +1,11 @@
 // Writes seed corpora for the fuzz harnesses into <dir>/{native,colmap_text,
 // colmap_bin,bal}/: small synthetic rooms (a few seeds, sparse texture, few
 // landmarks, with and without optional fields) in every format; and into
-// <dir>/{poses,world,mavlink,tello}/ for the flight's inputs: goal files and
-// pose strings, the built-in worlds (copied from DIR_WORLDS, the second
-// argument) plus small worlds of every texture and surface type, one frame of
-// every MAVLink message the codec knows, and Tello datagrams and commands.
+// <dir>/{poses,world,octomap,mavlink,tello}/ for the flight's inputs: goal
+// files and pose strings, the built-in worlds (copied from DIR_WORLDS, the
+// second argument) plus small worlds of every texture and surface type, the
+// OctoMaps of two small synthetic rooms, one frame of every MAVLink message
+// the codec knows, and Tello datagrams and commands.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 
 #include "amloc/map/map_io.h"
 #include "amloc/map/synthetic.h"
+#include "amloc/occupancy/occupancy_map.h"
 #include "amloc/online/mavlink_codec.h"
 
 namespace {
@@ -98,7 +100,8 @@ int main(int argc, char** argv) {
   }
   const fs::path dir = argv[1];
   for (const char* sub :
-       {"native", "colmap_text", "colmap_bin", "bal", "poses", "world", "mavlink", "tello"}) {
+       {"native", "colmap_text", "colmap_bin", "bal", "poses", "world", "octomap", "mavlink",
+        "tello"}) {
     fs::create_directories(dir / sub);
   }
   const std::string sep = "\n@@@\n";
@@ -135,6 +138,14 @@ int main(int argc, char** argv) {
     WriteFile((dir / "colmap_text" / name).string(), c + sep + i + sep + p);
     amloc::FormatColmapBinary(map, &c, &i, &p);
     WriteFile((dir / "colmap_bin" / name).string(), c + sep + i + sep + p);
+    if (seed <= 2) {
+      // A coarse OctoMap (0.5 m cells) keeps the seed small.
+      amloc::OccupancyOptions oo;
+      oo.resolution = 0.5;
+      std::ostringstream bt;
+      amloc::OccupancyMap::FromMap(map, oo).WriteBinary(bt);
+      WriteFile((dir / "octomap" / name).string(), bt.str());
+    }
   }
   // BAL: a tiny hand-written problem (2 cameras, 2 points, 3 observations).
   WriteFile((dir / "bal" / "tiny").string(),

@@ -4,12 +4,13 @@
 # corpora generated from small synthetic maps.
 #
 #   scripts/fuzz.sh [SECONDS_PER_HARNESS] [HARNESS ...]
-#   scripts/fuzz.sh 600                       # all eight, 10 minutes each
+#   scripts/fuzz.sh 600                       # all nine, 10 minutes each
 #   scripts/fuzz.sh 60 native colmap_text     # two of them, 1 minute each
 #
 # Harnesses: native, colmap_text, colmap_bin, bal (the map readers), poses,
-# world, mavlink, tello (the flight's inputs). Corpora persist in
-# build-fuzz/corpus/<harness>/, crashes land in build-fuzz/artifacts/, logs in
+# world, octomap, mavlink, tello (the flight's inputs and its OctoMap).
+# Corpora persist in build-fuzz/corpus/<harness>/, crashes land in
+# build-fuzz/artifacts/, logs in
 # build-fuzz/fuzz_<harness>.log. A unit takes about a millisecond; the
 # per-unit timeout is a generous 60 s because the machine may be shared (a
 # 10 s timeout fired once under a load average of 21 on an input that runs in
@@ -25,7 +26,7 @@ SECONDS_PER=${1:-60}
 shift || true
 HARNESSES=("$@")
 if [ ${#HARNESSES[@]} -eq 0 ]; then
-  HARNESSES=(native colmap_text colmap_bin bal poses world mavlink tello)
+  HARNESSES=(native colmap_text colmap_bin bal poses world octomap mavlink tello)
 fi
 
 mkdir -p "$BUILD"

@@ -330,6 +330,68 @@ TEST(OccupancyMap, BinaryRoundTripKeepsTheMaximumLikelihoodState) {
   EXPECT_THROW(OccupancyMap::ReadBinary(dir.File("missing.bt")), InputError);
 }
 
+// The InputError of reading `bytes` as a .bt file (fails the test if none).
+InputError BtErrorOf(const std::string& bytes) {
+  std::istringstream in(bytes);
+  try {
+    OccupancyMap::ReadBinary(in, "bad.bt");
+  } catch (const InputError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no InputError";
+  return InputError("", "", "", "");
+}
+
+// Found by fuzz/fuzz_octomap.cc: liboctomap's node reader recursed on the
+// stale bits of a truncated stream until memory ran out. ReadBinary now
+// checks the node stream against the tree's 16 levels and the header's node
+// count before liboctomap reads it.
+TEST(OccupancyMap, ReadBinaryRejectsTruncatedAndCorruptedTrees) {
+  OccupancyMap occ;
+  occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  occ.InsertRay(C(0, 0, 0), C(0, 3, 1));
+  std::ostringstream out;
+  occ.WriteBinary(out);
+  const std::string good = out.str();
+  const size_t data = good.find("\ndata\n") + 6;
+  ASSERT_GT(good.size(), data + 4);
+  {
+    std::istringstream in(good);
+    EXPECT_EQ(OccupancyMap::ReadBinary(in, "good.bt").Stats().num_nodes, occ.Stats().num_nodes);
+  }
+  // Cut inside the node stream.
+  InputError e = BtErrorOf(good.substr(0, good.size() - 3));
+  EXPECT_EQ(e.field(), "children");
+  EXPECT_NE(e.message().find("truncated"), std::string::npos) << e.message();
+  // Every child an inner node (0xff 0xff) for the whole stream: 8 children
+  // per level, which liboctomap followed past the data's end.
+  const std::string header = good.substr(0, data);
+  e = BtErrorOf(header + std::string(64, '\xff'));
+  EXPECT_EQ(e.field(), "size");
+  // The same bytes with a node count that allows them: the data ends first.
+  std::string big = header;
+  big.replace(big.find("size "), big.find('\n', big.find("size ")) - big.find("size "),
+              "size 100000000");
+  e = BtErrorOf(big + std::string(64, '\xff'));
+  EXPECT_EQ(e.field(), "children");
+  // A deep chain: one inner child per node, 17 levels.
+  std::string chain;
+  for (int i = 0; i < 17; ++i) chain += std::string("\x03\x00", 2);
+  big.replace(big.find("size "), big.find('\n', big.find("size ")) - big.find("size "),
+              "size 18");
+  e = BtErrorOf(big + chain);
+  EXPECT_NE(e.message().find("16 levels"), std::string::npos) << e.message();
+  // Header fields.
+  std::string tiny = good;
+  tiny.replace(tiny.find("res "), tiny.find('\n', tiny.find("res ")) - tiny.find("res "),
+               "res 1e-300");
+  EXPECT_EQ(BtErrorOf(tiny).field(), "res");
+  EXPECT_EQ(BtErrorOf(good.substr(0, data - 6)).field(), "data");
+  std::string other = good;
+  other.replace(other.find("id OcTree"), 9, "id ColorOcTree");
+  EXPECT_EQ(BtErrorOf(other).field(), "id");
+}
+
 TEST(CollisionField, GivesExactlyTheTreeAnswers) {
   SynthOptions so;
   so.texture = TextureDensity::kSparse;

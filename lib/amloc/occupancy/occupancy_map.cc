@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <octomap/OcTree.h>
 #include <octomap/octomap.h>
@@ -352,28 +356,112 @@ void OccupancyMap::WriteBinary(const std::string& path) const {
   writer.Commit();
 }
 
-OccupancyMap OccupancyMap::ReadBinary(std::istream& in, const std::string& source,
-                                      OccupancyOptions options) {
+namespace {
+
+// Checks an OctoMap binary (.bt) stream before liboctomap reads it, and
+// returns its resolution. liboctomap's reader trusts its input: its node
+// reader recurses on whatever bits a truncated or corrupted stream leaves in
+// its buffer, without a depth limit, until memory runs out (found by
+// fuzz/fuzz_octomap.cc). The format (OctoMap 1.9, OcTree):
+//   "# Octomap OcTree binary file", then lines "id OcTree", "size N" (the
+//   number of nodes), "res R" (comment lines "#..." anywhere), "data", then
+//   the nodes depth first from the root: per node two bytes, two bits per
+//   child i = 0..7 (byte 0: children 0-3, byte 1: 4-7, child i at bits 2i and
+//   2i+1 of its byte, bit 0 the lowest): 00 none, 01 occupied leaf, 10 free
+//   leaf, 11 inner node, whose own two bytes follow in order.
+// Here the nodes must fit within the tree's 16 levels, the stream must hold
+// every node's bytes, and their count must be N.
+double CheckOctoMapBinary(const std::string& bytes, const std::string& source) {
+  const auto bad = [&](const std::string& record, const std::string& field,
+                       const std::string& message) -> void {
+    throw InputError(source, record, field, message);
+  };
+  size_t pos = 0;
+  auto next_line = [&](std::string* line) {
+    if (pos >= bytes.size()) return false;
+    size_t end = bytes.find('\n', pos);
+    if (end == std::string::npos) end = bytes.size();
+    *line = bytes.substr(pos, end - pos);
+    if (!line->empty() && line->back() == '\r') line->pop_back();
+    pos = std::min(bytes.size(), end + 1);
+    return true;
+  };
   std::string line;
-  // Peek at the header for the resolution; readBinary parses it again.
-  const std::streampos start = in.tellg();
-  double res = 0.0;
-  while (std::getline(in, line)) {
-    if (line.rfind("res ", 0) == 0) {
-      std::istringstream ls(line.substr(4));
-      ls >> res;
+  if (!next_line(&line) || line.rfind("# Octomap OcTree binary file", 0) != 0)
+    bad("header", "", "not an OctoMap binary (.bt) file (first line)");
+  std::string id;
+  double res = std::numeric_limits<double>::quiet_NaN();
+  int64_t size = -1;
+  bool data = false;
+  while (next_line(&line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key == "data") {
+      data = true;
       break;
     }
-    if (line == "data") break;
+    if (key == "id") {
+      ls >> id;
+    } else if (key == "res") {
+      if (!(ls >> res)) bad("header", "res", "not a number");
+    } else if (key == "size") {
+      if (!(ls >> size) || size < 0) bad("header", "size", "not a node count");
+    } else {
+      bad("header", key, "unknown header line '" + line.substr(0, 40) + "'");
+    }
   }
-  if (!(res > 0.0) || !std::isfinite(res)) {
-    throw InputError(source, "header", "res", "not an OctoMap binary (.bt) file");
+  if (!data) bad("header", "data", "no 'data' line: truncated header");
+  if (id != "OcTree") bad("header", "id", "tree type '" + id + "', expected OcTree");
+  if (size < 0) bad("header", "size", "missing");
+  if (!(res >= 1e-4 && res <= 1e3)) bad("header", "res", "must be in [1e-4, 1000] m");
+  if (size == 0) return res;  // an empty tree: liboctomap reads no nodes
+  // Depth-first over the inner nodes, as liboctomap reads them.
+  constexpr int kTreeDepth = 16;
+  std::vector<int> stack = {0};  // depths of the inner nodes still to read
+  int64_t nodes = 1;             // the root
+  int64_t record = 0;
+  while (!stack.empty()) {
+    const int depth = stack.back();
+    stack.pop_back();
+    if (pos + 2 > bytes.size())
+      bad("node " + std::to_string(record) + " (byte " + std::to_string(pos) + ")", "children",
+          "the data ends inside the tree: truncated file");
+    const uint8_t b[2] = {static_cast<uint8_t>(bytes[pos]), static_cast<uint8_t>(bytes[pos + 1])};
+    pos += 2;
+    ++record;
+    std::vector<int> inner;
+    for (int i = 0; i < 8; ++i) {
+      const uint8_t code = (b[i / 4] >> (2 * (i % 4))) & 3;
+      if (code == 0) continue;
+      ++nodes;
+      if (code == 3) inner.push_back(depth + 1);
+    }
+    if (!inner.empty() && depth + 1 >= kTreeDepth)
+      bad("node " + std::to_string(record - 1) + " (byte " + std::to_string(pos - 2) + ")",
+          "children", "an inner node below the tree's 16 levels: corrupted data");
+    stack.insert(stack.end(), inner.rbegin(), inner.rend());
+    if (nodes > size)
+      bad("header", "size", "the data holds more than the " + std::to_string(size) + " nodes");
   }
-  in.clear();
-  in.seekg(start);
-  options.resolution = res;
+  if (nodes != size)
+    bad("header", "size",
+        std::to_string(size) + " nodes, the data holds " + std::to_string(nodes));
+  return res;
+}
+
+}  // namespace
+
+OccupancyMap OccupancyMap::ReadBinary(std::istream& in, const std::string& source,
+                                      OccupancyOptions options) {
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  const std::string bytes = buffer.str();
+  options.resolution = CheckOctoMapBinary(bytes, source);
   OccupancyMap occ(options);
-  if (!occ.impl_->tree.readBinary(in)) {
+  std::istringstream checked(bytes);
+  if (!occ.impl_->tree.readBinary(checked)) {
     throw InputError(source, "", "", "malformed OctoMap binary (.bt) data");
   }
   return occ;
