@@ -18,6 +18,7 @@
 #include "amloc/core/error.h"
 #include "amloc/core/parse.h"
 #include "amloc/map/pose_io.h"
+#include "amloc/online/control.h"
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/real_links.h"
 #include "amloc/online/sim_link.h"
@@ -71,6 +72,7 @@ struct FlyCliOptions {
   std::string init_direction = "left";
   std::string dead_reckoning = "auto";
   std::string commands;
+  std::string control;
   int snapshot_every = 5;
   double resolution = 0.1;
   bool no_plots = false;
@@ -292,11 +294,40 @@ void Run(const FlyCliOptions& o) {
   const bool created_output = !fs::exists(o.output);
   fs::create_directories(o.output);
   FlightLoop loop(link.get(), fo, world.get());
-  // --commands FILE: lines appended while flying are read once per tick.
+  // Client commands (online/control.h): --commands FILE, lines appended
+  // while flying, read once per tick; --control PATH, a Unix-domain socket
+  // polled once per tick, one reply per line.
   std::streamoff commands_offset = 0;
+  int64_t commands_line = 0;
+  int64_t control_commands = 0;  // lines received on the socket, all clients
   int64_t next_goal_id = 1000;
-  if (!o.commands.empty()) {
-    loop.on_tick = [&](const TickRecord&) {
+  TickRecord last_tick;
+  bool have_tick = false;
+  std::unique_ptr<ControlSocket> control;
+  if (!o.control.empty()) {
+    control = std::make_unique<ControlSocket>(o.control);
+    std::fprintf(stderr, "amloc fly: control socket %s (one command per line: %s)\n",
+                 o.control.c_str(), "pause, resume, stop, estop, takeover, release, goal, status");
+  }
+  auto run_command = [&](const std::string& line, const std::string& source,
+                         const std::string& record) {
+    try {
+      return ApplyControlCommand(ParseControlCommand(line, source, record), &loop, &next_goal_id,
+                                 have_tick ? &last_tick : nullptr);
+    } catch (const InputError& e) {
+      return std::string("error: ") + e.what();
+    }
+  };
+  if (!o.commands.empty() || control) {
+    loop.on_tick = [&](const TickRecord& tick) {
+      last_tick = tick;
+      have_tick = true;
+      if (control) {
+        control->Poll([&](const std::string& line) {
+          return run_command(line, o.control, "command " + std::to_string(++control_commands));
+        });
+      }
+      if (o.commands.empty()) return;
       std::ifstream in(o.commands);
       if (!in) return;
       in.seekg(commands_offset);
@@ -304,28 +335,11 @@ void Run(const FlyCliOptions& o) {
       while (in.good() && std::getline(in, line)) {
         if (in.eof()) break;  // an incomplete last line: read it next time
         commands_offset = in.tellg();
-        const std::string cmd = line.substr(0, line.find(' '));
-        if (cmd == "pause") {
-          loop.SetPaused(true);
-        } else if (cmd == "resume") {
-          loop.SetPaused(false);
-        } else if (cmd == "stop") {
-          loop.RequestStop();
-        } else if (cmd == "estop") {
-          loop.EmergencyStop();
-        } else if (cmd == "release") {
-          loop.ReleaseTakeOver();
-        } else if (cmd == "goal" && line.size() > 5) {
-          try {
-            loop.AddGoal(GoalsFromPoses({PoseRecord{next_goal_id++,
-                                                    ParsePoseString(line.substr(5), o.commands)}})[0]);
-          } catch (const InputError& e) {
-            std::fprintf(stderr, "amloc fly: %s: ignored: %s\n", o.commands.c_str(), e.what());
-          }
-        } else if (!line.empty() && line[0] != '#') {
-          std::fprintf(stderr, "amloc fly: %s: unknown command '%s' ignored\n", o.commands.c_str(),
-                       line.c_str());
-        }
+        const std::string reply =
+            run_command(line, o.commands, "line " + std::to_string(++commands_line));
+        // The file has no one to answer: errors and status lines go to stderr.
+        if (!reply.empty() && reply != "ok")
+          std::fprintf(stderr, "amloc fly: %s\n", reply.c_str());
       }
     };
   }
@@ -531,8 +545,13 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--commands", o->commands,
                   "Client commands file, read as it grows (one per line): pause, resume, "
-                  "stop (land), estop (motors off), release (end a take-over), "
-                  "goal tx,ty,tz,qw,qx,qy,qz (append a body-pose goal)");
+                  "stop (land), estop (motors off), takeover VX VY VZ YAW_RATE (body FLU), "
+                  "release (end a take-over), goal tx,ty,tz,qw,qx,qy,qz (append a body-pose "
+                  "goal), status (docs/online.md, 'Hooks')");
+  sub->add_option("--control", o->control,
+                  "Local control socket (Unix domain, created at this path, removed at the end): "
+                  "the --commands commands, one per line, each answered with a line (ok, "
+                  "error: ..., or for status the last tick as JSON; docs/online.md, 'Hooks')");
   sub->add_option("--snapshot-every", o->snapshot_every,
                   "Write a map + OctoMap snapshot every N keyframes")
       ->capture_default_str();

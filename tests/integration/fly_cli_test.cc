@@ -1,8 +1,15 @@
 // End-to-end tests of `amloc fly` (short simulated flights).
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -123,6 +130,97 @@ TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
   EXPECT_EQ(j["end_reason"], "stopped by the client");
   EXPECT_FALSE(j["success"].get<bool>());
   EXPECT_LT(j["duration_s"].get<double>(), 10.0);
+}
+
+// A client of `amloc fly --control PATH`: connects once the socket exists
+// (within 60 s), then sends one line at a time and reads its reply.
+class ControlClient {
+ public:
+  explicit ControlClient(const std::string& path) {
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
+    for (int i = 0; i < 6000 && fd_ < 0; ++i) {
+      const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+      if (connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) == 0) {
+        fd_ = fd;
+      } else {
+        close(fd);
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+  }
+  ~ControlClient() {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool connected() const { return fd_ >= 0; }
+  // Sends `line` and returns the reply line ("" if the connection ended).
+  std::string Ask(const std::string& line) {
+    const std::string out = line + "\n";
+    if (send(fd_, out.data(), out.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(out.size()))
+      return "";
+    std::string reply;
+    char c = 0;
+    while (recv(fd_, &c, 1, 0) == 1 && c != '\n') reply += c;
+    return reply;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+// Issue 9: "one at a time over a local control socket, can pause, take over
+// or stop at any time". The flight is paused first so that it cannot end
+// before the client is done (3000 s simulated at most).
+TEST(FlyCli, ControlSocketPausesTakesOverAndStops) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir, "1,1.2,0,1.2,1,0,0,0\n");
+  const std::string sock = dir.File("control.sock");
+  const std::string out = dir.File("flight");
+  std::vector<std::string> replies;
+  std::thread client([&] {
+    ControlClient c(sock);
+    if (!c.connected()) return;
+    replies.push_back(c.Ask("pause"));
+    // The pause holds from the fly phase on (after the initialisation).
+    std::string status;
+    for (int i = 0; i < 3000; ++i) {
+      status = c.Ask("status");
+      if (status.find("\"mode\":\"paused\"") != std::string::npos) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    replies.push_back(status);
+    replies.push_back(c.Ask("takeover 0 0 0.2 nan"));
+    replies.push_back(c.Ask("takeover 0 0 0.2 0"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    replies.push_back(c.Ask("goal 2.0,0,1.4,1,0,0,0"));
+    replies.push_back(c.Ask("stop"));
+  });
+  const CommandResult r = RunAmloc("fly --world stairs --goals " + goals + " --control " + sock +
+                                   " --max-duration 3000 --no-plots --json -o " + out);
+  client.join();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(replies.size(), 6u) << r.err;
+  EXPECT_EQ(replies[0], "ok");
+  const auto status = nlohmann::json::parse(replies[1]);
+  EXPECT_EQ(status["mode"], "paused") << replies[1];
+  for (const char* k : {"time", "phase", "tracking", "goal_index", "est_position", "quality"})
+    EXPECT_TRUE(status.contains(k)) << k;
+  EXPECT_NE(replies[2].find("error: "), std::string::npos) << replies[2];
+  EXPECT_NE(replies[2].find("yaw_rate"), std::string::npos) << replies[2];
+  EXPECT_EQ(replies[3], "ok");
+  EXPECT_EQ(replies[4], "ok");
+  EXPECT_EQ(replies[5], "ok");
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["end_reason"], "stopped by the client");
+  EXPECT_EQ(j["goals_total"], 2);
+  // The take-over flew: some ticks in mode takeover, climbing.
+  std::ifstream ticks(out + "/ticks.csv");
+  std::string line;
+  int takeover = 0;
+  while (std::getline(ticks, line)) takeover += line.find(",takeover,") != std::string::npos;
+  EXPECT_GT(takeover, 0);
+  EXPECT_FALSE(fs::exists(sock)) << "the socket file is removed at the end";
 }
 
 // `amloc fly` in random world `seed` with every fault on and the planner of
