@@ -10,10 +10,18 @@
 // it and the older ones share, as a SLAM that triangulates them with the new
 // keyframe would have it); the timed call inserts snapshot N.
 //
+// Reading a .bt file (session 12): OccupancyMap::ReadBinary, which checks
+// the header and the node stream before liboctomap reads it, side by side
+// with liboctomap's reader alone, on the one-shot OctoMap of that room.
+//
 //   build/bin/bench_occupancy --benchmark_counters_tabular=true
 #include <map>
 #include <memory>
 #include <set>
+#include <sstream>
+#include <string>
+
+#include <octomap/OcTree.h>
 
 #include <benchmark/benchmark.h>
 
@@ -111,6 +119,41 @@ void BM_RefreshNothingNew(benchmark::State& state) {
   state.counters["observations"] = double(Observations(g.full));
 }
 BENCHMARK(BM_RefreshNothingNew)->Arg(25)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+// The .bt bytes of the one-shot OctoMap of the N-keyframe room.
+const std::string& BtBytes(int keyframes) {
+  static std::map<int, std::string> cache;
+  std::string& bytes = cache[keyframes];
+  if (bytes.empty()) {
+    std::ostringstream out;
+    OccupancyMap::FromMap(GetGrowth(keyframes).full, OccupancyOptions()).WriteBinary(out);
+    bytes = out.str();
+  }
+  return bytes;
+}
+
+void BM_ReadBinaryChecked(benchmark::State& state) {
+  const std::string& bytes = BtBytes(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    std::istringstream in(bytes);
+    const OccupancyMap occ = OccupancyMap::ReadBinary(in, "bench.bt");
+    benchmark::DoNotOptimize(occ.options().resolution);
+  }
+  state.counters["bytes"] = static_cast<double>(bytes.size());
+}
+BENCHMARK(BM_ReadBinaryChecked)->Arg(100)->Unit(benchmark::kMillisecond);
+
+// The baseline: liboctomap's reader alone (no checks, no copy of the input).
+void BM_ReadBinaryLiboctomapOnly(benchmark::State& state) {
+  const std::string& bytes = BtBytes(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    std::istringstream in(bytes);
+    octomap::OcTree tree(0.1);
+    benchmark::DoNotOptimize(tree.readBinary(in));
+  }
+  state.counters["bytes"] = static_cast<double>(bytes.size());
+}
+BENCHMARK(BM_ReadBinaryLiboctomapOnly)->Arg(100)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace amloc
