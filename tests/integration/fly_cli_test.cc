@@ -170,11 +170,13 @@ class ControlClient {
 };
 
 // Issue 9: "one at a time over a local control socket, can pause, take over
-// or stop at any time". The flight is paused first so that it cannot end
-// before the client is done (3000 s simulated at most).
+// or stop at any time". The goal is stairs_upper.csv's (no planner but the
+// naive one reaches it: docs/flight-experiments.md) and the flight is paused
+// first, so that it cannot end before the client is done (3000 s simulated
+// at most).
 TEST(FlyCli, ControlSocketPausesTakesOverAndStops) {
   TempDir dir;
-  const std::string goals = WriteGoals(dir, "1,1.2,0,1.2,1,0,0,0\n");
+  const std::string goals = WriteGoals(dir, "1,7.5,0,2.7,1,0,0,0\n");
   const std::string sock = dir.File("control.sock");
   const std::string out = dir.File("flight");
   std::vector<std::string> replies;
