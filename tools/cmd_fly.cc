@@ -291,6 +291,13 @@ void Run(const FlyCliOptions& o) {
   const std::string problem = fo.Check();
   if (!problem.empty()) throw InputError("amloc fly", "", "", problem);
 
+  // Before the output folder, so that a bad path leaves nothing behind.
+  std::unique_ptr<ControlSocket> control;
+  if (!o.control.empty()) {
+    control = std::make_unique<ControlSocket>(o.control);
+    std::fprintf(stderr, "amloc fly: control socket %s (one command per line: %s)\n",
+                 o.control.c_str(), "pause, resume, stop, estop, takeover, release, goal, status");
+  }
   const bool created_output = !fs::exists(o.output);
   fs::create_directories(o.output);
   FlightLoop loop(link.get(), fo, world.get());
@@ -303,12 +310,6 @@ void Run(const FlyCliOptions& o) {
   int64_t next_goal_id = 1000;
   TickRecord last_tick;
   bool have_tick = false;
-  std::unique_ptr<ControlSocket> control;
-  if (!o.control.empty()) {
-    control = std::make_unique<ControlSocket>(o.control);
-    std::fprintf(stderr, "amloc fly: control socket %s (one command per line: %s)\n",
-                 o.control.c_str(), "pause, resume, stop, estop, takeover, release, goal, status");
-  }
   auto run_command = [&](const std::string& line, const std::string& source,
                          const std::string& record) {
     try {
@@ -338,7 +339,9 @@ void Run(const FlyCliOptions& o) {
         const std::string reply =
             run_command(line, o.commands, "line " + std::to_string(++commands_line));
         // The file has no one to answer: errors and status lines go to stderr.
-        if (!reply.empty() && reply != "ok")
+        if (reply.rfind("error: ", 0) == 0)
+          std::fprintf(stderr, "amloc fly: %s (ignored)\n", reply.c_str());
+        else if (!reply.empty() && reply != "ok")
           std::fprintf(stderr, "amloc fly: %s\n", reply.c_str());
       }
     };

@@ -223,6 +223,16 @@ TEST(FlyCli, ControlSocketPausesTakesOverAndStops) {
   while (std::getline(ticks, line)) takeover += line.find(",takeover,") != std::string::npos;
   EXPECT_GT(takeover, 0);
   EXPECT_FALSE(fs::exists(sock)) << "the socket file is removed at the end";
+
+  // A path holding another file: one error line, the file kept, no output.
+  const std::string notes = dir.File("notes.txt");
+  std::ofstream(notes) << "keep\n";
+  const CommandResult bad = RunAmloc("fly --world stairs --goals " + goals + " --control " + notes +
+                                     " --no-plots -o " + dir.File("none"));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("not a socket"), std::string::npos) << bad.err;
+  EXPECT_TRUE(fs::exists(notes));
+  EXPECT_FALSE(fs::exists(dir.File("none")));
 }
 
 // `amloc fly` in random world `seed` with every fault on and the planner of
