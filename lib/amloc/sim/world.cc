@@ -445,10 +445,10 @@ void CheckWorldLimits(const World& w, const std::string& source) {
   double landmarks = 0.0;
   for (const Surface& s : w.surfaces) {
     const std::string record = "surface '" + s.name + "'";
-    const Eigen::Vector3d far = s.PointAt(s.size_u, s.size_v);
-    if (!(s.origin.cwiseAbs().maxCoeff() <= kMaxWorldExtent &&
-          far.cwiseAbs().maxCoeff() <= kMaxWorldExtent))
-      fail(record, "corners", "must lie within +-" + extent + " m");
+    for (const Eigen::Vector3d& corner : {s.PointAt(0, 0), s.PointAt(s.size_u, 0),
+                                          s.PointAt(0, s.size_v), s.PointAt(s.size_u, s.size_v)})
+      if (!(corner.cwiseAbs().maxCoeff() <= kMaxWorldExtent))
+        fail(record, "corners", "must lie within +-" + extent + " m");
     const TextureSpec& spec = w.textures[static_cast<size_t>(s.texture)].spec;
     if (spec.type != TextureType::kUniform &&
         !(std::max(s.size_u, s.size_v) / w.texel_size < kMaxTexelsPerSide))
