@@ -364,7 +364,8 @@ namespace {
 // its buffer, without a depth limit, until memory runs out (found by
 // fuzz/fuzz_octomap.cc). The format (OctoMap 1.9, OcTree):
 //   "# Octomap OcTree binary file", then lines "id OcTree", "size N" (the
-//   number of nodes), "res R" (comment lines "#..." anywhere), "data", then
+//   number of nodes), "res R" (comment lines "#..." and other keywords
+//   anywhere), "data", then
 //   the nodes depth first from the root: per node two bytes, two bits per
 //   child i = 0..7 (byte 0: children 0-3, byte 1: 4-7, child i at bits 2i and
 //   2i+1 of its byte, bit 0 the lowest): 00 none, 01 occupied leaf, 10 free
@@ -408,9 +409,7 @@ double CheckOctoMapBinary(const std::string& bytes, const std::string& source) {
       if (!(ls >> res)) bad("header", "res", "not a number");
     } else if (key == "size") {
       if (!(ls >> size) || size < 0) bad("header", "size", "not a node count");
-    } else {
-      bad("header", key, "unknown header line '" + line.substr(0, 40) + "'");
-    }
+    }  // other keywords: skipped, as liboctomap skips them
   }
   if (!data) bad("header", "data", "no 'data' line: truncated header");
   if (id != "OcTree") bad("header", "id", "tree type '" + id + "', expected OcTree");
