@@ -392,6 +392,28 @@ TEST(OccupancyMap, ReadBinaryRejectsTruncatedAndCorruptedTrees) {
   EXPECT_EQ(BtErrorOf(other).field(), "id");
 }
 
+// The second fuzz find: liboctomap's header parser splits tokens, ReadBinary's
+// check reads lines, so a "data" token inside another line made liboctomap
+// start on bytes the check had skipped as a header line. ReadBinary now
+// hands liboctomap a canonical header and the checked nodes only.
+TEST(OccupancyMap, ReadBinaryReadsTheNodesItChecked) {
+  OccupancyMap occ;
+  occ.InsertRay(C(0, 0, 0), C(10, 0, 0));
+  std::ostringstream out;
+  occ.WriteBinary(out);
+  std::string file = out.str();
+  const size_t res_end = file.find('\n', file.find("res "));
+  // "res 0.1 data", then a line of bytes that claim inner nodes everywhere.
+  file.insert(res_end, " data\n" + std::string(64, '\xff'));
+  std::istringstream in(file);
+  const OccupancyMap back = OccupancyMap::ReadBinary(in, "odd.bt");
+  EXPECT_EQ(back.Stats().num_nodes, occ.Stats().num_nodes);
+  EXPECT_TRUE(back.IsOccupied(C(10, 0, 0)));
+  std::ostringstream again;
+  back.WriteBinary(again);
+  EXPECT_EQ(again.str(), out.str());
+}
+
 TEST(CollisionField, GivesExactlyTheTreeAnswers) {
   SynthOptions so;
   so.texture = TextureDensity::kSparse;

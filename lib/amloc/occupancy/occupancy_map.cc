@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iomanip>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -371,8 +372,13 @@ namespace {
 //   2i+1 of its byte, bit 0 the lowest): 00 none, 01 occupied leaf, 10 free
 //   leaf, 11 inner node, whose own two bytes follow in order.
 // Here the nodes must fit within the tree's 16 levels, the stream must hold
-// every node's bytes, and their count must be N.
-double CheckOctoMapBinary(const std::string& bytes, const std::string& source) {
+// every node's bytes, and their count must be N. Returns the file rebuilt
+// with a canonical header (the one liboctomap writes, without comments) and
+// the checked nodes only, so that liboctomap's own header parser, which
+// splits tokens where this one reads lines, reads exactly what was checked
+// (a second fuzz find: a header the two parsers read differently).
+std::string CheckOctoMapBinary(const std::string& bytes, const std::string& source,
+                               double* resolution) {
   const auto bad = [&](const std::string& record, const std::string& field,
                        const std::string& message) -> void {
     throw InputError(source, record, field, message);
@@ -415,7 +421,12 @@ double CheckOctoMapBinary(const std::string& bytes, const std::string& source) {
   if (id != "OcTree") bad("header", "id", "tree type '" + id + "', expected OcTree");
   if (size < 0) bad("header", "size", "missing");
   if (!(res >= 1e-4 && res <= 1e3)) bad("header", "res", "must be in [1e-4, 1000] m");
-  if (size == 0) return res;  // an empty tree: liboctomap reads no nodes
+  *resolution = res;
+  const size_t data_begin = pos;
+  std::ostringstream header;
+  header << "# Octomap OcTree binary file\nid OcTree\nsize " << size << "\nres "
+         << std::setprecision(17) << res << "\ndata\n";
+  if (size == 0) return header.str();  // an empty tree: liboctomap reads no nodes
   // Depth-first over the inner nodes, as liboctomap reads them.
   constexpr int kTreeDepth = 16;
   std::vector<int> stack = {0};  // depths of the inner nodes still to read
@@ -447,7 +458,7 @@ double CheckOctoMapBinary(const std::string& bytes, const std::string& source) {
   if (nodes != size)
     bad("header", "size",
         std::to_string(size) + " nodes, the data holds " + std::to_string(nodes));
-  return res;
+  return header.str() + bytes.substr(data_begin, pos - data_begin);
 }
 
 }  // namespace
@@ -457,9 +468,8 @@ OccupancyMap OccupancyMap::ReadBinary(std::istream& in, const std::string& sourc
   std::ostringstream buffer;
   buffer << in.rdbuf();
   const std::string bytes = buffer.str();
-  options.resolution = CheckOctoMapBinary(bytes, source);
+  std::istringstream checked(CheckOctoMapBinary(bytes, source, &options.resolution));
   OccupancyMap occ(options);
-  std::istringstream checked(bytes);
   if (!occ.impl_->tree.readBinary(checked)) {
     throw InputError(source, "", "", "malformed OctoMap binary (.bt) data");
   }
