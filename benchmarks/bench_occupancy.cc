@@ -14,6 +14,11 @@
 // the header and the node stream before liboctomap reads it, side by side
 // with liboctomap's reader alone, on the one-shot OctoMap of that room.
 //
+// Sub-cell free evidence (session 13, OccupancyOptions::free_subcells): a
+// one-shot build of that room's 100-keyframe snapshot, a CollisionField
+// around the first keyframe and 10,000 ball queries in it, each with the
+// option off (the cell test, argument 0) and on (argument 1).
+//
 //   build/bin/bench_occupancy --benchmark_counters_tabular=true
 #include <map>
 #include <memory>
@@ -154,6 +159,45 @@ void BM_ReadBinaryLiboctomapOnly(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(bytes.size());
 }
 BENCHMARK(BM_ReadBinaryLiboctomapOnly)->Arg(100)->Unit(benchmark::kMillisecond);
+
+OccupancyOptions SubcellArg(int64_t on) {
+  OccupancyOptions oo;
+  oo.free_subcells = on != 0;
+  return oo;
+}
+
+void BM_BuildFromMap(benchmark::State& state) {
+  const Growth& g = GetGrowth(100);
+  const OccupancyOptions oo = SubcellArg(state.range(0));
+  size_t masks = 0;
+  for (auto _ : state) {
+    OccupancyMap occ = OccupancyMap::FromMap(g.full, oo);
+    masks = occ.Stats().num_subcell_masks;
+    benchmark::DoNotOptimize(masks);
+  }
+  state.counters["subcell_masks"] = double(masks);
+}
+BENCHMARK(BM_BuildFromMap)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_FieldQueries(benchmark::State& state) {
+  const Growth& g = GetGrowth(100);
+  const OccupancyMap occ = OccupancyMap::FromMap(g.full, SubcellArg(state.range(0)));
+  const Eigen::Vector3d c = g.full.keyframes().begin()->second.Centre();
+  const Eigen::Vector3d half(1.5, 1.5, 0.75);
+  double sum = 0.0;
+  for (auto _ : state) {
+    const CollisionField field(occ, c - half, c + half, 0.4);
+    for (int i = 0; i < 10000; ++i) {
+      // A fixed 3D lattice walk through the box.
+      const Eigen::Vector3d p = c - half + Eigen::Vector3d((i % 25) * 0.12, (i / 25 % 20) * 0.15,
+                                                           (i / 500) * 0.075);
+      sum += field.CollisionProbability(p);
+    }
+  }
+  benchmark::DoNotOptimize(sum);
+  state.counters["queries"] = 10000;
+}
+BENCHMARK(BM_FieldQueries)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace amloc

@@ -462,6 +462,169 @@ TEST(CollisionField, DefaultRadiusIsTheBallOfTheQueriesWithoutOne) {
             occ.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}, 0.25));
 }
 
+// --- Sub-cell free evidence (OccupancyOptions::free_subcells).
+
+// Bit of sub-cell (sx, sy, sz) in a cell's 4 x 4 x 4 mask.
+uint64_t Bit(int sx, int sy, int sz) { return uint64_t(1) << (sx * 16 + sy * 4 + sz); }
+
+OccupancyOptions SubcellOptions() {
+  OccupancyOptions oo;
+  oo.free_subcells = true;
+  return oo;
+}
+
+TEST(OccupancySubcells, OffMeansEveryFreeCellIsVerified) {
+  OccupancyMap occ;  // free_subcells off
+  occ.InsertRay({-1, 0.0375, 0.0875}, {1, 0.0375, 0.0875});
+  EXPECT_EQ(occ.SubcellMask({0, 0, 0}), ~uint64_t(0));
+  EXPECT_EQ(occ.CellDanger({0, 0, 0}).mask, 0u);
+  EXPECT_EQ(occ.Stats().num_subcell_masks, 0u);
+}
+
+// A ray along x at y = 0.0375 (sub-cell row 1) and z = 0.0875 (row 3) passes
+// through sub-cells (0..3, 1, 3) of every cell it crosses.
+TEST(OccupancySubcells, ARayMarksTheSubcellsItPassesThrough) {
+  OccupancyMap occ(SubcellOptions());
+  occ.InsertRay({-1, 0.0375, 0.0875}, {1, 0.0375, 0.0875});
+  const uint64_t row = Bit(0, 1, 3) | Bit(1, 1, 3) | Bit(2, 1, 3) | Bit(3, 1, 3);
+  for (int i = -10; i <= 9; ++i) EXPECT_EQ(occ.SubcellMask({i, 0, 0}), row) << i;
+  // The end point's cell: the ray reaches x = 1 (its first sub-cell).
+  EXPECT_EQ(occ.SubcellMask({10, 0, 0}), Bit(0, 1, 3));
+  EXPECT_EQ(occ.SubcellMask({0, 1, 0}), ~uint64_t(0)) << "no mask: never touched";
+  // A diagonal ray in the x-y plane from the cell's corner region.
+  OccupancyMap diag(SubcellOptions());
+  diag.InsertRay({0.01, 0.01, 0.01}, {0.09, 0.09, 0.01});
+  // Through (0,0), (1,1), (2,2), (3,3) and, as it passes exactly through the
+  // sub-cell corners, no others with z row 0... unless rounding steps sideways
+  // first: every marked sub-cell lies within one step of the diagonal.
+  const uint64_t m = diag.SubcellMask({0, 0, 0});
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(m & Bit(k, k, 0)) << k;
+  for (int b = 0; b < 64; ++b) {
+    if (!(m & (uint64_t(1) << b))) continue;
+    EXPECT_EQ(b & 3, 0) << b;
+    EXPECT_LE(std::abs((b >> 4) - ((b >> 2) & 3)), 1) << b;
+  }
+}
+
+// The keyframe free ball marks the sub-cells whose box it intersects. Ball
+// of 0.12 m at the origin, cell (1, 0, 0) = [0.1, 0.2] x [0, 0.1]^2: only
+// sub-cells with sx = 0 (x from 0.1) qualify, and of those the (sy, sz)
+// with 0.1^2 + y^2 + z^2 <= 0.12^2 for the sub-cell's nearest y, z in
+// {0, 0.025, 0.05, 0.075}: y^2 + z^2 <= 0.0044.
+TEST(OccupancySubcells, AFreeBallMarksTheSubcellsItIntersects) {
+  OccupancyMap occ(SubcellOptions());
+  occ.CarveFreeBall({0, 0, 0}, 0.12);
+  const uint64_t expected = Bit(0, 0, 0) | Bit(0, 0, 1) | Bit(0, 0, 2) | Bit(0, 1, 0) |
+                            Bit(0, 1, 1) | Bit(0, 1, 2) | Bit(0, 2, 0) | Bit(0, 2, 1);
+  EXPECT_EQ(occ.SubcellMask({1, 0, 0}), expected);
+  // Cell (0, 0, 0): every sub-cell but the far corner (3, 3, 3), whose
+  // nearest point (0.075, 0.075, 0.075) is 0.130 m away.
+  EXPECT_EQ(occ.SubcellMask({0, 0, 0}), ~Bit(3, 3, 3));
+}
+
+// Horizontal rays at every sub-cell height from z = 0.0875 up fill the space
+// above z = 0.075; below z = 0 nothing was seen. The cells of layer z = 0
+// are free, but only their top sub-layer was verified: a ball reaching into
+// the lower three sub-layers meets the unknown space below.
+TEST(OccupancySubcells, UnverifiedSubcellsNextToUnknownCellsCountAsUnknown) {
+  OccupancyMap on(SubcellOptions());
+  OccupancyMap off;
+  for (double z = 0.0875; z < 1.0; z += 0.025)
+    for (double y = -0.4875; y < 0.5; y += 0.025) {
+      on.InsertRay({-1, y, z}, {1, y, z});
+      off.InsertRay({-1, y, z}, {1, y, z});
+    }
+  // Layer 0: free, verified in its top sub-layer only, the rest unverified
+  // with the probability of the unknown cell below.
+  EXPECT_LT(on.CellOccupancy({0, 0, 0}), 0.5);
+  const uint64_t top = 0x8888888888888888ULL;  // sz = 3
+  EXPECT_EQ(on.SubcellMask({0, 0, 0}), top);
+  const SubcellDanger d = on.CellDanger({0, 0, 0});
+  EXPECT_EQ(d.mask, ~top);
+  EXPECT_EQ(d.value, 0.5);
+  EXPECT_EQ(on.CellDanger({0, 0, 1}).mask, 0u) << "fully verified";
+  // The ball of 0.3 m at height 0.39 reaches down to 0.09 (the verified
+  // sub-layer [0.075, 0.1]); at 0.36, to 0.06 (the unverified one).
+  const Eigen::Vector3d high(0.05, 0.05, 0.39), low(0.05, 0.05, 0.36);
+  EXPECT_LT(on.CollisionProbability(high), 0.5);
+  EXPECT_EQ(on.CollisionProbability(high), off.CollisionProbability(high));
+  EXPECT_LT(off.CollisionProbability(low), 0.5) << "the cell test sees a free cell";
+  EXPECT_EQ(on.CollisionProbability(low), 0.5);
+  // The dense copy answers the same.
+  const CollisionField field(on, {-0.5, -0.5, 0.0}, {0.5, 0.5, 0.8});
+  EXPECT_EQ(field.CollisionProbability(high), on.CollisionProbability(high));
+  EXPECT_EQ(field.CollisionProbability(low), 0.5);
+  EXPECT_EQ(field.CellDanger({0, 0, 0}).mask, d.mask);
+}
+
+// A verified sub-layer is a wall: with rays at z = 0.0625 (sub-layer 2)
+// only in layer 0 and the space above filled, the unverified sub-layers 0-1
+// connect to the unknown cells below, sub-layer 3 only to verified free
+// space, so it is not part of the danger.
+TEST(OccupancySubcells, VerifiedSubcellsSeparateTheUnverifiedPart) {
+  OccupancyMap occ(SubcellOptions());
+  for (double y = -0.4875; y < 0.5; y += 0.025) {
+    occ.InsertRay({-1, y, 0.0625}, {1, y, 0.0625});
+    for (double z = 0.1125; z < 1.0; z += 0.025) occ.InsertRay({-1, y, z}, {1, y, z});
+  }
+  EXPECT_EQ(occ.SubcellMask({0, 0, 0}), 0x4444444444444444ULL);  // sz = 2
+  const SubcellDanger d = occ.CellDanger({0, 0, 0});
+  EXPECT_EQ(d.mask, 0x3333333333333333ULL);  // sz = 0, 1
+  EXPECT_EQ(d.value, 0.5);
+  // An occupied neighbour gives its probability: end points in cell (0, 0, -1).
+  OccupancyMap hit(SubcellOptions());
+  for (double y = 0.0125; y < 0.1; y += 0.025) hit.InsertRay({0.05, y, 0.0875}, {0.05, y, -0.05});
+  EXPECT_GT(hit.CellOccupancy({0, 0, -1}), 0.5);
+  EXPECT_EQ(hit.CellDanger({0, 0, 0}).value, hit.CellOccupancy({0, 0, -1}));
+}
+
+TEST(CollisionField, GivesExactlyTheTreeAnswersWithSubcells) {
+  SynthOptions so;
+  so.texture = TextureDensity::kSparse;
+  const Map map = SynthesizeRoom(so).map;
+  const OccupancyMap occ = OccupancyMap::FromMap(map, SubcellOptions());
+  const OccupancyMap cells = OccupancyMap::FromMap(map, OccupancyOptions());
+  EXPECT_GT(occ.Stats().num_subcell_masks, 1000u);
+  const Eigen::Vector3d lo(-1.5, -1.5, 0.2), hi(1.5, 1.5, 2.2);
+  const CollisionField field(occ, lo, hi);
+  Rng rng(5);
+  std::vector<Eigen::Vector3d> centres;
+  for (const auto& [id, kf] : map.keyframes()) centres.push_back(kf.Centre());
+  int stricter = 0, free_by_cells = 0;
+  for (int n = 0; n < 3000; ++n) {
+    // Uniform in the room and near the keyframes, where the space is free.
+    const Eigen::Vector3d p =
+        n % 2 ? Eigen::Vector3d(rng.Uniform(-2.5, 2.5), rng.Uniform(-2.5, 2.5), rng.Uniform(0, 3))
+              : Eigen::Vector3d(centres[n / 2 % centres.size()] +
+                                Eigen::Vector3d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6),
+                                                rng.Uniform(-0.6, 0.6)));
+    const double c = occ.CollisionProbability(p);
+    free_by_cells += cells.CollisionProbability(p) < 0.5;
+    ASSERT_EQ(field.CollisionProbability(p), c) << p.transpose();
+    ASSERT_EQ(field.CellDanger(occ.CellIndex(p)).mask, occ.CellDanger(occ.CellIndex(p)).mask);
+    // Same tree, so never less likely to collide than the cell test.
+    ASSERT_GE(c, cells.CollisionProbability(p)) << p.transpose();
+    stricter += c > cells.CollisionProbability(p);
+  }
+  EXPECT_GE(stricter, 5) << "of " << free_by_cells << " free by the cell test";
+  EXPECT_EQ(field.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}),
+            occ.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}));
+  // subcells = false: the cell test of the same tree, in the map and in a
+  // field built without them.
+  const CollisionField cell_field(occ, lo, hi, std::nullopt, /*subcells=*/false);
+  for (int n = 0; n < 500; ++n) {
+    const Eigen::Vector3d p =
+        centres[n % centres.size()] +
+        Eigen::Vector3d(rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6), rng.Uniform(-0.6, 0.6));
+    ASSERT_EQ(occ.CollisionProbability(p, std::nullopt, false), cells.CollisionProbability(p));
+    ASSERT_EQ(cell_field.CollisionProbability(p), cells.CollisionProbability(p));
+    ASSERT_EQ(field.CollisionProbability(p, std::nullopt, false), cells.CollisionProbability(p));
+    ASSERT_EQ(cell_field.CellDanger(occ.CellIndex(p)).mask, 0u);
+  }
+  EXPECT_EQ(occ.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}, std::nullopt, false),
+            cells.TrajectoryCollisionProbability({-1, -1, 1}, {1, 1, 1.5}));
+}
+
 TEST(OccupancyOptions, CheckNamesBadValues) {
   OccupancyOptions o;
   EXPECT_EQ(o.Check(), "");

@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <octomap/OcTree.h>
@@ -64,6 +65,106 @@ double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cel
   return best;
 }
 
+// --- Sub-cell masks (OccupancyOptions::free_subcells): 4 x 4 x 4 sub-cells,
+// bit sx * 16 + sy * 4 + sz.
+
+constexpr int kSub = 4;
+constexpr uint64_t kAllSubcells = ~uint64_t(0);
+
+int FloorDiv(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+// The sub-cells on the face, edge or corner a cell shares with its neighbour
+// at offset (dx, dy, dz), each in {-1, 0, 1}.
+uint64_t BoundarySubcells(int dx, int dy, int dz) {
+  const uint64_t x = dx < 0 ? 0x000000000000FFFFULL : (dx > 0 ? 0xFFFF000000000000ULL : kAllSubcells);
+  const uint64_t y = dy < 0 ? 0x000F000F000F000FULL : (dy > 0 ? 0xF000F000F000F000ULL : kAllSubcells);
+  const uint64_t z = dz < 0 ? 0x1111111111111111ULL : (dz > 0 ? 0x8888888888888888ULL : kAllSubcells);
+  return x & y & z;
+}
+
+// The sub-cells of `open` that 6-connected paths inside `open` join to `seeds`.
+uint64_t FloodSubcells(uint64_t seeds, uint64_t open) {
+  uint64_t reach = seeds & open;
+  while (true) {
+    uint64_t grown = reach | ((reach & 0x7777777777777777ULL) << 1) |
+                     ((reach & 0xEEEEEEEEEEEEEEEEULL) >> 1) |
+                     ((reach & 0x0FFF0FFF0FFF0FFFULL) << 4) |
+                     ((reach & 0xFFF0FFF0FFF0FFF0ULL) >> 4) | (reach << 16) | (reach >> 16);
+    grown &= open;
+    if (grown == reach) return reach;
+    reach = grown;
+  }
+}
+
+// The unverified part of cell `idx` (probability p, sub-cell mask `verified`);
+// `prob` gives a neighbour's probability.
+template <typename ProbFn>
+SubcellDanger ComputeDanger(const Eigen::Vector3i& idx, double p, uint64_t verified,
+                            const ProbFn& prob) {
+  SubcellDanger danger;
+  if (!(p < 0.5) || verified == kAllSubcells) return danger;
+  const uint64_t open = ~verified;
+  uint64_t seeds = 0;
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz) {
+        if (dx == 0 && dy == 0 && dz == 0) continue;
+        const uint64_t boundary = BoundarySubcells(dx, dy, dz) & open;
+        if (boundary == 0) continue;
+        const double pn = prob(Eigen::Vector3i(idx.x() + dx, idx.y() + dy, idx.z() + dz));
+        if (!(pn >= 0.5)) continue;
+        seeds |= boundary;
+        danger.value = std::max(danger.value, pn);
+      }
+  if (seeds != 0) danger.mask = FloodSubcells(seeds, open);
+  return danger;
+}
+
+// Whether B(p, sqrt(r2)) intersects a sub-cell of `mask` of the cell at cell_lo.
+bool BallHitsSubcells(const Eigen::Vector3d& p, double r2, const Eigen::Vector3d& cell_lo,
+                      double res, uint64_t mask) {
+  const double h = res / kSub;
+  while (mask != 0) {
+    const int b = __builtin_ctzll(mask);
+    mask &= mask - 1;
+    const Eigen::Vector3d lo = cell_lo + h * Eigen::Vector3d(b >> 4, (b >> 2) & 3, b & 3);
+    if (SquaredDistanceToCell(p, lo, h) <= r2) return true;
+  }
+  return false;
+}
+
+// BallMax with the unverified parts of free cells (`danger` maps an index to
+// its SubcellDanger).
+template <typename CellFn, typename DangerFn>
+double BallMaxSubcells(const Eigen::Vector3d& p, double r, double res, const CellFn& cell,
+                       const DangerFn& danger) {
+  const double factor = 1.0 / res;
+  const Eigen::Vector3d lo_p = p.array() - r, hi_p = p.array() + r;
+  Eigen::Vector3i lo, hi;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = static_cast<int>(std::floor(lo_p[a] * factor));
+    hi[a] = static_cast<int>(std::floor(hi_p[a] * factor));
+  }
+  double best = 0.0;
+  const double r2 = r * r;
+  for (int i = lo.x(); i <= hi.x(); ++i) {
+    for (int j = lo.y(); j <= hi.y(); ++j) {
+      for (int k = lo.z(); k <= hi.z(); ++k) {
+        const Eigen::Vector3d cell_lo(i * res, j * res, k * res);
+        if (SquaredDistanceToCell(p, cell_lo, res) > r2) continue;
+        const Eigen::Vector3i idx(i, j, k);
+        const double pc = cell(idx);
+        best = std::max(best, pc);
+        if (!(pc < 0.5)) continue;
+        const SubcellDanger d = danger(idx);
+        if (d.mask != 0 && d.value > best && BallHitsSubcells(p, r2, cell_lo, res, d.mask))
+          best = d.value;
+      }
+    }
+  }
+  return best;
+}
+
 template <typename PointFn>
 double SegmentMax(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double res,
                   const PointFn& at) {
@@ -111,6 +212,73 @@ struct OccupancyMap::Impl {
     const Eigen::Vector3i k = idx.array() + kKeyOffset;
     if ((k.array() < 0).any() || (k.array() >= 2 * kKeyOffset).any()) return 0.5;
     return Prob(octomap::OcTreeKey(k.x(), k.y(), k.z()));
+  }
+
+  // Sub-cell masks (OccupancyOptions::free_subcells), by packed cell key.
+  std::unordered_map<uint64_t, uint64_t> masks;
+
+  static bool Pack(const Eigen::Vector3i& idx, uint64_t* packed) {
+    const Eigen::Vector3i k = idx.array() + kKeyOffset;
+    if ((k.array() < 0).any() || (k.array() >= 2 * kKeyOffset).any()) return false;
+    *packed = (uint64_t(k.x()) << 32) | (uint64_t(k.y()) << 16) | uint64_t(k.z());
+    return true;
+  }
+  static Eigen::Vector3i Unpack(uint64_t packed) {
+    return Eigen::Vector3i(int((packed >> 32) & 0xFFFF), int((packed >> 16) & 0xFFFF),
+                           int(packed & 0xFFFF)).array() - kKeyOffset;
+  }
+  uint64_t Mask(const Eigen::Vector3i& idx) const {
+    uint64_t packed;
+    if (!Pack(idx, &packed)) return kAllSubcells;
+    const auto it = masks.find(packed);
+    return it == masks.end() ? kAllSubcells : it->second;
+  }
+  void OrMask(const Eigen::Vector3i& idx, uint64_t bits) {
+    uint64_t packed;
+    if (Pack(idx, &packed)) masks[packed] |= bits;
+  }
+  // Marks the sub-cells the segment a -> b passes through (a 3D DDA at
+  // resolution / 4, Amanatides & Woo).
+  void MarkSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double res) {
+    const double h = res / kSub;
+    Eigen::Vector3i cur, last, step;
+    Eigen::Vector3d t_max, t_delta;
+    const Eigen::Vector3d d = b - a;
+    for (int i = 0; i < 3; ++i) {
+      cur[i] = static_cast<int>(std::floor(a[i] / h));
+      last[i] = static_cast<int>(std::floor(b[i] / h));
+      step[i] = d[i] > 0 ? 1 : (d[i] < 0 ? -1 : 0);
+      if (step[i] == 0) {
+        t_max[i] = t_delta[i] = std::numeric_limits<double>::infinity();
+      } else {
+        const double boundary = (cur[i] + (step[i] > 0 ? 1 : 0)) * h;
+        t_max[i] = (boundary - a[i]) / d[i];
+        t_delta[i] = h / std::abs(d[i]);
+      }
+    }
+    const int64_t max_steps = int64_t((last - cur).cwiseAbs().sum()) + 3;
+    uint64_t cached_key = ~uint64_t(0);
+    uint64_t* cached = nullptr;
+    for (int64_t n = 0; n <= max_steps; ++n) {
+      const Eigen::Vector3i cell(FloorDiv(cur.x(), kSub), FloorDiv(cur.y(), kSub),
+                                 FloorDiv(cur.z(), kSub));
+      uint64_t packed;
+      if (Pack(cell, &packed)) {
+        if (packed != cached_key) {
+          cached = &masks[packed];
+          cached_key = packed;
+        }
+        const Eigen::Vector3i s = cur - kSub * cell;
+        *cached |= uint64_t(1) << (s.x() * 16 + s.y() * 4 + s.z());
+      }
+      if (cur == last) break;
+      int axis = 0;
+      if (t_max[1] < t_max[axis]) axis = 1;
+      if (t_max[2] < t_max[axis]) axis = 2;
+      if (t_max[axis] > 1.0) break;
+      cur[axis] += step[axis];
+      t_max[axis] += t_delta[axis];
+    }
   }
 };
 
@@ -169,6 +337,7 @@ size_t OccupancyMap::CarveFreeCuboid(const Rigid3d& start_world_from_cam,
         if ((local.cwiseAbs().array() > half.array()).any()) continue;
         const Eigen::Vector3i key = idx.array() + kKeyOffset;
         impl_->tree.setNodeValue(octomap::OcTreeKey(key.x(), key.y(), key.z()), value, true);
+        if (options_.free_subcells) impl_->OrMask(idx, kAllSubcells);
         ++n;
       }
     }
@@ -184,13 +353,28 @@ void OccupancyMap::InsertScan(const Eigen::Vector3d& origin,
   for (const auto& e : ends) cloud.push_back(float(e.x()), float(e.y()), float(e.z()));
   impl_->tree.insertPointCloud(cloud, octomap::point3d(origin.x(), origin.y(), origin.z()),
                                options_.max_range, /*lazy_eval=*/false, /*discretize=*/false);
+  if (options_.free_subcells) {
+    for (const auto& e : ends) MarkRaySubcells(origin, e);
+  }
   num_rays_ += ends.size();
 }
 
 void OccupancyMap::InsertRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
   impl_->tree.insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()),
                         octomap::point3d(end.x(), end.y(), end.z()), options_.max_range);
+  if (options_.free_subcells) MarkRaySubcells(origin, end);
   ++num_rays_;
+}
+
+void OccupancyMap::MarkRaySubcells(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+  // As OctoMap: the points of the cloud are floats; a ray longer than
+  // max_range carves free space up to max_range only.
+  const Eigen::Vector3d o = origin.cast<float>().cast<double>();
+  Eigen::Vector3d e = end.cast<float>().cast<double>();
+  const double length = (e - o).norm();
+  if (options_.max_range > 0.0 && length > options_.max_range)
+    e = o + (e - o) * (options_.max_range / length);
+  impl_->MarkSegment(o, e, options_.resolution);
 }
 
 void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
@@ -233,6 +417,16 @@ size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius)
         if (SquaredDistanceToCell(centre, cell_lo, res) > carve2) continue;
         const Eigen::Vector3i key = Eigen::Vector3i(i, j, k).array() + kKeyOffset;
         impl_->tree.updateNode(octomap::OcTreeKey(key.x(), key.y(), key.z()), delta, true);
+        if (options_.free_subcells) {
+          // The sub-cells whose box the ball intersects.
+          const double h = res / kSub;
+          uint64_t bits = 0;
+          for (int b = 0; b < 64; ++b) {
+            const Eigen::Vector3d lo = cell_lo + h * Eigen::Vector3d(b >> 4, (b >> 2) & 3, b & 3);
+            if (SquaredDistanceToCell(centre, lo, h) <= carve2) bits |= uint64_t(1) << b;
+          }
+          impl_->OrMask(Eigen::Vector3i(i, j, k), bits);
+        }
         ++n;
       }
     }
@@ -301,18 +495,35 @@ bool OccupancyMap::IsOccupied(const Eigen::Vector3d& point) const {
   return IsKnown(point) && Occupancy(point) > options_.occupancy_threshold;
 }
 
+uint64_t OccupancyMap::SubcellMask(const Eigen::Vector3i& index) const {
+  return options_.free_subcells ? impl_->Mask(index) : kAllSubcells;
+}
+
+SubcellDanger OccupancyMap::CellDanger(const Eigen::Vector3i& index) const {
+  if (!options_.free_subcells) return SubcellDanger();
+  return ComputeDanger(index, impl_->ProbIndex(index), impl_->Mask(index),
+                       [this](const Eigen::Vector3i& i) { return impl_->ProbIndex(i); });
+}
+
 double OccupancyMap::CollisionProbability(const Eigen::Vector3d& position,
-                                          std::optional<double> radius) const {
+                                          std::optional<double> radius, bool subcells) const {
   const double r = radius.value_or(options_.vehicle_radius);
   const double res = options_.resolution;
-  return BallMax(position, r, res, [this](const Eigen::Vector3i& i) { return impl_->ProbIndex(i); });
+  const auto prob = [this](const Eigen::Vector3i& i) { return impl_->ProbIndex(i); };
+  if (subcells && options_.free_subcells) {
+    return BallMaxSubcells(position, r, res, prob,
+                           [this](const Eigen::Vector3i& i) { return CellDanger(i); });
+  }
+  return BallMax(position, r, res, prob);
 }
 
 double OccupancyMap::TrajectoryCollisionProbability(const Eigen::Vector3d& a,
                                                     const Eigen::Vector3d& b,
-                                                    std::optional<double> radius) const {
-  return SegmentMax(a, b, options_.resolution,
-                    [&](const Eigen::Vector3d& p) { return CollisionProbability(p, radius); });
+                                                    std::optional<double> radius,
+                                                    bool subcells) const {
+  return SegmentMax(a, b, options_.resolution, [&](const Eigen::Vector3d& p) {
+    return CollisionProbability(p, radius, subcells);
+  });
 }
 
 OccupancyStats OccupancyMap::Stats() const {
@@ -342,6 +553,7 @@ OccupancyStats OccupancyMap::Stats() const {
   s.num_keyframes_inserted = inserted_keyframes_.size();
   s.num_rays_inserted = num_rays_;
   s.num_late_rays_inserted = num_late_rays_;
+  s.num_subcell_masks = impl_->masks.size();
   return s;
 }
 
@@ -485,8 +697,11 @@ OccupancyMap OccupancyMap::ReadBinary(const std::string& path, OccupancyOptions 
 // --- CollisionField
 
 CollisionField::CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo,
-                               const Eigen::Vector3d& hi, std::optional<double> default_radius)
-    : map_(&map), default_radius_(default_radius.value_or(map.options().vehicle_radius)) {
+                               const Eigen::Vector3d& hi, std::optional<double> default_radius,
+                               bool subcells)
+    : map_(&map),
+      default_radius_(default_radius.value_or(map.options().vehicle_radius)),
+      subcells_(subcells && map.options().free_subcells) {
   THROW_CHECK(std::isfinite(default_radius_) && default_radius_ >= 0.0);
   const double margin = std::max(default_radius_, map.options().vehicle_radius) +
                         map.options().resolution;
@@ -517,6 +732,31 @@ CollisionField::CollisionField(const OccupancyMap& map, const Eigen::Vector3d& l
       }
     }
   }
+  if (!subcells_) return;
+  // The unverified parts of the free cells in the box, from the copied cells
+  // (the same values the map's CellDanger reads).
+  danger_index_.assign(cells_.size(), 0);
+  for (const auto& [packed, verified] : map.impl_->masks) {
+    const Eigen::Vector3i index = OccupancyMap::Impl::Unpack(packed);
+    const Eigen::Vector3i idx = index - min_index_;
+    if ((idx.array() < 0).any() || (idx.array() >= dims_.array()).any()) continue;
+    const size_t lin = (size_t(idx.x()) * dims_.y() + idx.y()) * dims_.z() + idx.z();
+    const SubcellDanger d = ComputeDanger(index, cells_[lin], verified,
+                                          [this](const Eigen::Vector3i& i) { return CellOccupancy(i); });
+    if (d.mask == 0) continue;
+    dangers_.push_back(d);
+    danger_index_[lin] = static_cast<uint32_t>(dangers_.size());
+  }
+}
+
+SubcellDanger CollisionField::CellDanger(const Eigen::Vector3i& index) const {
+  if (!subcells_) return SubcellDanger();
+  const Eigen::Vector3i idx = index - min_index_;
+  if ((idx.array() < 0).any() || (idx.array() >= dims_.array()).any()) {
+    return map_->CellDanger(index);
+  }
+  const uint32_t k = danger_index_[(size_t(idx.x()) * dims_.y() + idx.y()) * dims_.z() + idx.z()];
+  return k == 0 ? SubcellDanger() : dangers_[k - 1];
 }
 
 double CollisionField::CellOccupancy(const Eigen::Vector3i& index) const {
@@ -528,10 +768,14 @@ double CollisionField::CellOccupancy(const Eigen::Vector3i& index) const {
 }
 
 double CollisionField::CollisionProbability(const Eigen::Vector3d& position,
-                                            std::optional<double> radius) const {
+                                            std::optional<double> radius, bool subcells) const {
   const double r = radius.value_or(default_radius_);
-  return BallMax(position, r, map_->options().resolution,
-                 [this](const Eigen::Vector3i& i) { return CellOccupancy(i); });
+  const auto prob = [this](const Eigen::Vector3i& i) { return CellOccupancy(i); };
+  if (subcells && subcells_) {
+    return BallMaxSubcells(position, r, map_->options().resolution, prob,
+                           [this](const Eigen::Vector3i& i) { return CellDanger(i); });
+  }
+  return BallMax(position, r, map_->options().resolution, prob);
 }
 
 double CollisionField::TrajectoryCollisionProbability(const Eigen::Vector3d& a,

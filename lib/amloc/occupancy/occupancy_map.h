@@ -38,6 +38,27 @@
 // i = 0..n, n = ceil(|b - a| / (resolution / 2)), so the spacing is at most
 // half the resolution.
 //
+// Sub-cell free evidence (OccupancyOptions::free_subcells, our addition,
+// session 13; off by default): a ray that carves a cell free shows only the
+// line it passed along, and a cell straddling an obstacle's face (a box top
+// in the cell's lower part, rays skimming above it) is then free as a whole.
+// With the option on, each cell keeps a 4 x 4 x 4 bit mask of the sub-cells
+// (edge resolution / 4) that a ray passed through or a free carving covered
+// (a keyframe free ball: the sub-cells whose box intersects the ball; the
+// initial cuboid: all of its cells). In a free cell (P < 0.5), the sub-cells
+// no ray visited that connect (6-connectivity inside the cell) to a face,
+// edge or corner shared with an unknown or occupied neighbour (P >= 0.5) are
+// the cell's *unverified* part; it takes the highest probability of those
+// neighbours. P_coll then reads
+//   max over cells whose box intersects B(p, r) of P_occ(cell), and of the
+//       unverified value of each such cell whose unverified sub-cells the
+//       ball intersects,
+// so an obstacle can reach at most one sub-cell (resolution / 4) into the
+// space the ball may fill. Free cells without a mask (a tree read from a .bt
+// file, which keeps no masks) count as fully verified. Left out: an
+// unverified part that reaches an unknown cell only through a neighbour's
+// unverified part (a chain), and the loop's brake, which reads cells.
+//
 // OctoMap itself stays behind a pimpl: this header has no OctoMap includes.
 #pragma once
 
@@ -93,6 +114,10 @@ struct OccupancyOptions {
   // loop: the body origin, 0.2 m behind the camera) carves the space its body
   // filled, not a ball around the lens half of which lies ahead of the vehicle.
   Eigen::Vector3d keyframe_free_centre_in_cam = Eigen::Vector3d::Zero();
+  // Keep the sub-cell masks of free evidence and check the unverified part of
+  // free cells in collision queries (see the header; off: the paper's cell
+  // test).
+  bool free_subcells = false;
 
   // Human-readable problems ("" if fine).
   std::string Check() const;
@@ -114,6 +139,16 @@ struct OccupancyStats {
   // Of those, rays from a keyframe inserted before, to a point it observed
   // later (InsertKeyframes).
   size_t num_late_rays_inserted = 0;
+  // Cells with a sub-cell mask (options.free_subcells; 0 when off).
+  size_t num_subcell_masks = 0;
+};
+
+// The unverified part of a free cell (see the header): the sub-cells, bit
+// (sx * 16 + sy * 4 + sz) for sub-cell indices in [0, 4), and the
+// probability they take. mask == 0: none.
+struct SubcellDanger {
+  uint64_t mask = 0;
+  double value = 0.0;
 };
 
 class OccupancyMap {
@@ -163,12 +198,15 @@ class OccupancyMap {
   bool IsOccupied(const Eigen::Vector3d& point) const;
   // Whether the cell was ever observed.
   bool IsKnown(const Eigen::Vector3d& point) const;
-  // P_coll(p) with radius `radius` (default: options.vehicle_radius).
+  // P_coll(p) with radius `radius` (default: options.vehicle_radius);
+  // subcells = false: the cell test even with options.free_subcells.
   double CollisionProbability(const Eigen::Vector3d& position,
-                              std::optional<double> radius = std::nullopt) const;
+                              std::optional<double> radius = std::nullopt,
+                              bool subcells = true) const;
   // Max of P_coll over the samples of the straight segment a -> b.
   double TrajectoryCollisionProbability(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                        std::optional<double> radius = std::nullopt) const;
+                                        std::optional<double> radius = std::nullopt,
+                                        bool subcells = true) const;
 
   OccupancyStats Stats() const;
 
@@ -191,10 +229,18 @@ class OccupancyMap {
   Eigen::Vector3d CellCentre(const Eigen::Vector3i& index) const;
   // Occupancy probability of a cell by index (0.5 if unknown).
   double CellOccupancy(const Eigen::Vector3i& index) const;
+  // The sub-cells of a cell that free evidence covered (all 64 bits when
+  // options.free_subcells is off or the cell has no mask).
+  uint64_t SubcellMask(const Eigen::Vector3i& index) const;
+  // The unverified part of a cell (mask 0 when the option is off, the cell is
+  // not free or every sub-cell was verified).
+  SubcellDanger CellDanger(const Eigen::Vector3i& index) const;
 
  private:
   friend class CollisionField;
   struct Impl;
+  // options.free_subcells: marks the sub-cells of one ray (see InsertScan).
+  void MarkRaySubcells(const Eigen::Vector3d& origin, const Eigen::Vector3d& end);
   std::unique_ptr<Impl> impl_;
   OccupancyOptions options_;
   // Keyframe id -> per feature index, the point its ray was inserted to
@@ -214,12 +260,17 @@ class CollisionField {
   // max(vehicle_radius, default_radius) + resolution. `map` must outlive the
   // field. default_radius: the ball radius of the queries that give none
   // (unset: the map's vehicle_radius).
+  // subcells = false: the cell test even when the map keeps sub-cell masks
+  // (OccupancyOptions::free_subcells).
   CollisionField(const OccupancyMap& map, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-                 std::optional<double> default_radius = std::nullopt);
+                 std::optional<double> default_radius = std::nullopt, bool subcells = true);
 
   double CellOccupancy(const Eigen::Vector3i& index) const;
+  SubcellDanger CellDanger(const Eigen::Vector3i& index) const;
+  // subcells = false: the cell test even when the map keeps sub-cell masks.
   double CollisionProbability(const Eigen::Vector3d& position,
-                              std::optional<double> radius = std::nullopt) const;
+                              std::optional<double> radius = std::nullopt,
+                              bool subcells = true) const;
   double TrajectoryCollisionProbability(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                         std::optional<double> radius = std::nullopt) const;
   size_t NumCells() const { return cells_.size(); }
@@ -227,8 +278,13 @@ class CollisionField {
  private:
   const OccupancyMap* map_;
   double default_radius_;
+  bool subcells_ = false;
   Eigen::Vector3i min_index_, dims_;
   std::vector<double> cells_;
+  // options.free_subcells: per cell, 0 or 1 + the index of its entry in
+  // dangers_ (cells outside the box are asked of the map).
+  std::vector<uint32_t> danger_index_;
+  std::vector<SubcellDanger> dangers_;
 };
 
 }  // namespace amloc
