@@ -75,6 +75,9 @@ struct FlyCliOptions {
   std::string control;
   int snapshot_every = 5;
   double resolution = 0.1;
+  bool free_subcells = false;
+  bool free_subcells_targets = false;
+  bool free_subcells_narrow = false;
   bool no_plots = false;
   bool json = false;
   // Real links.
@@ -241,6 +244,9 @@ void Run(const FlyCliOptions& o) {
   }
   fo.occupancy.initial_free_size = ParseTriple(o.free_size, "--free-size");
   fo.occupancy.resolution = o.resolution;
+  fo.occupancy.free_subcells = o.free_subcells || o.free_subcells_targets || o.free_subcells_narrow;
+  fo.subcells_narrow_only = o.free_subcells_narrow;
+  fo.planner_options.trajectory_cell_test = o.free_subcells_targets;
   fo.max_duration_s = o.max_duration;
   fo.replan_period_s = o.replan_period;
   fo.init_direction = o.init_direction == "left" ? 1.0 : -1.0;
@@ -559,6 +565,15 @@ void Setup(CLI::App& app) {
                   "Write a map + OctoMap snapshot every N keyframes")
       ->capture_default_str();
   sub->add_option("--resolution", o->resolution, "OctoMap cell size (m)")->capture_default_str();
+  sub->add_flag("--free-subcells", o->free_subcells,
+                "Keep 4x4x4 sub-cell masks of the free evidence and treat a free cell's "
+                "sub-cells no ray reached next to unknown or occupied space as such in the "
+                "collision checks (docs/planning.md, 'Occupancy')");
+  sub->add_flag("--free-subcells-targets", o->free_subcells_targets,
+                "--free-subcells for the candidate poses and the current pose only; the "
+                "planner checks trajectories with the cell test");
+  sub->add_flag("--free-subcells-narrow", o->free_subcells_narrow,
+                "--free-subcells in the narrow-margin cycle only (--narrow-collision-margin)");
   sub->add_flag("--no-plots", o->no_plots, "Do not run tools/plot_flight.py");
   sub->add_flag("--json", o->json, "Print the flight report as one JSON document on stdout");
   sub->add_option("--drone-host", o->drone_host, "Real links: drone address (default: the link's)");

@@ -26,6 +26,7 @@ struct PlanCliOptions {
   std::string refine = "none";
   std::string quality_source = "paper";
   double resolution = 0.1;
+  bool free_subcells = false;
   double radius = 0.3;
   int top = 5;
   int threads = 0;
@@ -94,6 +95,7 @@ void Run(const PlanCliOptions& o) {
 
   OccupancyOptions oo;
   oo.resolution = o.resolution;
+  oo.free_subcells = o.free_subcells;
   oo.vehicle_radius = o.radius;
   oo.keyframe_free_radius = o.radius;
   if (!oo.Check().empty()) throw InputError("amloc plan", "", "", oo.Check());
@@ -225,6 +227,9 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--resolution", o->resolution, "OctoMap cell size when building (m)")
       ->capture_default_str();
+  sub->add_flag("--free-subcells", o->free_subcells,
+                "Check the sub-cells of free cells that no ray reached (docs/planning.md, "
+                "'Occupancy')");
   sub->add_option("--radius", o->radius, "Vehicle radius for collision (m)")
       ->capture_default_str();
   sub->add_option("--top", o->top, "Candidates listed in 'top'")->capture_default_str();

@@ -109,6 +109,15 @@ std::vector<std::string> PhaseSequence(const FlightReport& r) {
   return out;
 }
 
+TEST(FlightOptions, SubcellsNarrowOnlyNeedsTheSubcellMasks) {
+  FlightOptions o;
+  EXPECT_EQ(o.Check(), "");
+  o.subcells_narrow_only = true;
+  EXPECT_EQ(o.Check(), "subcells_narrow_only needs occupancy.free_subcells");
+  o.occupancy.free_subcells = true;
+  EXPECT_EQ(o.Check(), "");
+}
+
 TEST(FlightLoop, StartUpReachesANearGoalAndLands) {
   const sim::World world = sim::LoadWorld("stairs");
   SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));

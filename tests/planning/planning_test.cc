@@ -435,6 +435,46 @@ TEST(Planner, CollisionRadiusIsTheBallOfTheCandidates) {
   EXPECT_GT(occ.CollisionProbability(narrow.world_from_cam.translation), 0.9);
 }
 
+// Sub-cell free evidence (OccupancyOptions::free_subcells): horizontal rays
+// at every sub-cell height from z = 0.0875 up fill the space above the
+// floor's cells (z in [0, 0.1]) except their three lower sub-layers; below
+// z = 0 nothing was seen. The goal lies low ahead. With the cell test the
+// lowest candidate layer (z = 0.93 - 2 * 0.3 = 0.33, the ball down to 0.03)
+// is free; with the sub-cells the ball reaches the unverified sub-layers
+// (below 0.075) and the planner takes the next layer up, z = 0.63. Without
+// PlannerOptions::subcells the masked map plans as the one without masks.
+TEST(Planner, SubcellsKeepTheBallOutOfTheUnverifiedPartOfFreeCells) {
+  OccupancyOptions with;
+  with.free_subcells = true;
+  OccupancyMap masked(with), plain;
+  for (double z = 0.0875; z < 2.0; z += 0.025)
+    for (double y = -1.4875; y < 1.5; y += 0.025) {
+      masked.InsertRay({-1.5, y, z}, {3.5, y, z});
+      plain.InsertRay({-1.5, y, z}, {3.5, y, z});
+    }
+  FakeEvaluator ev;
+  const Map map = MapWithKeyframes({{0, 0, 0.93}});
+  const Rigid3d current = kG.HorizontalPose({0, 0, 0.93}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({2.5, 0, 0.1}, 0.0);
+  PlannerOptions o;
+  const PlanResult cells = Planner(map, ev, plain, o).Plan(current, goal);
+  const PlanResult sub = Planner(map, ev, masked, o).Plan(current, goal);
+  o.subcells = false;
+  const PlanResult off = Planner(map, ev, masked, o).Plan(current, goal);
+  ASSERT_EQ(cells.status, PlanStatus::kOk);
+  ASSERT_EQ(sub.status, PlanStatus::kOk);
+  EXPECT_EQ(cells.mode, PlanMode::kGoalStriving) << cells.reason;
+  EXPECT_EQ(sub.mode, PlanMode::kGoalStriving) << sub.reason;
+  EXPECT_NEAR(cells.world_from_cam.translation.z(), 0.33, 1e-9);
+  EXPECT_NEAR(sub.world_from_cam.translation.z(), 0.63, 1e-9);
+  EXPECT_NEAR(cells.world_from_cam.translation.x(), sub.world_from_cam.translation.x(), 1e-9);
+  EXPECT_EQ(masked.CollisionProbability(cells.world_from_cam.translation), 0.5);
+  EXPECT_LE(sub.collision, 0.4);
+  EXPECT_EQ(off.world_from_cam.translation, cells.world_from_cam.translation);
+  EXPECT_EQ(off.collision, cells.collision);
+  EXPECT_EQ(off.reason, cells.reason);
+}
+
 TEST(Planner, LocalizationImprovementFliesBackToAGoodKeyframeOnAFreePath) {
   OccupancyMap occ = OpenSpace();
   FakeEvaluator ev;

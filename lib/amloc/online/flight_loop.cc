@@ -112,6 +112,8 @@ std::string FlightOptions::Check() const {
   if (snapshot_every < 1) return "snapshot_every must be >= 1";
   if (!(collision_margin_m >= 0)) return "collision_margin_m must be >= 0";
   if (std::isnan(narrow_collision_margin_m)) return "narrow_collision_margin_m must not be NaN";
+  if (subcells_narrow_only && !occupancy.free_subcells)
+    return "subcells_narrow_only needs occupancy.free_subcells";
   if (!(avoidance_trigger_margin_m >= 0 && avoidance_trigger_margin_m <= collision_margin_m))
     return "avoidance_trigger_margin_m must be in [0, collision_margin_m]";
   if (!(ki >= 0)) return "ki must be >= 0";
@@ -569,7 +571,8 @@ struct FlightLoop::Impl {
     if (!has_estimate || !snapshot) return;
     const Rigid3d wc = CamPose(DrPose());
     collision = occupancy.CollisionProbability(wc * o.planner_options.collision_centre_in_cam,
-                                               o.planner_options.current_collision_radius);
+                                               o.planner_options.current_collision_radius,
+                                               !o.subcells_narrow_only);
     if (evaluator) {
       quality = QualityEvaluator().Quality(wc.Inverse());
       recent_quality.emplace_back(link->Now(), quality);
@@ -828,6 +831,7 @@ struct FlightLoop::Impl {
       try {
         PlannerOptions cycle_options = o.planner_options;
         cycle_options.collision_radius = radii[attempt];
+        if (o.subcells_narrow_only) cycle_options.subcells = attempt > 0;
         plan_radius = radii[attempt] > 0 ? radii[attempt] : occupancy.options().vehicle_radius;
         if (o.exploration_memory) cycle_options.exploration_visited = explored;
         if (o.loss_memory) cycle_options.loss_poses = loss_poses;
@@ -1079,7 +1083,8 @@ struct FlightLoop::Impl {
         std::max(d.head<2>().norm() / o.max_speed, std::abs(d.z()) / o.max_vertical_speed);
     const double r = RecoveryRadius(link->Now() + duration);
     if (radius) *radius = r;
-    return occupancy.TrajectoryCollisionProbability(BallCentre(cur), BallCentre(target), r);
+    return occupancy.TrajectoryCollisionProbability(BallCentre(cur), BallCentre(target), r,
+                                                    !o.subcells_narrow_only);
   }
   // How far the straight path cur -> to keeps C <= c_max for a ball of
   // `radius` (samples every resolution / 2 after cur, as the planner's
@@ -1101,7 +1106,9 @@ struct FlightLoop::Impl {
     };
     int last = 0;
     for (int i = 1; i <= n; ++i) {
-      if (occupancy.CollisionProbability(BallCentre(at(double(i) / n)), radius) > c_max) break;
+      if (occupancy.CollisionProbability(BallCentre(at(double(i) / n)), radius,
+                                         !o.subcells_narrow_only) > c_max)
+        break;
       last = i;
     }
     *target = at(double(last) / n);

@@ -151,6 +151,11 @@ struct FlightOptions {
   // choice, session 7: with 0.10 m alone the stairs demo flight of seed 1
   // hovered in a dead end from 60 s on).
   double narrow_collision_margin_m = 0.05;
+  // With occupancy.free_subcells: use the sub-cell test only in the
+  // narrow-margin cycle's checks (candidates and trajectories); the wide
+  // cycle, the avoidance trigger and the loop's own path checks keep the
+  // cell test (docs/online.md, "Collisions").
+  bool subcells_narrow_only = false;
   // The avoidance trigger (the current pose's C, in the loop and the
   // planner) checks the vehicle's radius plus this (m, in [0,
   // collision_margin_m]), not the planning ball: targets are planned with

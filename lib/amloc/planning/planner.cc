@@ -210,7 +210,8 @@ PlanResult Planner::Plan(const Rigid3d& current_world_from_cam,
     c.field = std::make_unique<CollisionField>(
         *occupancy_, lo, hi,
         options_.collision_radius > 0 ? std::optional<double>(options_.collision_radius)
-                                      : std::nullopt);
+                                      : std::nullopt,
+        options_.subcells);
     r.current_collision = c.field->CollisionProbability(
         CollisionCentre(current_world_from_cam),
         options_.current_collision_radius > 0
@@ -347,7 +348,8 @@ std::string Planner::CheckTrajectory(Cycle& c, const VehicleState& to) const {
   const double res = occupancy_->options().resolution;
   const auto coll = SampleTrajectory(c.s0, to, 0.5 * res, 2 * M_PI);
   for (size_t i = 1; i < coll.size() && failure.empty(); ++i) {
-    const double p = c.field->CollisionProbability(CollisionCentre(coll[i]));
+    const double p = c.field->CollisionProbability(CollisionCentre(coll[i]), std::nullopt,
+                                                    !options_.trajectory_cell_test);
     if (p > options_.max_collision + kSafetySlack) {
       failure = "trajectory collision " + Fmt(p) + " > " + Fmt(options_.max_collision) +
                 " at t = " + Fmt(double(i) / (coll.size() - 1));
@@ -887,7 +889,8 @@ bool Planner::Improvement(Cycle& c) const {
     std::string why;
     const auto samples = SampleTrajectory(c.s0, p.state, 0.5 * res, 2 * M_PI);
     for (size_t i = 1; i < samples.size(); ++i) {
-      const double pc = c.field->CollisionProbability(CollisionCentre(samples[i]));
+      const double pc = c.field->CollisionProbability(CollisionCentre(samples[i]), std::nullopt,
+                                                       !options_.trajectory_cell_test);
       if (pc > options_.max_collision + kSafetySlack) {
         why = "trajectory collision " + Fmt(pc) + " > " + Fmt(options_.max_collision) +
               " at t = " + Fmt(double(i) / (samples.size() - 1));

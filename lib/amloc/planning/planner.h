@@ -111,6 +111,14 @@ struct PlannerOptions {
   // with a smaller margin when the margin it flies with leaves no safe pose
   // (FlightOptions::narrow_collision_margin_m).
   double collision_radius = 0.0;
+  // With an occupancy that keeps sub-cell masks (OccupancyOptions::
+  // free_subcells): check the trajectories' samples with the cell test, and
+  // only the candidate poses (and the current pose) with the sub-cells.
+  bool trajectory_cell_test = false;
+  // false: every check of this planner with the cell test even when the
+  // occupancy keeps sub-cell masks (the flight loop's narrow-only scope,
+  // FlightOptions::subcells_narrow_only).
+  bool subcells = true;
   // c_avoid: a collision avoidance target keyframe must have C below this
   // (paper: 0.3).
   double avoidance_collision = 0.3;
