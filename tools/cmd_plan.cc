@@ -99,6 +99,10 @@ void Run(const PlanCliOptions& o) {
   oo.vehicle_radius = o.radius;
   oo.keyframe_free_radius = o.radius;
   if (!oo.Check().empty()) throw InputError("amloc plan", "", "", oo.Check());
+  if (o.free_subcells && !o.octomap.empty())
+    throw InputError("--free-subcells", "", "",
+                     "needs the OctoMap built from the map: a .bt file (--octomap) keeps no "
+                     "sub-cell masks");
   Timer t;
   OccupancyMap occ = o.octomap.empty() ? OccupancyMap::FromMap(map, oo)
                                        : OccupancyMap::ReadBinary(o.octomap, oo);
@@ -229,7 +233,7 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--free-subcells", o->free_subcells,
                 "Check the sub-cells of free cells that no ray reached (docs/planning.md, "
-                "'Occupancy')");
+                "'Occupancy'); builds the OctoMap from MAP, so not with --octomap");
   sub->add_option("--radius", o->radius, "Vehicle radius for collision (m)")
       ->capture_default_str();
   sub->add_option("--top", o->top, "Candidates listed in 'top'")->capture_default_str();

@@ -138,6 +138,32 @@ TEST_F(PlanCli, RefineExplainAndForcedModes) {
   EXPECT_EQ(nlohmann::json::parse(a.out)["mode"], "avoid");
 }
 
+// --free-subcells: the chosen pose is safe in an independently built
+// OctoMap with the sub-cell masks; with a .bt file (no masks) it is refused
+// with one line and no output.
+TEST_F(PlanCli, FreeSubcellsPlansOnTheMasksAndRefusesABtFile) {
+  const Rigid3d goal = Shifted({2.0, 0.0, 0.0});
+  const auto r = RunAmloc("plan " + map_path_ + " --pose " + PoseArg(current_) + " --goal " +
+                          PoseArg(goal) + " --free-subcells --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const Eigen::Vector3d t(j["pose"][0], j["pose"][1], j["pose"][2]);
+  OccupancyOptions oo;
+  oo.free_subcells = true;
+  const OccupancyMap occ = OccupancyMap::FromMap(map_, oo);
+  EXPECT_LE(occ.CollisionProbability(t), 0.4 + 1e-6);
+  EXPECT_NEAR(j["collision"].get<double>(), occ.CollisionProbability(t), 1e-9);
+
+  const std::string bt = dir_.File("room.bt");
+  ASSERT_EQ(RunAmloc("octomap " + map_path_ + " -o " + bt).exit_code, 0);
+  const auto b = RunAmloc("plan " + map_path_ + " --pose " + PoseArg(current_) + " --goal " +
+                          PoseArg(goal) + " --free-subcells --octomap " + bt);
+  EXPECT_EQ(b.exit_code, 2);
+  EXPECT_TRUE(b.out.empty());
+  EXPECT_NE(b.err.find("--free-subcells"), std::string::npos) << b.err;
+  EXPECT_NE(b.err.find("sub-cell masks"), std::string::npos) << b.err;
+}
+
 TEST_F(PlanCli, UnsafeOrEmptyInputsFailClearly) {
   // A goal at a wall point: inside an obstacle.
   const Eigen::Vector3d wall = map_.points().begin()->second.xyz;
