@@ -40,6 +40,13 @@
 # straddling an obstacle's face that a grazing ray carved free lets the 0.4
 # m ball reach to 0.3 m of the face with a 0.1 m margin, i.e. to contact with
 # no estimate error left; 0.15 m leaves 5 cm.
+# paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn (session 13): paper-q-fa
+# with sub-cell free evidence (docs/planning.md, "Occupancy") in every
+# collision check (`--free-subcells`), at the candidate and current poses
+# only (`--free-subcells-targets`), or in the narrow-margin cycle only
+# (`--free-subcells-narrow`; experiments.yaml's paper-q-fa-subn).
+# robustness_more (session 13): random worlds 101-300, paper-q-fa against
+# paper-q-fa-subn, to count contacts over more than 100 flights.
 #
 # docs/flight-experiments.md has the results.
 
@@ -57,8 +64,12 @@ variants:
   paper-q-fa-gs25: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-distance, 2.5]
   paper-q-fa-gsc10: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-corridor]
   paper-q-fa-gsc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --goal-space-exploration, --goal-space-corridor, --goal-space-distance, 2.5]
+  paper-q-fa: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach]
   paper-q-fa-m15: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --collision-margin, 0.15]
   paper-q-fa-res05: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --resolution, 0.05]
+  paper-q-fa-sub: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells]
+  paper-q-fa-subt: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-targets]
+  paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
 
 experiments:
   stairs_low_24:
@@ -72,5 +83,12 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn]
+    args: [--faults, all-on, --max-duration, 300, --no-plots]
+
+  robustness_more:
+    world: random
+    goals: auto
+    seeds: {from: 101, to: 300}
+    variants: [paper-q-fa, paper-q-fa-subn]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
