@@ -506,6 +506,23 @@ TEST(OccupancySubcells, ARayMarksTheSubcellsItPassesThrough) {
   }
 }
 
+// A ray beyond the tree's range (+-3276.8 m at 0.1 m cells) is dropped, as
+// OctoMap drops it; with max_range only its first max_range metres count.
+TEST(OccupancySubcells, FarRaysAreDroppedAndLongOnesTruncated) {
+  OccupancyMap occ(SubcellOptions());
+  occ.InsertRay({0.01, 0.01, 0.01}, {1e6, 0.01, 0.01});
+  occ.InsertScan({0.01, 0.01, 0.01}, {{-5000, 0.01, 0.01}});
+  EXPECT_EQ(occ.Stats().num_subcell_masks, 0u);
+  EXPECT_FALSE(occ.IsKnown({0.05, 0.05, 0.05}));
+  OccupancyOptions oo = SubcellOptions();
+  oo.max_range = 1.0;
+  OccupancyMap truncated(oo);
+  truncated.InsertRay({0.0125, 0.0125, 0.0125}, {5.0125, 0.0125, 0.0125});
+  EXPECT_EQ(truncated.SubcellMask({9, 0, 0}), Bit(0, 0, 0) | Bit(1, 0, 0) | Bit(2, 0, 0) | Bit(3, 0, 0));
+  EXPECT_EQ(truncated.SubcellMask({10, 0, 0}), Bit(0, 0, 0)) << "the ray ends at x = 1.0125";
+  EXPECT_EQ(truncated.SubcellMask({11, 0, 0}), ~uint64_t(0)) << "no mask beyond max_range";
+}
+
 // The keyframe free ball marks the sub-cells whose box it intersects. Ball
 // of 0.12 m at the origin, cell (1, 0, 0) = [0.1, 0.2] x [0, 0.1]^2: only
 // sub-cells with sx = 0 (x from 0.1) qualify, and of those the (sy, sz)

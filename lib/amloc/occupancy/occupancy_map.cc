@@ -374,6 +374,9 @@ void OccupancyMap::MarkRaySubcells(const Eigen::Vector3d& origin, const Eigen::V
   const double length = (e - o).norm();
   if (options_.max_range > 0.0 && length > options_.max_range)
     e = o + (e - o) * (options_.max_range / length);
+  // OctoMap drops a ray with an end outside the tree's range (+-2^15 cells).
+  const double range = kKeyOffset * options_.resolution;
+  if (!(o.cwiseAbs().maxCoeff() < range) || !(e.cwiseAbs().maxCoeff() < range)) return;
   impl_->MarkSegment(o, e, options_.resolution);
 }
 
