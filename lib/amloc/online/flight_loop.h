@@ -152,9 +152,9 @@ struct FlightOptions {
   // hovered in a dead end from 60 s on).
   double narrow_collision_margin_m = 0.05;
   // With occupancy.free_subcells: use the sub-cell test only in the
-  // narrow-margin cycle's checks (candidates and trajectories); the wide
-  // cycle, the avoidance trigger and the loop's own path checks keep the
-  // cell test (docs/online.md, "Collisions").
+  // narrow-margin cycle's checks (candidates, trajectories and that cycle's
+  // current-pose C); the wide cycle, the loop's avoidance trigger and its
+  // own path checks keep the cell test (docs/online.md, "Collisions").
   bool subcells_narrow_only = false;
   // The avoidance trigger (the current pose's C, in the loop and the
   // planner) checks the vehicle's radius plus this (m, in [0,
