@@ -832,6 +832,35 @@ TEST(FlightLoop, NarrowMarginCycleFliesWhereTheWideBallHovers) {
   EXPECT_EQ(both.collisions, 0u);
 }
 
+// With the sub-cell test in the narrow cycle only, the masks change nothing
+// else: a flight without a narrow cycle (the stairs dead end of the test
+// above with the narrow cycle off) is the same tick for tick.
+TEST(FlightLoop, SubcellsNarrowOnlyLeavesTheOtherCyclesAlone) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto fly = [&](bool subcells, const std::string& dir) {
+    SimDroneLink link(world, DefaultSimLinkOptions(2, true, false));
+    FlightOptions o = DemoFlightOptions(world, 2);
+    o.narrow_collision_margin_m = -1.0;
+    o.dead_reckoning_filter.estimate_accel_bias = false;
+    o.exploration_memory = false;
+    o.max_duration_s = 60.0;
+    o.occupancy.free_subcells = subcells;
+    o.subcells_narrow_only = subcells;
+    o.output_dir = dir;
+    FlightLoop loop(&link, o, &world);
+    return loop.Run(BuiltinGoals(world));
+  };
+  testing::TempDir a, b;
+  const FlightReport plain = fly(false, a.path());
+  const FlightReport masked = fly(true, b.path());
+  EXPECT_EQ(plain.narrow_margin_plans, 0);
+  EXPECT_GT(plain.planner_cycles, 5);
+  const std::string ticks = testing::ReadFile(a.File("ticks.csv"));
+  EXPECT_GT(ticks.size(), 10000u);
+  EXPECT_EQ(testing::ReadFile(b.File("ticks.csv")), ticks);
+  EXPECT_EQ(masked.planner_cycles, plain.planner_cycles);
+}
+
 // The final approach suspends the periodic replan, so a target the vehicle
 // does not reach must end it: the 360 degree turn in `lab_rich`, seed 2, as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration
