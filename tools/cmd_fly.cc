@@ -565,15 +565,21 @@ void Setup(CLI::App& app) {
                   "Write a map + OctoMap snapshot every N keyframes")
       ->capture_default_str();
   sub->add_option("--resolution", o->resolution, "OctoMap cell size (m)")->capture_default_str();
-  sub->add_flag("--free-subcells", o->free_subcells,
-                "Keep 4x4x4 sub-cell masks of the free evidence and treat a free cell's "
-                "sub-cells no ray reached next to unknown or occupied space as such in the "
-                "collision checks (docs/planning.md, 'Occupancy')");
-  sub->add_flag("--free-subcells-targets", o->free_subcells_targets,
-                "--free-subcells for the candidate poses and the current pose only; the "
-                "planner checks trajectories with the cell test");
-  sub->add_flag("--free-subcells-narrow", o->free_subcells_narrow,
-                "--free-subcells in the narrow-margin cycle only (--narrow-collision-margin)");
+  auto* subcells_all = sub->add_flag(
+      "--free-subcells", o->free_subcells,
+      "Keep 4x4x4 sub-cell masks of the free evidence and treat a free cell's sub-cells no ray "
+      "reached next to unknown or occupied space as such in every collision check "
+      "(docs/planning.md, 'Occupancy')");
+  auto* subcells_targets = sub->add_flag(
+      "--free-subcells-targets", o->free_subcells_targets,
+      "--free-subcells for the candidate poses and the current pose only; the planner checks "
+      "trajectories with the cell test");
+  auto* subcells_narrow = sub->add_flag(
+      "--free-subcells-narrow", o->free_subcells_narrow,
+      "--free-subcells in the narrow-margin cycle only (--narrow-collision-margin; "
+      "docs/online.md, 'Collisions')");
+  subcells_all->excludes(subcells_targets)->excludes(subcells_narrow);
+  subcells_targets->excludes(subcells_narrow);
   sub->add_flag("--no-plots", o->no_plots, "Do not run tools/plot_flight.py");
   sub->add_flag("--json", o->json, "Print the flight report as one JSON document on stdout");
   sub->add_option("--drone-host", o->drone_host, "Real links: drone address (default: the link's)");

@@ -108,6 +108,15 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--exploration-memory"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  // The sub-cell scopes are one at a time.
+  r = RunAmloc("fly --world lab --free-subcells --free-subcells-narrow -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--free-subcells excludes --free-subcells-narrow"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --free-subcells-targets --free-subcells-narrow -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(FlyCli, CommandsFileAddsGoalsAndStops) {
