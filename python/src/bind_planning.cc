@@ -76,7 +76,7 @@ py::dict ResultDict(const PlanResult& r) {
 class PyPlanner {
  public:
   PyPlanner(const py::object& map_obj, const py::object& octomap, double resolution,
-            double radius, uint64_t seed) {
+            double radius, uint64_t seed, bool free_subcells) {
     Map holder;
     std::string name = "map";
     if (!py::isinstance<Map>(map_obj)) {
@@ -93,7 +93,12 @@ class PyPlanner {
     oo.resolution = resolution;
     oo.vehicle_radius = radius;
     oo.keyframe_free_radius = radius;
+    oo.free_subcells = free_subcells;
     if (!oo.Check().empty()) throw InputError("amloc plan", "", "", oo.Check());
+    if (free_subcells && !octomap.is_none())
+      throw InputError("--free-subcells", "", "",
+                       "needs the OctoMap built from the map: a .bt file (--octomap) keeps no "
+                       "sub-cell masks");
     std::string octomap_path;
     if (!octomap.is_none()) {
       octomap_path = py::str(py::module_::import("os").attr("fspath")(octomap)).cast<std::string>();
@@ -186,9 +191,10 @@ void BindPlanning(py::module_& m) {
       m, "Planner",
       "`amloc plan`'s per-map state (free space from the keyframe rays or a .bt file, the "
       "measures), built once; plan() runs one planning cycle (paper Sec. V, Fig. 6).")
-      .def(py::init<const py::object&, const py::object&, double, double, uint64_t>(),
+      .def(py::init<const py::object&, const py::object&, double, double, uint64_t, bool>(),
            py::arg("map"), py::kw_only(), py::arg("octomap") = py::none(),
-           py::arg("resolution") = 0.1, py::arg("radius") = 0.3, py::arg("seed") = 1)
+           py::arg("resolution") = 0.1, py::arg("radius") = 0.3, py::arg("seed") = 1,
+           py::arg("free_subcells") = false)
       .def("plan", &PyPlanner::Plan, py::arg("pose"), py::arg("goal"), py::kw_only(),
            py::arg("mode") = "auto", py::arg("refine") = "none", py::arg("top") = 5,
            py::arg("step") = 0.3, py::arg("range") = 1.2, py::arg("yaw_step") = 0.2,
@@ -229,7 +235,7 @@ void BindPlanning(py::module_& m) {
          double yaw_range, double min_quality, double max_collision, double avoid_collision,
          double improve_quality, double goal_tolerance, int refine_evaluations, int threads,
          uint64_t seed, bool explain, const std::string& quality_source,
-         bool goal_space_exploration, double goal_space_distance) {
+         bool goal_space_exploration, double goal_space_distance, bool free_subcells) {
         // The CLI parses the poses and names before building anything.
         PoseFromObject(pose, "--pose");
         PoseFromObject(goal, "--goal");
@@ -243,7 +249,7 @@ void BindPlanning(py::module_& m) {
           throw InputError("--quality-source", "", "quality-source",
                            "expected paper, d-opt, e-opt or t-opt, got '" + quality_source + "'");
         }
-        const PyPlanner planner(map, octomap, resolution, radius, seed);
+        const PyPlanner planner(map, octomap, resolution, radius, seed, free_subcells);
         return planner.Plan(pose, goal, mode, refine, top, step, range, yaw_step, yaw_range,
                             min_quality, max_collision, avoid_collision, improve_quality,
                             goal_tolerance, refine_evaluations, threads, explain,
@@ -258,6 +264,7 @@ void BindPlanning(py::module_& m) {
       py::arg("refine_evaluations") = 100, py::arg("threads") = 0, py::arg("seed") = 1,
       py::arg("explain") = false, py::arg("quality_source") = "paper",
       py::arg("goal_space_exploration") = false, py::arg("goal_space_distance") = 1.0,
+      py::arg("free_subcells") = false,
       "`amloc plan` from Python: one planning cycle on a map (see Planner.plan for the "
       "result). Keywords and defaults are the CLI's long options.");
 }

@@ -233,6 +233,28 @@ def test_plan_equals_cli(room_path, room, cli_json):
         assert got[key] == expected[key], key
 
 
+def test_plan_free_subcells_equals_cli(room_path, room, cli_json, workdir):
+    pose = room.keyframe_poses()[room.num_keyframes // 2]
+    goal = pose.copy()
+    goal[0] += 2.0
+    pose_s, goal_s = amloc.format_pose(pose), amloc.format_pose(goal)
+    expected = cli_json("plan", room_path, "--pose", pose_s, "--goal", goal_s, "--threads", 1,
+                        "--free-subcells")
+    got = amloc.plan(room_path, pose_s, goal_s, threads=1, free_subcells=True)
+    assert got.mode == expected["mode"]
+    np.testing.assert_array_equal(got.pose, expected["pose"])
+    for key in ["quality", "collision", "goal_distance", "candidates_evaluated"]:
+        assert got[key] == expected[key], key
+    # Never less likely to collide than the cell test, at the same positions.
+    cells = amloc.Planner(room)
+    masked = amloc.Planner(room, free_subcells=True)
+    positions = room.keyframe_poses()[:, :3]
+    assert np.all(masked.collision(positions) >= cells.collision(positions))
+    # A .bt file keeps no masks: refused before it is read, as by the CLI.
+    with pytest.raises(amloc.InputError, match="sub-cell masks"):
+        amloc.Planner(room, octomap=workdir / "no_such.bt", free_subcells=True)
+
+
 def test_plan_quality_source_equals_cli(room_path, room, cli):
     pose = room.keyframe_poses()[room.num_keyframes // 2]
     goal = pose.copy()
