@@ -45,7 +45,7 @@
 # collision check (`--free-subcells`), at the candidate and current poses
 # only (`--free-subcells-targets`), or in the narrow-margin cycle only
 # (`--free-subcells-narrow`; experiments.yaml's paper-q-fa-subn).
-# robustness_more (session 13): random worlds 101-300, paper-q-fa against
+# robustness_more (session 13): random worlds 101-500, paper-q-fa against
 # paper-q-fa-subn, to count contacts over more than 100 flights.
 #
 # docs/flight-experiments.md has the results.
@@ -89,6 +89,6 @@ experiments:
   robustness_more:
     world: random
     goals: auto
-    seeds: {from: 101, to: 300}
+    seeds: {from: 101, to: 500}
     variants: [paper-q-fa, paper-q-fa-subn]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
