@@ -37,34 +37,6 @@ double SquaredDistanceToCell(const Eigen::Vector3d& p, const Eigen::Vector3d& lo
   return d2;
 }
 
-// P_coll(p) = max occupancy over the cells whose box intersects B(p, r);
-// `cell` maps an index to its probability. Stops early at the maximum
-// possible value `cap` (clamp_max).
-template <typename CellFn>
-double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cell) {
-  // Cell index as OctoMap's coordToKey computes it: floor(x * (1 / res)).
-  const double factor = 1.0 / res;
-  const Eigen::Vector3d lo_p = p.array() - r, hi_p = p.array() + r;
-  Eigen::Vector3i lo, hi, centre_cell;
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = static_cast<int>(std::floor(lo_p[a] * factor));
-    hi[a] = static_cast<int>(std::floor(hi_p[a] * factor));
-    centre_cell[a] = static_cast<int>(std::floor(p[a] * factor));
-  }
-  double best = cell(centre_cell);
-  const double r2 = r * r;
-  for (int i = lo.x(); i <= hi.x(); ++i) {
-    for (int j = lo.y(); j <= hi.y(); ++j) {
-      for (int k = lo.z(); k <= hi.z(); ++k) {
-        const Eigen::Vector3d cell_lo(i * res, j * res, k * res);
-        if (SquaredDistanceToCell(p, cell_lo, res) > r2) continue;
-        best = std::max(best, cell(Eigen::Vector3i(i, j, k)));
-      }
-    }
-  }
-  return best;
-}
-
 // --- Sub-cell masks (OccupancyOptions::free_subcells): 4 x 4 x 4 sub-cells,
 // bit sx * 16 + sy * 4 + sz.
 
@@ -133,11 +105,13 @@ bool BallHitsSubcells(const Eigen::Vector3d& p, double r2, const Eigen::Vector3d
   return false;
 }
 
-// BallMax with the unverified parts of free cells (`danger` maps an index to
-// its SubcellDanger).
+// P_coll(p) = max occupancy over the cells whose box intersects B(p, r), and
+// over the unverified part of each such free cell that the ball intersects;
+// `cell` maps an index to its probability, `danger` to its SubcellDanger.
 template <typename CellFn, typename DangerFn>
-double BallMaxSubcells(const Eigen::Vector3d& p, double r, double res, const CellFn& cell,
-                       const DangerFn& danger) {
+double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cell,
+               const DangerFn& danger) {
+  // Cell index as OctoMap's coordToKey computes it: floor(x * (1 / res)).
   const double factor = 1.0 / res;
   const Eigen::Vector3d lo_p = p.array() - r, hi_p = p.array() + r;
   Eigen::Vector3i lo, hi;
@@ -163,6 +137,12 @@ double BallMaxSubcells(const Eigen::Vector3d& p, double r, double res, const Cel
     }
   }
   return best;
+}
+
+// The cell test: no unverified parts.
+template <typename CellFn>
+double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cell) {
+  return BallMax(p, r, res, cell, [](const Eigen::Vector3i&) { return SubcellDanger(); });
 }
 
 template <typename PointFn>
@@ -514,7 +494,7 @@ double OccupancyMap::CollisionProbability(const Eigen::Vector3d& position,
   const double res = options_.resolution;
   const auto prob = [this](const Eigen::Vector3i& i) { return impl_->ProbIndex(i); };
   if (subcells && options_.free_subcells) {
-    return BallMaxSubcells(position, r, res, prob,
+    return BallMax(position, r, res, prob,
                            [this](const Eigen::Vector3i& i) { return CellDanger(i); });
   }
   return BallMax(position, r, res, prob);
@@ -775,7 +755,7 @@ double CollisionField::CollisionProbability(const Eigen::Vector3d& position,
   const double r = radius.value_or(default_radius_);
   const auto prob = [this](const Eigen::Vector3i& i) { return CellOccupancy(i); };
   if (subcells && subcells_) {
-    return BallMaxSubcells(position, r, map_->options().resolution, prob,
+    return BallMax(position, r, map_->options().resolution, prob,
                            [this](const Eigen::Vector3i& i) { return CellDanger(i); });
   }
   return BallMax(position, r, map_->options().resolution, prob);
