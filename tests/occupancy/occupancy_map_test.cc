@@ -494,9 +494,9 @@ TEST(OccupancySubcells, ARayMarksTheSubcellsItPassesThrough) {
   // A diagonal ray in the x-y plane from the cell's corner region.
   OccupancyMap diag(SubcellOptions());
   diag.InsertRay({0.01, 0.01, 0.01}, {0.09, 0.09, 0.01});
-  // Through (0,0), (1,1), (2,2), (3,3) and, as it passes exactly through the
-  // sub-cell corners, no others with z row 0... unless rounding steps sideways
-  // first: every marked sub-cell lies within one step of the diagonal.
+  // It passes through the sub-cells (k, k, 0), k = 0..3, and through their
+  // shared corners, where the DDA may step along x or y first: every marked
+  // sub-cell is in z row 0 and at most one step off the diagonal.
   const uint64_t m = diag.SubcellMask({0, 0, 0});
   for (int k = 0; k < 4; ++k) EXPECT_TRUE(m & Bit(k, k, 0)) << k;
   for (int b = 0; b < 64; ++b) {

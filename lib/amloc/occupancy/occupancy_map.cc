@@ -107,7 +107,8 @@ bool BallHitsSubcells(const Eigen::Vector3d& p, double r2, const Eigen::Vector3d
 
 // P_coll(p) = max occupancy over the cells whose box intersects B(p, r), and
 // over the unverified part of each such free cell that the ball intersects;
-// `cell` maps an index to its probability, `danger` to its SubcellDanger.
+// `cell` maps an index to its probability, `danger` an index and that
+// probability to the cell's SubcellDanger.
 template <typename CellFn, typename DangerFn>
 double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cell,
                const DangerFn& danger) {
@@ -130,7 +131,7 @@ double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cel
         const double pc = cell(idx);
         best = std::max(best, pc);
         if (!(pc < 0.5)) continue;
-        const SubcellDanger d = danger(idx);
+        const SubcellDanger d = danger(idx, pc);
         if (d.mask != 0 && d.value > best && BallHitsSubcells(p, r2, cell_lo, res, d.mask))
           best = d.value;
       }
@@ -142,7 +143,8 @@ double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cel
 // The cell test: no unverified parts.
 template <typename CellFn>
 double BallMax(const Eigen::Vector3d& p, double r, double res, const CellFn& cell) {
-  return BallMax(p, r, res, cell, [](const Eigen::Vector3i&) { return SubcellDanger(); });
+  return BallMax(p, r, res, cell,
+                 [](const Eigen::Vector3i&, double) { return SubcellDanger(); });
 }
 
 template <typename PointFn>
@@ -494,8 +496,10 @@ double OccupancyMap::CollisionProbability(const Eigen::Vector3d& position,
   const double res = options_.resolution;
   const auto prob = [this](const Eigen::Vector3i& i) { return impl_->ProbIndex(i); };
   if (subcells && options_.free_subcells) {
-    return BallMax(position, r, res, prob,
-                           [this](const Eigen::Vector3i& i) { return CellDanger(i); });
+    // The cell's probability is known here: no second lookup for it.
+    return BallMax(position, r, res, prob, [&](const Eigen::Vector3i& i, double pc) {
+      return ComputeDanger(i, pc, impl_->Mask(i), prob);
+    });
   }
   return BallMax(position, r, res, prob);
 }
@@ -756,7 +760,7 @@ double CollisionField::CollisionProbability(const Eigen::Vector3d& position,
   const auto prob = [this](const Eigen::Vector3i& i) { return CellOccupancy(i); };
   if (subcells && subcells_) {
     return BallMax(position, r, map_->options().resolution, prob,
-                           [this](const Eigen::Vector3i& i) { return CellDanger(i); });
+                   [this](const Eigen::Vector3i& i, double) { return CellDanger(i); });
   }
   return BallMax(position, r, map_->options().resolution, prob);
 }
