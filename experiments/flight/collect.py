@@ -9,6 +9,8 @@ writes into OUT:
   summary.md          the tables as Markdown, next to the paper's numbers
   baselines.csv/.md   world x planner: success rate, collisions, losses, time
   stairs.csv, lab360.csv, robustness.csv   per-run rows of those experiments
+                      (robustness: with OUT/goal_views.csv from goal_views.py,
+                      also success by landmarks in the goal's view)
   baselines.png, stairs.png, robustness.png
 
 Only runs that exist are counted: nothing is extrapolated. A run without a
@@ -574,6 +576,21 @@ def main():
                "|---|" + "---|" * len(variants)] + [
             "| %s | %s |" % (k, " | ".join(str(groups[v]["end_reasons"].get(k, 0))
                                            for v in variants)) for k in all_reasons] + [""]
+        views = goal_views(args.out)
+        if views:
+            table = by_goal_view(rb, variants, views)
+            summary["experiments"]["robustness"]["by_goal_view"] = table
+            md += ["Success by the world's landmarks in the goal pose's view (`goal_views.csv`, "
+                   "goal_views.py: in the image and not occluded, without the recognition "
+                   "model; the flights whose goal has no row are left out):", "",
+                   "| landmarks in the goal's view | goals | " +
+                   " | ".join("`%s`" % v for v in variants) + " |",
+                   "|---|---|" + "---|" * len(variants)]
+            for b in table:
+                md.append("| %s | %d | %s |" % (b["bin"], b["goals"], " | ".join(
+                    "%d / %d" % (b["by_variant"][v]["successes"], b["by_variant"][v]["flights"])
+                    for v in variants)))
+            md.append("")
 
     det = determinism(rows)
     summary["determinism"] = det
@@ -596,6 +613,42 @@ def main():
         f.write("\n")
     os.replace(os.path.join(args.out, "summary.json.tmp"), os.path.join(args.out, "summary.json"))
     print("collected %d runs into %s" % (len(rows), args.out), file=sys.stderr)
+
+
+VIEW_BINS = [(0, 20), (20, 40), (40, 60), (60, 100), (100, None)]
+
+
+def goal_views(out):
+    """{(world, seed): landmarks in the goal's view} from OUT/goal_views.csv
+    (goal_views.py), or {} if there is none."""
+    path = os.path.join(out, "goal_views.csv")
+    if not os.path.exists(path):
+        return {}
+    views = {}
+    with open(path, newline="") as f:
+        for i, r in enumerate(csv.DictReader(f), start=2):
+            try:
+                views[(r["world"], int(r["seed"]))] = int(r["in_view"])
+            except (KeyError, TypeError, ValueError) as e:
+                sys.exit("collect.py: %s: line %d: bad world, seed or in_view (%s)" % (path, i, e))
+    return views
+
+
+def by_goal_view(rows, variants, views):
+    """Successes per variant in bins of the goal view's landmark count."""
+    table = []
+    for lo, hi in VIEW_BINS:
+        inside = lambda n: n >= lo and (hi is None or n < hi)
+        goals = {k for k, n in views.items() if inside(n)}
+        b = {"bin": "%d-%d" % (lo, hi - 1) if hi is not None else ">= %d" % lo,
+             "goals": sum(1 for k in goals if any((r["world"], r["seed"]) == k for r in rows)),
+             "by_variant": {}}
+        for v in variants:
+            rv = [r for r in rows if r["variant"] == v and (r["world"], r["seed"]) in goals]
+            b["by_variant"][v] = {"flights": len(rv),
+                                  "successes": sum(1 for r in rv if r["success"])}
+        table.append(b)
+    return table
 
 
 def seed_ranges(seeds):
