@@ -130,6 +130,72 @@ TEST(FeatureSlam, LosesTrackingFacingABlankWallAndRelocalisesOnReturn) {
   EXPECT_GE(slam.stats().relocalisations, 1);
 }
 
+// Distance (m) from the tracked camera centre to the nearest keyframe's.
+double NearestKeyframe(const FeatureSlam& slam, const FeatureTrackResult& r) {
+  double d = 1e30;
+  for (const auto& [id, kf] : slam.map().keyframes())
+    d = std::min(d, (kf.Centre() - r.world_from_cam.translation).norm());
+  return d;
+}
+
+// RequestKeyframe (the flight loop's exploration keyframes): a hover 0.1-0.4 m
+// from the keyframes takes none by the SLAM's own rule (0.4 m, 15 degrees,
+// and the hover rule only after 40 frames), a request takes one at the next
+// frame; a request at a keyframe's own pose (less than a quarter of 0.4 m)
+// takes none, and expires after keyframe_request_frames (10) frames.
+TEST(FeatureSlam, TakesARequestedKeyframeOnlyAwayFromItsKeyframes) {
+  const sim::World world = sim::LoadWorld("stairs");
+  Rig rig(world);
+  FeatureSlam slam(rig.link.camera(), FeatureSlamOptions());
+  Initialise(&rig, &slam);
+  const size_t initial = slam.map().keyframes().size();
+  auto track = [&](const std::vector<LinkFrame>& frames, FeatureTrackResult* last) {
+    int keyframes = 0;
+    for (const auto& f : frames) {
+      *last = slam.Track(f, std::nullopt);
+      EXPECT_EQ(last->state, slam::TrackingState::kGood) << "frame " << f.index;
+      keyframes += last->keyframe ? 1 : 0;
+    }
+    return keyframes;
+  };
+  const VelocityCommand hover;
+  VelocityCommand right, forward;
+  right.velocity = Eigen::Vector3d(0, -0.25, 0);
+  forward.velocity = Eigen::Vector3d(0.25, 0, 0);
+  FeatureTrackResult r;
+  // Halfway back between the two keyframes (0.5 m apart), 2.2 s: 22 frames,
+  // no keyframe.
+  EXPECT_EQ(track(rig.Fly(right, 1.0), &r) + track(rig.Fly(hover, 1.2), &r), 0);
+  double d = NearestKeyframe(slam, r);
+  ASSERT_GT(d, 0.1 + 0.02);
+  ASSERT_LT(d, 0.4 - 0.02);
+  ASSERT_EQ(slam.map().keyframes().size(), initial);
+  // Asked: the next frame is a keyframe.
+  slam.RequestKeyframe();
+  const auto next = rig.Fly(hover, 0.1);
+  ASSERT_EQ(next.size(), 1u);
+  EXPECT_EQ(track(next, &r), 1);
+  EXPECT_EQ(slam.map().keyframes().size(), initial + 1);
+  EXPECT_EQ(slam.stats().requested_keyframes, 1);
+  // Asked again where that keyframe is: none over 1.5 s, and the request is
+  // gone after 10 frames.
+  slam.RequestKeyframe();
+  EXPECT_EQ(track(rig.Fly(hover, 1.5), &r), 0);
+  EXPECT_LT(NearestKeyframe(slam, r), 0.1 - 0.02);
+  // 0.2 m forward: 15 + 18 frames since the keyframe, none taken.
+  EXPECT_EQ(track(rig.Fly(forward, 0.8), &r) + track(rig.Fly(hover, 1.0), &r), 0);
+  d = NearestKeyframe(slam, r);
+  ASSERT_GT(d, 0.1 + 0.02);
+  ASSERT_LT(d, 0.4 - 0.02);
+  EXPECT_EQ(slam.map().keyframes().size(), initial + 1);
+  EXPECT_EQ(slam.stats().requested_keyframes, 1);
+  // A new request now takes one.
+  slam.RequestKeyframe();
+  EXPECT_EQ(track(rig.Fly(hover, 0.1), &r), 1);
+  EXPECT_EQ(slam.stats().requested_keyframes, 2);
+  slam.map().Validate("feature slam map");
+}
+
 TEST(FeatureSlam, InitialisationNeedsSharedLandmarks) {
   const sim::World world = OneTexturedWall();
   Rig rig(world);
