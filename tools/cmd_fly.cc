@@ -57,13 +57,12 @@ struct FlyCliOptions {
   bool no_motion_prior = false;
   bool no_recovery_retreat = false;
   bool no_accel_bias = false;
-  bool turn_exploration = false;
-  bool exploration_keyframes = false;
   // The flight loop's own defaults, so that --help and FlightOptions agree.
   double avoidance_trigger_margin = online::FlightOptions().avoidance_trigger_margin_m;
   double collision_margin = online::FlightOptions().collision_margin_m;
   double hold_damping = online::FlightOptions().hold_damping;
   double hold_damping_washout = online::FlightOptions().hold_damping_washout_s;
+  bool hold_damping_from_zero = false;
   double narrow_collision_margin = online::FlightOptions().narrow_collision_margin_m;
   bool realtime = false;
   double max_duration = 600.0;
@@ -220,6 +219,7 @@ void Run(const FlyCliOptions& o) {
   fo.dead_reckoning_filter.estimate_accel_bias = !o.no_accel_bias;
   fo.hold_damping = o.hold_damping;
   fo.hold_damping_washout_s = o.hold_damping_washout;
+  fo.hold_damping_from_zero = o.hold_damping_from_zero;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
   fo.narrow_collision_margin_m = o.narrow_collision_margin;
@@ -237,8 +237,6 @@ void Run(const FlyCliOptions& o) {
   fo.exploration_memory = o.exploration_memory;
   fo.loss_memory = o.loss_memory;
   fo.final_approach_on_tracking = o.final_approach;
-  fo.turn_exploration = o.turn_exploration;
-  fo.exploration_keyframes = o.exploration_keyframes;
   fo.planner_options.goal_space_exploration = o.goal_space_exploration;
   fo.planner_options.goal_space_corridor = o.goal_space_corridor;
   fo.planner_options.goal_space_distance = o.goal_space_distance;
@@ -511,14 +509,6 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "--slam features: track without the soft IMU pose prior in the pose refinement "
                 "(the tracker before session 6; docs/online.md)");
-  sub->add_flag("--turn-exploration", o->turn_exploration,
-                "At the goal's position, when no yaw step toward the goal's yaw keeps Q >= q_min, "
-                "explore among the candidates turned toward it first (docs/online.md, 'Goal "
-                "reached')");
-  sub->add_flag("--exploration-keyframes", o->exploration_keyframes,
-                "--slam features: at every exploration target reached, ask the SLAM for a "
-                "keyframe there (taken if tracking is good and no keyframe is at that pose; "
-                "docs/online.md, 'Strategic exploration')");
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");
@@ -537,6 +527,10 @@ void Setup(CLI::App& app) {
                   "(s, > 0; docs/online.md, 'Localization recovery')")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  sub->add_flag("--hold-damping-from-zero", o->hold_damping_from_zero,
+                "--hold-damping's wash-out starts at zero, so that what moves the vehicle when "
+                "the hold starts (a gust already blowing) is cancelled too (docs/online.md, "
+                "'Localization recovery')");
   sub->add_option("--collision-margin", o->collision_margin,
                   "Added to the vehicle's 0.3 m radius for every planned target and trajectory "
                   "(m, >= 0; docs/online.md, 'Collisions')")

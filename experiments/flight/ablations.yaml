@@ -47,6 +47,17 @@
 # (`--free-subcells-narrow`; experiments.yaml's paper-q-fa-subn).
 # robustness_more (session 13): random worlds 101-500, paper-q-fa against
 # paper-q-fa-subn, to count contacts over more than 100 flights.
+# paper-q-fa-subn-hdz (session 14, random worlds 1-500): paper-q-fa-subn with
+# the gust damping of lost holds (`--hold-damping 1`), its wash-out of 1 s
+# instead of 4 s (`--hold-damping-washout 1`) started at zero
+# (`--hold-damping-from-zero`): the contacts of paper-q-fa-subn in worlds
+# 1-500 that came from the geometry are gone, those left happened in lost
+# holds, pushed by gusts.
+# Flown in session 14 and then removed with their options (no effect on the
+# random worlds 1-100; docs/flight-experiments.md, "Session 14"):
+# paper-q-fa-subn-te (`--turn-exploration`), paper-q-fa-subn-ek
+# (`--exploration-keyframes`) and paper-q-fa-subn-tk (both), in the
+# robustness experiment; the binary of commit 9c89e1d has the options.
 #
 # docs/flight-experiments.md has the results.
 
@@ -70,9 +81,7 @@ variants:
   paper-q-fa-sub: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells]
   paper-q-fa-subt: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-targets]
   paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
-  paper-q-fa-subn-ek: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --exploration-keyframes]
-  paper-q-fa-subn-te: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --turn-exploration]
-  paper-q-fa-subn-tk: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --turn-exploration, --exploration-keyframes]
+  paper-q-fa-subn-hdz: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --hold-damping, 1, --hold-damping-washout, 1, --hold-damping-from-zero]
 
 experiments:
   stairs_low_24:
@@ -86,12 +95,12 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-ek, paper-q-fa-subn-te, paper-q-fa-subn-tk]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz]
     args: [--faults, all-on, --max-duration, 300, --no-plots]

@@ -806,66 +806,6 @@ TEST(Planner, ExplorationMemorySkipsTheDestinationsAlreadyReached) {
   }
 }
 
-// Turn exploration (exploration_turn_to_goal_yaw): at the goal's position
-// with the goal's yaw 0.6 rad to the left, the potential point 1.5 m straight
-// ahead is seen best at yaw 0 (L = 1 at (-0.3, 0, 1), the first of the two
-// equally near line neighbours in grid order), which turns nothing; among the
-// candidates turned toward the goal's yaw by at least one step, the best view
-// of the point is from (0, -0.3, 1) at yaw 0.2: the point's bearing there is
-// atan(0.3 / 1.5) = 0.1974 rad, L = cos(0.0026) (the next, (-0.6, -0.9, 1) at
-// yaw 0.4, is 2.9 mrad off). The refinement keeps yaw >= 0.2.
-TEST(Planner, TurnExplorationRanksTheCandidatesTurnedTowardTheGoalsYawFirst) {
-  const OccupancyMap& occ = SharedOpenSpace();
-  FakeEvaluator ev;
-  ev.half_fov = 0.5;
-  ev.points = {{{1.5, 0, 1}, 1.0}};
-  const Map map = MapWithKeyframes({{0, 0, 1}});
-  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
-  const Rigid3d goal = kG.HorizontalPose({0, 0, 1}, 0.6);
-
-  const PlanResult paper =
-      Planner(map, ev, occ, PlannerOptions()).Plan(current, goal, PlanMode::kExploration);
-  ASSERT_EQ(paper.status, PlanStatus::kOk);
-  EXPECT_MATRIX_NEAR(paper.world_from_cam.translation, Eigen::Vector3d(-0.3, 0, 1), 1e-9);
-  EXPECT_NEAR(paper.state[3], 0.0, 1e-9);
-  EXPECT_NEAR(paper.likelihood, 1.0, 1e-12);
-
-  PlannerOptions o;
-  o.exploration_turn_to_goal_yaw = true;
-  const PlanResult r = Planner(map, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
-  ASSERT_EQ(r.status, PlanStatus::kOk);
-  EXPECT_EQ(r.mode, PlanMode::kExploration);
-  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(0, -0.3, 1), 1e-9);
-  EXPECT_NEAR(r.state[3], 0.2, 1e-9);
-  EXPECT_NEAR(r.likelihood, std::cos(0.2 - std::atan(0.3 / 1.5)), 1e-12);
-  EXPECT_NE(r.reason.find("turning 0.2 rad toward the goal's yaw"), std::string::npos) << r.reason;
-
-  // The goal's yaw to the right: the mirror image.
-  const Rigid3d right = kG.HorizontalPose({0, 0, 1}, -0.6);
-  const PlanResult m = Planner(map, ev, occ, o).Plan(current, right, PlanMode::kExploration);
-  ASSERT_EQ(m.status, PlanStatus::kOk);
-  EXPECT_MATRIX_NEAR(m.world_from_cam.translation, Eigen::Vector3d(0, 0.3, 1), 1e-9);
-  EXPECT_NEAR(m.state[3], -0.2, 1e-9);
-
-  // Refined: L rises (up to 1 at the exact bearing), the yaw stays turned.
-  o.refine = RefineAlgorithm::kCobyla;
-  const PlanResult f = Planner(map, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
-  ASSERT_EQ(f.status, PlanStatus::kOk);
-  EXPECT_GE(f.likelihood, r.likelihood);
-  EXPECT_GE(f.state[3], 0.2 - 1e-9);
-  EXPECT_LE(f.state[3], 0.4 + 1e-9);
-
-  // A goal yaw within half a step of the current one: nothing counts as
-  // turned, the paper's choice.
-  const Rigid3d ahead = kG.HorizontalPose({0, 0, 1}, 0.05);
-  o.refine = RefineAlgorithm::kNone;
-  const PlanResult a = Planner(map, ev, occ, o).Plan(current, ahead, PlanMode::kExploration);
-  ASSERT_EQ(a.status, PlanStatus::kOk);
-  EXPECT_MATRIX_NEAR(a.world_from_cam.translation, paper.world_from_cam.translation, 1e-12);
-  EXPECT_NEAR(a.state[3], 0.0, 1e-12);
-  EXPECT_EQ(a.reason.find("turning"), std::string::npos) << a.reason;
-}
-
 // Loss memory: goal striving and exploration do not choose a candidate (nor
 // a refined state) within 0.3 m and 0.4 rad of a pose where tracking was
 // lost; the next best is. Bad poses are one clear error.

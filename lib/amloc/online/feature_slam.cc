@@ -27,7 +27,6 @@ std::string FeatureSlamOptions::Check() const {
   if (min_tracked < 3) return "min_tracked must be >= 3";
   if (init_min_points < 3) return "init_min_points must be >= 3";
   if (min_frames_between_keyframes < 1) return "min_frames_between_keyframes must be >= 1";
-  if (keyframe_request_frames < 0) return "keyframe_request_frames must be >= 0";
   if (max_frames_between_keyframes < min_frames_between_keyframes)
     return "max_frames_between_keyframes must be >= min_frames_between_keyframes";
   if (!(max_reprojection_px > 0)) return "max_reprojection_px must be > 0";
@@ -241,8 +240,7 @@ slam::TrackingState FeatureSlam::Classify(int found, int attempted) const {
   return slam::TrackingState::kLost;
 }
 
-bool FeatureSlam::NeedKeyframe(const Rigid3d& cam_from_world, int found, bool* requested) const {
-  *requested = false;
+bool FeatureSlam::NeedKeyframe(const Rigid3d& cam_from_world, int found) const {
   if (frames_since_keyframe_ < options_.min_frames_between_keyframes) return false;
   if (state_ == slam::TrackingState::kLost) return false;
   if (found < options_.keyframe_tracked_ratio * last_keyframe_found_) return true;
@@ -255,14 +253,12 @@ bool FeatureSlam::NeedKeyframe(const Rigid3d& cam_from_world, int found, bool* r
     const Eigen::Vector3d a = kf.cam_from_world.rotation.inverse() * Eigen::Vector3d::UnitZ();
     smallest_angle = std::min(smallest_angle, std::acos(std::clamp(a.dot(axis), -1.0, 1.0)));
   }
-  const bool apart = nearest > 0.25 * options_.keyframe_distance_m ||
-                     smallest_angle > 0.25 * options_.keyframe_angle_deg * kDeg;
-  if (frames_since_keyframe_ >= options_.max_frames_between_keyframes && apart) return true;
-  if (nearest > options_.keyframe_distance_m ||
-      smallest_angle > options_.keyframe_angle_deg * kDeg)
+  if (frames_since_keyframe_ >= options_.max_frames_between_keyframes &&
+      (nearest > 0.25 * options_.keyframe_distance_m ||
+       smallest_angle > 0.25 * options_.keyframe_angle_deg * kDeg))
     return true;
-  *requested = keyframe_request_left_ > 0 && apart;
-  return *requested;
+  return nearest > options_.keyframe_distance_m ||
+         smallest_angle > options_.keyframe_angle_deg * kDeg;
 }
 
 int FeatureSlam::TriangulateNew(keyframe_t id) {
@@ -404,12 +400,7 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   r.has_pose = true;
   r.world_from_cam = pose.Inverse();
   last_pose_ = pose;
-  bool requested = false;
-  const bool need = !r.relocalised && NeedKeyframe(pose, found, &requested);
-  if (keyframe_request_left_ > 0) --keyframe_request_left_;
-  if (need) {
-    keyframe_request_left_ = 0;
-    if (requested) ++stats_.requested_keyframes;
+  if (!r.relocalised && NeedKeyframe(pose, found)) {
     const keyframe_t id = AddKeyframe(frame, pose, inlier);
     r.points_added = TriangulateNew(id);
     LocalBundle();

@@ -93,12 +93,6 @@ struct FeatureSlamOptions {
   double keyframe_tracked_ratio = 0.75;
   double keyframe_distance_m = 0.4;
   double keyframe_angle_deg = 15.0;
-  // A keyframe request (RequestKeyframe) is served by the first of the next
-  // `keyframe_request_frames` tracked (not lost) frames whose tracking is good and whose pose is a
-  // quarter of keyframe_distance_m / keyframe_angle_deg from every keyframe
-  // (the rule for a vehicle that hovered max_frames_between_keyframes), after
-  // min_frames_between_keyframes.
-  int keyframe_request_frames = 10;
   // Triangulation of new points.
   double min_triangulation_angle_deg = 2.0;
   double max_reprojection_px = 3.0;
@@ -132,8 +126,6 @@ struct FeatureSlamStats {
   int64_t frames = 0, good = 0, poor = 0, lost = 0;
   int64_t keyframes = 0, points_triangulated = 0, ba_runs = 0, ba_failures = 0;
   int64_t relocalisations = 0, losses = 0;
-  // Keyframes taken on a request (RequestKeyframe), included in keyframes.
-  int64_t requested_keyframes = 0;
   double ba_ms_total = 0.0;
 };
 
@@ -152,10 +144,6 @@ class FeatureSlam {
 
   // One frame after initialisation.
   FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior);
-  // Asks for a keyframe within the next keyframe_request_frames frames
-  // (options): the flight loop's exploration keyframes
-  // (FlightOptions::exploration_keyframes).
-  void RequestKeyframe() { keyframe_request_left_ = options_.keyframe_request_frames; }
 
   const Map& map() const { return map_; }
   // Incremented whenever the map changes (keyframe, BA).
@@ -175,9 +163,7 @@ class FeatureSlam {
              const std::optional<Rigid3d>& prior_cam_from_world = std::nullopt) const;
   int Attempted(const Rigid3d& cam_from_world) const;
   slam::TrackingState Classify(int found, int attempted) const;
-  // Whether this frame becomes a keyframe; *requested: only because it was
-  // asked for.
-  bool NeedKeyframe(const Rigid3d& cam_from_world, int found, bool* requested) const;
+  bool NeedKeyframe(const Rigid3d& cam_from_world, int found) const;
   std::optional<Eigen::Vector3d> TriangulatePair(const TrackElement& a, const TrackElement& b,
                                                  double min_angle_deg) const;
   bool Reprojects(const Eigen::Vector3d& xyz, const TrackElement& e) const;
@@ -196,8 +182,6 @@ class FeatureSlam {
   Rigid3d last_pose_;  // cam_from_world
   int frames_since_keyframe_ = 0;
   int last_keyframe_found_ = 0;
-  // Frames left in which a requested keyframe is taken (0: none asked).
-  int keyframe_request_left_ = 0;
   FeatureSlamStats stats_;
 };
 

@@ -114,9 +114,6 @@ std::string FlightOptions::Check() const {
   if (std::isnan(narrow_collision_margin_m)) return "narrow_collision_margin_m must not be NaN";
   if (subcells_narrow_only && !occupancy.free_subcells)
     return "subcells_narrow_only needs occupancy.free_subcells";
-  if (exploration_keyframes && localizer.kind != "features")
-    return "exploration_keyframes needs the features localizer (the orb front end takes its "
-           "keyframes by its own rule)";
   if (!(avoidance_trigger_margin_m >= 0 && avoidance_trigger_margin_m <= collision_margin_m))
     return "avoidance_trigger_margin_m must be in [0, collision_margin_m]";
   if (!(ki >= 0)) return "ki must be >= 0";
@@ -233,7 +230,6 @@ nlohmann::json ReportToJson(const FlightReport& r) {
                           {"keyframes", s.keyframes},   {"points", s.points},
                           {"relocalisations", s.relocalisations},
                           {"losses", s.losses},         {"ba_runs", s.ba_runs},
-                          {"requested_keyframes", s.requested_keyframes},
                           {"ms_total", s.ms_total}};
   j["frames_received"] = r.frames_received;
   j["frames_processed"] = r.frames_processed;
@@ -746,9 +742,6 @@ struct FlightLoop::Impl {
     last_plan_time = t;
     ++report.planner_cycles;
     // The target just reached is ref.to, set with the mode by the last plan.
-    // Exploration keyframes: the SLAM maps where the exploration went.
-    if (o.exploration_keyframes && trigger == "target reached" && mode == "explore" && has_ref)
-      localizer->RequestKeyframe();
     if (o.exploration_memory && trigger == "target reached" && mode == "explore" && has_ref) {
       explored.push_back(CamPose(ref.to));
       if (explored.size() > size_t(std::max(0, o.exploration_memory_size)))
@@ -900,16 +893,7 @@ struct FlightLoop::Impl {
                                      ", Q at the goal's yaw " + Fixed(rec.quality, 3));
             return;
           }
-          if (o.turn_exploration) {
-            // Exploration that keeps turning toward the goal's yaw
-            // (FlightOptions::turn_exploration).
-            PlannerOptions turn_options = cycle_options;
-            turn_options.exploration_turn_to_goal_yaw = true;
-            r = Planner(*snapshot, *evaluator, occupancy, turn_options)
-                    .Plan(current_cam, goal_cam, PlanMode::kExploration);
-          } else {
-            r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
-          }
+          r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
           r.reason = "turning toward the goal's yaw needs exploration: " + r.reason;
         }
         if (r.status == PlanStatus::kNoSafePose &&
@@ -1243,7 +1227,9 @@ struct FlightLoop::Impl {
     const Eigen::Vector3d d = dr->velocity() - last_command_world;
     if (!damping) {
       damping = true;
-      damping_ref = d;
+      // From zero (hold_damping_from_zero): what moves the vehicle at the
+      // hold's start (a gust already blowing, the coast) is cancelled too.
+      damping_ref = o.hold_damping_from_zero ? Eigen::Vector3d::Zero().eval() : d;
     } else if (dt > 0) {
       damping_ref += (1.0 - std::exp(-dt / o.hold_damping_washout_s)) * (d - damping_ref);
     }

@@ -220,24 +220,6 @@ struct FlightOptions {
   // "Flight extensions".
   bool final_approach_on_tracking = false;
   int final_approach_attempts = 3;
-  // Turn exploration (our addition, session 14, opt-in: `amloc fly
-  // --turn-exploration`): the exploration the loop plans when the goal's
-  // position is reached and no yaw step toward the goal's yaw keeps
-  // Q >= q_min (and no final approach turns) ranks the candidates turned
-  // toward the goal's yaw first (PlannerOptions::exploration_turn_to_goal_yaw).
-  bool turn_exploration = false;
-  // Exploration keyframes (our addition, session 14, opt-in: `amloc fly
-  // --exploration-keyframes`; the features SLAM only): when an exploration
-  // target is reached, the loop asks the SLAM for a keyframe there
-  // (Localizer::RequestKeyframe: taken at one of the next frames if tracking
-  // is good and the pose is a quarter of the keyframe distance / angle from
-  // every keyframe, FeatureSlamOptions::keyframe_request_frames). The
-  // planner's point generation likelihood L counts the potential points a
-  // keyframe at the candidate would triangulate; the SLAM's own rule takes
-  // none within keyframe_distance_m / keyframe_angle_deg of its keyframes, so
-  // where the exploration returns to such a pose no point is made and L keeps
-  // pointing there (docs/flight-experiments.md, "Session 14").
-  bool exploration_keyframes = false;
   int final_approach_min_found = 30;
   double final_approach_distance_m = 0.5;
   // An approach (or the flight back) not at its target this long after its
@@ -313,6 +295,12 @@ struct FlightOptions {
   double hold_damping = 0.0;
   double hold_damping_dead_band = 0.05;
   double hold_damping_washout_s = 4.0;
+  // The wash-out starts at zero instead of at the disturbance of the hold's
+  // first tick (session 14, opt-in: `amloc fly --hold-damping-from-zero`):
+  // a gust that is already blowing when tracking is lost (the visual fixes
+  // kept the velocity right up to then) is cancelled instead of washed out
+  // with the dead reckoning's error at the loss.
+  bool hold_damping_from_zero = false;
   double brake_margin_m = -0.05;
 
   // Fusion of the visual fixes with the IMU dead reckoning (fix_filter.h):

@@ -55,13 +55,8 @@ class FeatureLocalizer : public Localizer {
     o.relocalisations = s.relocalisations;
     o.losses = s.losses;
     o.ba_runs = s.ba_runs;
-    o.requested_keyframes = s.requested_keyframes;
     o.ms_total = ms_;
     return o;
-  }
-  bool RequestKeyframe() override {
-    slam_.RequestKeyframe();
-    return true;
   }
 
  private:
@@ -183,9 +178,6 @@ class OrbLocalizer : public Localizer {
     o.ms_total = ms_;
     return o;
   }
-  // The ORB front end decides its keyframes in its own tracking
-  // (slam_system.h); FlightOptions::Check refuses exploration keyframes with it.
-  bool RequestKeyframe() override { return false; }
 
  private:
   slam::FrameLog Process(const LinkFrame& frame) {

@@ -36,7 +36,6 @@ struct LocalizerStats {
   int64_t keyframes = 0, points = 0;
   int64_t relocalisations = 0, losses = 0;
   int64_t ba_runs = 0;
-  int64_t requested_keyframes = 0;  // taken on RequestKeyframe
   double ms_total = 0.0;  // wall time spent in the back end
 };
 
@@ -58,11 +57,6 @@ class Localizer {
   // The map in the flight's world frame.
   virtual Map MapSnapshot() const = 0;
   virtual LocalizerStats Stats() const = 0;
-  // Asks the back end for a keyframe at one of the next frames if tracking is
-  // good and the pose is not at a keyframe's (the flight loop's exploration
-  // keyframes, FlightOptions::exploration_keyframes). False: this back end
-  // takes keyframes by its own rule only (orb).
-  virtual bool RequestKeyframe() = 0;
 };
 
 struct LocalizerOptions {

@@ -137,9 +137,6 @@ struct Planner::Cycle {
   std::vector<double> collision, quality, distance;
   // Exploration mask.
   std::vector<uint8_t> mask;
-  // The refinement keeps the yaw gained toward the goal's
-  // (exploration_turn_to_goal_yaw).
-  bool keep_turn = false;
   PlanResult result;
 
   double GoalDistance(const Eigen::Vector3d& centre_world) const {
@@ -590,16 +587,6 @@ bool Planner::Exploration(Cycle& c) const {
   std::vector<double> goal_likelihood(c.grid.size(), 0.0);
   std::vector<int> in_view(c.grid.size(), 0);
   std::vector<uint8_t> novel(c.grid.size(), 1);
-  // exploration_turn_to_goal_yaw: the yaw gained toward the goal's (rad).
-  std::vector<double> turn(c.grid.size(), 0.0);
-  std::vector<uint8_t> turned(c.grid.size(), 0);
-  if (options_.exploration_turn_to_goal_yaw) {
-    const double e0 = std::abs(WrapAngle(c.goal_state[3] - c.s0[3]));
-    for (size_t i = 0; i < c.grid.size(); ++i) {
-      turn[i] = e0 - std::abs(WrapAngle(c.goal_state[3] - c.grid[i][3]));
-      turned[i] = turn[i] >= 0.5 * options_.grid.step_yaw ? 1 : 0;
-    }
-  }
   {
     std::vector<Rigid3d> cams;
     // Records why candidate i is no destination (record_rejections).
@@ -645,7 +632,6 @@ bool Planner::Exploration(Cycle& c) const {
     r.timings.likelihood_ms += t.ElapsedMs();
   }
   std::stable_sort(safe.begin(), safe.end(), [&](size_t a, size_t b) {
-    if (turned[a] != turned[b]) return turned[a] > turned[b];
     if (novel[a] != novel[b]) return novel[a] > novel[b];
     if (goal_likelihood[a] != goal_likelihood[b]) return goal_likelihood[a] > goal_likelihood[b];
     if (in_view[a] != in_view[b]) return in_view[a] > in_view[b];
@@ -721,10 +707,6 @@ bool Planner::Exploration(Cycle& c) const {
                std::to_string(r.mask_size) + " potential points";
   }
   if (!novel[*chosen]) r.reason += " (no new keyframe there: no novel candidate was feasible)";
-  if (turned[*chosen]) {
-    r.reason += "; turning " + Fmt(turn[*chosen]) + " rad toward the goal's yaw";
-    c.keep_turn = true;
-  }
   // The refinement maximises the likelihood the candidate was chosen by; a
   // candidate chosen for its view of U is not refined (the count is not a
   // smooth objective).
@@ -1078,14 +1060,6 @@ void Planner::Refine(Cycle& c, bool exploration) const {
     const double range = a < 3 ? g.range_xyz : g.range_yaw;
     lb[a] = std::max(start[a] - s, c.s0[a] - range);
     ub[a] = std::min(start[a] + s, c.s0[a] + range);
-    if (a == 3 && exploration && c.keep_turn) {
-      // No yaw back toward s_0's: the box's side away from the goal's yaw
-      // ends at the candidate's.
-      if (WrapAngle(c.goal_state[3] - c.s0[3]) > 0)
-        lb[a] = std::max(lb[a], start[a]);
-      else
-        ub[a] = std::min(ub[a], start[a]);
-    }
     lb[a] = std::min(lb[a], ub[a]);
     x[a] = std::clamp(start[a], lb[a], ub[a]);  // rounding of s_0 + k step
     // BOBYQA needs ub - lb >= 2 * initial step.

@@ -170,18 +170,6 @@ struct PlannerOptions {
   // that cycle. 0: off (the paper's rule).
   double exploration_keyframe_distance = 0.0;
   double exploration_keyframe_angle = 0.0;
-  // Exploration that turns toward the goal's yaw (our extension, session 14;
-  // the flight loop sets it for the cycle it plans when the goal's position
-  // is reached and no yaw step toward the goal's yaw keeps Q >= q_min): the
-  // candidates whose yaw is nearer the goal's than s_0's by at least half a
-  // yaw step rank first (before the new-keyframe rule), and the refinement
-  // of such a candidate keeps the yaw it gained. Without it, the
-  // exploration's best likelihood lay at the view already mapped, and goal
-  // striving back to the goal kept that yaw: random worlds whose flights sat
-  // at the goal's position for minutes, turning 0.2 rad and back
-  // (docs/flight-experiments.md, "Session 14"). If no candidate turns, the
-  // paper's ranking.
-  bool exploration_turn_to_goal_yaw = false;
   // Exploration memory (our extension; the flight loop fills it): camera
   // poses (world_from_cam) of the exploration destinations already reached
   // on the way to the current goal. A candidate (or refined state) that does
