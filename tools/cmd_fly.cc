@@ -5,6 +5,7 @@
 //             [--realtime] [--max-duration S] -o DIR
 //   amloc fly --link mavlink:udp://HOST:PORT --video URL --camera FILE|fx,fy,cx,cy,w,h
 //             --goals FILE [--dry-run] -o DIR
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -168,6 +169,12 @@ void Run(const FlyCliOptions& o) {
   if (o.paper_rules && o.loss_memory)
     throw InputError("--loss-memory", "", "loss-memory",
                      "contradicts --paper-rules (the paper's rules only)");
+  if (!(o.hold_damping_washout > 0 && std::isfinite(o.hold_damping_washout)))
+    throw InputError("--hold-damping-washout", "", "hold-damping-washout",
+                     "must be a time > 0 (s)");
+  if (o.hold_damping_from_zero && !(o.hold_damping > 0))
+    throw InputError("--hold-damping-from-zero", "", "hold-damping-from-zero",
+                     "needs --hold-damping > 0 (the damping it changes is off)");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -525,7 +532,6 @@ void Setup(CLI::App& app) {
                   "Time constant of the wash-out that --hold-damping subtracts from the "
                   "disturbance, so that the dead reckoning's slow velocity drift is not flown "
                   "(s, > 0; docs/online.md, 'Localization recovery')")
-      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_flag("--hold-damping-from-zero", o->hold_damping_from_zero,
                 "--hold-damping's wash-out starts at zero, so that what moves the vehicle when "

@@ -117,6 +117,17 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   r = RunAmloc("fly --world lab --free-subcells-targets --free-subcells-narrow -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_FALSE(fs::exists(out));
+  // The gust damping's wash-out is a positive time, and its start at zero
+  // needs the damping on.
+  r = RunAmloc("fly --world lab --hold-damping 1 --hold-damping-washout 0 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--hold-damping-washout"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --hold-damping-from-zero -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--hold-damping-from-zero"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("needs --hold-damping > 0"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(FlyCli, CommandsFileAddsGoalsAndStops) {

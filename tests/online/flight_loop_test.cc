@@ -384,6 +384,54 @@ TEST(FlightLoop, LostHoldDampsAGust) {
   EXPECT_LT(damped, 0.5 * free) << damped << " vs " << free;
 }
 
+// A gust already blowing when tracking is lost (from 7.5 s, 0.8 m/s across
+// the frame for 3 s; lost 8-11 s), with a wash-out of 2 s: the damping's
+// default wash-out starts at the disturbance of the hold's first tick, so
+// the gust's push at that time is taken for the dead reckoning's error and
+// hardly cancelled (0.43 m against 0.44 m undamped); started at zero
+// (hold_damping_from_zero) it is (0.25 m).
+TEST(FlightLoop, LostHoldDampingFromZeroCancelsAGustAlreadyBlowing) {
+  const sim::World world = sim::LoadWorld("stairs");
+  sim::FaultEvent gust;
+  gust.kind = sim::FaultKind::kGust;
+  gust.start = 7.5;
+  gust.end = 10.5;
+  gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
+  auto fly = [&](double damping, bool from_zero, double* hold_start) {
+    ScriptedLink link(world, 4, {gust});
+    link.blank_from = 8.0;
+    link.blank_to = 11.0;
+    FlightOptions o = Options(world, 30);
+    o.recovery_retreat = false;
+    o.hold_damping = damping;
+    o.hold_damping_washout_s = 2.0;
+    o.hold_damping_from_zero = from_zero;
+    FlightLoop loop(&link, o, &world);
+    loop.Run(NearGoal());
+    const TickRecord* first = nullptr;
+    double worst = 0.0;
+    for (const auto& t : loop.ticks()) {
+      if (t.mode != "recover_hold") continue;
+      if (!first) first = &t;
+      worst = std::max(worst, (t.true_position - first->true_position).head<2>().norm());
+    }
+    *hold_start = first ? first->time : -1.0;
+    return worst;
+  };
+  double start_zero = -1.0, start_default = -1.0, start_free = -1.0;
+  const double zero = fly(1.0, true, &start_zero);
+  const double washed = fly(1.0, false, &start_default);
+  const double free = fly(0.0, false, &start_free);
+  // The hold started while the gust blew, the same in the three flights.
+  ASSERT_GT(start_zero, gust.start);
+  ASSERT_LT(start_zero, gust.end - 1.0);
+  EXPECT_NEAR(start_default, start_zero, 1e-9);
+  EXPECT_NEAR(start_free, start_zero, 1e-9);
+  EXPECT_GT(free, 0.3);
+  EXPECT_GT(washed, 0.9 * free) << washed << " vs " << free;
+  EXPECT_LT(zero, 0.7 * washed) << zero << " vs " << washed;
+}
+
 // The same lost window with the retreat (the default): no keyframe's path
 // is free for the grown ball, so the vehicle flies back along the
 // trajectory it was on, toward where that trajectory started (the last plan
