@@ -21,6 +21,7 @@ file. collect.py then adds the table "success by landmarks in the goal's
 view" to the robustness section of summary.md.
 
     /usr/bin/python3 experiments/flight/goal_views.py [-o notebooks-data/flight] [--amloc build/bin/amloc]
+        [--world FILE.yaml]   # one world for every goal file (default: the file name's)
 """
 import argparse
 import csv
@@ -74,6 +75,8 @@ def main():
     ap.add_argument("-o", "--out", default=os.path.join(ROOT, "notebooks-data", "flight"),
                     help="the runner's output folder (its goals/ are read)")
     ap.add_argument("--amloc", default=os.path.join(ROOT, "build", "bin", "amloc"))
+    ap.add_argument("--world", help="the world of every goal file (a built-in name or a world "
+                    "YAML) instead of the <world> of its name")
     args = ap.parse_args()
     files = sorted(glob.glob(os.path.join(args.out, "goals", "*.csv")))
     rows = []
@@ -81,7 +84,7 @@ def main():
         m = re.fullmatch(r"(.+)-(\d+)\.csv", os.path.basename(path))
         if not m:
             continue
-        world, seed = m.group(1), int(m.group(2))
+        world, seed = args.world or m.group(1), int(m.group(2))
         try:
             x, y, z, yaw = read_goal(path)
         except ValueError as e:
