@@ -48,11 +48,10 @@
 # robustness_more (session 13): random worlds 101-500, paper-q-fa against
 # paper-q-fa-subn, to count contacts over more than 100 flights.
 # paper-q-fa-subn-hdz (session 14, random worlds 1-500): paper-q-fa-subn with
-# the gust damping of lost holds (`--hold-damping 1`), its wash-out of 1 s
-# instead of 4 s (`--hold-damping-washout 1`) started at zero
-# (`--hold-damping-from-zero`): the contacts of paper-q-fa-subn in worlds
-# 1-500 that came from the geometry are gone, those left happened in lost
-# holds, pushed by gusts.
+# the gust damping of lost holds (`--hold-damping 1`), its wash-out of 2 s
+# instead of 4 s (`--hold-damping-washout 2`) started at zero
+# (`--hold-damping-from-zero`): two of paper-q-fa-subn's three contacts in
+# worlds 1-500 happened in lost holds, pushed by gusts.
 # Flown in session 14 and then removed with their options (no effect on the
 # random worlds 1-100; docs/flight-experiments.md, "Session 14"):
 # paper-q-fa-subn-te (`--turn-exploration`), paper-q-fa-subn-ek
@@ -81,7 +80,7 @@ variants:
   paper-q-fa-sub: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells]
   paper-q-fa-subt: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-targets]
   paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
-  paper-q-fa-subn-hdz: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --hold-damping, 1, --hold-damping-washout, 1, --hold-damping-from-zero]
+  paper-q-fa-subn-hdz: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --hold-damping, 1, --hold-damping-washout, 2, --hold-damping-from-zero]
 
 experiments:
   stairs_low_24:
