@@ -45,6 +45,10 @@ World LoadWorldArgs(const WorldArgs& w) {
   return w.seed >= 0 ? LoadWorld(w.world, static_cast<uint64_t>(w.seed)) : LoadWorld(w.world);
 }
 
+// The simulated vehicle's forward camera (its centre camera_offset ahead of
+// the body origin, as the flying vehicle's: VehicleOptions).
+Rigid3d VehicleCamFromBody() { return ForwardCamFromBody(VehicleOptions().camera_offset); }
+
 // "x,y,z,yaw_deg" -> the forward camera's world_from_cam.
 Rigid3d CamPoseFromBody(const std::string& text, const std::string& option) {
   const auto fields = SplitDelimited(text, ',');
@@ -54,7 +58,7 @@ Rigid3d CamPoseFromBody(const std::string& text, const std::string& option) {
   const Eigen::Vector3d p(ParseDouble(fields[0], ctx, "x"), ParseDouble(fields[1], ctx, "y"),
                           ParseDouble(fields[2], ctx, "z"));
   const double yaw = ParseDouble(fields[3], ctx, "yaw_deg") * M_PI / 180.0;
-  return (ForwardCamFromBody() * WorldFromBody(p, yaw).Inverse()).Inverse();
+  return (VehicleCamFromBody() * WorldFromBody(p, yaw).Inverse()).Inverse();
 }
 
 // The camera pose (world_from_cam) from --pose or --body, else the start.
@@ -64,7 +68,7 @@ std::vector<PoseRecord> QueryPoses(const World& world, const std::string& pose,
   if (given > 1) throw InputError("--pose/--poses/--body", "", "", "give at most one of them");
   if (!body.empty()) return {PoseRecord{0, CamPoseFromBody(body, "--body")}};
   if (!pose.empty() || !poses.empty()) return PosesFromOptions(pose, poses);
-  const Rigid3d start = ForwardCamFromBody() *
+  const Rigid3d start = VehicleCamFromBody() *
                         WorldFromBody(world.start_position, world.start_yaw).Inverse();
   return {PoseRecord{0, start.Inverse()}};
 }
@@ -353,11 +357,13 @@ void Setup(CLI::App& app) {
     auto* sub = sim->add_subcommand(
         "render",
         "Render the AR.Drone forward camera (640x360, f = 560 px) by ray casting.\n"
-        "Pose: --body x,y,z,yaw_deg (vehicle body, camera looking along body x) or --pose\n"
-        "(world_from_cam); default: the world's start.");
+        "Pose: --body x,y,z,yaw_deg (vehicle body; the camera looks along body x, its centre\n"
+        "0.2 m ahead of the body origin as on the simulated vehicle) or --pose (world_from_cam);\n"
+        "default: the vehicle at the world's start.");
     AddWorldOptions(sub, &o->world);
     sub->add_option("--pose", o->pose, "Camera pose world_from_cam: tx,ty,tz,qw,qx,qy,qz");
-    sub->add_option("--body", o->body, "Vehicle body pose x,y,z,yaw_deg");
+    sub->add_option("--body", o->body,
+                    "Vehicle body pose x,y,z,yaw_deg (the camera 0.2 m ahead of it)");
     sub->add_option("--from-pose", o->from_pose, "Shutter-open camera pose (motion blur)");
     sub->add_option("--from-body", o->from_body, "Shutter-open body pose (motion blur)");
     sub->add_option("-o,--output", o->output, "Output grey PNG")->required();
@@ -379,7 +385,8 @@ void Setup(CLI::App& app) {
         "pose_id,landmark_id,x,y,x_true,y_true,depth,level,probability");
     AddWorldOptions(sub, &o->world);
     AddPoseOptions(sub, &o->pose, &o->poses);
-    sub->add_option("--body", o->body, "Vehicle body pose x,y,z,yaw_deg");
+    sub->add_option("--body", o->body,
+                    "Vehicle body pose x,y,z,yaw_deg (the camera 0.2 m ahead of it)");
     sub->add_option("-o,--output", o->output, "Output CSV (default: stdout)");
     sub->add_option("--pixel-noise", o->pixel_noise, "Pixel noise sigma (px)");
     sub->add_option("--feature-seed", o->seed, "Seed of recognition draws and noise");

@@ -33,12 +33,13 @@ TEST(SimCli, RenderWritesImageAndDepthWithClosedFormDepths) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["width"], 640);
   EXPECT_EQ(j["height"], 360);
-  // Facing +x from (0, 0, 1.2): the far wall x = 4 is fronto-parallel (z = 4,
-  // the largest depth). The nearest point is the table's y = 1.6 face seen
-  // in the leftmost pixel column (x_n = (0.5 - 320) / 560, world y = -x_n z),
-  // at z = 1.6 * 560 / 319.5 (the floor's nearest, bottom row, is at
-  // 1.2 * 560 / 179.5 = 3.74 m).
-  EXPECT_NEAR(j["depth_max_m"].get<double>(), 4.0, 1e-5);
+  // The body at (0, 0, 1.2) facing +x, the camera 0.2 m ahead of it at
+  // x = 0.2: the far wall x = 4 is fronto-parallel (z = 3.8, the largest
+  // depth). The nearest point is the table's y = 1.6 face (x in [1.5, 3.1])
+  // seen in the leftmost pixel column (x_n = (0.5 - 320) / 560, world y =
+  // -x_n z), at z = 1.6 * 560 / 319.5 = 2.80 (world x = 3.0; the floor's
+  // nearest, bottom row, is at 1.2 * 560 / 179.5 = 3.74 m).
+  EXPECT_NEAR(j["depth_max_m"].get<double>(), 3.8, 1e-5);
   EXPECT_NEAR(j["depth_min_m"].get<double>(), 1.6 * 560 / 319.5, 1e-4);
   EXPECT_EQ(j["hit_fraction"].get<double>(), 1.0);
   const sim::GrayImage img = sim::ReadGrayImage(dir.File("f.png"));
