@@ -9,7 +9,8 @@ camera's view at the goal's body pose:
     amloc sim features --world <world> --seed <seed> --body x,y,z,yaw_deg \
         --no-recognition --json
 
-(in the image, in front of the camera, not occluded; the recognition model
+(the camera 0.2 m ahead of the body, as on the flying vehicle; in the
+image, in front of the camera, not occluded; the recognition model
 is off, so this is what any map could hold there, not what one flight's
 SLAM detects). A goal whose view holds few landmarks cannot be localised at
 whatever the planner does: the paper's goal striving needs Q >= q_min at the

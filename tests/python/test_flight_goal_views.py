@@ -14,10 +14,11 @@ from conftest import SOURCE_DIR, _binary  # noqa: E402
 
 # A blank room (uniform texture: no landmarks) and a wall at x = 2.99 with
 # five marks at (y, z) = (0, 1.2), (-1, 1.2), (1, 1.5), (-2.3, 1.2), (0, 2.8).
-# From (0, 0, 1.2) looking along +x (the AR.Drone camera, 640 x 360 at
-# f = 560 px: half-angles atan(320/560) = 29.7 deg across, atan(180/560) =
-# 17.8 deg up) the view at 2.99 m spans |y| < 1.71 and |z - 1.2| < 0.96: the
-# first three marks; looking along -x it sees the blank wall: none.
+# The body at (0, 0, 1.2) looking along +x puts the camera (the AR.Drone's,
+# 640 x 360 at f = 560 px: half-angles atan(320/560) = 29.7 deg across,
+# atan(180/560) = 17.8 deg up) 0.2 m ahead, at x = 0.2: the view at 2.79 m
+# spans |y| < 1.59 and |z - 1.2| < 0.90, the first three marks; looking
+# along -x it sees the blank wall: none.
 WORLD = """format: amloc-world
 version: 1
 name: marks
@@ -46,7 +47,7 @@ def test_counts_the_marks_in_the_goal_view(tmp_path):
     goals.mkdir()
     _goal(goals / "marks-001.csv", 1.0, 0.0)  # yaw 0: the marked wall
     _goal(goals / "marks-002.csv", 0.0, 1.0)  # yaw 180 deg: the blank wall
-    _goal(goals / "marks-003.csv", 1.0, 0.0, x=-3.0)  # 5.99 m away: |y| < 3.4, |z - 1.2| < 1.93
+    _goal(goals / "marks-003.csv", 1.0, 0.0, x=-3.0)  # 5.79 m away: |y| < 3.31, |z - 1.2| < 1.86
     subprocess.run([sys.executable, str(SCRIPT), "-o", str(tmp_path), "--amloc", str(binary),
                     "--world", str(world)], check=True, capture_output=True, text=True)
     rows = list(csv.DictReader(open(tmp_path / "goal_views.csv")))
