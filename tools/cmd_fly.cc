@@ -413,6 +413,12 @@ void Run(const FlyCliOptions& o) {
   std::printf("  map %zu keyframes, %zu points", r.map_keyframes, r.map_points);
   if (r.map_wall_rms_m) std::printf(", RMS to walls %.3f m", *r.map_wall_rms_m);
   if (r.position_rmse_m) std::printf(", position RMSE %.3f m", *r.position_rmse_m);
+  if (!r.goal_view_landmarks.empty()) {
+    std::printf("\n  the world's landmarks in each goal's view:");
+    for (size_t i = 0; i < r.goal_view_landmarks.size(); ++i)
+      std::printf("%s %lld", i ? "," : "", static_cast<long long>(r.goal_view_landmarks[i]));
+    std::printf(" (below about 40 rarely reached: docs/flight-experiments.md, 'Session 14')");
+  }
   std::printf("\n  link silences %lld (%.1f s), wall time %.1f s\n",
               static_cast<long long>(r.link_silences), r.link_silence_s, r.wall_time_s);
   std::printf("  written: %s/{report.json,ticks.csv,plans.csv,map.amap,octomap.bt,maps/}%s\n",

@@ -9,6 +9,8 @@
 #include <functional>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "amloc/online/demo_flight.h"
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/sim_link.h"
@@ -116,6 +118,45 @@ TEST(FlightOptions, SubcellsNarrowOnlyNeedsTheSubcellMasks) {
   EXPECT_EQ(o.Check(), "subcells_narrow_only needs occupancy.free_subcells");
   o.occupancy.free_subcells = true;
   EXPECT_EQ(o.Check(), "");
+}
+
+// The report's goal views on a hand-built world whose only landmarks are five
+// marks on the wall x = 2.99, at (y, z) = (0, 1.2), (-1, 1.2), (1, 1.5),
+// (-2.3, 1.2), (0, 2.8). The AR.Drone camera (640 x 360, f = 560 px:
+// half-angles atan(320/560) across, atan(180/560) up) sits 0.2 m ahead of
+// the body: from the body at (0, 0, 1.2) facing +x it sees |y| < 1.59,
+// |z - 1.2| < 0.90 at 2.79 m, three marks; facing -x, none; from (-3, 0,
+// 1.2), at 5.79 m, |y| < 3.31 and |z - 1.2| < 1.86, all five. The flight
+// itself cannot initialise there (three marks); the report still counts.
+TEST(FlightLoop, ReportCountsTheWorldsLandmarksInEachGoalsView) {
+  const sim::World world = sim::WorldFromYamlString(R"(
+format: amloc-world
+version: 1
+name: marks
+start: {position: [0.0, 0.0, 1.2], yaw_deg: 0}
+textures:
+  blank: {type: uniform, base: 0.6}
+  dots: {type: marks, base: 0.8, contrast: 0.6, marks: [[2.5, 1.2, 0.05], [1.5, 1.2, 0.05], [3.5, 1.5, 0.05], [0.2, 1.2, 0.05], [2.5, 2.8, 0.05]]}
+surfaces:
+  - {type: room, name: room, min: [-4.0, -3.0, 0.0], max: [3.0, 3.0, 3.0], texture: blank, floor_texture: blank, ceiling_texture: blank}
+  - {type: plane, name: wall, origin: [2.99, -2.5, 0.0], u: [0.0, 5.0, 0.0], v: [0.0, 0.0, 3.0], texture: dots}
+)",
+                                                         "marks");
+  const std::vector<Goal> goals = {Goal{1, Eigen::Vector3d(0, 0, 1.2), 0.0},
+                                   Goal{2, Eigen::Vector3d(0, 0, 1.2), M_PI},
+                                   Goal{3, Eigen::Vector3d(-3, 0, 1.2), 0.0}};
+  SimDroneLink link(world, DefaultSimLinkOptions(1, true, false));
+  FlightOptions o = Options(world, 3);
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(goals);
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.goal_view_landmarks, (std::vector<int64_t>{3, 0, 5}));
+  EXPECT_EQ(nlohmann::json::parse(FlightReportJson(r))["goal_view_landmarks"],
+            nlohmann::json::array({3, 0, 5}));
+  // Without the world (a real link), none.
+  SimDroneLink blind(world, DefaultSimLinkOptions(1, true, false));
+  FlightLoop without(&blind, o);
+  EXPECT_TRUE(without.Run(goals).goal_view_landmarks.empty());
 }
 
 TEST(FlightLoop, StartUpReachesANearGoalAndLands) {

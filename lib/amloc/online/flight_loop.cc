@@ -23,6 +23,7 @@
 #include "amloc/online/link_odometry.h"
 #include "amloc/planning/candidates.h"
 #include "amloc/planning/quality_source.h"
+#include "amloc/sim/features.h"
 #include "amloc/sim/vehicle.h"
 #include "amloc/slam/evaluation.h"
 
@@ -57,6 +58,24 @@ std::vector<Goal> BuiltinGoals(const sim::World& world) {
   const Eigen::Vector3d ahead =
       world.start_position + Eigen::Vector3d(std::cos(world.start_yaw), std::sin(world.start_yaw), 0);
   return {Goal{1, ahead, world.start_yaw}};
+}
+
+std::vector<int64_t> GoalViewLandmarks(const sim::World& world, const Camera& camera,
+                                       const Eigen::Vector3d& camera_offset,
+                                       const std::vector<Goal>& goals) {
+  const sim::FeatureSimulator simulator(world);
+  sim::FeatureOptions fo;
+  fo.use_recognition = false;
+  fo.pixel_noise = 0.0;
+  const Rigid3d cam_from_body = sim::ForwardCamFromBody(camera_offset);
+  std::vector<int64_t> out;
+  for (const Goal& g : goals) {
+    const Rigid3d cam_from_world =
+        cam_from_body * sim::WorldFromBody(g.position, g.yaw).Inverse();
+    out.push_back(static_cast<int64_t>(
+        simulator.Observe(camera, cam_from_world, 0, fo).summary.num_detected));
+  }
+  return out;
 }
 
 PlannerOptions FlightPlannerOptions() {
@@ -193,6 +212,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["goals_total"] = r.goals_total;
   j["goals_reached"] = r.goals_reached;
   j["goal_times_s"] = r.goal_times_s;
+  j["goal_view_landmarks"] = r.goal_view_landmarks;
   j["collisions"] = r.collisions;
   j["localization_losses"] = r.localization_losses;
   j["recoveries"] = r.recoveries;
@@ -1687,6 +1707,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   if (s.world) {
     r.map_wall_rms_m = MapWallRms(final_map, true_centres, *s.world);
     r.map_wall_rms_unaligned_m = MapWallRms(final_map, true_centres, *s.world, false);
+    r.goal_view_landmarks = GoalViewLandmarks(*s.world, link.camera(), o.camera_offset, s.goals);
   }
   double se = 0.0, emax = 0.0;
   int n = 0;

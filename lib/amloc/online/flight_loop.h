@@ -102,6 +102,14 @@ std::vector<Goal> GoalsFromPoses(const std::vector<PoseRecord>& poses);
 // point 1 m ahead of the start).
 std::vector<Goal> BuiltinGoals(const sim::World& world);
 
+// Per goal, the world's landmarks in the forward camera's view (the camera
+// camera_offset ahead of the body, at the goal's body pose): in the image,
+// in front, not occluded, without recognition draws
+// (FlightReport::goal_view_landmarks).
+std::vector<int64_t> GoalViewLandmarks(const sim::World& world, const Camera& camera,
+                                       const Eigen::Vector3d& camera_offset,
+                                       const std::vector<Goal>& goals);
+
 // PlannerOptions with the flight's defaults (see FlightOptions).
 PlannerOptions FlightPlannerOptions();
 
@@ -409,6 +417,12 @@ struct FlightReport {
   size_t goals_total = 0;
   size_t goals_reached = 0;
   std::vector<double> goal_times_s;  // time to reach each reached goal (s, since the previous)
+  // With the simulator's world: per goal received (in order), the world's
+  // landmarks in the forward camera's view at the goal's body pose (in the
+  // image, in front, not occluded; no recognition draws): what any map could
+  // hold there. Goals with fewer than about 40 were rarely reached
+  // (docs/flight-experiments.md, "Session 14"). Empty without a world.
+  std::vector<int64_t> goal_view_landmarks;
   uint64_t collisions = 0;
   int64_t localization_losses = 0;
   int64_t recoveries = 0;             // recovery phases entered
