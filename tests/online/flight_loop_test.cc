@@ -121,27 +121,16 @@ TEST(FlightOptions, SubcellsNarrowOnlyNeedsTheSubcellMasks) {
 }
 
 // The report's goal views on a hand-built world whose only landmarks are five
-// marks on the wall x = 2.99, at (y, z) = (0, 1.2), (-1, 1.2), (1, 1.5),
-// (-2.3, 1.2), (0, 2.8). The AR.Drone camera (640 x 360, f = 560 px:
+// marks on the wall x = 2.99 (tests/online/data/marks_world.yaml), at (y, z)
+// = (0, 1.2), (-1, 1.2), (1, 1.5), (-2.3, 1.2), (0, 2.8). The AR.Drone camera (640 x 360, f = 560 px:
 // half-angles atan(320/560) across, atan(180/560) up) sits 0.2 m ahead of
 // the body: from the body at (0, 0, 1.2) facing +x it sees |y| < 1.59,
 // |z - 1.2| < 0.90 at 2.79 m, three marks; facing -x, none; from (-3, 0,
 // 1.2), at 5.79 m, |y| < 3.31 and |z - 1.2| < 1.86, all five. The flight
 // itself cannot initialise there (three marks); the report still counts.
 TEST(FlightLoop, ReportCountsTheWorldsLandmarksInEachGoalsView) {
-  const sim::World world = sim::WorldFromYamlString(R"(
-format: amloc-world
-version: 1
-name: marks
-start: {position: [0.0, 0.0, 1.2], yaw_deg: 0}
-textures:
-  blank: {type: uniform, base: 0.6}
-  dots: {type: marks, base: 0.8, contrast: 0.6, marks: [[2.5, 1.2, 0.05], [1.5, 1.2, 0.05], [3.5, 1.5, 0.05], [0.2, 1.2, 0.05], [2.5, 2.8, 0.05]]}
-surfaces:
-  - {type: room, name: room, min: [-4.0, -3.0, 0.0], max: [3.0, 3.0, 3.0], texture: blank, floor_texture: blank, ceiling_texture: blank}
-  - {type: plane, name: wall, origin: [2.99, -2.5, 0.0], u: [0.0, 5.0, 0.0], v: [0.0, 0.0, 3.0], texture: dots}
-)",
-                                                         "marks");
+  const sim::World world =
+      sim::LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/tests/online/data/marks_world.yaml");
   const std::vector<Goal> goals = {Goal{1, Eigen::Vector3d(0, 0, 1.2), 0.0},
                                    Goal{2, Eigen::Vector3d(0, 0, 1.2), M_PI},
                                    Goal{3, Eigen::Vector3d(-3, 0, 1.2), 0.0}};
@@ -381,91 +370,73 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
   EXPECT_TRUE(ball_plain == -1.0 || std::abs(ball_plain - ball) < 0.005) << ball_plain;
 }
 
+// A flight on stairs (seed 4) toward the near goal whose camera sees nothing
+// from 8 to 11 s (lost, holding without the retreat), with one scripted gust
+// of 0.8 m/s across the frame from gust_start to gust_end, and the given
+// lost-hold damping: the largest horizontal distance the vehicle moved from
+// where the hold started, over the hold; *hold_start = that tick's time.
+double LostHoldDrift(double gust_start, double gust_end, double damping, double washout_s,
+                     bool from_zero, double* hold_start) {
+  const sim::World world = sim::LoadWorld("stairs");
+  sim::FaultEvent gust;
+  gust.kind = sim::FaultKind::kGust;
+  gust.start = gust_start;
+  gust.end = gust_end;
+  gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
+  ScriptedLink link(world, 4, {gust});
+  link.blank_from = 8.0;
+  link.blank_to = 11.0;
+  FlightOptions o = Options(world, 30);
+  o.recovery_retreat = false;
+  o.hold_damping = damping;
+  o.hold_damping_washout_s = washout_s;
+  o.hold_damping_from_zero = from_zero;
+  FlightLoop loop(&link, o, &world);
+  loop.Run(NearGoal());
+  const TickRecord* first = nullptr;
+  double worst = 0.0;
+  for (const auto& t : loop.ticks()) {
+    if (t.mode != "recover_hold") continue;
+    if (!first) first = &t;
+    worst = std::max(worst, (t.true_position - first->true_position).head<2>().norm());
+  }
+  *hold_start = first ? first->time : -1.0;
+  return worst;
+}
+
 // The hold of the test above (no retreat) with a gust of 0.8 m/s across
 // the stairs' frame while the vehicle holds, lost: the simulated vehicle's
 // own hold lets the wind push it off (sim_link.h, up to w tau); the gust
 // damping (opt-in, gain 1) cancels the dead-reckoned disturbance beyond its
 // wash-out and keeps the vehicle nearer to where it stopped.
 TEST(FlightLoop, LostHoldDampsAGust) {
-  const sim::World world = sim::LoadWorld("stairs");
-  sim::FaultEvent gust;
-  gust.kind = sim::FaultKind::kGust;
-  gust.start = 8.8;
-  gust.end = 10.8;
-  gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
-  auto fly = [&](double damping, double* hold_start) {
-    ScriptedLink link(world, 4, {gust});
-    link.blank_from = 8.0;
-    link.blank_to = 11.0;
-    FlightOptions o = Options(world, 30);
-    o.recovery_retreat = false;
-    o.hold_damping = damping;
-    FlightLoop loop(&link, o, &world);
-    loop.Run(NearGoal());
-    // The largest horizontal distance from where the hold started, over
-    // the hold.
-    const TickRecord* first = nullptr;
-    double worst = 0.0;
-    for (const auto& t : loop.ticks()) {
-      if (t.mode != "recover_hold") continue;
-      if (!first) first = &t;
-      worst = std::max(worst, (t.true_position - first->true_position).head<2>().norm());
-    }
-    *hold_start = first ? first->time : -1.0;
-    return worst;
-  };
+  // The gust from 8.8 to 10.8 s, after the hold began; the default wash-out.
+  const double washout = FlightOptions().hold_damping_washout_s;
   double start_damped = -1.0, start_free = -1.0;
-  const double damped = fly(1.0, &start_damped);
-  const double free = fly(0.0, &start_free);
+  const double damped = LostHoldDrift(8.8, 10.8, 1.0, washout, false, &start_damped);
+  const double free = LostHoldDrift(8.8, 10.8, 0.0, washout, false, &start_free);
   // Both held before the gust came (the same flight up to the loss).
   ASSERT_GE(start_damped, 8.0 - 1e-9);
-  ASSERT_LT(start_damped, gust.start);
+  ASSERT_LT(start_damped, 8.8);
   EXPECT_NEAR(start_free, start_damped, 1e-9);
   EXPECT_GT(free, 0.2);
   EXPECT_LT(damped, 0.5 * free) << damped << " vs " << free;
 }
 
-// A gust already blowing when tracking is lost (from 7.5 s, 0.8 m/s across
-// the frame for 3 s; lost 8-11 s), with a wash-out of 2 s: the damping's
-// default wash-out starts at the disturbance of the hold's first tick, so
-// the gust's push at that time is taken for the dead reckoning's error and
-// hardly cancelled (0.43 m against 0.44 m undamped); started at zero
-// (hold_damping_from_zero) it is (0.25 m).
+// A gust already blowing when tracking is lost (from 7.5 s for 3 s; lost
+// 8-11 s), with a wash-out of 2 s: the damping's default wash-out starts at
+// the disturbance of the hold's first tick, so the gust's push at that time
+// is taken for the dead reckoning's error and hardly cancelled (0.43 m
+// against 0.44 m undamped); started at zero (hold_damping_from_zero) it is
+// (0.25 m).
 TEST(FlightLoop, LostHoldDampingFromZeroCancelsAGustAlreadyBlowing) {
-  const sim::World world = sim::LoadWorld("stairs");
-  sim::FaultEvent gust;
-  gust.kind = sim::FaultKind::kGust;
-  gust.start = 7.5;
-  gust.end = 10.5;
-  gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
-  auto fly = [&](double damping, bool from_zero, double* hold_start) {
-    ScriptedLink link(world, 4, {gust});
-    link.blank_from = 8.0;
-    link.blank_to = 11.0;
-    FlightOptions o = Options(world, 30);
-    o.recovery_retreat = false;
-    o.hold_damping = damping;
-    o.hold_damping_washout_s = 2.0;
-    o.hold_damping_from_zero = from_zero;
-    FlightLoop loop(&link, o, &world);
-    loop.Run(NearGoal());
-    const TickRecord* first = nullptr;
-    double worst = 0.0;
-    for (const auto& t : loop.ticks()) {
-      if (t.mode != "recover_hold") continue;
-      if (!first) first = &t;
-      worst = std::max(worst, (t.true_position - first->true_position).head<2>().norm());
-    }
-    *hold_start = first ? first->time : -1.0;
-    return worst;
-  };
   double start_zero = -1.0, start_default = -1.0, start_free = -1.0;
-  const double zero = fly(1.0, true, &start_zero);
-  const double washed = fly(1.0, false, &start_default);
-  const double free = fly(0.0, false, &start_free);
+  const double zero = LostHoldDrift(7.5, 10.5, 1.0, 2.0, true, &start_zero);
+  const double washed = LostHoldDrift(7.5, 10.5, 1.0, 2.0, false, &start_default);
+  const double free = LostHoldDrift(7.5, 10.5, 0.0, 2.0, false, &start_free);
   // The hold started while the gust blew, the same in the three flights.
-  ASSERT_GT(start_zero, gust.start);
-  ASSERT_LT(start_zero, gust.end - 1.0);
+  ASSERT_GT(start_zero, 7.5);
+  ASSERT_LT(start_zero, 10.5 - 1.0);
   EXPECT_NEAR(start_default, start_zero, 1e-9);
   EXPECT_NEAR(start_free, start_zero, 1e-9);
   EXPECT_GT(free, 0.3);

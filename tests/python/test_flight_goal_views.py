@@ -12,24 +12,15 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "experiment
 import goal_views  # noqa: E402
 from conftest import SOURCE_DIR, _binary  # noqa: E402
 
-# A blank room (uniform texture: no landmarks) and a wall at x = 2.99 with
-# five marks at (y, z) = (0, 1.2), (-1, 1.2), (1, 1.5), (-2.3, 1.2), (0, 2.8).
+# tests/online/data/marks_world.yaml: a blank room (uniform texture: no
+# landmarks) and a wall at x = 2.99 with five marks at (y, z) = (0, 1.2),
+# (-1, 1.2), (1, 1.5), (-2.3, 1.2), (0, 2.8).
 # The body at (0, 0, 1.2) looking along +x puts the camera (the AR.Drone's,
 # 640 x 360 at f = 560 px: half-angles atan(320/560) = 29.7 deg across,
 # atan(180/560) = 17.8 deg up) 0.2 m ahead, at x = 0.2: the view at 2.79 m
 # spans |y| < 1.59 and |z - 1.2| < 0.90, the first three marks; looking
 # along -x it sees the blank wall: none.
-WORLD = """format: amloc-world
-version: 1
-name: marks
-start: {position: [0.0, 0.0, 1.2], yaw_deg: 0}
-textures:
-  blank: {type: uniform, base: 0.6}
-  dots: {type: marks, base: 0.8, contrast: 0.6, marks: [[2.5, 1.2, 0.05], [1.5, 1.2, 0.05], [3.5, 1.5, 0.05], [0.2, 1.2, 0.05], [2.5, 2.8, 0.05]]}
-surfaces:
-  - {type: room, name: room, min: [-4.0, -3.0, 0.0], max: [3.0, 3.0, 3.0], texture: blank, floor_texture: blank, ceiling_texture: blank}
-  - {type: plane, name: wall, origin: [2.99, -2.5, 0.0], u: [0.0, 5.0, 0.0], v: [0.0, 0.0, 3.0], texture: dots}
-"""
+WORLD = SOURCE_DIR / "tests" / "online" / "data" / "marks_world.yaml"
 SCRIPT = SOURCE_DIR / "experiments" / "flight" / "goal_views.py"
 
 
@@ -41,8 +32,7 @@ def test_counts_the_marks_in_the_goal_view(tmp_path):
     binary = _binary()
     if not binary.exists():
         pytest.fail(f"the amloc CLI is not built: {binary} (set AMLOC_BINARY)")
-    world = tmp_path / "marks.yaml"
-    world.write_text(WORLD)
+    world = WORLD
     goals = tmp_path / "goals"
     goals.mkdir()
     _goal(goals / "marks-001.csv", 1.0, 0.0)  # yaw 0: the marked wall
