@@ -22,7 +22,10 @@ The goal is a deterministic function of the world's geometry, read from
               pass this check (none changed when it was added);
   chosen      the farthest kept candidate from the start (ties: the grid
               order, x then y ascending); yaw = the direction from the start
-              to the goal.
+              to the goal. With --min-view-landmarks N (default 0: off, the
+              experiments' goals), the farthest kept candidate whose view
+              holds at least N of the world's landmarks (goal_views.py's
+              count; docs/flight-experiments.md, "Session 14").
 
     /usr/bin/python3 experiments/flight/goals.py --seed 3 [-o goals.csv] [--amloc build/bin/amloc]
 """
@@ -74,7 +77,10 @@ def world_geometry(amloc, world, seed):
     return json.loads(out.stdout)
 
 
-def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25, passage=0.4):
+def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25, passage=0.4, accept=None):
+    """The goal (position, yaw, distance) of the module's rule, or None. With
+    `accept` (a function of (position, yaw) -> bool), the farthest kept
+    candidate that it accepts (same tie order), or None if it accepts none."""
     start = np.array(geometry["start_position"], float)
     lo = np.array(geometry["bounds_min"], float)
     hi = np.array(geometry["bounds_max"], float)
@@ -101,11 +107,13 @@ def choose_goal(geometry, clearance=0.9, max_distance=4.0, step=0.25, passage=0.
     if not keep.any():
         return None
     idx = np.flatnonzero(keep)
-    i = idx[np.argmax(dist[idx])]  # first maximum: grid order
-    best = (float(dist[i]), pts[i])
-    p = best[1]
-    yaw = math.atan2(p[1] - start[1], p[0] - start[0])
-    return p, yaw, best[0]
+    # Farthest first; a stable sort keeps the grid order among equal distances.
+    for i in idx[np.argsort(-dist[idx], kind="stable")]:
+        p = pts[i]
+        yaw = math.atan2(p[1] - start[1], p[0] - start[0])
+        if accept is None or accept(p, yaw):
+            return p, yaw, float(dist[i])
+    return None
 
 
 def goal_csv(p, yaw):
@@ -123,12 +131,24 @@ def main():
     ap.add_argument("--max-distance", type=float, default=4.0)
     ap.add_argument("--passage", type=float, default=0.4,
                     help="least clearance (m) of the cells a goal must be connected through")
+    ap.add_argument("--min-view-landmarks", type=int, default=0,
+                    help="only goals whose view holds at least this many of the world's "
+                    "landmarks (goal_views.py's count; 0: any, the experiments' goals)")
     ap.add_argument("-o", "--output", help="goal CSV (default: stdout)")
     args = ap.parse_args()
+    if args.min_view_landmarks < 0:
+        sys.exit("goals.py: --min-view-landmarks must be >= 0")
+    accept = None
+    if args.min_view_landmarks > 0:
+        import goal_views  # noqa: E402 (the same directory)
+        accept = lambda p, yaw: goal_views.view_counts(  # noqa: E731
+            args.amloc, args.world, args.seed, p[0], p[1], p[2], yaw)[2] >= args.min_view_landmarks
     g = choose_goal(world_geometry(args.amloc, args.world, args.seed), args.clearance,
-                    args.max_distance, passage=args.passage)
+                    args.max_distance, passage=args.passage, accept=accept)
     if g is None:
-        sys.exit("goals.py: no free goal in world %s seed %d" % (args.world, args.seed))
+        sys.exit("goals.py: no free goal in world %s seed %d%s" % (
+            args.world, args.seed, " with %d landmarks in view" % args.min_view_landmarks
+            if args.min_view_landmarks else ""))
     text = goal_csv(g[0], g[1])
     if args.output:
         with open(args.output + ".tmp", "w") as f:

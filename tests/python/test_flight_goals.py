@@ -104,3 +104,24 @@ def test_narrow_gap_does_not_connect():
     assert p[0] <= 1.85
     p, _, _ = goals.choose_goal(_geometry(wall_with_gap(0.7) + pillars))
     np.testing.assert_allclose(p, [4.0, 0.0, 1.2])
+
+
+def test_accept_takes_the_farthest_accepted_candidate():
+    # The open room of the first test: (0, -4), (0, 4) and (4, 0) are the grid
+    # points 4 m away, in that grid order. Refusing every point farther than
+    # 3.9 m leaves the farthest at or below it; refusing the two at y = -4 and
+    # y = 4 takes (4, 0); refusing all gives None.
+    geometry = _geometry([])
+    p, yaw, d = goals.choose_goal(geometry, accept=lambda q, _: abs(q[1]) < 3.9)
+    np.testing.assert_allclose(p, [4.0, 0.0, 1.2])
+    assert d == 4.0 and abs(yaw) < 1e-12
+    p, _, d = goals.choose_goal(geometry, accept=lambda q, _: np.linalg.norm(q[:2]) <= 3.9)
+    assert d <= 3.9
+    assert d == max(np.hypot(x, y) for x in np.arange(-2, 8.01, 0.25)
+                    for y in np.arange(-5, 5.01, 0.25) if np.hypot(x, y) <= 3.9 and
+                    min(x + 2, 8 - x, y + 5, 5 - y) >= 0.9)
+    assert goals.choose_goal(geometry, accept=lambda q, _: False) is None
+    # The yaw handed to accept is the goal's: the direction from the start.
+    seen = []
+    goals.choose_goal(geometry, accept=lambda q, y: seen.append(y) or True)
+    assert seen == [-np.pi / 2]
