@@ -637,11 +637,12 @@ def goal_views(out):
 def by_goal_view(rows, variants, views):
     """Successes per variant in bins of the goal view's landmark count."""
     table = []
+    flown = {(r["world"], r["seed"]) for r in rows}
     for lo, hi in VIEW_BINS:
         inside = lambda n: n >= lo and (hi is None or n < hi)
         goals = {k for k, n in views.items() if inside(n)}
         b = {"bin": "%d-%d" % (lo, hi - 1) if hi is not None else ">= %d" % lo,
-             "goals": sum(1 for k in goals if any((r["world"], r["seed"]) == k for r in rows)),
+             "goals": len(goals & flown),
              "by_variant": {}}
         for v in variants:
             rv = [r for r in rows if r["variant"] == v and (r["world"], r["seed"]) in goals]
