@@ -64,6 +64,9 @@ struct FlyCliOptions {
   double hold_damping = online::FlightOptions().hold_damping;
   double hold_damping_washout = online::FlightOptions().hold_damping_washout_s;
   bool hold_damping_from_zero = false;
+  bool scale_estimation = false;
+  int scale_min_windows = ScaleEstimatorOptions().min_windows;
+  double scale_max_sigma = ScaleEstimatorOptions().max_relative_sigma;
   double narrow_collision_margin = online::FlightOptions().narrow_collision_margin_m;
   bool realtime = false;
   double max_duration = 600.0;
@@ -175,6 +178,11 @@ void Run(const FlyCliOptions& o) {
   if (o.hold_damping_from_zero && !(o.hold_damping > 0))
     throw InputError("--hold-damping-from-zero", "", "hold-damping-from-zero",
                      "needs --hold-damping > 0 (the damping it changes is off)");
+  if (o.scale_min_windows < 2)
+    throw InputError("--scale-min-windows", "", "scale-min-windows",
+                     "must be >= 2 (got " + std::to_string(o.scale_min_windows) + ")");
+  if (!(o.scale_max_sigma > 0) || !std::isfinite(o.scale_max_sigma))
+    throw InputError("--scale-max-sigma", "", "scale-max-sigma", "must be a number > 0");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -227,6 +235,9 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping = o.hold_damping;
   fo.hold_damping_washout_s = o.hold_damping_washout;
   fo.hold_damping_from_zero = o.hold_damping_from_zero;
+  fo.scale_estimation = o.scale_estimation;
+  fo.scale.min_windows = o.scale_min_windows;
+  fo.scale.max_relative_sigma = o.scale_max_sigma;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
   fo.narrow_collision_margin_m = o.narrow_collision_margin;
@@ -413,11 +424,24 @@ void Run(const FlyCliOptions& o) {
   std::printf("  map %zu keyframes, %zu points", r.map_keyframes, r.map_points);
   if (r.map_wall_rms_m) std::printf(", RMS to walls %.3f m", *r.map_wall_rms_m);
   if (r.position_rmse_m) std::printf(", position RMSE %.3f m", *r.position_rmse_m);
+  if (!r.goal_true_errors_m.empty()) {
+    std::printf("\n  true distance from each reached goal (m):");
+    for (size_t i = 0; i < r.goal_true_errors_m.size(); ++i)
+      std::printf("%s %.2f", i ? "," : "", r.goal_true_errors_m[i]);
+    std::printf(" (reached on the estimate, within %.2f m)", r.goal_tolerance_m);
+  }
   if (!r.goal_view_landmarks.empty()) {
     std::printf("\n  the world's landmarks in each goal's view:");
     for (size_t i = 0; i < r.goal_view_landmarks.size(); ++i)
       std::printf("%s %lld", i ? "," : "", static_cast<long long>(r.goal_view_landmarks[i]));
     std::printf(" (below about 40 rarely reached: docs/flight-experiments.md, 'Session 14')");
+  }
+  if (o.scale_estimation) {
+    std::printf("\n  metric scale: %lld correction(s), map scaled by %.4f in all",
+                static_cast<long long>(r.scale_corrections), r.scale_applied);
+    if (r.scale_lambda)
+      std::printf("; IMU estimate at the end %.4f +- %.4f over %lld windows", *r.scale_lambda,
+                  *r.scale_sigma, static_cast<long long>(r.scale_windows));
   }
   std::printf("\n  link silences %lld (%.1f s), wall time %.1f s\n",
               static_cast<long long>(r.link_silences), r.link_silence_s, r.wall_time_s);
@@ -543,6 +567,18 @@ void Setup(CLI::App& app) {
                 "--hold-damping's wash-out starts at zero, so that what moves the vehicle when "
                 "the hold starts (a gust already blowing) is cancelled too (docs/online.md, "
                 "'Localization recovery')");
+  sub->add_flag("--scale-estimation", o->scale_estimation,
+                "Estimate the map's metric scale from the IMU during the flight and correct the "
+                "map when it is off (by 2 % or more, known to 1 %; IMU dead reckoning only; "
+                "docs/online.md, 'Metric scale')");
+  sub->add_option("--scale-min-windows", o->scale_min_windows,
+                  "--scale-estimation corrects only after this many 2 s windows of good tracking "
+                  "(>= 2)")
+      ->capture_default_str();
+  sub->add_option("--scale-max-sigma", o->scale_max_sigma,
+                  "--scale-estimation corrects only when the estimate's relative standard "
+                  "deviation is at most this (> 0)")
+      ->capture_default_str();
   sub->add_option("--collision-margin", o->collision_margin,
                   "Added to the vehicle's 0.3 m radius for every planned target and trajectory "
                   "(m, >= 0; docs/online.md, 'Collisions')")

@@ -52,6 +52,10 @@
 # instead of 4 s (`--hold-damping-washout 2`) started at zero
 # (`--hold-damping-from-zero`): two of paper-q-fa-subn's three contacts in
 # worlds 1-500 happened in lost holds, pushed by gusts.
+# paper-q-fa-subn-sc (session 15): paper-q-fa-subn with the metric scale
+# estimated from the IMU and the map corrected (`--scale-estimation`);
+# paper-q-fa-subn-scf: the same correcting sooner (after 10 windows instead of
+# 30, at a relative standard deviation of 1.5 % instead of 1 %).
 # Flown in session 14 and then removed with their options (no effect on the
 # random worlds 1-100; docs/flight-experiments.md, "Session 14"):
 # paper-q-fa-subn-te (`--turn-exploration`), paper-q-fa-subn-ek
@@ -81,6 +85,8 @@ variants:
   paper-q-fa-subt: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-targets]
   paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
   paper-q-fa-subn-hdz: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --hold-damping, 1, --hold-damping-washout, 2, --hold-damping-from-zero]
+  paper-q-fa-subn-sc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation]
+  paper-q-fa-subn-scf: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation, --scale-min-windows, 10, --scale-max-sigma, 0.015]
 
 experiments:
   stairs_low_24:
@@ -94,12 +100,12 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc]
     args: [--faults, all-on, --max-duration, 300, --no-plots]

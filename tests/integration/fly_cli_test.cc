@@ -128,6 +128,15 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_NE(r.err.find("--hold-damping-from-zero"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("needs --hold-damping > 0"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  // The scale correction's thresholds.
+  r = RunAmloc("fly --world lab --scale-estimation --scale-min-windows 1 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--scale-min-windows"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --scale-estimation --scale-max-sigma nan -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--scale-max-sigma"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(FlyCli, CommandsFileAddsGoalsAndStops) {

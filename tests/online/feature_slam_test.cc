@@ -130,6 +130,64 @@ TEST(FeatureSlam, LosesTrackingFacingABlankWallAndRelocalisesOnReturn) {
   EXPECT_GE(slam.stats().relocalisations, 1);
 }
 
+// A second initialisation keyframe 10 % too far from the first (a dead
+// reckoning that overestimated the baseline) gives a map 1.1 times too
+// large; Rescale(1 / 1.1) about the first camera centre puts every keyframe
+// and point where the scaling says, and tracking goes on metric.
+TEST(FeatureSlam, RescaleScalesTheMapAndTrackingFollows) {
+  const sim::World world = sim::LoadWorld("stairs");
+  Rig rig(world);
+  FeatureSlam slam(rig.link.camera(), FeatureSlamOptions());
+  rig.link.Advance(0.05);
+  auto frames = rig.link.PollFrames();
+  ASSERT_FALSE(frames.empty());
+  const Eigen::Vector3d c0 = frames.back().true_cam_from_world.CentreOfCamFromWorld();
+  slam.SetFirstKeyframe(frames.back(), frames.back().true_cam_from_world.Inverse());
+  VelocityCommand left;
+  left.velocity = Eigen::Vector3d(0, 0.25, 0);
+  frames = rig.Fly(left, 2.0);
+  Rigid3d second = frames.back().true_cam_from_world.Inverse();
+  second.translation = c0 + 1.1 * (second.translation - c0);
+  std::string why;
+  ASSERT_TRUE(slam.TryInitialise(frames.back(), second, &why)) << why;
+  VelocityCommand fwd;
+  fwd.velocity = Eigen::Vector3d(0.3, 0, 0);
+  Eigen::Vector3d tracked = Eigen::Vector3d::Zero(), truth = Eigen::Vector3d::Zero();
+  for (const auto& f : rig.Fly(fwd, 3.0)) {
+    const auto r = slam.Track(f, std::nullopt);
+    ASSERT_TRUE(r.has_pose);
+    tracked = r.world_from_cam.translation;
+    truth = f.true_cam_from_world.CentreOfCamFromWorld();
+  }
+  // About 1.1 times as far from the start as the truth.
+  EXPECT_NEAR((tracked - c0).norm() / (truth - c0).norm(), 1.1, 0.03);
+
+  const Map before = slam.map();
+  const uint64_t version = slam.map_version();
+  slam.Rescale(1.0 / 1.1, c0);
+  EXPECT_GT(slam.map_version(), version);
+  ASSERT_EQ(slam.map().points().size(), before.points().size());
+  for (const auto& [id, p] : before.points())
+    EXPECT_LT((slam.map().point(id).xyz - (c0 + (p.xyz - c0) / 1.1)).norm(), 1e-12);
+  for (const auto& [id, kf] : before.keyframes()) {
+    const Keyframe& k = slam.map().keyframe(id);
+    EXPECT_LT((k.Centre() - (c0 + (kf.Centre() - c0) / 1.1)).norm(), 1e-9);
+    EXPECT_LT(RotationAngleBetween(k.cam_from_world.rotation, kf.cam_from_world.rotation), 1e-12);
+  }
+  double max_err = 0.0;
+  for (const auto& f : rig.Fly(fwd, 3.0)) {
+    const auto r = slam.Track(f, std::nullopt);
+    ASSERT_TRUE(r.has_pose);
+    EXPECT_EQ(r.state, slam::TrackingState::kGood);
+    max_err = std::max(max_err,
+                       (r.world_from_cam.translation - f.true_cam_from_world.CentreOfCamFromWorld()).norm());
+  }
+  // Before the rescale the error was 10 % of 1.1 m from the start; now it
+  // is the few centimetres of a true baseline (StraightFlightPoseErrorIsSmall).
+  EXPECT_GT((tracked - truth).norm(), 0.08);
+  EXPECT_LT(max_err, 0.06);
+}
+
 TEST(FeatureSlam, InitialisationNeedsSharedLandmarks) {
   const sim::World world = OneTexturedWall();
   Rig rig(world);

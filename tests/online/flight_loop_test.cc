@@ -173,6 +173,19 @@ TEST(FlightLoop, StartUpReachesANearGoalAndLands) {
                                [](const TickRecord& t) { return t.phase == "land"; });
   ASSERT_NE(it, loop.ticks().end());
   EXPECT_LT((it->true_position - NearGoal()[0].position).norm(), 0.4);
+  // The report's true distance at the moment the goal was reached: the
+  // truth of that tick.
+  ASSERT_EQ(r.goal_true_errors_m.size(), 1u);
+  ASSERT_EQ(r.goal_true_yaw_errors_rad.size(), 1u);
+  double reached_at = -1.0;
+  for (const auto& e : r.events)
+    if (e.kind == "goal" && e.message.find("reached") != std::string::npos) reached_at = e.time;
+  const auto at = std::find_if(loop.ticks().begin(), loop.ticks().end(),
+                               [&](const TickRecord& t) { return std::abs(t.time - reached_at) < 1e-9; });
+  ASSERT_NE(at, loop.ticks().end());
+  EXPECT_NEAR(r.goal_true_errors_m[0], (at->true_position - NearGoal()[0].position).norm(), 1e-9);
+  EXPECT_LT(r.goal_true_errors_m[0], 0.4);
+  EXPECT_LT(r.goal_true_yaw_errors_rad[0], 0.3);
   // The initialisation manoeuvre is sideways (left, +y at yaw 0).
   const auto init = std::find_if(loop.ticks().begin(), loop.ticks().end(),
                                  [](const TickRecord& t) { return t.phase == "fly"; });
@@ -919,6 +932,68 @@ TEST(FlightLoop, SubcellsNarrowOnlyLeavesTheOtherCyclesAlone) {
   EXPECT_GT(ticks.size(), 10000u);
   EXPECT_EQ(testing::ReadFile(b.File("ticks.csv")), ticks);
   EXPECT_EQ(masked.planner_cycles, plain.planner_cycles);
+}
+
+// An accelerometer bias of 0.05 m/s^2 along the body's +y (the
+// initialisation flies left, +y) makes the dead-reckoned baseline, and with
+// it the map, too large. With scale_estimation the IMU's estimate corrects
+// the map during the flight: the scale the correction applied matches the
+// one the truth shows before it (est - c0 against true - c0), and after it
+// the estimate is metric again; without the option the error stays.
+struct ScaleFlight {
+  FlightReport report;
+  double lambda_before = 0.0;     // from the truth, the ticks before the correction
+  double max_error_after = 0.0;   // the last 30 s
+};
+ScaleFlight FlyWithBiasedImu(bool scale_estimation) {
+  const sim::World world = sim::LoadWorld("lab_rich");
+  SimLinkOptions lo = DefaultSimLinkOptions(2, true, false);
+  lo.drone.imu.initial_accel_bias = Eigen::Vector3d(0.0, 0.05, 0.0);
+  SimDroneLink link(world, lo);
+  FlightOptions o = Options(world, 150);
+  o.scale_estimation = scale_estimation;
+  o.exploration_memory = true;
+  FlightLoop loop(&link, o, &world);
+  std::vector<Goal> goals;
+  for (int i = 0; i < 6; ++i)
+    goals.push_back(Goal{i + 1, Eigen::Vector3d(i % 2 == 0 ? 2.5 : 0.0, 0.0, 1.2), 0.0});
+  ScaleFlight f;
+  f.report = loop.Run(goals);
+  const double t_corr = FirstEventTime(f.report, "scale");
+  const Eigen::Vector3d c0 = world.start_position + Eigen::Vector3d(0.2, 0.0, 0.0);  // camera
+  double num = 0.0, den = 0.0;
+  for (const TickRecord& t : loop.ticks()) {
+    if (!t.has_estimate || t.phase != "fly") continue;
+    if (t_corr < 0 || t.time < t_corr) {
+      num += (t.est_position - c0).dot(t.true_position - c0);
+      den += (t.true_position - c0).squaredNorm();
+    }
+    if (t.time > loop.ticks().back().time - 30.0)
+      f.max_error_after = std::max(f.max_error_after, (t.est_position - t.true_position).norm());
+  }
+  f.lambda_before = den > 0 ? num / den : 0.0;
+  return f;
+}
+
+TEST(FlightLoop, ScaleEstimationCorrectsAMapTheInitialisationScaledWrong) {
+  const ScaleFlight off = FlyWithBiasedImu(false);
+  const ScaleFlight on = FlyWithBiasedImu(true);
+  std::printf("off: lambda %.4f err %.4f goals %zu; on: lambda %.4f applied %.4f err %.4f goals %zu t %.1f\n", off.lambda_before, off.max_error_after, off.report.goals_reached, on.lambda_before, on.report.scale_applied, on.max_error_after, on.report.goals_reached, FirstEventTime(on.report, "scale"));
+  // The bias made the map larger than the world.
+  EXPECT_GT(off.lambda_before, 1.04);
+  EXPECT_EQ(off.report.scale_corrections, 0);
+  EXPECT_FALSE(off.report.scale_lambda.has_value());
+  ASSERT_GE(on.report.scale_corrections, 1);
+  EXPECT_GT(on.lambda_before, 1.04);
+  // The correction took out what the truth shows, to 2 %.
+  EXPECT_NEAR(on.report.scale_applied * on.lambda_before, 1.0, 0.02)
+      << on.report.scale_applied << " x " << on.lambda_before;
+  ASSERT_TRUE(on.report.scale_lambda.has_value());
+  EXPECT_NEAR(*on.report.scale_lambda, 1.0, 0.02);
+  EXPECT_GT(on.report.scale_windows, 30);
+  EXPECT_EQ(on.report.collisions, 0u);
+  EXPECT_LT(on.max_error_after, 0.6 * off.max_error_after)
+      << on.max_error_after << " vs " << off.max_error_after;
 }
 
 // The final approach suspends the periodic replan, so a target the vehicle

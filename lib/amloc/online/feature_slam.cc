@@ -106,6 +106,29 @@ std::optional<Eigen::Vector3d> FeatureSlam::TriangulatePair(const TrackElement& 
   return x;
 }
 
+namespace {
+// cam_from_world of a camera whose centre moves to centre + s (C - centre).
+Rigid3d ScaledPose(const Rigid3d& cam_from_world, double s, const Eigen::Vector3d& centre) {
+  const Eigen::Vector3d c = centre + s * (cam_from_world.CentreOfCamFromWorld() - centre);
+  return Rigid3d(cam_from_world.rotation, -(cam_from_world.rotation * c));
+}
+}  // namespace
+
+void FeatureSlam::Rescale(double s, const Eigen::Vector3d& centre) {
+  for (auto& [id, kf] : map_.mutable_keyframes()) {
+    kf.cam_from_world = ScaledPose(kf.cam_from_world, s, centre);
+    // The translation part of the pose covariance scales; simpler to drop
+    // it than to carry it (the measures do not read it).
+    kf.pose_covariance.reset();
+  }
+  for (auto& [id, p] : map_.mutable_points()) {
+    p.xyz = centre + s * (p.xyz - centre);
+    if (p.covariance) *p.covariance *= s * s;
+  }
+  last_pose_ = ScaledPose(last_pose_, s, centre);
+  ++map_version_;
+}
+
 void FeatureSlam::SetFirstKeyframe(const LinkFrame& frame, const Rigid3d& world_from_cam) {
   THROW_CHECK(map_.keyframes().empty());
   AddKeyframe(frame, world_from_cam.Inverse(), {});

@@ -146,6 +146,11 @@ class FeatureSlam {
   FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior);
 
   const Map& map() const { return map_; }
+  // Scales the map about `centre` by s > 0 (Localizer::Rescale): keyframe
+  // centres, points and the last tracked pose; the local BAs that follow
+  // hold the two initial keyframes where the scaling put them, so the new
+  // scale stays.
+  void Rescale(double s, const Eigen::Vector3d& centre);
   // Incremented whenever the map changes (keyframe, BA).
   uint64_t map_version() const { return map_version_; }
   const FeatureSlamStats& stats() const { return stats_; }

@@ -118,6 +118,7 @@ std::string FlightOptions::Check() const {
   if (!(final_approach_slack_s >= 0)) return "final_approach_slack_s must be >= 0";
   if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
+  if (scale_estimation && !scale.Check().empty()) return "scale: " + scale.Check();
   if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
     return "dead_reckoning must be auto, imu or odometry";
   if (!(init_max_baseline_m > localizer.init_min_baseline_m))
@@ -213,6 +214,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["goals_reached"] = r.goals_reached;
   j["goal_times_s"] = r.goal_times_s;
   j["goal_view_landmarks"] = r.goal_view_landmarks;
+  j["goal_true_errors_m"] = r.goal_true_errors_m;
+  j["goal_true_yaw_errors_rad"] = r.goal_true_yaw_errors_rad;
   j["collisions"] = r.collisions;
   j["localization_losses"] = r.localization_losses;
   j["recoveries"] = r.recoveries;
@@ -235,6 +238,11 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["dead_reckoning"] = r.dead_reckoning;
   j["accel_bias_estimate"] = {r.accel_bias_estimate.x(), r.accel_bias_estimate.y(),
                               r.accel_bias_estimate.z()};
+  j["scale_lambda"] = r.scale_lambda ? nlohmann::json(*r.scale_lambda) : nlohmann::json(nullptr);
+  j["scale_sigma"] = r.scale_sigma ? nlohmann::json(*r.scale_sigma) : nlohmann::json(nullptr);
+  j["scale_windows"] = r.scale_windows;
+  j["scale_corrections"] = r.scale_corrections;
+  j["scale_applied"] = r.scale_applied;
   j["landed"] = r.landed;
   j["duration_s"] = r.duration_s;
   j["wall_time_s"] = r.wall_time_s;
@@ -384,6 +392,10 @@ struct FlightLoop::Impl {
   // Fuses the fixes with the dead reckoning and says how uncertain the
   // dead-reckoned position is (fix_filter.h).
   FixFilter fix_filter;
+  // The map's metric scale from the IMU (FlightOptions::scale_estimation),
+  // and its window count when last looked at.
+  ScaleEstimator scale_estimator;
+  int scale_checked_windows = 0;
   bool has_estimate = false;
   TrackingState tracking = TrackingState::kNotInitialized;
   int found = 0, attempted = 0;
@@ -455,7 +467,7 @@ struct FlightLoop::Impl {
 
   Impl(DroneLink* l, const FlightOptions& opts, const sim::World* w)
       : link(l), o(opts), world(w), occupancy(FlightOccupancyOptions(opts)),
-        fix_filter(opts.dead_reckoning_filter) {
+        fix_filter(opts.dead_reckoning_filter), scale_estimator(opts.scale) {
     cam_from_body = sim::ForwardCamFromBody(o.camera_offset);
     if (o.collision_at_body) o.planner_options.collision_centre_in_cam = cam_from_body.translation;
     o.planner_options.current_collision_radius =
@@ -696,6 +708,12 @@ struct FlightLoop::Impl {
           r.state == TrackingState::kGood ? o.fix_sigma_good_m : o.fix_sigma_poor_m);
       last_good = BodyOf(r.world_from_cam);
     }
+    if (o.scale_estimation) {
+      if (r.has_pose && r.state == TrackingState::kGood && !r.relocalised)
+        scale_estimator.AddFix(f.capture_time, BodyOf(r.world_from_cam).position);
+      else
+        scale_estimator.Break();
+    }
     if (r.state == TrackingState::kLost && before != TrackingState::kLost) {
       ++report.localization_losses;
       lost_since = link->Now();
@@ -711,6 +729,51 @@ struct FlightLoop::Impl {
       ++report.relocalisations;
       Event("relocalised", "after " + Fixed(link->Now() - lost_since, 1) + " s");
     }
+  }
+
+  // ---- Metric scale (FlightOptions::scale_estimation).
+  // Applies a correction when the IMU's estimate asks for one; true if it did.
+  bool MaybeCorrectScale() {
+    if (!o.scale_estimation || use_odometry || !dr || tracking != TrackingState::kGood) return false;
+    if (scale_estimator.windows() == scale_checked_windows) return false;
+    scale_checked_windows = scale_estimator.windows();
+    const auto e = scale_estimator.Estimate();
+    if (!e || !scale_estimator.WantsCorrection(*e)) return false;
+    const double s = 1.0 / e->lambda;
+    ApplyScale(s, CamPose(BodyPose{o.start_position, o.start_yaw}).translation);
+    ++report.scale_corrections;
+    report.scale_applied *= s;
+    Event("scale", "map scaled by " + Fixed(s, 4) + " about the start camera centre (IMU: lambda " +
+                       Fixed(e->lambda, 4) + " +- " + Fixed(e->sigma, 4) + " over " +
+                       std::to_string(e->windows) + " windows)");
+    return true;
+  }
+  // Scales the map and everything the loop keeps in its frame by s about c,
+  // and rebuilds the OctoMap from the scaled map.
+  void ApplyScale(double s, const Eigen::Vector3d& c) {
+    const auto point = [&](Eigen::Vector3d& p) { p = c + s * (p - c); };
+    const auto body = [&](BodyPose& b) { point(b.position); };
+    localizer->Rescale(s, c);
+    scale_estimator.Rescale(s, c);
+    Eigen::Vector3d p = dr->position();
+    point(p);
+    dr->Reset(p, s * dr->velocity(), dr->yaw());
+    for (DrSample& h : dr_history) {
+      body(h.pose);
+      h.velocity *= s;
+    }
+    body(last_good);
+    body(ref.from);
+    body(ref.to);
+    body(final_approach_from);
+    body(retreat_to);
+    for (Rigid3d& wc : explored) point(wc.translation);
+    for (Rigid3d& wc : loss_poses) point(wc.translation);
+    occupancy = OccupancyMap(FlightOccupancyOptions(o));
+    occupancy.CarveFreeCuboid(CamPose(BodyPose{o.start_position, o.start_yaw}), gravity,
+                              o.occupancy.initial_free_size);
+    snapshot_version = ~0ULL;
+    RefreshSnapshot();
   }
 
   // ---- Planning.
@@ -737,6 +800,11 @@ struct FlightLoop::Impl {
     const double t = link->Now();
     report.goal_times_s.push_back(t - goal_start_time);
     ++report.goals_reached;
+    const LinkState st = link->State();
+    if (st.has_truth) {
+      report.goal_true_errors_m.push_back((st.true_position - goals[goal_index].position).norm());
+      report.goal_true_yaw_errors_rad.push_back(std::abs(WrapAngle(st.true_yaw - goals[goal_index].yaw)));
+    }
     Event("goal", "goal " + std::to_string(goals[goal_index].id) + " reached after " +
                       Fixed(t - goal_start_time, 1) + " s");
     ++goal_index;
@@ -1383,6 +1451,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     const auto imu = link.PollImu();
     for (const auto& m : imu) {
       s.imu_buffer.push_back(m);
+      if (o.scale_estimation && s.dr && !s.use_odometry)
+        s.scale_estimator.AddImu(s.ToSample(m), s.dr->yaw());
       s.Integrate(m);
     }
     while (!s.imu_buffer.empty() && s.imu_buffer.front().time < now - 5.0) s.imu_buffer.pop_front();
@@ -1542,6 +1612,11 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           if (s.phase == Phase::kFly) cmd = s.Control();
           break;
         }
+        if (s.MaybeCorrectScale()) {
+          s.Plan("scale corrected");
+          if (s.phase == Phase::kFly) cmd = s.Control();
+          break;
+        }
         const bool mode_changed = o.planner == "paper" && !s.trigger_class.empty() &&
                                   tc != s.trigger_class;
         if (now - s.last_plan_time >= o.replan_period_s) {
@@ -1635,6 +1710,15 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     } else {
       s.last_command_world.setZero();
     }
+    if (o.scale_estimation) {
+      // The scale estimate's instrument: the reference's feed-forward
+      // velocity while the loop flies one (FlightOptions::scale_estimation).
+      Eigen::Vector3d v_ff = Eigen::Vector3d::Zero();
+      double w_ff = 0.0;
+      if (s.has_ref && s.phase == Phase::kFly && !s.silent && !paused_ && !takeover_)
+        s.ref.At(now, &v_ff, &w_ff);
+      s.scale_estimator.AddInstrument(now, v_ff);
+    }
 
     // Mode time.
     s.report.mode_time_s[last_mode_for_time] += now - last_tick_time;
@@ -1690,6 +1774,13 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   FlightReport& r = s.report;
   r.duration_s = link.Now();
   if (!s.use_odometry) r.accel_bias_estimate = s.fix_filter.accel_bias();
+  if (o.scale_estimation) {
+    if (const auto e = s.scale_estimator.Estimate()) {
+      r.scale_lambda = e->lambda;
+      r.scale_sigma = e->sigma;
+    }
+    r.scale_windows = s.scale_estimator.windows();
+  }
   r.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (r.end_reason.empty()) r.end_reason = "ended";

@@ -82,6 +82,7 @@
 #include "amloc/occupancy/occupancy_map.h"
 #include "amloc/online/drone_link.h"
 #include "amloc/online/fix_filter.h"
+#include "amloc/online/scale_estimator.h"
 #include "amloc/online/localizer.h"
 #include "amloc/planning/evaluator.h"
 #include "amloc/planning/planner.h"
@@ -316,6 +317,19 @@ struct FlightOptions {
   // fix (m, > 0) when tracking is good / poor (few inliers). The known start
   // pose and the initialisation's keyframe count as good.
   FixFilterOptions dead_reckoning_filter;
+  // Metric scale correction (our extension, session 15; scale_estimator.h;
+  // opt-in: `amloc fly --scale-estimation`): the map's scale, which the
+  // initialisation's dead-reckoned baseline sets, is estimated from the IMU
+  // over the flight (the velocity changes the good-tracking fixes show
+  // against those the accelerometer measures), and when the estimate asks
+  // for it (ScaleEstimatorOptions: enough windows, precise, off by more than
+  // the threshold) the map is scaled by 1 / lambda about the start camera
+  // centre, with everything the loop holds in its frame (the dead
+  // reckoning, the reference, the remembered poses) and the OctoMap rebuilt
+  // from the scaled map; then the loop plans. Only with IMU dead reckoning;
+  // not during a final approach or a recovery.
+  bool scale_estimation = false;
+  ScaleEstimatorOptions scale;
   double fix_sigma_good_m = 0.02;
   double fix_sigma_poor_m = 0.1;
 
@@ -417,6 +431,12 @@ struct FlightReport {
   size_t goals_total = 0;
   size_t goals_reached = 0;
   std::vector<double> goal_times_s;  // time to reach each reached goal (s, since the previous)
+  // Simulator only: per reached goal, the distance (m) of the true body
+  // position from the goal's position when the loop declared it reached
+  // (it does so on the estimate), and the true yaw's error (rad, absolute).
+  // Empty without ground truth.
+  std::vector<double> goal_true_errors_m;
+  std::vector<double> goal_true_yaw_errors_rad;
   // With the simulator's world: per goal received (in order), the world's
   // landmarks in the forward camera's view at the goal's body pose (in the
   // image, in front, not occluded; no recognition draws): what any map could
@@ -457,6 +477,15 @@ struct FlightReport {
   // The accelerometer bias estimate at the end (body frame, m/s^2;
   // FixFilterOptions::estimate_accel_bias; zero without it or on odometry).
   Eigen::Vector3d accel_bias_estimate = Eigen::Vector3d::Zero();
+  // The IMU's scale estimate at the end (FlightOptions::scale_estimation:
+  // lambda, map units per metre in the map's current units, with its
+  // standard deviation and windows; unset without it or before two
+  // windows), the corrections applied, and their product (the factor the
+  // map was scaled by in all).
+  std::optional<double> scale_lambda, scale_sigma;
+  int64_t scale_windows = 0;
+  int64_t scale_corrections = 0;
+  double scale_applied = 1.0;
   bool landed = false;
   double duration_s = 0.0;   // link time
   double wall_time_s = 0.0;

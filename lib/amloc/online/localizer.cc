@@ -42,6 +42,7 @@ class FeatureLocalizer : public Localizer {
     return r;
   }
   uint64_t map_version() const override { return slam_.map_version(); }
+  void Rescale(double s, const Eigen::Vector3d& centre) override { slam_.Rescale(s, centre); }
   Map MapSnapshot() const override { return slam_.map(); }
   LocalizerStats Stats() const override {
     const auto& s = slam_.stats();
@@ -150,6 +151,12 @@ class OrbLocalizer : public Localizer {
     return r;
   }
   uint64_t map_version() const override { return version_; }
+  // world_from_slam becomes the scaling about `centre` after it.
+  void Rescale(double s, const Eigen::Vector3d& centre) override {
+    world_from_slam_.scale *= s;
+    world_from_slam_.translation = centre + s * (world_from_slam_.translation - centre);
+    ++version_;
+  }
   Map MapSnapshot() const override {
     Map m = slam_->MapCopy();
     for (auto& [id, kf] : m.mutable_keyframes())

@@ -57,6 +57,11 @@ class Localizer {
   // The map in the flight's world frame.
   virtual Map MapSnapshot() const = 0;
   virtual LocalizerStats Stats() const = 0;
+  // Scales the map about `centre` (world frame) by s > 0: every keyframe
+  // centre and point X becomes centre + s (X - centre), rotations stay, and
+  // the poses tracked from then on follow (a metric scale correction,
+  // FlightOptions::scale_estimation). Changes map_version().
+  virtual void Rescale(double s, const Eigen::Vector3d& centre) = 0;
 };
 
 struct LocalizerOptions {
