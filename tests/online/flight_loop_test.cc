@@ -939,7 +939,11 @@ TEST(FlightLoop, SubcellsNarrowOnlyLeavesTheOtherCyclesAlone) {
 // it the map, too large. With scale_estimation the IMU's estimate corrects
 // the map during the flight: the scale the correction applied matches the
 // one the truth shows before it (est - c0 against true - c0), and after it
-// the estimate is metric again; without the option the error stays.
+// the estimate is metric again; without the option the error stays. Goals
+// 2.5 m ahead of the start and back in lab_rich (the error of a scale is
+// its distance from the start). Measured: lambda 1.05 before the
+// correction at 63 s, 0.968 applied; the largest position error of the last
+// 30 s 0.05 m against 0.13 m without.
 struct ScaleFlight {
   FlightReport report;
   double lambda_before = 0.0;     // from the truth, the ticks before the correction
@@ -978,7 +982,6 @@ ScaleFlight FlyWithBiasedImu(bool scale_estimation) {
 TEST(FlightLoop, ScaleEstimationCorrectsAMapTheInitialisationScaledWrong) {
   const ScaleFlight off = FlyWithBiasedImu(false);
   const ScaleFlight on = FlyWithBiasedImu(true);
-  std::printf("off: lambda %.4f err %.4f goals %zu; on: lambda %.4f applied %.4f err %.4f goals %zu t %.1f\n", off.lambda_before, off.max_error_after, off.report.goals_reached, on.lambda_before, on.report.scale_applied, on.max_error_after, on.report.goals_reached, FirstEventTime(on.report, "scale"));
   // The bias made the map larger than the world.
   EXPECT_GT(off.lambda_before, 1.04);
   EXPECT_EQ(off.report.scale_corrections, 0);
