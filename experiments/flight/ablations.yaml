@@ -107,5 +107,5 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf]
     args: [--faults, all-on, --max-duration, 300, --no-plots]

@@ -31,11 +31,12 @@
 // X = [dS(D), -dS(E)].
 //   Least squares is biased here: dS(D) carries the accelerometer's white
 //   noise (a velocity random walk, q^2 window_s per axis), and noise in a
-//   regressor pulls the slope toward zero. In the random worlds that took 2-3
-//   % off lambda (lambda 1.03 for a true 1.06). So when the caller gives an
-//   instrument, a velocity it commanded (AddInstrument: the reference's
-//   feed-forward velocity, which the vehicle follows and which knows nothing
-//   of the IMU's or the camera's noise), lambda is the instrumental-variables
+//   regressor pulls the slope toward zero: in the flight test of a map 6 %
+//   too large least squares said 1.03 (random seed 48: 1.09 for 1.11). So
+//   when the caller gives an instrument, a velocity it commanded
+//   (AddInstrument: the reference's feed-forward velocity, which the vehicle
+//   follows and which knows nothing of the IMU's or the camera's noise),
+//   lambda is the instrumental-variables
 //   estimate: Z = [dU, -dS(E)] with dU the change of the instrument's mean
 //   over the same fit windows, theta = (Z^T X)^-1 Z^T y, covariance
 //   sigma^2 (Z^T X)^-1 Z^T Z (X^T Z)^-1, sigma^2 the residual variance
@@ -77,7 +78,10 @@ struct ScaleEstimatorOptions {
   // When the flight loop applies a correction (FlightLoop): at least
   // min_windows windows, a relative standard deviation of lambda at most
   // max_relative_sigma, and |lambda - 1| at least min_correction and at
-  // least min_correction_sigmas standard deviations.
+  // least min_correction_sigmas standard deviations. With 10 windows and
+  // 1.5 % one flight of 100 (random seed 74) was corrected 7 % the wrong
+  // way: a few windows with little motion make the instrument weak and its
+  // standard deviation too small (docs/online.md, "Metric scale").
   int min_windows = 30;
   double max_relative_sigma = 0.01;
   double min_correction = 0.02;
