@@ -73,12 +73,18 @@ def plan_ms(run_dir):
     return (ms[n // 2] if n % 2 else 0.5 * (ms[n // 2 - 1] + ms[n // 2])), n
 
 
-def closest_approach(run_dir, rec):
-    """Smallest true distance (m) of the vehicle to the last goal over the
-    flight (ticks.csv true_x/y/z against the goal file's last position); None
-    when the goal lies within 1 m of the start."""
+def last_goal_position(run_dir, rec):
+    """The last goal's position: from the run's scene.json (amloc fly writes
+    the goals it flew there), else from the goal file of the command (which
+    may have been a temporary file since removed: then None)."""
+    scene = os.path.join(run_dir, "scene.json")
+    if os.path.exists(scene):
+        with open(scene) as f:
+            goals = json.load(f).get("goals") or []
+        if goals:
+            return tuple(float(x) for x in goals[-1]["position"])
     cmd = rec.get("command", [])
-    if "--goals" not in cmd or not os.path.exists(os.path.join(run_dir, "ticks.csv")):
+    if "--goals" not in cmd:
         return None
     g = cmd[cmd.index("--goals") + 1]
     g = g if os.path.isabs(g) else os.path.join(ROOT, g)
@@ -88,7 +94,48 @@ def closest_approach(run_dir, rec):
         goals = list(csv.DictReader(f))
     if not goals:
         return None
-    gx, gy, gz = (float(goals[-1][k]) for k in ("tx", "ty", "tz"))
+    return tuple(float(goals[-1][k]) for k in ("tx", "ty", "tz"))
+
+
+def goal_true_error(run_dir, report):
+    """The largest true distance (m) of the body from a goal at the tick the
+    flight declared it reached (it decides on the estimate): report.json's
+    goal_true_errors_m, or for reports before it the truth of the first tick
+    of ticks.csv with the next goal index, against scene.json's goals. None
+    when no goal was reached or neither source is there."""
+    if "goal_true_errors_m" in report:
+        e = report["goal_true_errors_m"]
+        return max(e) if e else None
+    scene, ticks = os.path.join(run_dir, "scene.json"), os.path.join(run_dir, "ticks.csv")
+    if not report.get("goals_reached") or not (os.path.exists(scene) and os.path.exists(ticks)):
+        return None
+    with open(scene) as f:
+        goals = json.load(f).get("goals") or []
+    worst, last = None, None
+    with open(ticks) as f:
+        for r in csv.DictReader(f):
+            try:
+                gi = int(r["goal_index"])
+                p = [float(r[k]) for k in ("true_x", "true_y", "true_z")]
+            except (KeyError, ValueError):
+                continue
+            if last is not None and gi > last and last < len(goals):
+                d = math.dist(p, [float(x) for x in goals[last]["position"]])
+                worst = d if worst is None else max(worst, d)
+            last = gi
+    return worst
+
+
+def closest_approach(run_dir, rec):
+    """Smallest true distance (m) of the vehicle to the last goal over the
+    flight (ticks.csv true_x/y/z against the last goal's position); None
+    when the goal lies within 1 m of the start."""
+    if not os.path.exists(os.path.join(run_dir, "ticks.csv")):
+        return None
+    goal = last_goal_position(run_dir, rec)
+    if goal is None:
+        return None
+    gx, gy, gz = goal
     best = None
     with open(os.path.join(run_dir, "ticks.csv")) as f:
         for r in csv.DictReader(f):
@@ -101,6 +148,14 @@ def closest_approach(run_dir, rec):
                 return None  # the goal is at the start (lab360): no approach to measure
             best = d if best is None else min(best, d)
     return best
+
+
+def median(values):
+    v = sorted(float(x) for x in values if x is not None)
+    if not v:
+        return None
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
 def mean_std(values):
@@ -148,6 +203,7 @@ def load(out):
             _dir=d)
         row["plan_ms_median"], row["plan_cycles"] = plan_ms(d)
         row["closest_goal_distance_m"] = closest_approach(d, rec)
+        row["goal_true_error_m"] = goal_true_error(d, report)
         mt = report.get("mode_time_s") or {}
         row["hover_share"] = (mt.get("hover", 0.0) / report["duration_s"]
                               if report.get("duration_s") else None)
@@ -205,6 +261,9 @@ def group_stats(rows):
         plan_ms_median_mean=mean_std([r["plan_ms_median"] for r in rows])[0],
         closest_goal_distance_mean_m=mean_std([r["closest_goal_distance_m"] for r in rows])[0],
         hover_share_mean=mean_std([r["hover_share"] for r in rows])[0],
+        goal_true_error_median_m=median([r["goal_true_error_m"] for r in rows]),
+        goal_true_error_max_m=max([r["goal_true_error_m"] for r in rows
+                                   if r["goal_true_error_m"] is not None], default=None),
         seeds=sorted(set(r["seed"] for r in rows)))
 
 
@@ -228,7 +287,8 @@ ROW_KEYS = ["id", "experiment", "variant", "world", "seed", "repetition", "exit_
             "localization_losses", "recoveries", "recoveries_successful", "end_reason",
             "exploration_entries", "duration_s",
             "time_to_goal_s", "map_wall_rms_m", "map_points", "snapshots", "snapshots_readable",
-            "plan_cycles", "plan_ms_median", "closest_goal_distance_m", "hover_share"]
+            "plan_cycles", "plan_ms_median", "closest_goal_distance_m", "hover_share",
+            "goal_true_error_m"]
 
 
 def is_timing_key(k):
@@ -570,7 +630,11 @@ def main():
                    if g["snapshots_total"] else "not checked"),
                row("flights where amloc fly failed (no report)",
                    lambda g: "%d" % g["flights_without_report"]),
-               row("hovering (share, mean)", lambda g: fmt(g["hover_share_mean"], 2)), ""]
+               row("hovering (share, mean)", lambda g: fmt(g["hover_share_mean"], 2)),
+               row("true distance from the goal when declared reached (m; the flight decides "
+                   "on the estimate; median / max over flights)",
+                   lambda g: "%s / %s" % (fmt(g["goal_true_error_median_m"], 2),
+                                          fmt(g["goal_true_error_max_m"], 2))), ""]
         all_reasons = sorted({k for g in groups.values() for k in g["end_reasons"]})
         md += ["| how the flights ended | " + " | ".join("`%s`" % v for v in variants) + " |",
                "|---|" + "---|" * len(variants)] + [

@@ -52,6 +52,10 @@ variants:
   # must also keep out of the sub-cells of free cells that no ray verified
   # next to unknown or occupied cells (docs/planning.md, "Occupancy").
   paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
+  # paper-q-fa-subn with the map's metric scale estimated from the IMU and
+  # the map corrected when it is off (session 15, `amloc fly
+  # --scale-estimation`; docs/online.md, "Metric scale").
+  paper-q-fa-subn-sc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation]
   naive: [--planner, naive]
   d-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, d-opt]
   e-opt: [--planner, paper, --new-keyframe-exploration, --quality-source, e-opt]
@@ -64,7 +68,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper, paper-rules, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-rules, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-fa-subn-sc, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
   # Sensitivity to texture: the same turn in the lab with four times the
@@ -77,7 +81,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-fa-subn-sc, naive, d-opt, e-opt, t-opt]
     args: [--max-duration, 600]
 
   # Sec. VI-E: from the lower level up the stairs to the upper level, initial
@@ -87,7 +91,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-rules, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-rules, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-fa-subn-sc, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # Sensitivity to texture: the same stairs with four times the marks per m^2
@@ -99,7 +103,7 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-m05, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-fa-subn-sc, paper-q-m05, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # The stairs with the goal 0.7 m instead of 1.2 m above the upper level
@@ -111,7 +115,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-m05, naive, d-opt, e-opt, t-opt]
+    variants: [paper, paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-fa-subn-sc, paper-q-m05, naive, d-opt, e-opt, t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600]
 
   # paper-q first: with the paper's q_min 0.35 most flights time out (session
@@ -122,7 +126,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-m05, paper]
+    variants: [paper-q, paper-q-fa, paper-q-fa-gs, paper-q-fa-subn, paper-q-fa-subn-sc, paper-q-m05, paper]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
 
