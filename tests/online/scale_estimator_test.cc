@@ -102,6 +102,7 @@ TEST(ScaleEstimator, ExactDataGiveTheScaleBack) {
   // curved trajectory, which is the only error.
   EXPECT_NEAR(e->lambda, 1.08, 0.002);
   EXPECT_NEAR(e->accel_bias.norm(), 0.0, 0.01);
+  EXPECT_EQ(e->instrument_correlation, 0.0);  // no instrument: least squares
 }
 
 TEST(ScaleEstimator, EstimatesTheScaleAndTheBiasTogether) {
@@ -133,6 +134,9 @@ TEST(ScaleEstimator, NoisyDataStayWithinTheStatedSigma) {
     EXPECT_GT(e->sigma, 0.0);
     EXPECT_LT(e->sigma, 0.03);
     EXPECT_NEAR(e->lambda, 1.08, 4.0 * e->sigma) << "seed " << seed;
+    // The true velocity is a strong instrument for the IMU's velocity change.
+    EXPECT_GT(e->instrument_correlation, 0.9);
+    EXPECT_LE(e->instrument_correlation, 1.0);
     if (std::abs(e->lambda - 1.08) <= 2.0 * e->sigma) ++within;
   }
   // About 95 % within 2 sigma if the sigma is honest: at least 7 of 10.

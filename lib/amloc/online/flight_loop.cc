@@ -745,7 +745,8 @@ struct FlightLoop::Impl {
     report.scale_applied *= s;
     Event("scale", "map scaled by " + Fixed(s, 4) + " about the start camera centre (IMU: lambda " +
                        Fixed(e->lambda, 4) + " +- " + Fixed(e->sigma, 4) + " over " +
-                       std::to_string(e->windows) + " windows)");
+                       std::to_string(e->windows) + " windows, instrument correlation " +
+                       Fixed(e->instrument_correlation, 3) + ")");
     return true;
   }
   // Scales the map and everything the loop keeps in its frame by s about c,

@@ -214,6 +214,8 @@ std::optional<ScaleEstimate> ScaleEstimator::Estimate() const {
   e.sigma = std::sqrt(rss / dof * std::max(0.0, cov_unit(0, 0)));
   e.accel_bias = theta.tail<3>() / theta(0);
   e.windows = windows_;
+  if (has_instrument_ && ztz_(0, 0) > 0 && xtx_(0, 0) > 0)
+    e.instrument_correlation = ztx_(0, 0) / std::sqrt(ztz_(0, 0) * xtx_(0, 0));
   return e;
 }
 

@@ -95,6 +95,9 @@ struct ScaleEstimate {
   double sigma = 0.0;   // standard deviation of lambda
   Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  // b = c / lambda (body, m/s^2)
   int windows = 0;
+  // The instrument's strength: the correlation (about zero) of dU with dS(D)
+  // over the windows' rows; 0 without an instrument.
+  double instrument_correlation = 0.0;
 };
 
 class ScaleEstimator {
