@@ -79,9 +79,9 @@ struct ScaleEstimatorOptions {
   // min_windows windows, a relative standard deviation of lambda at most
   // max_relative_sigma, and |lambda - 1| at least min_correction and at
   // least min_correction_sigmas standard deviations. With 10 windows and
-  // 1.5 % one flight of 100 (random seed 74) was corrected 7 % the wrong
-  // way: a few windows with little motion make the instrument weak and its
-  // standard deviation too small (docs/online.md, "Metric scale").
+  // 1.5 % two flights of 100 ended further from scale 1 (random seed 74 by
+  // 4.5 %, corrected after a link lag: the map grown after a lag need not
+  // share one scale; docs/online.md, "Metric scale").
   int min_windows = 30;
   double max_relative_sigma = 0.01;
   double min_correction = 0.02;
