@@ -36,7 +36,8 @@ PAPER = {
                "exploration_entries_mean": 1.33, "exploration_entries_std": 1.03,
                "collisions": 0, "localization_losses": 0},
 }
-VARIANT_ORDER = ["paper", "paper-rules", "paper-q", "paper-q-fa", "paper-q-fa-gs", "paper-q-m05", "naive", "d-opt", "e-opt", "t-opt"]
+VARIANT_ORDER = ["paper", "paper-rules", "paper-q", "paper-q-fa", "paper-q-fa-gs", "paper-q-fa-subn",
+                 "paper-q-fa-subn-sc", "paper-q-m05", "naive", "d-opt", "e-opt", "t-opt"]
 
 
 def first(report, *names):
