@@ -67,11 +67,8 @@ def plan_ms(run_dir):
     if not os.path.exists(path):
         return None, 0
     with open(path) as f:
-        ms = sorted(float(r["ms"]) for r in csv.DictReader(f) if r.get("ms"))
-    if not ms:
-        return None, 0
-    n = len(ms)
-    return (ms[n // 2] if n % 2 else 0.5 * (ms[n // 2 - 1] + ms[n // 2])), n
+        ms = [float(r["ms"]) for r in csv.DictReader(f) if r.get("ms")]
+    return median(ms), len(ms)
 
 
 def last_goal_position(run_dir, rec):

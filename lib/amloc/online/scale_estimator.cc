@@ -30,11 +30,10 @@ ScaleEstimator::ScaleEstimator(const ScaleEstimatorOptions& options) : options_(
 
 void ScaleEstimator::AddImu(const sim::ImuSample& s, double yaw) {
   const Eigen::Matrix3d r = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  if (!has_imu_) {
+  if (integrals_.empty()) {
     // The integrals start at the beginning of the first sample's step.
     total_.t = s.time - s.dt;
     integrals_.push_back(total_);
-    has_imu_ = true;
   }
   // Dead reckoning's discretisation: v <- v + a dt, p <- p + v dt.
   total_.t = s.time;
@@ -43,10 +42,12 @@ void ScaleEstimator::AddImu(const sim::ImuSample& s, double yaw) {
   total_.r += r * s.dt;
   total_.e += total_.r * s.dt;
   integrals_.push_back(total_);
-  // Keep what the open window and the velocity fits can still ask for.
-  const double keep = options_.window_s + 2.0 * options_.velocity_halfwidth_s + 5.0;
-  while (integrals_.size() > 2 && integrals_[1].t < s.time - keep) integrals_.pop_front();
+  while (integrals_.size() > 2 && integrals_[1].t < s.time - KeepSeconds()) integrals_.pop_front();
   TryAnchor();
+}
+
+double ScaleEstimator::KeepSeconds() const {
+  return options_.window_s + 2.0 * options_.velocity_halfwidth_s + 5.0;
 }
 
 void ScaleEstimator::AddFix(double t, const Eigen::Vector3d& position) {
@@ -69,8 +70,7 @@ void ScaleEstimator::Break() {
 void ScaleEstimator::AddInstrument(double t, const Eigen::Vector3d& u) {
   instruments_.push_back(Instrument{t, u});
   has_instrument_ = true;
-  const double keep = options_.window_s + 2.0 * options_.velocity_halfwidth_s + 5.0;
-  while (instruments_.size() > 2 && instruments_[1].t < t - keep) instruments_.pop_front();
+  while (instruments_.size() > 2 && instruments_[1].t < t - KeepSeconds()) instruments_.pop_front();
 }
 
 Eigen::Vector3d ScaleEstimator::InstrumentMean(double t0, double t1) const {

@@ -111,8 +111,8 @@ class ScaleEstimator {
   // in time order, e.g. once per control tick): held until the next sample.
   void AddInstrument(double t, const Eigen::Vector3d& u);
   // A visual fix of the body position (map units) at time t (fixes in time
-  // order; a fix older than the last IMU sample is fine, one newer than it
-  // waits for nothing: its window closes when the IMU has caught up).
+  // order). Fixes may run ahead of the IMU samples (or behind them): an
+  // anchor is taken once the IMU has reached every fix of its fit.
   void AddFix(double t, const Eigen::Vector3d& position);
   // No window spans the time up to the next fix.
   void Break();
@@ -156,13 +156,15 @@ class ScaleEstimator {
   // the fixes yet; -2: the fixes start before the IMU.
   int AnchorAt(double t, Anchor* anchor) const;
   void TryAnchor();
+  // How far back (s) the IMU integrals and the instrument are kept: what the
+  // open window and its velocity fits can still ask for.
+  double KeepSeconds() const;
 
   ScaleEstimatorOptions options_;
   std::deque<Fix> fixes_;
   std::deque<Integral> integrals_;
   Integral total_{0.0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(),
                   Eigen::Matrix3d::Zero()};
-  bool has_imu_ = false;
   std::optional<Anchor> last_anchor_;
   double next_anchor_t_ = 0.0;
   bool chain_open_ = false;
