@@ -67,6 +67,7 @@ struct FlyCliOptions {
   bool scale_estimation = false;
   int scale_min_windows = ScaleEstimatorOptions().min_windows;
   double scale_max_sigma = ScaleEstimatorOptions().max_relative_sigma;
+  double start_rest_sigmas = online::FlightOptions().start_rest_sigmas;
   double narrow_collision_margin = online::FlightOptions().narrow_collision_margin_m;
   bool realtime = false;
   double max_duration = 600.0;
@@ -183,6 +184,8 @@ void Run(const FlyCliOptions& o) {
                      "must be >= 2 (got " + std::to_string(o.scale_min_windows) + ")");
   if (!(o.scale_max_sigma > 0) || !std::isfinite(o.scale_max_sigma))
     throw InputError("--scale-max-sigma", "", "scale-max-sigma", "must be a number > 0");
+  if (!(o.start_rest_sigmas >= 0) || !std::isfinite(o.start_rest_sigmas))
+    throw InputError("--start-rest-sigmas", "", "start-rest-sigmas", "must be a number >= 0");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
     throw InputError(o.output, "", "-o", "exists and is not a directory");
 
@@ -238,6 +241,7 @@ void Run(const FlyCliOptions& o) {
   fo.scale_estimation = o.scale_estimation;
   fo.scale.min_windows = o.scale_min_windows;
   fo.scale.max_relative_sigma = o.scale_max_sigma;
+  fo.start_rest_sigmas = o.start_rest_sigmas;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
   fo.narrow_collision_margin_m = o.narrow_collision_margin;
@@ -578,6 +582,12 @@ void Setup(CLI::App& app) {
   sub->add_option("--scale-max-sigma", o->scale_max_sigma,
                   "--scale-estimation corrects only when the estimate's relative standard "
                   "deviation is at most this (> 0)")
+      ->capture_default_str();
+  sub->add_option("--start-rest-sigmas", o->start_rest_sigmas,
+                  "The initialisation's rest test: the IMU since the start rejects the rest when "
+                  "a velocity component at the first keyframe exceeds this many standard "
+                  "deviations, and the dead reckoning starts with that velocity (a gust in the "
+                  "settle); 0: always assume rest (docs/online.md, 'Initialisation')")
       ->capture_default_str();
   sub->add_option("--collision-margin", o->collision_margin,
                   "Added to the vehicle's 0.3 m radius for every planned target and trajectory "

@@ -999,6 +999,77 @@ TEST(FlightLoop, ScaleEstimationCorrectsAMapTheInitialisationScaledWrong) {
       << on.max_error_after << " vs " << off.max_error_after;
 }
 
+// A gust in the settle (0.3 m/s to the left at its peak, 0.2-2.2 s) moves
+// the vehicle when the first keyframe is taken, while the initialisation
+// assumes rest. The rest test integrates the IMU from the loop's start,
+// rejects the rest and starts the dead reckoning with that velocity, so the
+// map is metric; without it the baseline misses the motion before the first
+// keyframe and the map is too small (random seed 234 of the committed batch
+// came out at 0.72 that way, and declared its goal reached 1.5 m from it).
+// Goals 2.5 m ahead of the start and back in lab_rich; the scale is the
+// least-squares fit of the estimate's displacement to the truth's from their
+// means over the flight. Measured: 0.97 with the test (0.161 m/s found, the
+// truth's about 0.18; the rest is the accelerometer's noise over 1.2 s), 0.63
+// without.
+struct GustFlight {
+  FlightReport report;
+  double lambda = 0.0;
+};
+GustFlight FlyWithAGustInTheSettle(double start_rest_sigmas) {
+  const sim::World world = sim::LoadWorld("lab_rich");
+  SimLinkOptions lo = DefaultSimLinkOptions(2, true, false);
+  sim::FaultEvent gust;
+  gust.kind = sim::FaultKind::kGust;
+  gust.start = 0.2;
+  gust.end = 2.2;
+  gust.wind_peak = Eigen::Vector3d(0.0, 0.3, 0.0);
+  lo.drone.faults.scripted.push_back(gust);
+  SimDroneLink link(world, lo);
+  FlightOptions o = Options(world, 40.0);
+  o.start_rest_sigmas = start_rest_sigmas;
+  FlightLoop loop(&link, o, &world);
+  std::vector<Goal> goals;
+  for (int i = 0; i < 4; ++i)
+    goals.push_back(Goal{i + 1, Eigen::Vector3d(i % 2 == 0 ? 2.5 : 0.0, 0.0, 1.2), 0.0});
+  GustFlight f;
+  f.report = loop.Run(goals);
+  std::vector<const TickRecord*> fly;
+  Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_true = Eigen::Vector3d::Zero();
+  for (const TickRecord& t : loop.ticks())
+    if (t.has_estimate && t.phase == "fly") {
+      fly.push_back(&t);
+      mean_est += t.est_position;
+      mean_true += t.true_position;
+    }
+  if (fly.empty()) return f;
+  mean_est /= static_cast<double>(fly.size());
+  mean_true /= static_cast<double>(fly.size());
+  double num = 0.0, den = 0.0;
+  for (const TickRecord* t : fly) {
+    num += (t->est_position - mean_est).dot(t->true_position - mean_true);
+    den += (t->true_position - mean_true).squaredNorm();
+  }
+  f.lambda = den > 0 ? num / den : 0.0;
+  return f;
+}
+
+TEST(FlightLoop, RestTestStartsTheDeadReckoningWithAGustsVelocity) {
+  const GustFlight on = FlyWithAGustInTheSettle(FlightOptions().start_rest_sigmas);
+  const GustFlight off = FlyWithAGustInTheSettle(0.0);
+  // The gust blows along +y: the velocity the test found is mostly that.
+  EXPECT_GT(on.report.init_start_velocity.y(), 0.1);
+  EXPECT_LT(std::abs(on.report.init_start_velocity.x()), 0.05);
+  EXPECT_GE(FirstEventTime(on.report, "init"), 0.0);
+  bool moving_event = false;
+  for (const auto& e : on.report.events)
+    moving_event |= e.message.rfind("moving at the first keyframe", 0) == 0;
+  EXPECT_TRUE(moving_event);
+  EXPECT_EQ(off.report.init_start_velocity, Eigen::Vector3d::Zero());
+  EXPECT_NEAR(on.lambda, 1.0, 0.05);
+  EXPECT_LT(off.lambda, 0.85);
+  EXPECT_EQ(on.report.collisions, 0u);
+}
+
 // The final approach suspends the periodic replan, so a target the vehicle
 // does not reach must end it: the 360 degree turn in `lab_rich`, seed 2, as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration

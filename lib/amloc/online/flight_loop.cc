@@ -118,6 +118,8 @@ std::string FlightOptions::Check() const {
   if (!(final_approach_slack_s >= 0)) return "final_approach_slack_s must be >= 0";
   if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
   if (!(init_speed > 0)) return "init_speed must be > 0";
+  if (!(start_rest_sigmas >= 0 && start_rest_accel_density >= 0))
+    return "start_rest_sigmas and start_rest_accel_density must be >= 0";
   if (scale_estimation && !scale.Check().empty()) return "scale: " + scale.Check();
   if (dead_reckoning != "auto" && dead_reckoning != "imu" && dead_reckoning != "odometry")
     return "dead_reckoning must be auto, imu or odometry";
@@ -235,6 +237,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["initialised"] = r.initialised;
   j["init_time_s"] = r.init_time_s;
   j["init_baseline_m"] = Opt(r.init_baseline_m);
+  j["init_start_velocity"] = {r.init_start_velocity.x(), r.init_start_velocity.y(),
+                              r.init_start_velocity.z()};
   j["dead_reckoning"] = r.dead_reckoning;
   j["accel_bias_estimate"] = {r.accel_bias_estimate.x(), r.accel_bias_estimate.y(),
                               r.accel_bias_estimate.z()};
@@ -389,6 +393,13 @@ struct FlightLoop::Impl {
     Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
   };
   std::deque<DrSample> dr_history;
+  // The IMU integrated from the loop's first sample until the first keyframe
+  // (FlightOptions::start_rest_sigmas): the velocity after each sample, when
+  // the integration began, and whether no sample is missing since.
+  std::optional<sim::DeadReckoning> start_dr;
+  std::deque<std::pair<double, Eigen::Vector3d>> start_dr_velocity;
+  double start_dr_from = 0.0;
+  bool start_dr_complete = true;
   // Fuses the fixes with the dead reckoning and says how uncertain the
   // dead-reckoned position is (fix_filter.h).
   FixFilter fix_filter;
@@ -530,21 +541,53 @@ struct FlightLoop::Impl {
     while (dr_history.size() > 2 && dr_history.front().time < m.time - 5.0) dr_history.pop_front();
   }
 
+  void IntegrateStart(const LinkImu& m) {
+    if (!start_dr) {
+      start_dr.emplace(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), o.start_yaw);
+      start_dr_from = m.time - m.dt;
+    } else if (m.time - start_dr_velocity.back().first > 1.5 * m.dt + 1e-9) {
+      start_dr_complete = false;
+    }
+    start_dr->Integrate(ToSample(m));
+    start_dr_velocity.emplace_back(m.time, start_dr->velocity());
+    while (start_dr_velocity.size() > 2 && start_dr_velocity.front().first < m.time - 5.0)
+      start_dr_velocity.pop_front();
+  }
+
+  // The velocity the dead reckoning starts with at the first keyframe
+  // (captured at t): zero, unless the IMU since the start rejects the rest
+  // (FlightOptions::start_rest_sigmas).
+  Eigen::Vector3d StartVelocity(double t) const {
+    if (o.start_rest_sigmas <= 0 || use_odometry || !start_dr || !start_dr_complete)
+      return Eigen::Vector3d::Zero();
+    Eigen::Vector3d v = start_dr_velocity.front().second;
+    for (auto it = start_dr_velocity.rbegin(); it != start_dr_velocity.rend(); ++it)
+      if (it->first <= t + 1e-9) {
+        v = it->second;
+        break;
+      }
+    const double sigma = o.start_rest_accel_density * std::sqrt(std::max(t - start_dr_from, 0.0));
+    if (v.cwiseAbs().maxCoeff() <= o.start_rest_sigmas * sigma) return Eigen::Vector3d::Zero();
+    return v;
+  }
+
   // A visual (or known) fix of the body pose at time t whose position has
   // the standard deviation sigma (m). With the IMU: the dead-reckoned
   // position and velocity at t are corrected by the Kalman gain of
   // fix_filter (the velocity is not replaced by the difference of two noisy
   // fixes, which drifted the recovery of session 4 by 0.5-1 m), the yaw is
   // the fix's; then the IMU samples since t are integrated again. restart:
-  // the fix starts the filter (the known start pose).
-  void Fix(double t, const BodyPose& b, double sigma, bool restart = false) {
+  // the fix starts the filter (the known start pose) with the velocity
+  // restart_velocity.
+  void Fix(double t, const BodyPose& b, double sigma, bool restart = false,
+           const Eigen::Vector3d& restart_velocity = Eigen::Vector3d::Zero()) {
     if (use_odometry) {
       odometry.Fix(t, b.position, b.yaw);
       has_estimate = true;
       return;
     }
     Eigen::Vector3d p = b.position;
-    Eigen::Vector3d v = dr ? dr->velocity() : Eigen::Vector3d::Zero();
+    Eigen::Vector3d v = restart ? restart_velocity : dr ? dr->velocity() : Eigen::Vector3d::Zero();
     if (dr && !restart && fix_filter.started()) {
       const DrSample prior = DrSampleAt(t);
       p = prior.pose.position;
@@ -661,7 +704,13 @@ struct FlightLoop::Impl {
           return;
         }
         const BodyPose start{o.start_position, o.start_yaw};
-        Fix(f.capture_time, start, o.fix_sigma_good_m, true);
+        const Eigen::Vector3d v0 = StartVelocity(f.capture_time);
+        report.init_start_velocity = v0;
+        if (v0.squaredNorm() > 0)
+          Event("init", "moving at the first keyframe: " + Fixed(v0.norm(), 3) +
+                            " m/s on the IMU since the start (rest rejected at " +
+                            Fixed(o.start_rest_sigmas, 1) + " sigma)");
+        Fix(f.capture_time, start, o.fix_sigma_good_m, true, v0);
         std::string note;
         localizer->Initialise(f, CamPose(start), true, &note);
         init_first_done = true;
@@ -1452,6 +1501,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     const auto imu = link.PollImu();
     for (const auto& m : imu) {
       s.imu_buffer.push_back(m);
+      if (!s.dr && !s.use_odometry && o.start_rest_sigmas > 0) s.IntegrateStart(m);
       if (o.scale_estimation && s.dr && !s.use_odometry)
         s.scale_estimator.AddImu(s.ToSample(m), s.dr->yaw());
       s.Integrate(m);

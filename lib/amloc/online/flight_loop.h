@@ -240,6 +240,18 @@ struct FlightOptions {
   double init_speed = 0.5;              // m/s, sideways
   double init_direction = 1.0;          // +1 left (body +y), -1 right
   double init_max_baseline_m = 1.2;
+  // The test of the rest the initialisation assumes (session 16): the IMU
+  // is integrated from the loop's first sample, when the vehicle is at rest
+  // (on the ground; in the simulator, hovering at the start), to the first
+  // keyframe. If a component of that velocity exceeds start_rest_sigmas
+  // times its standard deviation under rest, start_rest_accel_density *
+  // sqrt(elapsed) (the accelerometer's white noise; the simulator's is
+  // 0.02 m/s^2/sqrt(Hz)), the vehicle is moving (a gust in the settle) and
+  // the dead reckoning starts with that velocity instead of zero. Not
+  // applied when IMU samples are missing since the start (a link lag) or on
+  // odometry. start_rest_sigmas 0: always assume rest (before session 16).
+  double start_rest_sigmas = 4.0;
+  double start_rest_accel_density = 0.02;
   // What carries the pose between visual fixes and measures the
   // initialisation's baseline (its metric scale): "imu" (sim::DeadReckoning
   // on DroneLink::PollImu), "odometry" (the link's own odometry,
@@ -473,6 +485,10 @@ struct FlightReport {
   // (the metric scale of the map), and the source of the dead reckoning
   // ("imu" or "odometry").
   std::optional<double> init_baseline_m;
+  // The dead reckoning's velocity at the first keyframe (m/s): zero at rest,
+  // or the IMU's since the start when the rest test rejected rest
+  // (FlightOptions::start_rest_sigmas).
+  Eigen::Vector3d init_start_velocity = Eigen::Vector3d::Zero();
   std::string dead_reckoning;
   // The accelerometer bias estimate at the end (body frame, m/s^2;
   // FixFilterOptions::estimate_accel_bias; zero without it or on odometry).
