@@ -67,6 +67,7 @@ struct FlyCliOptions {
   bool scale_estimation = false;
   int scale_min_windows = ScaleEstimatorOptions().min_windows;
   double scale_max_sigma = ScaleEstimatorOptions().max_relative_sigma;
+  double scale_max_sigma_per_correction = ScaleEstimatorOptions().max_sigma_per_correction;
   double start_rest_sigmas = online::FlightOptions().start_rest_sigmas;
   double narrow_collision_margin = online::FlightOptions().narrow_collision_margin_m;
   bool realtime = false;
@@ -184,6 +185,9 @@ void Run(const FlyCliOptions& o) {
                      "must be >= 2 (got " + std::to_string(o.scale_min_windows) + ")");
   if (!(o.scale_max_sigma > 0) || !std::isfinite(o.scale_max_sigma))
     throw InputError("--scale-max-sigma", "", "scale-max-sigma", "must be a number > 0");
+  if (!(o.scale_max_sigma_per_correction >= 0) || !std::isfinite(o.scale_max_sigma_per_correction))
+    throw InputError("--scale-max-sigma-per-correction", "", "scale-max-sigma-per-correction",
+                     "must be a number >= 0");
   if (!(o.start_rest_sigmas >= 0) || !std::isfinite(o.start_rest_sigmas))
     throw InputError("--start-rest-sigmas", "", "start-rest-sigmas", "must be a number >= 0");
   if (fs::exists(o.output) && !fs::is_directory(o.output))
@@ -241,6 +245,7 @@ void Run(const FlyCliOptions& o) {
   fo.scale_estimation = o.scale_estimation;
   fo.scale.min_windows = o.scale_min_windows;
   fo.scale.max_relative_sigma = o.scale_max_sigma;
+  fo.scale.max_sigma_per_correction = o.scale_max_sigma_per_correction;
   fo.start_rest_sigmas = o.start_rest_sigmas;
   fo.avoidance_trigger_margin_m = o.avoidance_trigger_margin;
   fo.collision_margin_m = o.collision_margin;
@@ -582,6 +587,11 @@ void Setup(CLI::App& app) {
   sub->add_option("--scale-max-sigma", o->scale_max_sigma,
                   "--scale-estimation corrects only when the estimate's relative standard "
                   "deviation is at most this (> 0)")
+      ->capture_default_str();
+  sub->add_option("--scale-max-sigma-per-correction", o->scale_max_sigma_per_correction,
+                  "--scale-estimation also corrects when the estimate's standard deviation is "
+                  "at most this fraction of the correction |lambda - 1| (a large error need not "
+                  "be known to --scale-max-sigma; >= 0, 0: off)")
       ->capture_default_str();
   sub->add_option("--start-rest-sigmas", o->start_rest_sigmas,
                   "The initialisation's rest test: the IMU since the start rejects the rest when "

@@ -214,6 +214,20 @@ TEST(ScaleEstimator, CorrectionRules) {
   e.sigma = 0.008;
   EXPECT_TRUE(est.WantsCorrection(e));   // 2.5 % > 2.4 %
   EXPECT_FALSE(ScaleEstimator().Estimate().has_value());
+  // A large correction known to 1.4 %: only with max_sigma_per_correction.
+  e.lambda = 0.915;
+  e.sigma = 0.014;
+  EXPECT_FALSE(est.WantsCorrection(e));
+  o.max_sigma_per_correction = 0.25;
+  const ScaleEstimator relaxed(o);
+  EXPECT_TRUE(relaxed.WantsCorrection(e));  // 0.014 <= 0.25 x 0.085
+  e.sigma = 0.022;
+  EXPECT_FALSE(relaxed.WantsCorrection(e));  // 0.022 > 0.02125
+  e.lambda = 1.05;
+  e.sigma = 0.013;
+  EXPECT_FALSE(relaxed.WantsCorrection(e));  // 0.013 > 1.05 % and > 0.25 x 0.05
+  e.sigma = 0.012;
+  EXPECT_TRUE(relaxed.WantsCorrection(e));   // 0.012 <= 0.25 x 0.05
 }
 
 TEST(ScaleEstimator, OptionsCheck) {
@@ -225,6 +239,9 @@ TEST(ScaleEstimator, OptionsCheck) {
   o = ScaleEstimatorOptions();
   o.max_relative_sigma = std::nan("");
   EXPECT_EQ(o.Check(), "max_relative_sigma must be > 0");
+  o = ScaleEstimatorOptions();
+  o.max_sigma_per_correction = -0.1;
+  EXPECT_EQ(o.Check(), "max_sigma_per_correction must be >= 0");
 }
 
 }  // namespace

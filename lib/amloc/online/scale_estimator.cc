@@ -21,6 +21,7 @@ std::string ScaleEstimatorOptions::Check() const {
   if (!(max_relative_sigma > 0)) e << "max_relative_sigma must be > 0; ";
   if (!(min_correction >= 0)) e << "min_correction must be >= 0; ";
   if (!(min_correction_sigmas >= 0)) e << "min_correction_sigmas must be >= 0; ";
+  if (!(max_sigma_per_correction >= 0)) e << "max_sigma_per_correction must be >= 0; ";
   std::string s = e.str();
   if (!s.empty()) s.resize(s.size() - 2);
   return s;
@@ -221,8 +222,10 @@ std::optional<ScaleEstimate> ScaleEstimator::Estimate() const {
 
 bool ScaleEstimator::WantsCorrection(const ScaleEstimate& e) const {
   const double off = std::abs(e.lambda - 1.0);
-  return e.windows >= options_.min_windows && e.sigma <= options_.max_relative_sigma * e.lambda &&
-         off >= options_.min_correction && off >= options_.min_correction_sigmas * e.sigma;
+  const bool precise = e.sigma <= options_.max_relative_sigma * e.lambda ||
+                       e.sigma <= options_.max_sigma_per_correction * off;
+  return e.windows >= options_.min_windows && precise && off >= options_.min_correction &&
+         off >= options_.min_correction_sigmas * e.sigma;
 }
 
 }  // namespace amloc::online

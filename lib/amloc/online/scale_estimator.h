@@ -86,6 +86,11 @@ struct ScaleEstimatorOptions {
   double max_relative_sigma = 0.01;
   double min_correction = 0.02;
   double min_correction_sigmas = 3.0;
+  // A large correction need not be known to max_relative_sigma (session
+  // 16): with max_sigma_per_correction f > 0 a sigma up to f |lambda - 1|
+  // is precise enough too (random seed 59: 0.915 +- 0.014 over 130 windows
+  // was never corrected under the 1 % rule). 0: the 1 % rule alone.
+  double max_sigma_per_correction = 0.0;
   // "" if fine.
   std::string Check() const;
 };
