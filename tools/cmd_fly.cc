@@ -64,6 +64,7 @@ struct FlyCliOptions {
   double hold_damping = online::FlightOptions().hold_damping;
   double hold_damping_washout = online::FlightOptions().hold_damping_washout_s;
   bool hold_damping_from_zero = false;
+  double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
   bool scale_estimation = false;
   int scale_min_windows = ScaleEstimatorOptions().min_windows;
   double scale_max_sigma = ScaleEstimatorOptions().max_relative_sigma;
@@ -180,6 +181,11 @@ void Run(const FlyCliOptions& o) {
   if (o.hold_damping_from_zero && !(o.hold_damping > 0))
     throw InputError("--hold-damping-from-zero", "", "hold-damping-from-zero",
                      "needs --hold-damping > 0 (the damping it changes is off)");
+  if (!(o.hold_damping_sigmas >= 0) || !std::isfinite(o.hold_damping_sigmas))
+    throw InputError("--hold-damping-sigmas", "", "hold-damping-sigmas", "must be a number >= 0");
+  if (o.hold_damping_sigmas > 0 && !(o.hold_damping > 0))
+    throw InputError("--hold-damping-sigmas", "", "hold-damping-sigmas",
+                     "needs --hold-damping > 0 (the damping it changes is off)");
   if (o.scale_min_windows < 2)
     throw InputError("--scale-min-windows", "", "scale-min-windows",
                      "must be >= 2 (got " + std::to_string(o.scale_min_windows) + ")");
@@ -242,6 +248,7 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping = o.hold_damping;
   fo.hold_damping_washout_s = o.hold_damping_washout;
   fo.hold_damping_from_zero = o.hold_damping_from_zero;
+  fo.hold_damping_sigmas = o.hold_damping_sigmas;
   fo.scale_estimation = o.scale_estimation;
   fo.scale.min_windows = o.scale_min_windows;
   fo.scale.max_relative_sigma = o.scale_max_sigma;
@@ -576,6 +583,11 @@ void Setup(CLI::App& app) {
                 "--hold-damping's wash-out starts at zero, so that what moves the vehicle when "
                 "the hold starts (a gust already blowing) is cancelled too (docs/online.md, "
                 "'Localization recovery')");
+  sub->add_option("--hold-damping-sigmas", o->hold_damping_sigmas,
+                  "--hold-damping's dead band is at least this many standard deviations of the "
+                  "dead reckoning's velocity (the fix filter's, growing while lost), so that what "
+                  "it cannot tell from its own error is not flown against (>= 0, 0: off)")
+      ->capture_default_str();
   sub->add_flag("--scale-estimation", o->scale_estimation,
                 "Estimate the map's metric scale from the IMU during the flight and correct the "
                 "map when it is off (by 2 % or more, known to 1 %; IMU dead reckoning only; "

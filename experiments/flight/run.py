@@ -191,7 +191,12 @@ def main():
     only = set(s for s in args.only.split(",") if s)
     runs = load_runs(args.definition, args.quick, only,
                      set(s for s in args.variants.split(",") if s))
-    i, n = (int(x) for x in args.shard.split("/"))
+    try:
+        i, n = (int(x) for x in args.shard.split("/"))
+    except ValueError:
+        sys.exit("run.py: --shard: expected i/N, got %r" % args.shard)
+    if not (n >= 1 and 0 <= i < n):
+        sys.exit("run.py: --shard %s: need 0 <= i < N (shards are numbered from 0)" % args.shard)
     runs = [r for k, r in enumerate(runs) if k % n == i]
 
     def state(run):

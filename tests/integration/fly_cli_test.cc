@@ -137,6 +137,14 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--scale-max-sigma"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --hold-damping-sigmas 2 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("needs --hold-damping > 0"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --scale-estimation --scale-max-sigma-per-correction -1 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--scale-max-sigma-per-correction"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --world lab --start-rest-sigmas -1 -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--start-rest-sigmas"), std::string::npos) << r.err;

@@ -27,8 +27,10 @@ namespace {
 class ScriptedLink : public DroneLink {
  public:
   ScriptedLink(const sim::World& world, uint64_t seed,
-               const std::vector<sim::FaultEvent>& scripted_faults = {})
-      : sim_(world, WithFaults(DefaultSimLinkOptions(seed, true, false), scripted_faults)) {}
+               const std::vector<sim::FaultEvent>& scripted_faults = {},
+               const Eigen::Vector3d& accel_bias = Eigen::Vector3d::Zero())
+      : sim_(world, WithFaults(DefaultSimLinkOptions(seed, true, false), scripted_faults,
+                               accel_bias)) {}
   double blackout_from = 1e30, blackout_to = 1e30;
   double blank_from = 1e30, blank_to = 1e30;
   bool Dark() const { return Now() >= blackout_from && Now() < blackout_to; }
@@ -80,8 +82,10 @@ class ScriptedLink : public DroneLink {
   VelocityCommand last_command;
 
  private:
-  static SimLinkOptions WithFaults(SimLinkOptions o, const std::vector<sim::FaultEvent>& events) {
+  static SimLinkOptions WithFaults(SimLinkOptions o, const std::vector<sim::FaultEvent>& events,
+                                   const Eigen::Vector3d& accel_bias) {
     o.drone.faults.scripted = events;
+    o.drone.imu.initial_accel_bias = accel_bias;
     return o;
   }
   SimDroneLink sim_;
@@ -388,22 +392,33 @@ TEST(FlightLoop, RecoveryChecksItsPathWithTheGrownBallAndHolds) {
 // of 0.8 m/s across the frame from gust_start to gust_end, and the given
 // lost-hold damping: the largest horizontal distance the vehicle moved from
 // where the hold started, over the hold; *hold_start = that tick's time.
-double LostHoldDrift(double gust_start, double gust_end, double damping, double washout_s,
-                     bool from_zero, double* hold_start) {
+struct LostHold {
+  double gust_start = 1e9, gust_end = 2e9;
+  double damping = 0.0;
+  double washout_s = FlightOptions().hold_damping_washout_s;
+  bool from_zero = false;
+  double sigmas = 0.0;
+  // An accelerometer bias (body, m/s^2) the fix filter does not estimate.
+  Eigen::Vector3d bias = Eigen::Vector3d::Zero();
+  double blank_to = 11.0;
+};
+double LostHoldDrift(const LostHold& h, double* hold_start) {
   const sim::World world = sim::LoadWorld("stairs");
   sim::FaultEvent gust;
   gust.kind = sim::FaultKind::kGust;
-  gust.start = gust_start;
-  gust.end = gust_end;
+  gust.start = h.gust_start;
+  gust.end = h.gust_end;
   gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
-  ScriptedLink link(world, 4, {gust});
+  ScriptedLink link(world, 4, {gust}, h.bias);
   link.blank_from = 8.0;
-  link.blank_to = 11.0;
+  link.blank_to = h.blank_to;
   FlightOptions o = Options(world, 30);
   o.recovery_retreat = false;
-  o.hold_damping = damping;
-  o.hold_damping_washout_s = washout_s;
-  o.hold_damping_from_zero = from_zero;
+  o.hold_damping = h.damping;
+  o.hold_damping_washout_s = h.washout_s;
+  o.hold_damping_from_zero = h.from_zero;
+  o.hold_damping_sigmas = h.sigmas;
+  if (h.bias.squaredNorm() > 0) o.dead_reckoning_filter.estimate_accel_bias = false;
   FlightLoop loop(&link, o, &world);
   loop.Run(NearGoal());
   const TickRecord* first = nullptr;
@@ -415,6 +430,17 @@ double LostHoldDrift(double gust_start, double gust_end, double damping, double 
   }
   *hold_start = first ? first->time : -1.0;
   return worst;
+}
+
+double LostHoldDrift(double gust_start, double gust_end, double damping, double washout_s,
+                     bool from_zero, double* hold_start) {
+  LostHold h;
+  h.gust_start = gust_start;
+  h.gust_end = gust_end;
+  h.damping = damping;
+  h.washout_s = washout_s;
+  h.from_zero = from_zero;
+  return LostHoldDrift(h, hold_start);
 }
 
 // The hold of the test above (no retreat) with a gust of 0.8 m/s across
@@ -455,6 +481,51 @@ TEST(FlightLoop, LostHoldDampingFromZeroCancelsAGustAlreadyBlowing) {
   EXPECT_GT(free, 0.3);
   EXPECT_GT(washed, 0.9 * free) << washed << " vs " << free;
   EXPECT_LT(zero, 0.7 * washed) << zero << " vs " << washed;
+}
+
+// hold_damping_sigmas: the damping's dead band grows with the dead
+// reckoning's velocity uncertainty. An accelerometer bias of 0.06 m/s^2 the
+// fix filter does not estimate (2 sigma of its fresh bias) and a lost hold
+// of 10 s (8-18 s; the bias moved the loss to 9.5 s): the plain damping
+// flies the dead reckoning's own velocity error (0.41 m with no wind,
+// against 0.00 m undamped; with a gust of 0.8 m/s from 9 to 11 s, 0.58 m
+// against 0.33 m undamped). With 2 sigmas it flies nothing in calm air and
+// still damps the gust (0.25 m). Without the bias it damps the gust less
+// than the plain damping (0.30 m against 0.22 m; 0.39 m undamped).
+TEST(FlightLoop, LostHoldDampingWithinTheDeadReckoningsUncertainty) {
+  LostHold h;
+  h.damping = 1.0;
+  h.washout_s = 2.0;
+  h.from_zero = true;
+  h.blank_to = 18.0;
+  h.bias = Eigen::Vector3d(0.0, 0.06, 0.0);
+  auto drift = [](LostHold c, double damping, double sigmas, bool gust) {
+    c.damping = damping;
+    c.sigmas = sigmas;
+    if (gust) {
+      c.gust_start = 9.0;
+      c.gust_end = 11.0;
+    }
+    double start = -1.0;
+    const double d = LostHoldDrift(c, &start);
+    EXPECT_GE(start, 8.0 - 1e-9);
+    EXPECT_LT(start, 11.0);
+    return d;
+  };
+  const double calm_plain = drift(h, 1.0, 0.0, false);
+  const double calm_gated = drift(h, 1.0, 2.0, false);
+  EXPECT_GT(calm_plain, 0.3);
+  EXPECT_LT(calm_gated, 0.05);
+  const double gust_free = drift(h, 0.0, 0.0, true);
+  const double gust_plain = drift(h, 1.0, 0.0, true);
+  const double gust_gated = drift(h, 1.0, 2.0, true);
+  EXPECT_GT(gust_plain, gust_free);
+  EXPECT_LT(gust_gated, 0.85 * gust_free) << gust_gated << " vs " << gust_free;
+  // Without the bias the gated damping still damps the gust.
+  h.bias.setZero();
+  const double nobias_free = drift(h, 0.0, 0.0, true);
+  const double nobias_gated = drift(h, 1.0, 2.0, true);
+  EXPECT_LT(nobias_gated, 0.85 * nobias_free) << nobias_gated << " vs " << nobias_free;
 }
 
 // The same lost window with the retreat (the default): no keyframe's path

@@ -147,6 +147,7 @@ std::string FlightOptions::Check() const {
   if (!(hold_damping >= 0)) return "hold_damping must be >= 0";
   if (!(hold_damping_dead_band >= 0)) return "hold_damping_dead_band must be >= 0";
   if (!(hold_damping_washout_s > 0)) return "hold_damping_washout_s must be > 0";
+  if (!(hold_damping_sigmas >= 0)) return "hold_damping_sigmas must be >= 0";
   if (!(recovery_sigma_factor >= 0)) return "recovery_sigma_factor must be >= 0";
   if (!(recovery_retreat_min_m > 0)) return "recovery_retreat_min_m must be > 0";
   if (!(recovery_check_period_s > 0)) return "recovery_check_period_s must be > 0";
@@ -1361,7 +1362,7 @@ struct FlightLoop::Impl {
   // followed. (Opposing the measured velocity itself instead rang: the
   // link's velocity hold answers within a tick, so a gain above 1 on it
   // oscillated at the tick rate.)
-  VelocityCommand DampGusts(VelocityCommand c, double dt) {
+  VelocityCommand DampGusts(VelocityCommand c, double now, double dt) {
     const Eigen::Vector3d d = dr->velocity() - last_command_world;
     if (!damping) {
       damping = true;
@@ -1372,7 +1373,11 @@ struct FlightLoop::Impl {
       damping_ref += (1.0 - std::exp(-dt / o.hold_damping_washout_s)) * (d - damping_ref);
     }
     const Eigen::Vector3d e = d - damping_ref;
-    const double n = e.norm(), band = o.hold_damping_dead_band;
+    const double n = e.norm();
+    double band = o.hold_damping_dead_band;
+    if (o.hold_damping_sigmas > 0 && fix_filter.started())
+      band = std::max(band, o.hold_damping_sigmas *
+                                std::sqrt(std::max(fix_filter.CovarianceAt(now)(1, 1), 0.0)));
     if (n <= band) return c;
     Eigen::Vector3d u = -o.hold_damping * (1.0 - band / n) * e;
     const double h = std::hypot(u.x(), u.y());
@@ -1750,7 +1755,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     const bool lost_hold = (s.phase == Phase::kRecover && s.recovery_holding) || s.phase == Phase::kHover;
     if (lost_hold && o.hold_damping > 0 && s.dr && !s.use_odometry && !s.silent && !takeover_ &&
         !paused_)
-      cmd = s.DampGusts(cmd, now - now0);
+      cmd = s.DampGusts(cmd, now, now - now0);
     else
       s.damping = false;
     if (s.phase != Phase::kLand && s.phase != Phase::kDone && s.phase != Phase::kTakeoff) {

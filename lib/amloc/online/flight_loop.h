@@ -322,6 +322,13 @@ struct FlightOptions {
   // kept the velocity right up to then) is cancelled instead of washed out
   // with the dead reckoning's error at the loss.
   bool hold_damping_from_zero = false;
+  // The dead band grows with what the dead reckoning's velocity is known to
+  // (session 16, opt-in: `amloc fly --hold-damping-sigmas F`): at least F
+  // times the fix filter's velocity standard deviation at the tick (per
+  // axis; it grows with the time since the last fix and the bias's
+  // uncertainty), so that a velocity the dead reckoning cannot tell from
+  // its own error is not flown against. 0: the fixed dead band alone.
+  double hold_damping_sigmas = 0.0;
   double brake_margin_m = -0.05;
 
   // Fusion of the visual fixes with the IMU dead reckoning (fix_filter.h):
