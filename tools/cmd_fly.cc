@@ -64,6 +64,7 @@ struct FlyCliOptions {
   double hold_damping = online::FlightOptions().hold_damping;
   double hold_damping_washout = online::FlightOptions().hold_damping_washout_s;
   bool hold_damping_from_zero = false;
+  bool wind_antiwindup = false;
   double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
   bool scale_estimation = false;
   int scale_min_windows = ScaleEstimatorOptions().min_windows;
@@ -248,6 +249,7 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping = o.hold_damping;
   fo.hold_damping_washout_s = o.hold_damping_washout;
   fo.hold_damping_from_zero = o.hold_damping_from_zero;
+  fo.wind_antiwindup = o.wind_antiwindup;
   fo.hold_damping_sigmas = o.hold_damping_sigmas;
   fo.scale_estimation = o.scale_estimation;
   fo.scale.min_windows = o.scale_min_windows;
@@ -583,6 +585,10 @@ void Setup(CLI::App& app) {
                 "--hold-damping's wash-out starts at zero, so that what moves the vehicle when "
                 "the hold starts (a gust already blowing) is cancelled too (docs/online.md, "
                 "'Localization recovery')");
+  sub->add_flag("--wind-antiwindup", o->wind_antiwindup,
+                "The controller's wind integral loses its component along the error when the "
+                "error turns against it (the vehicle past its reference after a gust dropped), "
+                "so the P term brakes (docs/online.md, 'Wind')");
   sub->add_option("--hold-damping-sigmas", o->hold_damping_sigmas,
                   "--hold-damping's dead band is at least this many standard deviations of the "
                   "dead reckoning's velocity (the fix filter's, growing while lost), so that what "

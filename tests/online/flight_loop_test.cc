@@ -1141,6 +1141,43 @@ TEST(FlightLoop, RestTestStartsTheDeadReckoningWithAGustsVelocity) {
   EXPECT_EQ(on.report.collisions, 0u);
 }
 
+// The wind integral's anti-windup (FlightOptions::wind_antiwindup): a
+// headwind gust of 1 m/s at its peak (3-6 s) against the straight flight of
+// the naive planner to a goal 2.5 m ahead in lab_rich holds the vehicle
+// back while the reference goes on, and the integral term winds up. When the
+// gust has dropped the vehicle catches up and the wound-up term flies it
+// past its target; with the anti-windup the term loses its component along
+// the error as soon as the vehicle is past its reference. Measured: 0.26 m
+// past the goal without, 0.07 m with (0.15 / 0.04 m at a peak of 0.8 m/s,
+// 0.32 / 0.14 m at 1.2 m/s).
+double OvershootAfterAHeadwind(bool antiwindup) {
+  const sim::World world = sim::LoadWorld("lab_rich");
+  sim::FaultEvent gust;
+  gust.kind = sim::FaultKind::kGust;
+  gust.start = 3.0;
+  gust.end = 6.0;
+  gust.wind_peak = Eigen::Vector3d(-1.0, 0.0, 0.0);
+  ScriptedLink link(world, 2, {gust});
+  FlightOptions o = Options(world, 30.0);
+  o.planner = "naive";
+  o.wind_antiwindup = antiwindup;
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run({Goal{1, Eigen::Vector3d(2.5, 0.0, 1.2), 0.0}});
+  EXPECT_TRUE(r.success) << r.end_reason;
+  EXPECT_EQ(r.collisions, 0u);
+  double over = -1e9;
+  for (const auto& t : loop.ticks())
+    if (t.phase == "fly") over = std::max(over, t.true_position.x() - 2.5);
+  return over;
+}
+
+TEST(FlightLoop, WindAntiwindupBrakesAfterAGust) {
+  const double plain = OvershootAfterAHeadwind(false);
+  const double braked = OvershootAfterAHeadwind(true);
+  EXPECT_GT(plain, 0.15);
+  EXPECT_LT(braked, 0.5 * plain) << braked << " vs " << plain;
+}
+
 // The final approach suspends the periodic replan, so a target the vehicle
 // does not reach must end it: the 360 degree turn in `lab_rich`, seed 2, as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration

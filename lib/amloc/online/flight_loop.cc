@@ -1187,6 +1187,8 @@ struct FlightLoop::Impl {
       const double n = e.norm();
       const double band = o.wind_dead_band_m;
       if (n > band) {
+        if (o.wind_antiwindup && e.dot(integral) < 0.0)
+          integral -= (integral.dot(e) / (n * n)) * e;
         integral += o.ki * dt * (1.0 - band / n) * e;
       } else {
         integral *= std::exp(-o.ki * dt);

@@ -282,6 +282,15 @@ struct FlightOptions {
   double ki = 0.5;
   double wind_dead_band_m = 0.1;
   double max_command_speed = 1.0;
+  // Anti-windup (session 16, opt-in: `amloc fly --wind-antiwindup`): when
+  // the error beyond the dead band points against u (e . u < 0: the vehicle
+  // is past its reference, a gust that held it back has dropped), u loses
+  // its component along e at once, so the P term brakes instead of the
+  // wound-up u flying on. Random seed 95 (`paper-q-fa-subn-scr`): a gust
+  // held the vehicle still against 0.4 m/s for 1.5 s, u wound up to
+  // 0.55 m/s, and when the gust dropped the vehicle flew past its target at
+  // 1 m/s and 0.75 m on, into an obstacle.
+  bool wind_antiwindup = false;
   // Safety filter on the command (flying and recovering): no velocity
   // component toward a cell that is not free (P > c_max) within the checked
   // ball's radius (vehicle + collision_margin_m) + brake_margin_m of its
