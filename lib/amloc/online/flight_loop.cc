@@ -1176,8 +1176,12 @@ struct FlightLoop::Impl {
   // link up, else decays (a stale gust must not push the vehicle).
   void UpdateIntegral(double dt) {
     if (o.ki <= 0) return;
+    // With the anti-windup, not while a lost hold sends zero velocity: the
+    // term would wind up on the dead reckoning's error to a target it does
+    // not fly to, and fly it at the relocalisation.
+    const bool holding = o.wind_antiwindup && phase == Phase::kRecover && recovery_holding;
     if ((phase == Phase::kFly || phase == Phase::kRecover) && !silent && has_ref && has_estimate &&
-        !paused) {
+        !paused && !holding) {
       Eigen::Vector3d v_ff;
       double w_ff;
       Eigen::Vector3d e = ref.At(link->Now(), &v_ff, &w_ff).position - DrPose().position;

@@ -289,7 +289,10 @@ struct FlightOptions {
   // wound-up u flying on. Random seed 95 (`paper-q-fa-subn-scr`): a gust
   // held the vehicle still against 0.4 m/s for 1.5 s, u wound up to
   // 0.55 m/s, and when the gust dropped the vehicle flew past its target at
-  // 1 m/s and 0.75 m on, into an obstacle.
+  // 1 m/s and 0.75 m on, into an obstacle. With it u also decays instead of
+  // integrating while a lost hold sends zero velocity (recover_hold): seed
+  // 100 held for 2 s with the dead reckoning 0.9 m from its target, u wound
+  // up to 0.6 m/s, and the relocalisation flew the vehicle at 0.94 m/s.
   bool wind_antiwindup = false;
   // Safety filter on the command (flying and recovering): no velocity
   // component toward a cell that is not free (P > c_max) within the checked
