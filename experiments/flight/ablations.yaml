@@ -64,6 +64,9 @@
 # (`--hold-damping-sigmas 2`).
 # paper-q-fa-subn-aw (session 16): paper-q-fa-subn with the wind integral's
 # anti-windup (`--wind-antiwindup`).
+# paper-q-fa-subn-all (session 16): the three remedies of the contacts'
+# mechanisms together: -sc (the map's scale), -hdzc (gusts in lost holds)
+# and -aw (the wind integral after a gust).
 # Flown in session 14 and then removed with their options (no effect on the
 # random worlds 1-100; docs/flight-experiments.md, "Session 14"):
 # paper-q-fa-subn-te (`--turn-exploration`), paper-q-fa-subn-ek
@@ -97,6 +100,7 @@ variants:
   paper-q-fa-subn-scf: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation, --scale-min-windows, 10, --scale-max-sigma, 0.015]
   paper-q-fa-subn-hdzc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --hold-damping, 1, --hold-damping-washout, 2, --hold-damping-from-zero, --hold-damping-sigmas, 2]
   paper-q-fa-subn-aw: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --wind-antiwindup]
+  paper-q-fa-subn-all: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation, --hold-damping, 1, --hold-damping-washout, 2, --hold-damping-from-zero, --hold-damping-sigmas, 2, --wind-antiwindup]
   paper-q-fa-subn-scr: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation, --scale-max-sigma-per-correction, 0.25]
 
 experiments:
@@ -111,12 +115,12 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
