@@ -37,7 +37,9 @@ PAPER = {
                "collisions": 0, "localization_losses": 0},
 }
 VARIANT_ORDER = ["paper", "paper-rules", "paper-q", "paper-q-fa", "paper-q-fa-gs", "paper-q-fa-subn",
-                 "paper-q-fa-subn-sc", "paper-q-m05", "naive", "d-opt", "e-opt", "t-opt"]
+                 "paper-q-fa-subn-sc", "paper-q-fa-subn-scr", "paper-q-fa-subn-hdzc",
+                 "paper-q-fa-subn-aw", "paper-q-fa-subn-all", "paper-q-m05", "naive", "d-opt", "e-opt",
+                 "t-opt"]
 
 
 def first(report, *names):
