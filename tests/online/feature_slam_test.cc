@@ -6,6 +6,7 @@
 #include "amloc/online/sim_link.h"
 #include "amloc/sim/vehicle.h"
 #include "amloc/sim/world.h"
+#include "sim_fly.h"
 
 namespace amloc::online {
 namespace {
@@ -39,13 +40,7 @@ struct Rig {
   }
   // Flies `c` for `seconds`, returning the frames that arrived.
   std::vector<LinkFrame> Fly(const VelocityCommand& c, double seconds) {
-    std::vector<LinkFrame> out;
-    for (int i = 0; i < static_cast<int>(std::lround(seconds / 0.1)); ++i) {
-      link.SendVelocity(c);
-      link.Advance(0.1);
-      for (auto& f : link.PollFrames()) out.push_back(std::move(f));
-    }
-    return out;
+    return testing_sim::FlyFor(&link, c, seconds);
   }
   const sim::World& world;
   SimDroneLink link;

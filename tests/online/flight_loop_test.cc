@@ -101,6 +101,14 @@ FlightOptions Options(const sim::World& world, double max_duration) {
 
 std::vector<Goal> NearGoal() { return {Goal{1, Eigen::Vector3d(1.2, 0.0, 1.2), 0.0}}; }
 
+// n goals alternating between 2.5 m ahead of lab's start and the start.
+std::vector<Goal> BackAndForth(int n) {
+  std::vector<Goal> goals;
+  for (int i = 0; i < n; ++i)
+    goals.push_back(Goal{i + 1, Eigen::Vector3d(i % 2 == 0 ? 2.5 : 0.0, 0.0, 1.2), 0.0});
+  return goals;
+}
+
 // The time of the first event of `kind` (-1: none).
 double FirstEventTime(const FlightReport& r, const std::string& kind) {
   for (const auto& e : r.events)
@@ -1029,11 +1037,8 @@ ScaleFlight FlyWithBiasedImu(bool scale_estimation) {
   o.scale_estimation = scale_estimation;
   o.exploration_memory = true;
   FlightLoop loop(&link, o, &world);
-  std::vector<Goal> goals;
-  for (int i = 0; i < 6; ++i)
-    goals.push_back(Goal{i + 1, Eigen::Vector3d(i % 2 == 0 ? 2.5 : 0.0, 0.0, 1.2), 0.0});
   ScaleFlight f;
-  f.report = loop.Run(goals);
+  f.report = loop.Run(BackAndForth(6));
   const double t_corr = FirstEventTime(f.report, "scale");
   const Eigen::Vector3d c0 = world.start_position + Eigen::Vector3d(0.2, 0.0, 0.0);  // camera
   double num = 0.0, den = 0.0;
@@ -1099,11 +1104,8 @@ GustFlight FlyWithAGustInTheSettle(double start_rest_sigmas) {
   FlightOptions o = Options(world, 40.0);
   o.start_rest_sigmas = start_rest_sigmas;
   FlightLoop loop(&link, o, &world);
-  std::vector<Goal> goals;
-  for (int i = 0; i < 4; ++i)
-    goals.push_back(Goal{i + 1, Eigen::Vector3d(i % 2 == 0 ? 2.5 : 0.0, 0.0, 1.2), 0.0});
   GustFlight f;
-  f.report = loop.Run(goals);
+  f.report = loop.Run(BackAndForth(4));
   std::vector<const TickRecord*> fly;
   Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_true = Eigen::Vector3d::Zero();
   for (const TickRecord& t : loop.ticks())

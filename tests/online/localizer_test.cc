@@ -6,6 +6,7 @@
 #include "amloc/online/localizer.h"
 #include "amloc/online/sim_link.h"
 #include "amloc/sim/world.h"
+#include "sim_fly.h"
 
 namespace amloc::online {
 namespace {
@@ -28,13 +29,7 @@ TEST(OrbLocalizer, RescaleScalesTheMapAndTrackingFollows) {
   lo.kind = "orb";
   auto localizer = MakeLocalizer(link.camera(), lo);
   auto fly = [&](const VelocityCommand& c, double seconds) {
-    std::vector<LinkFrame> out;
-    for (int i = 0; i < static_cast<int>(std::lround(seconds / 0.1)); ++i) {
-      link.SendVelocity(c);
-      link.Advance(0.1);
-      for (auto& f : link.PollFrames()) out.push_back(std::move(f));
-    }
-    return out;
+    return testing_sim::FlyFor(&link, c, seconds);
   };
   link.Advance(0.05);
   auto frames = link.PollFrames();
