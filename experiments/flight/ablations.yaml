@@ -124,3 +124,42 @@ experiments:
     seeds: {from: 101, to: 500}
     variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
+
+  # The paper's two flights with paper-q-fa-subn-all (session 16), as
+  # experiments.yaml flies them (no faults, 600 s).
+  lab360_all:
+    world: lab
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: [1, 2, 3]
+    variants: [paper-q-fa-subn-all]
+    args: [--max-duration, 600, --no-plots]
+
+  lab360_rich_all:
+    world: lab_rich
+    world_file: ../../datasets/worlds/lab_rich.yaml
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: [1, 2, 3]
+    variants: [paper-q-fa-subn-all]
+    args: [--max-duration, 600, --no-plots]
+
+  stairs_all:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 6}
+    variants: [paper-q-fa-subn-all]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+
+  stairs_low_all:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper_low.csv
+    seeds: {from: 1, to: 6}
+    variants: [paper-q-fa-subn-all]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+
+  stairs_rich_all:
+    world: stairs_rich
+    world_file: ../../datasets/worlds/stairs_rich.yaml
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 6}
+    variants: [paper-q-fa-subn-all]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
