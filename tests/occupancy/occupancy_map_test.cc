@@ -94,6 +94,31 @@ TEST(OccupancyMap, ScanOfOneKeyframeLikeOctomapRays) {
   EXPECT_EQ(occ.Occupancy(C(2, 2, 2)), 0.5);
 }
 
+// A ray to a point outside the tree (+-2^15 cells: 3,276.8 m at 0.1 m; a
+// point triangulated from almost no parallax) changes nothing and is not
+// counted, as OctoMap drops it, but without OctoMap's warning on stderr for
+// each (session 17: an ORB flight printed them by the hundred).
+TEST(OccupancyMap, RaysEndingOutsideTheTreeAreDroppedSilently) {
+  OccupancyMap occ;
+  ::testing::internal::CaptureStderr();
+  occ.InsertScan(C(0, 0, 0), {C(5, 0, 0), {7178.8, 2372.0, 243.3}});
+  occ.InsertRay(C(0, 0, 0), {0.0, -4000.0, 0.0});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(err, "");
+  EXPECT_EQ(occ.Stats().num_rays_inserted, 1u);
+  EXPECT_TRUE(occ.IsOccupied(C(5, 0, 0)));
+  EXPECT_FALSE(occ.IsKnown(C(0, -5, 0)));
+  EXPECT_FALSE(occ.IsKnown(C(7, 2, 0)));
+  // With max_range the ray is clipped first and carves up to it.
+  OccupancyOptions o;
+  o.max_range = 2.0;
+  OccupancyMap clipped(o);
+  clipped.InsertRay(C(0, 0, 0), {0.05, -4000.0, 0.05});
+  EXPECT_EQ(clipped.Stats().num_rays_inserted, 1u);
+  EXPECT_TRUE(clipped.IsKnown(C(0, -5, 0)));
+  EXPECT_FALSE(clipped.IsOccupied(C(0, -5, 0)));
+}
+
 // A known free block with one occupied cell at index (10, 0, 0), i.e. the box
 // [1.0, 1.1] x [0, 0.1] x [0, 0.1].
 OccupancyMap FreeBlockWithOneObstacle() {

@@ -332,16 +332,33 @@ void OccupancyMap::InsertScan(const Eigen::Vector3d& origin,
                               const std::vector<Eigen::Vector3d>& ends) {
   octomap::Pointcloud cloud;
   cloud.reserve(ends.size());
-  for (const auto& e : ends) cloud.push_back(float(e.x()), float(e.y()), float(e.z()));
+  for (const auto& e : ends) {
+    // OctoMap drops a ray whose (clipped) end lies outside the tree, with a
+    // warning on stderr per ray (a point triangulated kilometres away); so
+    // do we, silently.
+    if (!InTree(origin, e)) continue;
+    cloud.push_back(float(e.x()), float(e.y()), float(e.z()));
+  }
   impl_->tree.insertPointCloud(cloud, octomap::point3d(origin.x(), origin.y(), origin.z()),
                                options_.max_range, /*lazy_eval=*/false, /*discretize=*/false);
   if (options_.free_subcells) {
     for (const auto& e : ends) MarkRaySubcells(origin, e);
   }
-  num_rays_ += ends.size();
+  num_rays_ += cloud.size();
+}
+
+bool OccupancyMap::InTree(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) const {
+  const Eigen::Vector3d o = origin.cast<float>().cast<double>();
+  Eigen::Vector3d e = end.cast<float>().cast<double>();
+  const double length = (e - o).norm();
+  if (options_.max_range > 0.0 && length > options_.max_range)
+    e = o + (e - o) * (options_.max_range / length);
+  const double range = kKeyOffset * options_.resolution;
+  return o.cwiseAbs().maxCoeff() < range && e.cwiseAbs().maxCoeff() < range;
 }
 
 void OccupancyMap::InsertRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+  if (!InTree(origin, end)) return;  // as OctoMap, without its warning
   impl_->tree.insertRay(octomap::point3d(origin.x(), origin.y(), origin.z()),
                         octomap::point3d(end.x(), end.y(), end.z()), options_.max_range);
   if (options_.free_subcells) MarkRaySubcells(origin, end);
@@ -357,8 +374,7 @@ void OccupancyMap::MarkRaySubcells(const Eigen::Vector3d& origin, const Eigen::V
   if (options_.max_range > 0.0 && length > options_.max_range)
     e = o + (e - o) * (options_.max_range / length);
   // OctoMap drops a ray with an end outside the tree's range (+-2^15 cells).
-  const double range = kKeyOffset * options_.resolution;
-  if (!(o.cwiseAbs().maxCoeff() < range) || !(e.cwiseAbs().maxCoeff() < range)) return;
+  if (!InTree(origin, end)) return;
   impl_->MarkSegment(o, e, options_.resolution);
 }
 

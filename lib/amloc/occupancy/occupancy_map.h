@@ -241,6 +241,9 @@ class OccupancyMap {
   struct Impl;
   // options.free_subcells: marks the sub-cells of one ray (see InsertScan).
   void MarkRaySubcells(const Eigen::Vector3d& origin, const Eigen::Vector3d& end);
+  // The ray's origin and end (clipped to max_range) lie inside the tree's
+  // key range (+-2^15 cells), where OctoMap takes a ray.
+  bool InTree(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) const;
   std::unique_ptr<Impl> impl_;
   OccupancyOptions options_;
   // Keyframe id -> per feature index, the point its ray was inserted to
