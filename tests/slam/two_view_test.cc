@@ -116,6 +116,57 @@ TEST(TwoView, PlanarSceneChoosesHomography) {
   EXPECT_GT(r.cam2_from_cam1.translation.dot(Eigen::Vector3d(-1, 0, 0)), std::cos(3.0 * M_PI / 180));
 }
 
+// A plane patch at 4 m seen across a 0.45 m sideways step (the lab's wall
+// and poster in the flight's initialisation). A plane makes the essential
+// matrix degenerate: with 1 px noise the model selection takes E, and the
+// pair is accepted with a translation about 50 deg off (measured). With the
+// IMU's relative motion as the prior no candidate pose agrees with it, and
+// the pair is refused; with 0.5 px over a wider patch a homography
+// decomposition agrees and is taken (measured 4 deg off the prior, rotation
+// and direction together).
+TEST(TwoView, MotionPriorRefusesAPlanesWrongPoseAndTakesTheAgreeingOne) {
+  auto plane_pair = [](double half_w, double half_h, double noise_px) {
+    Rng rng(8);
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < 300; ++i)
+      pts.emplace_back(rng.Uniform(-half_w, half_w), rng.Uniform(-half_h, half_h), 4.0);
+    Rigid3d cam2;
+    cam2.translation = Eigen::Vector3d(-0.45, 0.0, 0.0);
+    FrameFeatures f1 = Project(pts, Rigid3d(), 560, noise_px, &rng);
+    FrameFeatures f2 = Project(pts, cam2, 560, noise_px, &rng);
+    return std::make_pair(std::move(f1), std::move(f2));
+  };
+  Rigid3d prior;
+  prior.translation = Eigen::Vector3d(-0.8, 0.0, 0.0);  // the length does not count
+  TwoViewOptions with_prior;
+  with_prior.motion_prior = prior;
+  const Eigen::Vector3d right(-1, 0, 0);
+
+  const auto [a1, a2] = plane_pair(1.0, 0.6, 1.0);
+  const TwoViewResult plain = InitializeTwoView(a1, a2, Identity(300), TwoViewOptions());
+  ASSERT_TRUE(plain.success) << plain.failure;
+  EXPECT_FALSE(plain.used_homography);
+  EXPECT_LT(plain.cam2_from_cam1.translation.dot(right), std::cos(30.0 * M_PI / 180));
+  const TwoViewResult refused = InitializeTwoView(a1, a2, Identity(300), with_prior);
+  EXPECT_FALSE(refused.success);
+  EXPECT_EQ(refused.failure, "disagrees with the motion prior");
+
+  const auto [b1, b2] = plane_pair(1.5, 0.9, 0.5);
+  const TwoViewResult r = InitializeTwoView(b1, b2, Identity(300), with_prior);
+  ASSERT_TRUE(r.success) << r.failure;
+  EXPECT_TRUE(r.used_homography);
+  EXPECT_GT(r.cam2_from_cam1.translation.dot(right), std::cos(5.0 * M_PI / 180));
+  EXPECT_LT(r.cam2_from_cam1.rotation.angularDistance(Eigen::Quaterniond::Identity()),
+            2.0 * M_PI / 180);
+
+  TwoViewOptions bad = with_prior;
+  bad.prior_max_deg = 0;
+  EXPECT_NE(bad.Check(), "");
+  bad.prior_max_deg = 30;
+  bad.motion_prior->translation.x() = std::nan("");
+  EXPECT_NE(bad.Check(), "");
+}
+
 TEST(TwoView, TooFewMatches) {
   Rng rng(1);
   const auto pts = Scene(30, &rng);

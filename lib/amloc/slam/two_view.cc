@@ -17,6 +17,10 @@ std::string TwoViewOptions::Check() const {
   if (!(homography_ratio > 0 && homography_ratio < 1)) return "homography_ratio must be in (0, 1)";
   if (!(min_parallax_deg >= 0) || !(min_point_parallax_deg >= 0)) return "parallax must be >= 0";
   if (min_matches < 8 || min_triangulated < 8) return "min_matches/min_triangulated must be >= 8";
+  if (!(prior_max_deg > 0)) return "prior_max_deg must be > 0";
+  if (motion_prior && (!motion_prior->translation.allFinite() ||
+                       !motion_prior->rotation.coeffs().allFinite()))
+    return "motion_prior must be finite";
   return "";
 }
 
@@ -80,6 +84,17 @@ Rigid3d FromRt(const cv::Mat& R, const cv::Mat& t) {
   return Rigid3d(Eigen::Quaterniond(r).normalized(), tv);
 }
 
+// Rotation angle between two relative poses plus the angle between their
+// translation directions (deg); the rotation alone if either translation is
+// zero.
+double PriorDisagreementDeg(const Rigid3d& a, const Rigid3d& prior) {
+  double d = a.rotation.angularDistance(prior.rotation);
+  const double na = a.translation.norm(), np = prior.translation.norm();
+  if (na > 1e-12 && np > 1e-12)
+    d += std::acos(std::clamp(a.translation.dot(prior.translation) / (na * np), -1.0, 1.0));
+  return d / kDeg;
+}
+
 }  // namespace
 
 TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2,
@@ -138,7 +153,48 @@ TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2
 
   Hypothesis best;
   std::vector<char> inlier(matches.size(), 0);
-  if (!r.used_homography) {
+  if (o.motion_prior) {
+    // Every pose the two models give (E's, H's up to four decompositions),
+    // triangulated on its model's inliers; among those explaining at least
+    // 75 % as many points as the best, the nearest to the prior.
+    struct Candidate {
+      Hypothesis h;
+      std::vector<char> inlier;
+      bool homography;
+    };
+    std::vector<Candidate> cands;
+    std::vector<char> in_e(matches.size()), in_h(matches.size());
+    for (size_t i = 0; i < matches.size(); ++i) {
+      in_e[i] = mask_e.at<uchar>(static_cast<int>(i)) != 0;
+      in_h[i] = mask_h.at<uchar>(static_cast<int>(i)) != 0;
+    }
+    cv::Mat R, t, mask_pose = mask_e.clone();
+    cv::recoverPose(E.rowRange(0, 3), p1, p2, R, t, 1.0, cv::Point2d(0, 0), mask_pose);
+    cands.push_back({Triangulate(f1, f2, matches, in_e, FromRt(R, t), o), in_e, false});
+    std::vector<cv::Mat> Rs, ts, ns;
+    cv::decomposeHomographyMat(H, cv::Mat::eye(3, 3, CV_64F), Rs, ts, ns);
+    for (size_t k = 0; k < Rs.size(); ++k)
+      cands.push_back({Triangulate(f1, f2, matches, in_h, FromRt(Rs[k], ts[k]), o), in_h, true});
+    size_t most = 0;
+    for (const auto& c : cands) most = std::max(most, c.h.parallax.size());
+    int pick = -1;
+    double nearest = 0;
+    for (size_t k = 0; k < cands.size(); ++k) {
+      if (most == 0 || !(static_cast<double>(cands[k].h.parallax.size()) >= 0.75 * most)) continue;
+      const double d = PriorDisagreementDeg(cands[k].h.cam2_from_cam1, *o.motion_prior);
+      if (pick < 0 || d < nearest) {
+        pick = static_cast<int>(k);
+        nearest = d;
+      }
+    }
+    if (pick < 0) {
+      r.failure = "too few triangulated points";
+      return r;
+    }
+    best = std::move(cands[pick].h);
+    inlier = std::move(cands[pick].inlier);
+    r.used_homography = cands[pick].homography;
+  } else if (!r.used_homography) {
     cv::Mat R, t, mask_pose = mask_e.clone();
     cv::recoverPose(E.rowRange(0, 3), p1, p2, R, t, 1.0, cv::Point2d(0, 0), mask_pose);
     for (size_t i = 0; i < matches.size(); ++i) inlier[i] = mask_e.at<uchar>(static_cast<int>(i)) != 0;
@@ -197,6 +253,11 @@ TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2
   }
   if (r.median_parallax_deg < o.min_parallax_deg) {
     r.failure = "no parallax";
+    return r;
+  }
+  if (o.motion_prior &&
+      PriorDisagreementDeg(best.cam2_from_cam1, *o.motion_prior) > o.prior_max_deg) {
+    r.failure = "disagrees with the motion prior";
     return r;
   }
   if (best.good < o.min_triangulated) {

@@ -18,6 +18,11 @@
 //      triangulated (DLT), and kept if in front of both cameras, reprojected
 //      within sqrt(5.99) sigma in both images and seen under a parallax angle
 //      >= `min_point_parallax_deg`.
+//      With `motion_prior` instead: every pose of both models (E's, H's
+//      decompositions) is triangulated on its model's inliers, and of those
+//      explaining at least 75 % as many points as the best, the nearest to
+//      the prior is taken (a plane makes E degenerate and H two-fold).
+//      It must agree with the prior within prior_max_deg.
 //   4. Success needs >= `min_triangulated` points AND a median parallax angle
 //      (over the triangulated inliers, before the angle filter) >=
 //      `min_parallax_deg`. A camera at rest gives a median parallax of
@@ -28,6 +33,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +58,16 @@ struct TwoViewOptions {
   int min_triangulated = 60;
   // Seed for OpenCV's RANSAC (cv::theRNG is reseeded before each estimate).
   uint64_t seed = 1;
+  // Optional: the relative motion cam2_from_cam1 known from elsewhere (an
+  // IMU; the translation's direction counts, not its length). A planar
+  // scene's homography has two decompositions that explain the points
+  // about equally (the "ambiguous" failure of step 3), and its essential
+  // matrix is degenerate: with a prior, the candidate pose nearest to it is
+  // taken (step 3). It must agree with the prior: rotation angle between
+  // them plus the angle between the translation directions <=
+  // prior_max_deg, else "disagrees with the motion prior".
+  std::optional<Rigid3d> motion_prior;
+  double prior_max_deg = 30.0;
   std::string Check() const;
 };
 
