@@ -562,8 +562,8 @@ void Setup(CLI::App& app) {
                 "approach (docs/planning.md, "
                 "'Flight extensions')");
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
-                "--slam features: track without the soft IMU pose prior in the pose refinement "
-                "(the tracker before session 6; docs/online.md)");
+                "Track without the soft IMU pose prior in the pose refinement (--slam features: "
+                "the tracker before session 6; --slam orb: before session 17; docs/online.md)");
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");

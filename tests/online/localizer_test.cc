@@ -17,7 +17,9 @@ namespace {
 // 1 / 1.1 about the start: the snapshot's keyframe centres and points move
 // to centre + s (X - centre), the rotations stay, and tracking from then on
 // is metric. Measured: 1.086 times the truth's distance from the start
-// (1.34 m) before, 0.115 m off; at most 0.020 m off over the 2 s after.
+// (1.34 m) before, 0.115 m off; at most 0.020 m off over the 2 s after
+// (0.059 m since session 17, whose initialisation waits for 0.4 m: the map
+// comes from a different pair of frames).
 // (FeatureSlam's Rescale has its own test; no flight has corrected an ORB
 // map: its maps came out metric, docs/online.md.)
 TEST(OrbLocalizer, RescaleScalesTheMapAndTrackingFollows) {
@@ -86,7 +88,96 @@ TEST(OrbLocalizer, RescaleScalesTheMapAndTrackingFollows) {
   EXPECT_GE(poses, 15);
   // Before: 10 % of the distance from the start; after: a metric map's error.
   EXPECT_GT((tracked - truth).norm(), 0.05);
-  EXPECT_LT(max_err, 0.05);
+  EXPECT_LT(max_err, 0.08);
+}
+
+// The lab: the first frame stays the SLAM's reference and the second
+// keyframe comes at the first frames past init_min_baseline_m, so the map's
+// first keyframe sits on the first frame's (true) centre. Session 17: the
+// SLAM replaced its reference once the view had moved on (the first frame's
+// features out of its 100 px window) and initialised on two frames 0.1 m
+// apart (parallax 1.3 deg); and from the first frame, the planar wall's
+// homography was "ambiguous" up to 1.3 m, until the dead-reckoned motion
+// picked the pose (TwoViewOptions::motion_prior). Measured: initialised at
+// 0.45 m (frame 9), the second keyframe 0.023 m off its frame's centre.
+//
+// Then the map is one plane (every point on the +x wall, 3.8-4.2 m away),
+// where a sideways or vertical translation and a rotation move the image
+// alike, and the map's own error (its plane 3.6 deg off) pulls the pose.
+// Tracking the manoeuvre's rest and a turn to the left that climbs and moves
+// right: measured 0.38 m off at worst without a prior, 0.28 m with the prior
+// the loop gives (the last estimate moved by the motion since, here the true
+// one: an exact IMU). In the flights the prior made the difference
+// (docs/online.md, "orb").
+TEST(OrbLocalizer, InitialisesAtTheLeastBaselineAndTracksAPlaneWithThePrior) {
+  const sim::World world = sim::LoadWorld("lab");
+  SimDroneLink link(world, DefaultSimLinkOptions(1, false, true));
+  std::string err;
+  ASSERT_TRUE(link.Connect(&err) && link.Takeoff(&err)) << err;
+  link.Advance(0.05);
+  auto first = link.PollFrames();
+  ASSERT_FALSE(first.empty());
+  VelocityCommand left;
+  left.velocity = Eigen::Vector3d(0, 0.5, 0);
+  const auto manoeuvre = testing_sim::FlyFor(&link, left, 2.6);
+  VelocityCommand turn;
+  turn.velocity = Eigen::Vector3d(0, -0.3, 0.2);
+  turn.yaw_rate = 0.2;
+  const auto turning = testing_sim::FlyFor(&link, turn, 3.0);
+  auto world_from_cam = [](const LinkFrame& f) { return f.true_cam_from_world.Inverse(); };
+  const Eigen::Vector3d c0 = world_from_cam(first.back()).translation;
+
+  double max_err[2] = {0.0, 0.0};
+  for (const bool with_prior : {false, true}) {
+    LocalizerOptions lo;
+    lo.kind = "orb";
+    auto localizer = MakeLocalizer(link.camera(), lo);
+    std::string note;
+    localizer->Initialise(first.back(), world_from_cam(first.back()), true, &note);
+    bool initialised = false;
+    int too_short = 0;
+    Eigen::Vector3d c1 = Eigen::Vector3d::Zero();
+    std::vector<const LinkFrame*> track;
+    for (const auto& f : manoeuvre) {
+      if (initialised) {
+        track.push_back(&f);
+        continue;
+      }
+      initialised = localizer->Initialise(f, world_from_cam(f), false, &note);
+      too_short += note == "baseline too short";
+      c1 = world_from_cam(f).translation;
+    }
+    for (const auto& f : turning) track.push_back(&f);
+    ASSERT_TRUE(initialised) << note;
+    EXPECT_GE((c1 - c0).norm(), lo.init_min_baseline_m);
+    EXPECT_GE(too_short, 7);  // 0.4 m at 0.05 m per frame
+    EXPECT_LT((c1 - c0).norm(), 0.6);
+    const Map m = localizer->MapSnapshot();
+    ASSERT_EQ(m.keyframes().size(), 2u);
+    EXPECT_LT((m.keyframes().begin()->second.Centre() - c0).norm(), 0.01);
+    EXPECT_LT((m.keyframes().rbegin()->second.Centre() - c1).norm(), 0.05);
+
+    // The prior: the last estimate moved by the true motion since.
+    std::optional<Rigid3d> last_estimate;
+    const LinkFrame* last_frame = nullptr;
+    int poses = 0;
+    for (const LinkFrame* frame : track) {
+      const LinkFrame& f = *frame;
+      std::optional<Rigid3d> prior;
+      if (with_prior && last_estimate)
+        prior = *last_estimate * (world_from_cam(*last_frame).Inverse() * world_from_cam(f));
+      const auto r = localizer->Track(f, prior);
+      if (!r.has_pose) continue;
+      ++poses;
+      last_estimate = r.world_from_cam;
+      last_frame = &f;
+      max_err[with_prior] = std::max(
+          max_err[with_prior], (r.world_from_cam.translation - world_from_cam(f).translation).norm());
+    }
+    EXPECT_GE(poses, 40);
+  }
+  EXPECT_GT(max_err[0], 0.25) << "without the prior";
+  EXPECT_LT(max_err[1], 0.8 * max_err[0]) << "with the prior";
 }
 
 }  // namespace

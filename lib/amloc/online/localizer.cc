@@ -1,5 +1,6 @@
 #include "amloc/online/localizer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -81,23 +82,56 @@ struct Similarity {
     return Rigid3d((rotation * slam_from_cam.rotation).normalized(),
                    Point(slam_from_cam.translation));
   }
+  // The inverse of Pose: the slam cam_from_world of a world_from_cam.
+  Rigid3d SlamCamFromWorld(const Rigid3d& world_from_cam) const {
+    const Eigen::Quaterniond r_inv = rotation.conjugate();
+    const Rigid3d slam_from_cam((r_inv * world_from_cam.rotation).normalized(),
+                                r_inv * (world_from_cam.translation - translation) / scale);
+    return slam_from_cam.Inverse();
+  }
 };
 
 class OrbLocalizer : public Localizer {
  public:
-  OrbLocalizer(const Camera& camera, const LocalizerOptions& options) {
+  OrbLocalizer(const Camera& camera, const LocalizerOptions& options)
+      : init_min_baseline_m_(options.init_min_baseline_m),
+        motion_prior_(options.features.motion_prior),
+        prior_sigma_rot_rad_(std::min(options.features.prior_sigma_tilt_deg,
+                                      options.features.prior_sigma_yaw_deg) *
+                             M_PI / 180.0),
+        prior_sigma_centre_m_(options.features.prior_sigma_position_m) {
     slam::SlamOptions o = options.orb;
     o.mapping_thread = false;  // deterministic flights
     o.init_baseline_m = 0.0;   // the scale comes from the IMU baseline below
+    // The manoeuvre's first frame stays the reference: the second keyframe
+    // is tried from init_min_baseline_m on, where the view has moved by
+    // f b / Z and fewer of the reference's features match.
+    o.init_reference_min_share = 0.0;
+    o.init_search_radius_px = options.orb_init_search_radius_px;
     slam_ = std::make_unique<slam::SlamSystem>(camera, o);
   }
   std::string Name() const override { return "orb"; }
 
-  bool Initialise(const LinkFrame& frame, const Rigid3d& prior, bool /*first*/,
+  bool Initialise(const LinkFrame& frame, const Rigid3d& prior, bool first,
                   std::string* note) override {
     const auto t0 = std::chrono::steady_clock::now();
+    if (first || !has_first_) {
+      has_first_ = true;
+      first_centre_ = prior.translation;
+    } else if ((prior.translation - first_centre_).norm() < init_min_baseline_m_) {
+      if (note) *note = "baseline too short";
+      ms_ += MsSince(t0);
+      return false;
+    }
     priors_[static_cast<int64_t>(frame.index)] = prior;
-    const auto log = Process(frame);
+    // The dead-reckoned motion resolves a planar scene's two homography
+    // decompositions (the lab's walls: "ambiguous" from 0.4 m to 1.3 m).
+    MotionOnlyPosePrior init_prior;
+    init_prior.cam_from_world = prior.Inverse();
+    const auto log = Process(frame, init_prior);
+    // A first frame with too few features is no reference; the SLAM takes
+    // the next one, and the baseline counts from there.
+    if (log.note == "reference frame") first_centre_ = prior.translation;
     bool ok = false;
     if (log.initialised_here) {
       const auto summary = slam_->Summary();
@@ -131,9 +165,20 @@ class OrbLocalizer : public Localizer {
   }
   bool initialised() const override { return initialised_; }
 
-  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>&) override {
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior) override {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto log = Process(frame);
+    // The IMU-propagated pose as a soft prior in the SLAM's frame: the
+    // rotation sigma is isotropic there (the SLAM's axes are not the
+    // world's), the centre's in the SLAM's units.
+    std::optional<MotionOnlyPosePrior> slam_prior;
+    if (motion_prior_ && prior) {
+      MotionOnlyPosePrior p;
+      p.cam_from_world = world_from_slam_.SlamCamFromWorld(*prior);
+      p.sigma_tilt_rad = p.sigma_yaw_rad = prior_sigma_rot_rad_;
+      p.sigma_centre_m = prior_sigma_centre_m_ / world_from_slam_.scale;
+      slam_prior = p;
+    }
+    const auto log = Process(frame, slam_prior);
     FeatureTrackResult r;
     r.state = log.state;
     r.has_pose = log.has_pose;
@@ -187,16 +232,22 @@ class OrbLocalizer : public Localizer {
   }
 
  private:
-  slam::FrameLog Process(const LinkFrame& frame) {
+  slam::FrameLog Process(const LinkFrame& frame,
+                         const std::optional<MotionOnlyPosePrior>& prior = std::nullopt) {
     if (frame.gray.empty())
       throw InputError("--slam orb", "", "frames", "the link delivers no images");
     const auto t = static_cast<timestamp_t>(std::llround(frame.capture_time * 1e9));
     if (t <= last_t_) return slam::FrameLog{};  // out of order: skipped
     last_t_ = t;
     return slam_->ProcessFrame(frame.gray, t, static_cast<int64_t>(frame.index),
-                               "frame_" + std::to_string(frame.index));
+                               "frame_" + std::to_string(frame.index), prior);
   }
 
+  double init_min_baseline_m_;
+  bool motion_prior_;
+  double prior_sigma_rot_rad_, prior_sigma_centre_m_;
+  bool has_first_ = false;
+  Eigen::Vector3d first_centre_ = Eigen::Vector3d::Zero();
   std::unique_ptr<slam::SlamSystem> slam_;
   std::map<int64_t, Rigid3d> priors_;
   Similarity world_from_slam_;

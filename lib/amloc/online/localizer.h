@@ -9,8 +9,11 @@
 // dead-reckoned (from the IMU, or from the link's own odometry where it has
 // one, e.g. the autopilot's LOCAL_POSITION_NED over MAVLink), gives the
 // metric scale. The ORB front end
-// initialises by itself (two-view, arbitrary scale, its own frame = the
-// reference camera's); its map and poses are mapped into the flight's world
+// initialises two-view (arbitrary scale, its own frame = the reference
+// camera's) between the manoeuvre's first frame, which stays its reference,
+// and a frame at least init_min_baseline_m from it (session 17: it used to
+// replace the reference when the view had moved on and initialise on
+// whatever pair of frames matched, 0.1 m apart); its map and poses are mapped into the flight's world
 // by the similarity world_from_slam fixed at initialisation: rotation and
 // centre of the reference frame's dead-reckoned camera pose, scale = the
 // dead-reckoned distance between the two initialisation frames over the
@@ -69,8 +72,13 @@ struct LocalizerOptions {
   FeatureSlamOptions features;
   slam::SlamOptions orb;
   // Least dead-reckoned baseline (m) before the second keyframe is tried
-  // (feature back end).
+  // (both back ends).
   double init_min_baseline_m = 0.4;
+  // orb: the initialisation's descriptor window around a feature's place in
+  // the first keyframe (px; replaces SlamOptions::init_search_radius_px).
+  // The manoeuvre moves the image by f b / Z: 0.4-1.2 m at 3 m is 75-225 px
+  // at the simulator's f = 560 px.
+  double orb_init_search_radius_px = 250.0;
 };
 
 // Throws InputError on an unknown kind.

@@ -151,7 +151,8 @@ size_t SlamSystem::MapperQueueSize() {
 
 // ---------------------------------------------------------------------------
 FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns, int64_t index,
-                                  const std::string& name) {
+                                  const std::string& name,
+                                  const std::optional<MotionOnlyPosePrior>& prior) {
   Timer total;
   FrameLog log;
   log.index = index;
@@ -174,11 +175,11 @@ FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns,
     Timer t_track;
     ++summary_.frames;
     if (state_ == TrackingState::kNotInitialized) {
-      TryInitialise(frame, &log);
+      TryInitialise(frame, &log, prior ? &prior->cam_from_world : nullptr);
       if (log.initialised_here) snapshot_keyframe = last_keyframe_;
     } else {
       ++frames_since_keyframe_;
-      bool ok = state_ != TrackingState::kLost && Track(*frame, &log);
+      bool ok = state_ != TrackingState::kLost && Track(*frame, &log, prior ? &*prior : nullptr);
       if (!ok) ok = Relocalise(*frame, &log);
       if (!ok) {
         state_ = TrackingState::kLost;
@@ -221,10 +222,12 @@ FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns,
 }
 
 // ---------------------------------------------------------------------------
-void SlamSystem::TryInitialise(const std::shared_ptr<const FrameFeatures>& frame, FrameLog* log) {
+void SlamSystem::TryInitialise(const std::shared_ptr<const FrameFeatures>& frame, FrameLog* log,
+                               const Rigid3d* prior) {
   log->state = TrackingState::kNotInitialized;
   const int64_t index = log->index;
   auto set_reference = [&](const std::string& why) {
+    reference_prior_ = prior ? std::optional<Rigid3d>(*prior) : std::nullopt;
     reference_ = frame;
     reference_index_ = index;
     reference_t_ = log->timestamp_ns;
@@ -253,6 +256,7 @@ void SlamSystem::TryInitialise(const std::shared_ptr<const FrameFeatures>& frame
   for (const auto& m : dm) pairs.emplace_back(m.query, m.train);
   TwoViewOptions tvo = options_.two_view;
   tvo.seed = options_.seed + static_cast<uint64_t>(index);
+  if (prior && reference_prior_) tvo.motion_prior = *prior * reference_prior_->Inverse();
   const TwoViewResult r = InitializeTwoView(*reference_, *frame, pairs, tvo);
   if (!r.success) {
     ++init_failures_[r.failure];
@@ -518,7 +522,8 @@ int SlamSystem::SearchLocalMap(const FrameFeatures& frame, const Rigid3d& pose,
 }
 
 int SlamSystem::RefineAgainst(const FrameFeatures& frame, Rigid3d* pose,
-                              std::vector<point3D_t>* matches) const {
+                              std::vector<point3D_t>* matches,
+                              const MotionOnlyPosePrior* prior) const {
   std::vector<PoseObservation> obs;
   std::vector<int> idx;
   for (size_t i = 0; i < matches->size(); ++i) {
@@ -532,7 +537,9 @@ int SlamSystem::RefineAgainst(const FrameFeatures& frame, Rigid3d* pose,
     idx.push_back(static_cast<int>(i));
   }
   if (obs.size() < 6) return 0;
-  const PoseRefineResult r = RefinePose(*pose, obs, focal_, options_.pose);
+  const PoseRefineResult r =
+      RefinePose(*pose, obs, focal_, options_.pose,
+                 prior ? std::optional<MotionOnlyPosePrior>(*prior) : std::nullopt);
   *pose = r.cam_from_world;
   for (size_t k = 0; k < idx.size(); ++k) {
     if (!r.inlier[k]) (*matches)[idx[k]] = kInvalidPoint3DId;
@@ -540,8 +547,10 @@ int SlamSystem::RefineAgainst(const FrameFeatures& frame, Rigid3d* pose,
   return r.num_inliers;
 }
 
-bool SlamSystem::Track(const FrameFeatures& frame, FrameLog* log) {
-  const Rigid3d predicted = velocity_ ? *velocity_ * last_pose_ : last_pose_;
+bool SlamSystem::Track(const FrameFeatures& frame, FrameLog* log,
+                       const MotionOnlyPosePrior* prior) {
+  const Rigid3d predicted =
+      prior ? prior->cam_from_world : (velocity_ ? *velocity_ * last_pose_ : last_pose_);
   std::vector<point3D_t> matches(frame.size(), kInvalidPoint3DId);
   int n = SearchLastFrame(frame, predicted, options_.search_radius_px, &matches);
   if (n < 2 * options_.min_tracked) {
@@ -550,15 +559,16 @@ bool SlamSystem::Track(const FrameFeatures& frame, FrameLog* log) {
   }
   if (n < options_.min_tracked / 2) return false;
   Rigid3d pose = predicted;
-  if (RefineAgainst(frame, &pose, &matches) < options_.min_tracked / 2) return false;
-  return FinishTracking(frame, pose, std::move(matches), log);
+  if (RefineAgainst(frame, &pose, &matches, prior) < options_.min_tracked / 2) return false;
+  return FinishTracking(frame, pose, std::move(matches), log, prior);
 }
 
 bool SlamSystem::FinishTracking(const FrameFeatures& frame, Rigid3d pose,
-                                std::vector<point3D_t> matches, FrameLog* log) {
+                                std::vector<point3D_t> matches, FrameLog* log,
+                                const MotionOnlyPosePrior* prior) {
   std::vector<point3D_t> visible;
   const int attempted = SearchLocalMap(frame, pose, &matches, &visible);
-  const int found = RefineAgainst(frame, &pose, &matches);
+  const int found = RefineAgainst(frame, &pose, &matches, prior);
   for (point3D_t pid : visible) ++point_data_[pid].visible;
   std::vector<double> depths;
   for (point3D_t pid : matches) {

@@ -10,7 +10,8 @@
 //      the first keyframe is 1, or, with `init_baseline_m` > 0, the distance
 //      between the first two keyframes is that many metres (the paper's
 //      initialisation; MapMetadata::metric_scale = true).
-//   3. Tracking: a constant-velocity model predicts
+//   3. Tracking: a constant-velocity model predicts (or the caller's prior,
+//      ProcessFrame)
 //        cam_from_world_k = V * cam_from_world_{k-1},  V = T_{k-1} T_{k-2}^-1;
 //      the points matched in the previous frame are searched by projection in
 //      a window of `search_radius_px` * sigma_level (ORB descriptor distance
@@ -201,9 +202,16 @@ class SlamSystem {
   SlamSystem& operator=(const SlamSystem&) = delete;
 
   // Processes one 8-bit grey frame of the camera's size. Frames must come in
-  // increasing timestamp order.
+  // increasing timestamp order. `prior` (optional; the caller's IMU-propagated
+  // pose): while tracking (in the SLAM's frame and scale) it replaces the
+  // constant-velocity prediction and enters both pose refinements as a soft
+  // pose prior (ba/motion_only.h). Before initialisation (its cam_from_world
+  // only, in any fixed frame of the caller's) the relative motion between
+  // the reference frame's prior and this one's is the two-view motion prior
+  // (TwoViewOptions::motion_prior). Not used in relocalisation.
   FrameLog ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns, int64_t index,
-                        const std::string& name);
+                        const std::string& name,
+                        const std::optional<MotionOnlyPosePrior>& prior = std::nullopt);
   // Waits for the mapper and the snapshot writer to finish.
   void Finish();
 
@@ -225,8 +233,11 @@ class SlamSystem {
   };
 
   // Tracking-thread steps (called with mutex_ held).
-  void TryInitialise(const std::shared_ptr<const FrameFeatures>& frame, FrameLog* log);
-  bool Track(const FrameFeatures& frame, FrameLog* log);
+  // `prior`: the frame's cam_from_world in the caller's frame (ProcessFrame's
+  // prior), for the two-view motion prior against the reference's.
+  void TryInitialise(const std::shared_ptr<const FrameFeatures>& frame, FrameLog* log,
+                     const Rigid3d* prior);
+  bool Track(const FrameFeatures& frame, FrameLog* log, const MotionOnlyPosePrior* prior);
   bool Relocalise(const FrameFeatures& frame, FrameLog* log);
   // Projection search of local-map points; returns attempted count.
   // The local map: keyframes observing most of the matched points, topped up
@@ -236,12 +247,13 @@ class SlamSystem {
                      std::vector<point3D_t>* matches, std::vector<point3D_t>* visible) const;
   // Shared end of Track and Relocalise: local-map search, refinement, state.
   bool FinishTracking(const FrameFeatures& frame, Rigid3d pose, std::vector<point3D_t> matches,
-                      FrameLog* log);
+                      FrameLog* log, const MotionOnlyPosePrior* prior = nullptr);
   int SearchLastFrame(const FrameFeatures& frame, const Rigid3d& predicted, double radius,
                       std::vector<point3D_t>* matches) const;
   // Refines the pose against `matches`, dropping outliers; returns inliers.
   int RefineAgainst(const FrameFeatures& frame, Rigid3d* cam_from_world,
-                    std::vector<point3D_t>* matches) const;
+                    std::vector<point3D_t>* matches,
+                    const MotionOnlyPosePrior* prior = nullptr) const;
   bool NeedKeyframe(const Rigid3d& cam_from_world, int tracked) const;
   size_t MapperQueueSize();
   keyframe_t InsertKeyframe(const std::shared_ptr<const FrameFeatures>& frame,
@@ -269,6 +281,7 @@ class SlamSystem {
   // Tracking state (tracking thread only).
   TrackingState state_ = TrackingState::kNotInitialized;
   std::shared_ptr<const FrameFeatures> reference_;
+  std::optional<Rigid3d> reference_prior_;
   int64_t reference_index_ = -1;
   timestamp_t reference_t_ = 0;
   std::string reference_name_;
