@@ -441,6 +441,9 @@ void Run(const FlyCliOptions& o) {
               static_cast<long long>(r.planner_cycles));
   std::printf("  map %zu keyframes, %zu points", r.map_keyframes, r.map_points);
   if (r.map_wall_rms_m) std::printf(", RMS to walls %.3f m", *r.map_wall_rms_m);
+  if (r.map_wall_median_m && r.map_wall_far_share)
+    std::printf(" (median %.3f m, %.1f %% beyond %.1f m)", *r.map_wall_median_m,
+                100.0 * *r.map_wall_far_share, kMapWallFarM);
   if (r.position_rmse_m) std::printf(", position RMSE %.3f m", *r.position_rmse_m);
   if (!r.goal_true_errors_m.empty()) {
     std::printf("\n  true distance from each reached goal (m):");

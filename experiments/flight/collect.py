@@ -196,6 +196,8 @@ def load(out):
             duration_s=first(report, "duration_s"),
             time_to_goal_s=time_to_goal(report) if report else None,
             map_wall_rms_m=first(report, "map_wall_rms_m"),
+            map_wall_median_m=first(report, "map_wall_median_m"),
+            map_wall_far_share=first(report, "map_wall_far_share"),
             map_points=first(report, "map_points", "num_points"),
             snapshots=len(snaps) if snaps is not None else None,
             snapshots_readable=(sum(1 for s in snaps if s["exit_code"] == 0)
@@ -286,7 +288,7 @@ ROW_KEYS = ["id", "experiment", "variant", "world", "seed", "repetition", "exit_
             "has_report", "success", "goals_reached", "goals_total", "collisions",
             "localization_losses", "recoveries", "recoveries_successful", "end_reason",
             "exploration_entries", "duration_s",
-            "time_to_goal_s", "map_wall_rms_m", "map_points", "snapshots", "snapshots_readable",
+            "time_to_goal_s", "map_wall_rms_m", "map_wall_median_m", "map_wall_far_share", "map_points", "snapshots", "snapshots_readable",
             "plan_cycles", "plan_ms_median", "closest_goal_distance_m", "hover_share",
             "goal_true_error_m"]
 

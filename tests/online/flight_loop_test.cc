@@ -941,6 +941,23 @@ TEST(FlightLoop, MapWallRmsOfAPerfectMapIsZero) {
   std::map<keyframe_t, Eigen::Vector3d> line;
   for (keyframe_t k = 1; k <= 3; ++k) line[k] = Eigen::Vector3d(0.5 * k, 0, 1.2);
   EXPECT_FALSE(MapWallRms(m, line, world).has_value());
+  EXPECT_FALSE(MapWallDistances(m, line, world).has_value());
+
+  // The robust summary: points 0, 0.1 and 0.2 m in front of the +x wall and
+  // one 100 m beyond it. RMS sqrt((0.01 + 0.04 + 10^4) / 4), median 0.15 m
+  // (the mean of the middle two), one of four beyond 0.5 m.
+  Map far = m;
+  for (const double x : {3.9, 3.8, 104.0}) {
+    Point3D p;
+    p.xyz = Eigen::Vector3d(x, -1.0, 1.0);
+    far.AddPoint(p);
+  }
+  const auto w = MapWallDistances(far, truth, world);
+  ASSERT_TRUE(w.has_value());
+  EXPECT_NEAR(w->rms, std::sqrt((0.01 + 0.04 + 1e4) / 4), 1e-6);
+  EXPECT_NEAR(w->median, 0.15, 1e-6);
+  EXPECT_NEAR(w->far_share, 0.25, 1e-12);
+  EXPECT_NEAR(*MapWallRms(far, truth, world), w->rms, 1e-12);
 }
 
 TEST(FlightLoop, DemoFlightReachesItsGoals) {

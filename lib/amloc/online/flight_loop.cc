@@ -165,6 +165,13 @@ std::string FlightOptions::Check() const {
 std::optional<double> MapWallRms(const Map& map,
                                  const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
                                  const sim::World& world, bool aligned) {
+  const auto s = MapWallDistances(map, true_centres, world, aligned);
+  return s ? std::optional<double>(s->rms) : std::nullopt;
+}
+
+std::optional<MapWallStats> MapWallDistances(
+    const Map& map, const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
+    const sim::World& world, bool aligned) {
   std::vector<Eigen::Vector3d> est, truth;
   for (const auto& [id, kf] : map.keyframes()) {
     const auto it = true_centres.find(id);
@@ -188,14 +195,26 @@ std::optional<double> MapWallRms(const Map& map,
     align = slam::UmeyamaAlignment(est, truth, true);
     if (!align) return std::nullopt;
   }
+  std::vector<double> d;
+  d.reserve(map.points().size());
   double sum = 0.0;
   for (const auto& [id, p] : map.points()) {
     const Eigen::Vector3d x = align ? *align * p.xyz : p.xyz;
     double best = 1e30;
     for (const auto& s : world.surfaces) best = std::min(best, sim::DistanceToSurface(s, x));
     sum += best * best;
+    d.push_back(best);
   }
-  return std::sqrt(sum / static_cast<double>(map.points().size()));
+  const double n = static_cast<double>(d.size());
+  MapWallStats out;
+  out.rms = std::sqrt(sum / n);
+  out.far_share =
+      static_cast<double>(std::count_if(d.begin(), d.end(), [](double v) { return v > kMapWallFarM; })) / n;
+  const size_t mid = d.size() / 2;
+  std::nth_element(d.begin(), d.begin() + mid, d.end());
+  out.median = d[mid];
+  if (d.size() % 2 == 0) out.median = 0.5 * (out.median + *std::max_element(d.begin(), d.begin() + mid));
+  return out;
 }
 
 namespace {
@@ -255,6 +274,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["map_points"] = r.map_points;
   j["map_wall_rms_m"] = Opt(r.map_wall_rms_m);
   j["map_wall_rms_unaligned_m"] = Opt(r.map_wall_rms_unaligned_m);
+  j["map_wall_median_m"] = Opt(r.map_wall_median_m);
+  j["map_wall_far_share"] = Opt(r.map_wall_far_share);
   j["position_rmse_m"] = Opt(r.position_rmse_m);
   j["position_max_error_m"] = Opt(r.position_max_error_m);
   const auto& s = r.localizer_stats;
@@ -1858,7 +1879,11 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     if (it != s.true_centre_of_frame.end()) true_centres[id] = it->second;
   }
   if (s.world) {
-    r.map_wall_rms_m = MapWallRms(final_map, true_centres, *s.world);
+    if (const auto w = MapWallDistances(final_map, true_centres, *s.world)) {
+      r.map_wall_rms_m = w->rms;
+      r.map_wall_median_m = w->median;
+      r.map_wall_far_share = w->far_share;
+    }
     r.map_wall_rms_unaligned_m = MapWallRms(final_map, true_centres, *s.world, false);
     r.goal_view_landmarks = GoalViewLandmarks(*s.world, link.camera(), o.camera_offset, s.goals);
   }

@@ -527,6 +527,12 @@ struct FlightReport {
   size_t map_keyframes = 0, map_points = 0;
   std::optional<double> map_wall_rms_m;
   std::optional<double> map_wall_rms_unaligned_m;
+  // The same aligned distances, robustly: their median, and the share of
+  // points more than kMapWallFarM from every surface (an ORB map's few
+  // points triangulated from almost no parallax, metres to kilometres out,
+  // decide its RMS).
+  std::optional<double> map_wall_median_m;
+  std::optional<double> map_wall_far_share;
   std::optional<double> position_rmse_m;  // estimate vs truth over the ticks
   std::optional<double> position_max_error_m;
   LocalizerStats localizer_stats;
@@ -545,6 +551,16 @@ struct FlightReport {
 std::optional<double> MapWallRms(const Map& map,
                                  const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
                                  const sim::World& world, bool aligned = true);
+
+// The distances of MapWallRms summarised: RMS, median, and the share of
+// points farther than kMapWallFarM from every surface. Same nullopt cases.
+inline constexpr double kMapWallFarM = 0.5;
+struct MapWallStats {
+  double rms = 0.0, median = 0.0, far_share = 0.0;
+};
+std::optional<MapWallStats> MapWallDistances(
+    const Map& map, const std::map<keyframe_t, Eigen::Vector3d>& true_centres,
+    const sim::World& world, bool aligned = true);
 
 // The report as JSON text (the fields above; null for absent optionals).
 std::string FlightReportJson(const FlightReport& report);
