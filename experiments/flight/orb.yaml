@@ -1,0 +1,54 @@
+# The paper's two flights with the SLAM front end on rendered images
+# (`--slam orb`, the paper's setting) after session 17's fixes of that back
+# end (docs/online.md, "orb"). As experiments.yaml flies them: no faults,
+# 600 s. The variants are the paper's planner and the feature mode's best
+# (`paper-q-fa-subn`); their thresholds were calibrated on feature-mode maps.
+#
+#   /usr/bin/python3 experiments/flight/run.py --definition experiments/flight/orb.yaml \
+#       -o notebooks-data/flight-ablations/session17/orb -j 2
+#
+# docs/flight-experiments.md ("Session 17") has the results.
+
+common_args: [--slam, orb]
+
+variants:
+  orb-paper: [--planner, paper]
+  orb-paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
+
+experiments:
+  lab360_orb:
+    world: lab
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: [1, 2, 3]
+    variants: [orb-paper-q-fa-subn]
+    args: [--max-duration, 600, --no-plots]
+
+  stairs_orb:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 6}
+    variants: [orb-paper-q-fa-subn]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+
+  lab360_rich_orb:
+    world: lab_rich
+    world_file: ../../datasets/worlds/lab_rich.yaml
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: [1, 2, 3]
+    variants: [orb-paper-q-fa-subn]
+    args: [--max-duration, 600, --no-plots]
+
+  stairs_rich_orb:
+    world: stairs_rich
+    world_file: ../../datasets/worlds/stairs_rich.yaml
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 3}
+    variants: [orb-paper-q-fa-subn]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+
+  stairs_low_orb:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper_low.csv
+    seeds: {from: 1, to: 6}
+    variants: [orb-paper-q-fa-subn]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
