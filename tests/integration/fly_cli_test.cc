@@ -77,6 +77,36 @@ TEST(FlyCli, SameSeedSameFlight) {
   EXPECT_EQ(ReadFile(dir.File("a") + "/ticks.csv"), ReadFile(dir.File("b") + "/ticks.csv"));
 }
 
+// The ORB back end (rendered images) in the lab turn with the feature
+// mode's best planner options. Session 17: it initialised on two frames
+// 0.1 m apart and tracked without the IMU, and this flight's estimate
+// stood still while the vehicle flew off: position RMSE 6.35 m over the
+// 15 s (14.3 m at worst), one loss. Measured now: 0.072 m (0.18 m at
+// worst), no loss, initialised at 0.44 m. The same seed gives the same
+// ticks with this back end too.
+TEST(FlyCli, OrbFlightTracksTheLabTurnAndReproduces) {
+  TempDir dir;
+  const std::string goals = WriteGoals(dir,
+                                       "1,0,0,1.2,0.70710678,0,0,0.70710678\n"
+                                       "2,0,0,1.2,0,0,0,1\n");
+  nlohmann::json j;
+  for (const char* name : {"a", "b"}) {
+    const CommandResult r = RunAmloc(
+        "fly --world lab --slam orb --seed 1 --goals " + goals +
+        " --max-duration 15 --new-keyframe-exploration --min-quality 0.20 --improve-quality 0.25"
+        " --final-approach --free-subcells-narrow --no-plots --json -o " + dir.File(name));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    j = nlohmann::json::parse(r.out);
+  }
+  EXPECT_TRUE(j["initialised"].get<bool>());
+  EXPECT_EQ(j["localizer"], "orb");
+  EXPECT_EQ(j["localization_losses"], 0);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_LT(j["position_rmse_m"].get<double>(), 0.15);
+  EXPECT_LT(j["init_baseline_m"].get<double>(), 0.6);
+  EXPECT_EQ(ReadFile(dir.File("a") + "/ticks.csv"), ReadFile(dir.File("b") + "/ticks.csv"));
+}
+
 TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   TempDir dir;
   const std::string out = dir.File("flight");
