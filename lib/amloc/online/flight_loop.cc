@@ -798,7 +798,12 @@ struct FlightLoop::Impl {
     }
     if (r.relocalised) {
       ++report.relocalisations;
-      Event("relocalised", "after " + Fixed(link->Now() - lost_since, 1) + " s");
+      // The ORB front end also relocalises inside one frame (its tracking
+      // failed and relocalisation found the pose at once): the loop saw no
+      // loss then.
+      Event("relocalised", before == TrackingState::kLost
+                               ? "after " + Fixed(link->Now() - lost_since, 1) + " s"
+                               : std::string("within the frame (no loss)"));
     }
   }
 
