@@ -151,37 +151,45 @@ TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2
   r.homography_ratio = (s_e + s_h) > 0 ? s_h / (s_e + s_h) : 1.0;
   r.used_homography = r.homography_ratio > o.homography_ratio;
 
-  Hypothesis best;
-  std::vector<char> inlier(matches.size(), 0);
-  if (o.motion_prior) {
-    // Every pose the two models give (E's, H's up to four decompositions),
-    // triangulated on its model's inliers; among those explaining at least
-    // 75 % as many points as the best, the nearest to the prior.
-    struct Candidate {
-      Hypothesis h;
-      std::vector<char> inlier;
-      bool homography;
-    };
-    std::vector<Candidate> cands;
-    std::vector<char> in_e(matches.size()), in_h(matches.size());
-    for (size_t i = 0; i < matches.size(); ++i) {
-      in_e[i] = mask_e.at<uchar>(static_cast<int>(i)) != 0;
-      in_h[i] = mask_h.at<uchar>(static_cast<int>(i)) != 0;
-    }
+  // The candidate poses: E's (recoverPose) and H's up to four
+  // decompositions, each triangulated on its model's RANSAC inliers.
+  std::vector<char> in_e(matches.size()), in_h(matches.size());
+  for (size_t i = 0; i < matches.size(); ++i) {
+    in_e[i] = mask_e.at<uchar>(static_cast<int>(i)) != 0;
+    in_h[i] = mask_h.at<uchar>(static_cast<int>(i)) != 0;
+  }
+  auto e_hypothesis = [&] {
     cv::Mat R, t, mask_pose = mask_e.clone();
     cv::recoverPose(E.rowRange(0, 3), p1, p2, R, t, 1.0, cv::Point2d(0, 0), mask_pose);
-    cands.push_back({Triangulate(f1, f2, matches, in_e, FromRt(R, t), o), in_e, false});
+    return Triangulate(f1, f2, matches, in_e, FromRt(R, t), o);
+  };
+  auto h_hypotheses = [&] {
     std::vector<cv::Mat> Rs, ts, ns;
     cv::decomposeHomographyMat(H, cv::Mat::eye(3, 3, CV_64F), Rs, ts, ns);
+    std::vector<Hypothesis> hs;
     for (size_t k = 0; k < Rs.size(); ++k)
-      cands.push_back({Triangulate(f1, f2, matches, in_h, FromRt(Rs[k], ts[k]), o), in_h, true});
-    size_t most = 0;
-    for (const auto& c : cands) most = std::max(most, c.h.parallax.size());
+      hs.push_back(Triangulate(f1, f2, matches, in_h, FromRt(Rs[k], ts[k]), o));
+    return hs;
+  };
+  // Candidates are ranked by their points in front with small errors
+  // (before the angle filter).
+  auto score = [](const Hypothesis& h) { return static_cast<double>(h.parallax.size()); };
+
+  Hypothesis best;
+  std::vector<char> inlier;
+  if (o.motion_prior) {
+    // Among the candidates of both models explaining at least 75 % as many
+    // points as the best, the nearest to the prior.
+    std::vector<std::pair<Hypothesis, bool>> cands;  // (hypothesis, homography)
+    cands.emplace_back(e_hypothesis(), false);
+    for (auto& h : h_hypotheses()) cands.emplace_back(std::move(h), true);
+    double most = 0;
+    for (const auto& c : cands) most = std::max(most, score(c.first));
     int pick = -1;
     double nearest = 0;
     for (size_t k = 0; k < cands.size(); ++k) {
-      if (most == 0 || !(static_cast<double>(cands[k].h.parallax.size()) >= 0.75 * most)) continue;
-      const double d = PriorDisagreementDeg(cands[k].h.cam2_from_cam1, *o.motion_prior);
+      if (most == 0 || !(score(cands[k].first) >= 0.75 * most)) continue;
+      const double d = PriorDisagreementDeg(cands[k].first.cam2_from_cam1, *o.motion_prior);
       if (pick < 0 || d < nearest) {
         pick = static_cast<int>(k);
         nearest = d;
@@ -191,31 +199,24 @@ TwoViewResult InitializeTwoView(const FrameFeatures& f1, const FrameFeatures& f2
       r.failure = "too few triangulated points";
       return r;
     }
-    best = std::move(cands[pick].h);
-    inlier = std::move(cands[pick].inlier);
-    r.used_homography = cands[pick].homography;
+    best = std::move(cands[pick].first);
+    r.used_homography = cands[pick].second;
+    inlier = r.used_homography ? in_h : in_e;
   } else if (!r.used_homography) {
-    cv::Mat R, t, mask_pose = mask_e.clone();
-    cv::recoverPose(E.rowRange(0, 3), p1, p2, R, t, 1.0, cv::Point2d(0, 0), mask_pose);
-    for (size_t i = 0; i < matches.size(); ++i) inlier[i] = mask_e.at<uchar>(static_cast<int>(i)) != 0;
-    best = Triangulate(f1, f2, matches, inlier, FromRt(R, t), o);
+    best = e_hypothesis();
+    inlier = in_e;
   } else {
-    for (size_t i = 0; i < matches.size(); ++i) inlier[i] = mask_h.at<uchar>(static_cast<int>(i)) != 0;
-    std::vector<cv::Mat> Rs, ts, ns;
-    cv::decomposeHomographyMat(H, cv::Mat::eye(3, 3, CV_64F), Rs, ts, ns);
-    int second = 0;
-    for (size_t k = 0; k < Rs.size(); ++k) {
-      Hypothesis h = Triangulate(f1, f2, matches, inlier, FromRt(Rs[k], ts[k]), o);
-      // Rank by points in front with small errors (before the angle filter).
-      const int score = static_cast<int>(h.parallax.size());
-      if (score > static_cast<int>(best.parallax.size())) {
-        second = static_cast<int>(best.parallax.size());
+    inlier = in_h;
+    double second = 0;
+    for (auto& h : h_hypotheses()) {
+      if (score(h) > score(best)) {
+        second = score(best);
         best = std::move(h);
-      } else if (score > second) {
-        second = score;
+      } else if (score(h) > second) {
+        second = score(h);
       }
     }
-    if (!best.parallax.empty() && second > 0.75 * static_cast<double>(best.parallax.size())) {
+    if (!best.parallax.empty() && second > 0.75 * score(best)) {
       r.median_parallax_deg = Median(best.parallax);
       r.num_inliers = static_cast<int>(std::count(inlier.begin(), inlier.end(), 1));
       r.failure = r.median_parallax_deg < o.min_parallax_deg ? "no parallax"
