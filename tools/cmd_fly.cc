@@ -66,6 +66,8 @@ struct FlyCliOptions {
   bool hold_damping_from_zero = false;
   bool wind_antiwindup = false;
   double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
+  double imu_consistency_window = online::FlightOptions().imu_consistency_window_s;
+  double imu_consistency_sigmas = online::FlightOptions().imu_consistency_sigmas;
   bool scale_estimation = false;
   int scale_min_windows = ScaleEstimatorOptions().min_windows;
   double scale_max_sigma = ScaleEstimatorOptions().max_relative_sigma;
@@ -187,6 +189,12 @@ void Run(const FlyCliOptions& o) {
   if (o.hold_damping_sigmas > 0 && !(o.hold_damping > 0))
     throw InputError("--hold-damping-sigmas", "", "hold-damping-sigmas",
                      "needs --hold-damping > 0 (the damping it changes is off)");
+  if (!(o.imu_consistency_window >= 0) || !std::isfinite(o.imu_consistency_window))
+    throw InputError("--imu-consistency-window", "", "imu-consistency-window",
+                     "must be a time >= 0 (s; 0: off)");
+  if (!(o.imu_consistency_sigmas > 0) || !std::isfinite(o.imu_consistency_sigmas))
+    throw InputError("--imu-consistency-sigmas", "", "imu-consistency-sigmas",
+                     "must be a number > 0");
   if (o.scale_min_windows < 2)
     throw InputError("--scale-min-windows", "", "scale-min-windows",
                      "must be >= 2 (got " + std::to_string(o.scale_min_windows) + ")");
@@ -251,6 +259,8 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping_from_zero = o.hold_damping_from_zero;
   fo.wind_antiwindup = o.wind_antiwindup;
   fo.hold_damping_sigmas = o.hold_damping_sigmas;
+  fo.imu_consistency_window_s = o.imu_consistency_window;
+  fo.imu_consistency_sigmas = o.imu_consistency_sigmas;
   fo.scale_estimation = o.scale_estimation;
   fo.scale.min_windows = o.scale_min_windows;
   fo.scale.max_relative_sigma = o.scale_max_sigma;
@@ -596,6 +606,16 @@ void Setup(CLI::App& app) {
                   "--hold-damping's dead band is at least this many standard deviations of the "
                   "dead reckoning's velocity (the fix filter's, growing while lost), so that what "
                   "it cannot tell from its own error is not flown against (>= 0, 0: off)")
+      ->capture_default_str();
+  sub->add_option("--imu-consistency-window", o->imu_consistency_window,
+                  "Compare the visual pose with the IMU alone over windows of this many seconds; "
+                  "beyond --imu-consistency-sigmas the tracking is taken as lost and the dead "
+                  "reckoning goes on from the IMU (s, >= 0, 0: off; docs/online.md, 'IMU "
+                  "consistency')")
+      ->capture_default_str();
+  sub->add_option("--imu-consistency-sigmas", o->imu_consistency_sigmas,
+                  "--imu-consistency-window's threshold, in standard deviations of the IMU-only "
+                  "position and the fix (> 0)")
       ->capture_default_str();
   sub->add_flag("--scale-estimation", o->scale_estimation,
                 "Estimate the map's metric scale from the IMU during the flight and correct the "

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -61,11 +62,19 @@ class ScriptedLink : public DroneLink {
   double yaw_frozen_from = 1e30;
   void Advance(double dt) override { sim_.Advance(dt); }
   double Now() const override { return sim_.Now(); }
+  // A frozen video feed: frames captured in [freeze_from, freeze_to) carry
+  // the features of the last frame before it (the same image, new times).
+  double freeze_from = 1e30, freeze_to = 1e30;
   std::vector<LinkFrame> PollFrames() override {
     auto frames = sim_.PollFrames();
     if (Dark()) return {};
-    for (auto& f : frames)
+    for (auto& f : frames) {
       if (f.capture_time >= blank_from && f.capture_time < blank_to) f.features.clear();
+      if (f.capture_time >= freeze_from && f.capture_time < freeze_to && frozen_)
+        f.features = frozen_->features;
+      else if (f.capture_time < freeze_from)
+        frozen_ = f;
+    }
     return frames;
   }
   std::vector<LinkImu> PollImu() override {
@@ -80,6 +89,7 @@ class ScriptedLink : public DroneLink {
   }
   int emergency_stops = 0;
   VelocityCommand last_command;
+  std::optional<LinkFrame> frozen_;
 
  private:
   static SimLinkOptions WithFaults(SimLinkOptions o, const std::vector<sim::FaultEvent>& events,
@@ -1195,6 +1205,78 @@ TEST(FlightLoop, WindAntiwindupBrakesAfterAGust) {
   const double braked = OvershootAfterAHeadwind(true);
   EXPECT_GT(plain, 0.15);
   EXPECT_LT(braked, 0.5 * plain) << braked << " vs " << plain;
+}
+
+// The IMU consistency monitor (imu_consistency_window_s, 1 s, 3 sigma): the
+// video freezes for 4 s while the vehicle flies to a goal 2.5 m ahead in the
+// lab, so the feature back end keeps tracking the frozen image "good" at the
+// pose of its last frame. Without the monitor the estimate stands still
+// while the vehicle flies on (measured: 0.76 m flown, 0.82 m off at worst);
+// with it the freeze is found 0.6 s in, the dead reckoning goes on from the
+// IMU and the frozen poses are refused (2): 0.24 m off at worst. Without a
+// freeze the monitor changes nothing, tick for tick.
+struct FreezeFlight {
+  FlightReport report;
+  double max_error = 0.0;  // estimate vs truth during the freeze (m)
+  double moved = 0.0;      // the true distance flown during it (m)
+};
+FreezeFlight FlyThroughAFrozenVideo(double window) {
+  const sim::World world = sim::LoadWorld("lab");
+  ScriptedLink link(world, 3);
+  link.freeze_from = 4.0;
+  link.freeze_to = 8.0;
+  FlightOptions o = Options(world, 40);
+  o.imu_consistency_window_s = window;
+  FlightLoop loop(&link, o, &world);
+  FreezeFlight f;
+  f.report = loop.Run(BackAndForth(1));
+  Eigen::Vector3d first = Eigen::Vector3d::Zero(), last = Eigen::Vector3d::Zero();
+  bool has_first = false;
+  for (const TickRecord& t : loop.ticks()) {
+    if (t.time < 4.0 || t.time >= 8.0 || !t.has_estimate) continue;
+    if (!has_first) first = t.true_position;
+    has_first = true;
+    last = t.true_position;
+    f.max_error = std::max(f.max_error, (t.est_position - t.true_position).norm());
+  }
+  f.moved = (last - first).norm();
+  return f;
+}
+
+TEST(FlightLoop, ImuConsistencyFindsAFrozenVideo) {
+  const FreezeFlight plain = FlyThroughAFrozenVideo(0.0);
+  const FreezeFlight monitored = FlyThroughAFrozenVideo(1.0);
+  EXPECT_GT(plain.moved, 0.5);
+  EXPECT_EQ(plain.report.imu_inconsistencies, 0);
+  EXPECT_GT(plain.max_error, 0.5 * plain.moved) << "the estimate stood still";
+  EXPECT_GE(monitored.report.imu_inconsistencies, 1);
+  const double found = FirstEventTime(monitored.report, "inconsistent");
+  EXPECT_GT(found, 4.0);
+  EXPECT_LT(found, 4.0 + 1.0 + 0.5);
+  EXPECT_GT(monitored.report.imu_rejected_fixes, 0);
+  EXPECT_LT(monitored.max_error, 0.5 * plain.max_error)
+      << monitored.max_error << " vs " << plain.max_error;
+  EXPECT_EQ(monitored.report.collisions, 0u);
+  if (getenv("AMLOC_TEST_PRINT"))
+    std::printf("moved %.3f plain max error %.3f monitored %.3f found at %.1f rejected %lld\n",
+                plain.moved, plain.max_error, monitored.max_error, found,
+                static_cast<long long>(monitored.report.imu_rejected_fixes));
+  // Without a freeze the monitor finds nothing and changes nothing.
+  const sim::World world = sim::LoadWorld("lab");
+  std::string ticks[2];
+  for (int k = 0; k < 2; ++k) {
+    ScriptedLink link(world, 3);
+    testing::TempDir dir;
+    FlightOptions o = Options(world, 40);
+    o.imu_consistency_window_s = k == 0 ? 0.0 : 1.0;
+    o.output_dir = dir.path();
+    FlightLoop loop(&link, o, &world);
+    const FlightReport clean = loop.Run(BackAndForth(1));
+    EXPECT_EQ(clean.imu_inconsistencies, 0);
+    ticks[k] = testing::ReadFile(dir.File("ticks.csv"));
+  }
+  EXPECT_GT(ticks[0].size(), 1000u);
+  EXPECT_EQ(ticks[0], ticks[1]);
 }
 
 // The final approach suspends the periodic replan, so a target the vehicle

@@ -155,6 +155,11 @@ class FeatureSlam {
   uint64_t map_version() const { return map_version_; }
   const FeatureSlamStats& stats() const { return stats_; }
   slam::TrackingState state() const { return state_; }
+  // Tracking is taken as lost: the next Track relocalises. No-op before
+  // initialisation.
+  void ForceLost() {
+    if (initialised_) state_ = slam::TrackingState::kLost;
+  }
 
  private:
   keyframe_t AddKeyframe(const LinkFrame& frame, const Rigid3d& cam_from_world,

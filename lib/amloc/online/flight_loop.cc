@@ -148,6 +148,10 @@ std::string FlightOptions::Check() const {
   if (!(hold_damping_dead_band >= 0)) return "hold_damping_dead_band must be >= 0";
   if (!(hold_damping_washout_s > 0)) return "hold_damping_washout_s must be > 0";
   if (!(hold_damping_sigmas >= 0)) return "hold_damping_sigmas must be >= 0";
+  if (!(imu_consistency_window_s >= 0) || !std::isfinite(imu_consistency_window_s))
+    return "imu_consistency_window_s must be >= 0";
+  if (!(imu_consistency_sigmas > 0) || !std::isfinite(imu_consistency_sigmas))
+    return "imu_consistency_sigmas must be > 0";
   if (!(recovery_sigma_factor >= 0)) return "recovery_sigma_factor must be >= 0";
   if (!(recovery_retreat_min_m > 0)) return "recovery_retreat_min_m must be > 0";
   if (!(recovery_check_period_s > 0)) return "recovery_check_period_s must be > 0";
@@ -274,6 +278,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["map_points"] = r.map_points;
   j["map_wall_rms_m"] = Opt(r.map_wall_rms_m);
   j["map_wall_rms_unaligned_m"] = Opt(r.map_wall_rms_unaligned_m);
+  j["imu_inconsistencies"] = r.imu_inconsistencies;
+  j["imu_rejected_fixes"] = r.imu_rejected_fixes;
   j["map_wall_median_m"] = Opt(r.map_wall_median_m);
   j["map_wall_far_share"] = Opt(r.map_wall_far_share);
   j["position_rmse_m"] = Opt(r.position_rmse_m);
@@ -433,6 +439,19 @@ struct FlightLoop::Impl {
   TrackingState tracking = TrackingState::kNotInitialized;
   int found = 0, attempted = 0;
   BodyPose last_good;
+  // IMU consistency monitors (FlightOptions::imu_consistency_window_s):
+  // IMU-only dead reckonings started from the fused state at fixes a
+  // quarter window apart, so that one of them starts near the onset of a
+  // motion the visual tracking misses.
+  struct Monitor {
+    sim::DeadReckoning dr;
+    FixFilter filter;
+    Eigen::Vector3d bias = Eigen::Vector3d::Zero();
+    double start = 0.0, time = 0.0;  // its start, its last sample
+  };
+  std::deque<Monitor> monitors;
+  // Lost by the consistency test, until a pose agrees with the IMU again.
+  bool imu_lost = false;
   int64_t last_frame_index = -1;
   double last_data_time = 0.0;
   std::map<int64_t, Eigen::Vector3d> true_centre_of_frame;
@@ -561,6 +580,74 @@ struct FlightLoop::Impl {
     dr->Integrate(sample);
     dr_history.push_back(DrSample{m.time, DrPose(), dr->velocity()});
     while (dr_history.size() > 2 && dr_history.front().time < m.time - 5.0) dr_history.pop_front();
+  }
+
+  // ---- IMU consistency monitors.
+  // Starts an IMU-only dead reckoning at the fix just taken at t (the fused
+  // state there is dr_history's first sample) and brings it to now.
+  void MonitorStart(double t) {
+    if (!dr || dr_history.empty()) return;
+    const DrSample& at = dr_history.front();
+    Monitor m{sim::DeadReckoning(at.pose.position, at.velocity, at.pose.yaw), fix_filter,
+              fix_filter.accel_bias(), t, t};
+    monitors.push_back(std::move(m));
+    for (const auto& s : imu_buffer)
+      if (s.time > t + 1e-9) MonitorIntegrate(&monitors.back(), s);
+  }
+  void MonitorIntegrate(Monitor* mon, const LinkImu& m) {
+    sim::ImuSample sample = ToSample(m);
+    sample.accel -= mon->bias;
+    mon->dr.Integrate(sample);
+    mon->time = m.time;
+  }
+  void MonitorsIntegrate(const LinkImu& m) {
+    for (auto& mon : monitors) MonitorIntegrate(&mon, m);
+  }
+  // After the fix of a frame captured at t: check the monitors a window old,
+  // start one if the last is a quarter window old, or declare the tracking
+  // wrong (see FlightOptions).
+  void MonitorCheck(double t, double fix_sigma) {
+    const double w = o.imu_consistency_window_s;
+    if (w <= 0 || use_odometry || !dr) return;
+    while (!monitors.empty() && t - monitors.front().start >= w) {
+      const Monitor& mon = monitors.front();
+      const double d = (dr->position() - mon.dr.position()).norm();
+      const double sigma_imu = mon.filter.PositionSigmaAt(mon.time);
+      const double sigma = std::sqrt(sigma_imu * sigma_imu + fix_sigma * fix_sigma);
+      if (d > o.imu_consistency_sigmas * sigma) {
+        Inconsistent(mon, t, d, sigma);
+        return;
+      }
+      monitors.pop_front();
+    }
+    if (monitors.empty() || t - monitors.back().start >= 0.25 * w - 1e-9) MonitorStart(t);
+  }
+  // Whether a pose at t lies within imu_consistency_sigmas of the dead
+  // reckoning there (its sigma and the fix's).
+  bool ImuAgrees(double t, const BodyPose& b, double fix_sigma) const {
+    const double sd = fix_filter.PositionSigmaAt(t);
+    const double sigma = std::sqrt(sd * sd + fix_sigma * fix_sigma);
+    return (b.position - DrPoseAt(t).position).norm() <= o.imu_consistency_sigmas * sigma;
+  }
+  void Inconsistent(const Monitor& mon, double t, double d, double sigma) {
+    ++report.imu_inconsistencies;
+    imu_lost = true;
+    Event("inconsistent", "visual tracking " + Fixed(d, 2) + " m from the IMU alone over " +
+                              Fixed(t - mon.start, 1) + " s (" + Fixed(d / sigma, 1) +
+                              " sigma): taken as lost, the dead reckoning goes on from the IMU");
+    fix_filter = mon.filter;
+    dr->Reset(mon.dr.position(), mon.dr.velocity(), dr->yaw());
+    dr_history.clear();
+    dr_history.push_back(DrSample{mon.time, DrPose(), dr->velocity()});
+    last_good = DrPose();
+    monitors.clear();
+    localizer->Invalidate();
+    if (tracking != TrackingState::kLost) {
+      tracking = TrackingState::kLost;
+      ++report.localization_losses;
+      lost_since = link->Now();
+      Event("lost", "tracking taken as lost (IMU consistency)");
+    }
   }
 
   void IntegrateStart(const LinkImu& m) {
@@ -774,10 +861,27 @@ struct FlightLoop::Impl {
     attempted = r.attempted;
     const TrackingState before = tracking;
     tracking = r.state;
+    const double fix_sigma =
+        r.state == TrackingState::kGood ? o.fix_sigma_good_m : o.fix_sigma_poor_m;
+    if (r.has_pose && imu_lost && !ImuAgrees(f.capture_time, BodyOf(r.world_from_cam), fix_sigma)) {
+      // Lost by the IMU consistency test: a pose the IMU alone cannot have
+      // come to is no relocalisation (a map bent by the wrong tracking puts
+      // it back where it was).
+      ++report.imu_rejected_fixes;
+      localizer->Invalidate();
+      tracking = TrackingState::kLost;
+      return;
+    }
     if (r.has_pose) {
-      Fix(f.capture_time, BodyOf(r.world_from_cam),
-          r.state == TrackingState::kGood ? o.fix_sigma_good_m : o.fix_sigma_poor_m);
+      imu_lost = false;
+      Fix(f.capture_time, BodyOf(r.world_from_cam), fix_sigma);
       last_good = BodyOf(r.world_from_cam);
+      // After a loss the monitors start anew; an in-frame relocalisation
+      // (the ORB front end's) continues them: a wrong one is what they find.
+      if (r.relocalised && before == TrackingState::kLost) monitors.clear();
+      MonitorCheck(f.capture_time, fix_sigma);
+    } else {
+      monitors.clear();
     }
     if (o.scale_estimation) {
       if (r.has_pose && r.state == TrackingState::kGood && !r.relocalised)
@@ -1542,6 +1646,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       if (o.scale_estimation && s.dr && !s.use_odometry)
         s.scale_estimator.AddImu(s.ToSample(m), s.dr->yaw());
       s.Integrate(m);
+      s.MonitorsIntegrate(m);
     }
     while (!s.imu_buffer.empty() && s.imu_buffer.front().time < now - 5.0) s.imu_buffer.pop_front();
     const auto odometry = link.PollOdometry();

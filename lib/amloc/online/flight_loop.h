@@ -294,6 +294,30 @@ struct FlightOptions {
   // 100 held for 2 s with the dead reckoning 0.9 m from its target, u wound
   // up to 0.6 m/s, and the relocalisation flew the vehicle at 0.94 m/s.
   bool wind_antiwindup = false;
+  // IMU consistency monitor (session 17, opt-in; 0 = off). From a visual fix
+  // on, a second dead reckoning integrates the IMU alone (from the fused
+  // state there, with its covariance: FixFilter's model without fixes). At
+  // the first fix at least this many seconds later the fused position is
+  // compared with it: within imu_consistency_sigmas times
+  // sqrt(sigma_imu^2 + fix sigma^2) (norm of the 3-D difference against the
+  // per-axis sigma) the monitor restarts from there; beyond, the visual
+  // tracking is taken as wrong: the dead reckoning takes the IMU-only state
+  // (and its covariance), the localizer drops its tracking
+  // (Localizer::Invalidate: the next frame relocalises), and the loop is
+  // lost (recovery), event "inconsistent", report imu_inconsistencies. A
+  // pose from the localizer is then taken only within the same bound of the
+  // dead reckoning (its sigma growing; report imu_rejected_fixes): a map
+  // bent by the wrong tracking relocalises the vehicle where it was. An
+  // in-frame relocalisation (the ORB front end's) does not restart the
+  // monitors.
+  // Why: the ORB front end can report good tracking while its pose stands
+  // still as the vehicle climbs or flies backwards (lab_rich seeds 2 and 3
+  // of session 17's ORB flights: into the ceiling and a wall), and the fix
+  // filter follows the fixes, so a per-frame test of the fix against the
+  // dead reckoning sees a few centimetres each time; over a window the IMU
+  // alone keeps the climb.
+  double imu_consistency_window_s = 0.0;
+  double imu_consistency_sigmas = 3.0;
   // Safety filter on the command (flying and recovering): no velocity
   // component toward a cell that is not free (P > c_max) within the checked
   // ball's radius (vehicle + collision_margin_m) + brake_margin_m of its
@@ -476,6 +500,11 @@ struct FlightReport {
   std::vector<int64_t> goal_view_landmarks;
   uint64_t collisions = 0;
   int64_t localization_losses = 0;
+  // Losses declared by the IMU consistency monitor (among the losses).
+  int64_t imu_inconsistencies = 0;
+  // Poses the localizer gave while so lost that disagreed with the dead
+  // reckoning and were not taken.
+  int64_t imu_rejected_fixes = 0;
   int64_t recoveries = 0;             // recovery phases entered
   int64_t recoveries_successful = 0;  // relocalised within the recovery
   int64_t relocalisations = 0;

@@ -44,6 +44,7 @@ class FeatureLocalizer : public Localizer {
   }
   uint64_t map_version() const override { return slam_.map_version(); }
   void Rescale(double s, const Eigen::Vector3d& centre) override { slam_.Rescale(s, centre); }
+  void Invalidate() override { slam_.ForceLost(); }
   Map MapSnapshot() const override { return slam_.map(); }
   LocalizerStats Stats() const override {
     const auto& s = slam_.stats();
@@ -196,6 +197,7 @@ class OrbLocalizer : public Localizer {
     return r;
   }
   uint64_t map_version() const override { return version_; }
+  void Invalidate() override { slam_->ForceLost(); }
   // world_from_slam becomes the scaling about `centre` after it.
   void Rescale(double s, const Eigen::Vector3d& centre) override {
     world_from_slam_.scale *= s;

@@ -65,6 +65,9 @@ class Localizer {
   // the poses tracked from then on follow (a metric scale correction,
   // FlightOptions::scale_estimation). Changes map_version().
   virtual void Rescale(double s, const Eigen::Vector3d& centre) = 0;
+  // The current pose is wrong (FlightOptions::imu_consistency_window_s):
+  // tracking is taken as lost, the next frame relocalises.
+  virtual void Invalidate() = 0;
 };
 
 struct LocalizerOptions {

@@ -95,6 +95,13 @@ SlamSystem::~SlamSystem() {
   }
 }
 
+void SlamSystem::ForceLost() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (state_ == TrackingState::kNotInitialized) return;
+  state_ = TrackingState::kLost;
+  velocity_.reset();
+}
+
 void SlamSystem::Finish() {
   if (mapper_.joinable()) {
     {

@@ -212,6 +212,9 @@ class SlamSystem {
   FrameLog ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns, int64_t index,
                         const std::string& name,
                         const std::optional<MotionOnlyPosePrior>& prior = std::nullopt);
+  // Tracking is taken as lost: the next frame relocalises (the caller knows
+  // the pose is wrong, e.g. an IMU disagreeing). No-op before initialisation.
+  void ForceLost();
   // Waits for the mapper and the snapshot writer to finish.
   void Finish();
 
