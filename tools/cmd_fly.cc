@@ -66,6 +66,8 @@ struct FlyCliOptions {
   bool hold_damping_from_zero = false;
   bool wind_antiwindup = false;
   double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
+  double fix_sigma_good = online::FlightOptions().fix_sigma_good_m;
+  double fix_sigma_poor = online::FlightOptions().fix_sigma_poor_m;
   double imu_consistency_window = online::FlightOptions().imu_consistency_window_s;
   double imu_consistency_sigmas = online::FlightOptions().imu_consistency_sigmas;
   bool scale_estimation = false;
@@ -189,6 +191,10 @@ void Run(const FlyCliOptions& o) {
   if (o.hold_damping_sigmas > 0 && !(o.hold_damping > 0))
     throw InputError("--hold-damping-sigmas", "", "hold-damping-sigmas",
                      "needs --hold-damping > 0 (the damping it changes is off)");
+  for (const auto& [name, v] : {std::pair<const char*, double>{"--fix-sigma-good", o.fix_sigma_good},
+                                 {"--fix-sigma-poor", o.fix_sigma_poor}})
+    if (!(v > 0) || !std::isfinite(v))
+      throw InputError(name, "", name + 2, "must be a standard deviation > 0 (m)");
   if (!(o.imu_consistency_window >= 0) || !std::isfinite(o.imu_consistency_window))
     throw InputError("--imu-consistency-window", "", "imu-consistency-window",
                      "must be a time >= 0 (s; 0: off)");
@@ -259,6 +265,8 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping_from_zero = o.hold_damping_from_zero;
   fo.wind_antiwindup = o.wind_antiwindup;
   fo.hold_damping_sigmas = o.hold_damping_sigmas;
+  fo.fix_sigma_good_m = o.fix_sigma_good;
+  fo.fix_sigma_poor_m = o.fix_sigma_poor;
   fo.imu_consistency_window_s = o.imu_consistency_window;
   fo.imu_consistency_sigmas = o.imu_consistency_sigmas;
   fo.scale_estimation = o.scale_estimation;
@@ -606,6 +614,13 @@ void Setup(CLI::App& app) {
                   "--hold-damping's dead band is at least this many standard deviations of the "
                   "dead reckoning's velocity (the fix filter's, growing while lost), so that what "
                   "it cannot tell from its own error is not flown against (>= 0, 0: off)")
+      ->capture_default_str();
+  sub->add_option("--fix-sigma-good", o->fix_sigma_good,
+                  "Standard deviation (m) the fix filter gives a visual fix with tracking good "
+                  "(the feature back end's; docs/online.md, 'The loop')")
+      ->capture_default_str();
+  sub->add_option("--fix-sigma-poor", o->fix_sigma_poor,
+                  "The same with tracking poor (m)")
       ->capture_default_str();
   sub->add_option("--imu-consistency-window", o->imu_consistency_window,
                   "Compare the visual pose with the IMU alone over windows of this many seconds; "
