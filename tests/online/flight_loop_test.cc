@@ -1257,10 +1257,6 @@ TEST(FlightLoop, ImuConsistencyFindsAFrozenVideo) {
   EXPECT_LT(monitored.max_error, 0.5 * plain.max_error)
       << monitored.max_error << " vs " << plain.max_error;
   EXPECT_EQ(monitored.report.collisions, 0u);
-  if (getenv("AMLOC_TEST_PRINT"))
-    std::printf("moved %.3f plain max error %.3f monitored %.3f found at %.1f rejected %lld\n",
-                plain.moved, plain.max_error, monitored.max_error, found,
-                static_cast<long long>(monitored.report.imu_rejected_fixes));
   // Without a freeze the monitor finds nothing and changes nothing.
   const sim::World world = sim::LoadWorld("lab");
   std::string ticks[2];

@@ -629,7 +629,8 @@ struct FlightLoop::Impl {
     const double sigma = std::sqrt(sd * sd + fix_sigma * fix_sigma);
     return (b.position - DrPoseAt(t).position).norm() <= o.imu_consistency_sigmas * sigma;
   }
-  void Inconsistent(const Monitor& mon, double t, double d, double sigma) {
+  // `mon` by value: the monitors are cleared below.
+  void Inconsistent(Monitor mon, double t, double d, double sigma) {
     ++report.imu_inconsistencies;
     imu_lost = true;
     Event("inconsistent", "visual tracking " + Fixed(d, 2) + " m from the IMU alone over " +
