@@ -213,6 +213,21 @@ BENCHMARK(BM_RefinePose)
     ->Args({100, 0})->Args({100, 1})->Args({300, 0})->Args({300, 1})
     ->Unit(benchmark::kMillisecond);
 
+// The image-only covariance RefinePose now computes at its end (session
+// 18), alone: its share of BM_RefinePose's time.
+void BM_PoseCovariance(benchmark::State& state) {
+  const std::vector<PoseObservation> obs = PoseProblem(static_cast<int>(state.range(0)));
+  const PoseRefineResult r = RefinePose(Rigid3d(), obs, 500, PoseRefineOptions());
+  Eigen::Matrix<double, 6, 6> cov;
+  double factor = 0.0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(PoseCovariance(r.cam_from_world, obs, &r.inlier, 500, &cov, &factor));
+    benchmark::DoNotOptimize(cov);
+  }
+  state.counters["inliers"] = r.num_inliers;
+}
+BENCHMARK(BM_PoseCovariance)->Arg(100)->Arg(300)->Unit(benchmark::kMicrosecond);
+
 // A local-BA window of the mapping thread's shape: 6 variable keyframes
 // 0.3 m apart looking along +z, 4 fixed older ones, `points` points seen by
 // 4-8 consecutive keyframes each, sigma 1.2^level, 0.02 m / 0.005 rad

@@ -68,6 +68,7 @@ struct FlyCliOptions {
   double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
   double fix_sigma_good = online::FlightOptions().fix_sigma_good_m;
   double fix_sigma_poor = online::FlightOptions().fix_sigma_poor_m;
+  bool fix_sigma_from_tracker = false;
   double imu_consistency_window = online::FlightOptions().imu_consistency_window_s;
   double imu_consistency_sigmas = online::FlightOptions().imu_consistency_sigmas;
   bool scale_estimation = false;
@@ -267,6 +268,7 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping_sigmas = o.hold_damping_sigmas;
   fo.fix_sigma_good_m = o.fix_sigma_good;
   fo.fix_sigma_poor_m = o.fix_sigma_poor;
+  fo.fix_sigma_from_tracker = o.fix_sigma_from_tracker;
   fo.imu_consistency_window_s = o.imu_consistency_window;
   fo.imu_consistency_sigmas = o.imu_consistency_sigmas;
   fo.scale_estimation = o.scale_estimation;
@@ -622,6 +624,10 @@ void Setup(CLI::App& app) {
   sub->add_option("--fix-sigma-poor", o->fix_sigma_poor,
                   "The same with tracking poor (m)")
       ->capture_default_str();
+  sub->add_flag("--fix-sigma-from-tracker", o->fix_sigma_from_tracker,
+                "A fix's sigma adds the tracker's own position covariance (its largest "
+                "eigenvalue, from the image alone) to --fix-sigma-good/--fix-sigma-poor "
+                "(docs/online.md, 'Fix sigmas from the tracker')");
   sub->add_option("--imu-consistency-window", o->imu_consistency_window,
                   "Compare the visual pose with the IMU alone over windows of this many seconds; "
                   "beyond --imu-consistency-sigmas the tracking is taken as lost and the dead "

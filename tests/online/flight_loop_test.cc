@@ -284,6 +284,37 @@ TEST(FlightLoop, ASeedReproducesTheFlight) {
   EXPECT_NE(testing::ReadFile(dir.File("ticks.csv")), csv[0]);
 }
 
+TEST(FlightLoop, FixSigmaFromTheTrackerAddsItsCovarianceToTheFloor) {
+  // Without the option every fix has the state's sigma (0.02 m good, 0.1 m
+  // poor); with it, sqrt(floor^2 + lambda_max) of the tracker's image-only
+  // covariance: above the floor, by millimetres (tens to hundreds of points
+  // at 1 px).
+  const sim::World world = sim::LoadWorld("stairs");
+  std::vector<double> sigmas[2];
+  for (int k = 0; k < 2; ++k) {
+    SimDroneLink link(world, DefaultSimLinkOptions(7, true, false));
+    FlightOptions o = Options(world, 20);
+    o.fix_sigma_from_tracker = k == 1;
+    FlightLoop loop(&link, o, &world);
+    loop.Run(NearGoal());
+    for (const auto& t : loop.ticks())
+      if (std::isfinite(t.fix_sigma)) sigmas[k].push_back(t.fix_sigma);
+  }
+  ASSERT_GT(sigmas[0].size(), 50u);
+  ASSERT_GT(sigmas[1].size(), 50u);
+  for (double s : sigmas[0]) EXPECT_TRUE(s == 0.02 || s == 0.1) << s;
+  // The tracker's part, sqrt(s^2 - floor^2): measured 1.4-2.3 mm here.
+  int tracked = 0;
+  for (double s : sigmas[1]) {
+    const double floor = s < 0.1 ? 0.02 : 0.1;
+    const double own = std::sqrt(std::max(0.0, s * s - floor * floor));
+    EXPECT_GT(own, 0.0005) << s;
+    EXPECT_LT(own, 0.05) << s;
+    if (floor == 0.02) ++tracked;
+  }
+  EXPECT_GT(tracked, static_cast<int>(sigmas[1].size()) / 2);
+}
+
 TEST(FlightLoop, ShortLinkSilenceHoldsThenResumes) {
   const sim::World world = sim::LoadWorld("stairs");
   ScriptedLink link(world, 2);

@@ -222,7 +222,9 @@ int FeatureSlam::Attempted(const Rigid3d& cam_from_world) const {
 
 int FeatureSlam::Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* attempted,
                         std::vector<char>* inlier,
-                        const std::optional<Rigid3d>& prior_cam_from_world) const {
+                        const std::optional<Rigid3d>& prior_cam_from_world,
+                        std::optional<Eigen::Matrix3d>* position_covariance) const {
+  if (position_covariance) position_covariance->reset();
   std::vector<slam::PoseObservation> obs;
   std::vector<size_t> which;
   for (size_t i = 0; i < frame.features.size(); ++i) {
@@ -250,6 +252,8 @@ int FeatureSlam::Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* at
   }
   const auto r = slam::RefinePose(*cam_from_world, obs, focal_, options_.pose, prior);
   *cam_from_world = r.cam_from_world;
+  if (position_covariance && r.has_covariance)
+    *position_covariance = r.covariance.bottomRightCorner<3, 3>();
   for (size_t k = 0; k < which.size(); ++k) (*inlier)[which[k]] = r.inlier[k];
   *attempted = Attempted(*cam_from_world);
   return r.num_inliers;
@@ -354,8 +358,9 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   std::vector<char> inlier;
   Rigid3d pose = prior ? prior->Inverse() : last_pose_;
   int attempted = 0;
+  std::optional<Eigen::Matrix3d> covariance;
   int found = Refine(frame, &pose, &attempted, &inlier,
-                     prior && !was_lost ? std::optional<Rigid3d>(pose) : std::nullopt);
+                     prior && !was_lost ? std::optional<Rigid3d>(pose) : std::nullopt, &covariance);
   slam::TrackingState state = Classify(found, attempted);
   if (state == slam::TrackingState::kLost || (was_lost && found < options_.reloc_min_inliers)) {
     // Relocalisation: EPnP RANSAC on the frame's mapped features.
@@ -388,7 +393,9 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
         Rigid3d candidate(Eigen::Quaterniond(rot).normalized(), t);
         int cand_attempted = 0;
         std::vector<char> cand_inlier;
-        const int cand_found = Refine(frame, &candidate, &cand_attempted, &cand_inlier);
+        std::optional<Eigen::Matrix3d> cand_covariance;
+        const int cand_found = Refine(frame, &candidate, &cand_attempted, &cand_inlier,
+                                      std::nullopt, &cand_covariance);
         const auto cand_state = Classify(cand_found, cand_attempted);
         if (cand_state != slam::TrackingState::kLost &&
             cand_found >= options_.reloc_min_inliers) {
@@ -396,6 +403,7 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
           found = cand_found;
           attempted = cand_attempted;
           inlier = cand_inlier;
+          covariance = cand_covariance;
           state = cand_state;
         }
       }
@@ -422,6 +430,10 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   if (state == slam::TrackingState::kLost) return r;
   r.has_pose = true;
   r.world_from_cam = pose.Inverse();
+  if (covariance) {
+    r.has_covariance = true;
+    r.position_covariance = *covariance;
+  }
   last_pose_ = pose;
   if (!r.relocalised && NeedKeyframe(pose, found)) {
     const keyframe_t id = AddKeyframe(frame, pose, inlier);

@@ -120,6 +120,11 @@ struct FeatureTrackResult {
   bool keyframe = false;
   bool relocalised = false;
   int points_added = 0;
+  // The camera centre's covariance from the image alone (world frame, m^2;
+  // slam::PoseRefineResult::covariance marginalised to the centre; both back
+  // ends fill it; FlightOptions::fix_sigma_from_tracker).
+  bool has_covariance = false;
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
 };
 
 struct FeatureSlamStats {
@@ -168,9 +173,12 @@ class FeatureSlam {
   void LocalBundle();
   // Refines `cam_from_world` against the frame's mapped features; returns
   // found (inliers), sets attempted and per-feature inlier flags.
+  // *position_covariance (optional): the centre's image-only covariance
+  // (slam::PoseRefineResult), nullopt if singular.
   int Refine(const LinkFrame& frame, Rigid3d* cam_from_world, int* attempted,
              std::vector<char>* inlier,
-             const std::optional<Rigid3d>& prior_cam_from_world = std::nullopt) const;
+             const std::optional<Rigid3d>& prior_cam_from_world = std::nullopt,
+             std::optional<Eigen::Matrix3d>* position_covariance = nullptr) const;
   int Attempted(const Rigid3d& cam_from_world) const;
   slam::TrackingState Classify(int found, int attempted) const;
   bool NeedKeyframe(const Rigid3d& cam_from_world, int found) const;

@@ -317,7 +317,7 @@ void WriteTicksCsv(const std::string& path, const std::vector<TickRecord>& ticks
   s << "time,phase,mode,true_x,true_y,true_z,true_yaw,has_estimate,est_x,est_y,est_z,est_yaw,"
        "target_x,target_y,target_z,target_yaw,cmd_vx,cmd_vy,cmd_vz,cmd_yaw_rate,quality,"
        "likelihood,collision,tracking,found,attempted,link,goal_index,keyframes,points,"
-       "collisions\n";
+       "collisions,fix_sigma\n";
   for (const auto& t : ticks) {
     s << Fixed(t.time, 3) << "," << t.phase << "," << t.mode << ",";
     if (t.has_truth)
@@ -337,7 +337,8 @@ void WriteTicksCsv(const std::string& path, const std::vector<TickRecord>& ticks
       << Fixed(t.command.velocity.z()) << "," << Fixed(t.command.yaw_rate) << ","
       << Fixed(t.quality) << "," << Fixed(t.likelihood) << "," << Fixed(t.collision) << ","
       << t.tracking << "," << t.found << "," << t.attempted << "," << t.link << ","
-      << t.goal_index << "," << t.keyframes << "," << t.points << "," << t.collisions << "\n";
+      << t.goal_index << "," << t.keyframes << "," << t.points << "," << t.collisions << ","
+      << (std::isfinite(t.fix_sigma) ? Fixed(t.fix_sigma) : std::string()) << "\n";
   }
   WriteFileAtomically(path, s.str());
 }
@@ -452,6 +453,7 @@ struct FlightLoop::Impl {
   std::deque<Monitor> monitors;
   // Lost by the consistency test, until a pose agrees with the IMU again.
   bool imu_lost = false;
+  double tick_fix_sigma = std::numeric_limits<double>::quiet_NaN();  // this tick's fix (TickRecord)
   int64_t last_frame_index = -1;
   double last_data_time = 0.0;
   std::map<int64_t, Eigen::Vector3d> true_centre_of_frame;
@@ -862,8 +864,12 @@ struct FlightLoop::Impl {
     attempted = r.attempted;
     const TrackingState before = tracking;
     tracking = r.state;
-    const double fix_sigma =
-        r.state == TrackingState::kGood ? o.fix_sigma_good_m : o.fix_sigma_poor_m;
+    double fix_sigma = r.state == TrackingState::kGood ? o.fix_sigma_good_m : o.fix_sigma_poor_m;
+    if (o.fix_sigma_from_tracker && r.has_pose && r.has_covariance) {
+      const double lmax =
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(r.position_covariance).eigenvalues()(2);
+      if (std::isfinite(lmax)) fix_sigma = std::sqrt(fix_sigma * fix_sigma + std::max(lmax, 0.0));
+    }
     if (r.has_pose && imu_lost && !ImuAgrees(f.capture_time, BodyOf(r.world_from_cam), fix_sigma)) {
       // Lost by the IMU consistency test: a pose the IMU alone cannot have
       // come to is no relocalisation (a map bent by the wrong tracking puts
@@ -876,6 +882,7 @@ struct FlightLoop::Impl {
     if (r.has_pose) {
       imu_lost = false;
       Fix(f.capture_time, BodyOf(r.world_from_cam), fix_sigma);
+      tick_fix_sigma = fix_sigma;
       last_good = BodyOf(r.world_from_cam);
       // After a loss the monitors start anew; an in-frame relocalisation
       // (the ORB front end's) continues them: a wrong one is what they find.
@@ -1950,6 +1957,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       t.points = s.snapshot->points().size();
     }
     t.collisions = st.collisions;
+    t.fix_sigma = s.tick_fix_sigma;
+    s.tick_fix_sigma = std::numeric_limits<double>::quiet_NaN();
     ticks_.push_back(t);
     if (on_tick) on_tick(t);
     if (bar) bar->Advance();

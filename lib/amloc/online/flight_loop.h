@@ -71,6 +71,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -387,6 +388,17 @@ struct FlightOptions {
   ScaleEstimatorOptions scale;
   double fix_sigma_good_m = 0.02;
   double fix_sigma_poor_m = 0.1;
+  // Fix sigmas from the tracker (session 18, opt-in; `amloc fly
+  // --fix-sigma-from-tracker`): where the localizer reports the centre's
+  // covariance from the image alone (FeatureTrackResult::has_covariance;
+  // both back ends do), a fix's sigma is sqrt(s0^2 + lambda_max), s0 the state's
+  // fix_sigma_good_m / fix_sigma_poor_m (what the tracker's covariance
+  // leaves out: the map's own error) and lambda_max the covariance's largest
+  // eigenvalue (its worst direction: the fix filter is isotropic). Why: on a
+  // one-wall map the ORB tracker trades rotation for sideways translation,
+  // and its 0.1-0.3 m jumps entered the filter at 0.02 m (session 17).
+  // The IMU consistency monitor uses the same sigma.
+  bool fix_sigma_from_tracker = false;
 
   // Recovery and link silence.
   // While lost, the path toward the recovery keyframe is checked against
@@ -456,6 +468,9 @@ struct TickRecord {
   int goal_index = 0;
   size_t keyframes = 0, points = 0;
   uint64_t collisions = 0;
+  // The position sigma (m) of the visual fix the frame of this tick gave
+  // (FlightOptions::fix_sigma_*), NaN if none.
+  double fix_sigma = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct PlanRecord {

@@ -184,6 +184,13 @@ class OrbLocalizer : public Localizer {
     r.state = log.state;
     r.has_pose = log.has_pose;
     if (log.has_pose) r.world_from_cam = world_from_slam_.Pose(log.cam_from_world);
+    if (log.has_pose && log.has_covariance) {
+      const Eigen::Matrix3d rot = world_from_slam_.rotation.toRotationMatrix();
+      const double s2 = world_from_slam_.scale * world_from_slam_.scale;
+      r.has_covariance = true;
+      r.position_covariance =
+          s2 * rot * log.pose_covariance.bottomRightCorner<3, 3>() * rot.transpose();
+    }
     r.attempted = log.attempted;
     r.found = log.tracked;
     r.ratio = log.attempted > 0 ? static_cast<double>(log.tracked) / log.attempted : 0.0;

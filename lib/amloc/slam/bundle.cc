@@ -1,8 +1,12 @@
 #include "amloc/slam/bundle.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include "amloc/ba/bundle_adjustment.h"
 #include "amloc/ba/motion_only.h"
@@ -57,7 +61,54 @@ PoseRefineResult RefinePose(const Rigid3d& initial, const std::vector<PoseObserv
   const MotionOnlySummary s = MotionOnlyBundleAdjust(camera, mo, mopt, &result.cam_from_world);
   result.inlier = s.inlier;
   result.num_inliers = s.num_inliers;
+  result.has_covariance = PoseCovariance(result.cam_from_world, obs, &result.inlier, focal,
+                                         &result.covariance, &result.variance_factor);
   return result;
+}
+
+bool PoseCovariance(const Rigid3d& cam_from_world, const std::vector<PoseObservation>& obs,
+                    const std::vector<char>* use, double focal,
+                    Eigen::Matrix<double, 6, 6>* covariance, double* variance_factor) {
+  THROW_CHECK(use == nullptr || use->size() == obs.size());
+  // X_c = R_cw (X - c) with R_cw = R_wc^T; R_wc <- Exp(dtheta) R_wc gives
+  // dX_c/dtheta = R_cw [X - c]x, and dX_c/dc = -R_cw.
+  const Eigen::Matrix3d r_cw = cam_from_world.rotation.toRotationMatrix();
+  const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();
+  Eigen::Matrix<double, 6, 6> info = Eigen::Matrix<double, 6, 6>::Zero();
+  std::vector<double> chi2;  // every observation in front, used or not
+  int n = 0;
+  for (size_t i = 0; i < obs.size(); ++i) {
+    const Eigen::Vector3d d = obs[i].point_in_world - c;
+    const Eigen::Vector3d x = r_cw * d;
+    if (!(x.z() > 1e-9)) continue;
+    const double s = focal / obs[i].sigma_px;
+    chi2.push_back(s * s * (x.hnormalized() - obs[i].normalized).squaredNorm());
+    if (use && !(*use)[i]) continue;
+    Eigen::Matrix<double, 2, 3> proj;
+    proj << 1.0 / x.z(), 0.0, -x.x() / (x.z() * x.z()),  //
+        0.0, 1.0 / x.z(), -x.y() / (x.z() * x.z());
+    Eigen::Matrix3d skew;
+    skew << 0.0, -d.z(), d.y(),  //
+        d.z(), 0.0, -d.x(),      //
+        -d.y(), d.x(), 0.0;
+    Eigen::Matrix<double, 2, 6> j;
+    j.leftCols<3>() = s * proj * r_cw * skew;
+    j.rightCols<3>() = -s * proj * r_cw;
+    info += j.transpose() * j;
+    ++n;
+  }
+  if (n < 4) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(info);
+  if (eig.info() != Eigen::Success) return false;
+  const double lmax = eig.eigenvalues()(5);
+  if (!(lmax > 0) || !(eig.eigenvalues()(0) > 1e-12 * lmax)) return false;
+  // The residuals' scale: median chi2 over that of chi2 with 2 dof (2 ln 2).
+  std::nth_element(chi2.begin(), chi2.begin() + chi2.size() / 2, chi2.end());
+  const double factor = std::max(1.0, chi2[chi2.size() / 2] / (2.0 * std::log(2.0)));
+  *covariance = factor * eig.eigenvectors() * eig.eigenvalues().cwiseInverse().asDiagonal() *
+                eig.eigenvectors().transpose();
+  *variance_factor = factor;
+  return true;
 }
 
 BundleSummary SolveBundle(BundleProblem* bp, const BundleOptions& o) {

@@ -53,6 +53,23 @@ struct PoseRefineResult {
   Rigid3d cam_from_world;
   std::vector<char> inlier;  // per observation
   int num_inliers = 0;
+  // The covariance of the refined pose from the image alone (the inliers'
+  // reprojection terms; a prior is left out, so that a caller fusing the
+  // pose with its own prediction does not count the prior twice):
+  //   Sigma = s2 (sum_i J_i^T J_i)^-1,  J_i = d r_i / d(dtheta, dc),
+  // r_i the whitened residual (f / sigma_i)(pi(R (X_i - c)) - x_i) of the
+  // header, dtheta a rotation of world_from_cam in world axes
+  // (R_wc <- Exp(dtheta) R_wc, rad), dc its camera centre (map units); tangent
+  // order [dtheta, dc], J_i over the inliers. s2 = variance_factor =
+  // max(1, median_i |r_i|^2 / (2 ln 2)) over every observation in front of
+  // the camera, inlier or not (the median of chi2 with 2 dof is 2 ln 2): the
+  // residuals' own scale where it is larger than the level sigmas say; the
+  // inliers alone would not show it, since the outlier test cuts their
+  // distribution at outlier_chi2. False with fewer than 4 inliers or a
+  // singular information (every inlier on one ray).
+  bool has_covariance = false;
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  double variance_factor = 1.0;
 };
 
 // Motion-only refinement of one camera pose against fixed 3D points
@@ -60,6 +77,8 @@ struct PoseRefineResult {
 // `focal` is the mean focal length (px). Needs >= 3 observations (otherwise
 // returns the initial pose with every observation an outlier).
 // `prior`: an optional pose prior (ba/motion_only.h, MotionOnlyPosePrior).
+// The result carries the image-only covariance at the refined pose
+// (PoseRefineResult::covariance).
 PoseRefineResult RefinePose(const Rigid3d& initial_cam_from_world,
                             const std::vector<PoseObservation>& observations, double focal,
                             const PoseRefineOptions& options,
@@ -105,5 +124,14 @@ BundleSummary SolveBundle(BundleProblem* problem, const BundleOptions& options);
 // +inf when the point is behind the camera.
 double ReprojectionChi2(const Rigid3d& cam_from_world, const Eigen::Vector3d& point,
                         const Eigen::Vector2d& normalized, double sigma_px, double focal);
+
+// PoseRefineResult's covariance of `cam_from_world`: the information of the
+// observations marked in `use` (nullptr: all), the variance factor of all
+// of them. True and *covariance, *variance_factor set,
+// or false (fewer than 4 usable observations in front of the camera, or a
+// singular information).
+bool PoseCovariance(const Rigid3d& cam_from_world, const std::vector<PoseObservation>& observations,
+                    const std::vector<char>* use, double focal,
+                    Eigen::Matrix<double, 6, 6>* covariance, double* variance_factor);
 
 }  // namespace amloc::slam

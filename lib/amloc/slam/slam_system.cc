@@ -530,7 +530,7 @@ int SlamSystem::SearchLocalMap(const FrameFeatures& frame, const Rigid3d& pose,
 
 int SlamSystem::RefineAgainst(const FrameFeatures& frame, Rigid3d* pose,
                               std::vector<point3D_t>* matches,
-                              const MotionOnlyPosePrior* prior) const {
+                              const MotionOnlyPosePrior* prior, FrameLog* log) const {
   std::vector<PoseObservation> obs;
   std::vector<int> idx;
   for (size_t i = 0; i < matches->size(); ++i) {
@@ -548,6 +548,11 @@ int SlamSystem::RefineAgainst(const FrameFeatures& frame, Rigid3d* pose,
       RefinePose(*pose, obs, focal_, options_.pose,
                  prior ? std::optional<MotionOnlyPosePrior>(*prior) : std::nullopt);
   *pose = r.cam_from_world;
+  if (log) {
+    log->has_covariance = r.has_covariance;
+    log->pose_covariance = r.covariance;
+    log->variance_factor = r.variance_factor;
+  }
   for (size_t k = 0; k < idx.size(); ++k) {
     if (!r.inlier[k]) (*matches)[idx[k]] = kInvalidPoint3DId;
   }
@@ -575,7 +580,7 @@ bool SlamSystem::FinishTracking(const FrameFeatures& frame, Rigid3d pose,
                                 const MotionOnlyPosePrior* prior) {
   std::vector<point3D_t> visible;
   const int attempted = SearchLocalMap(frame, pose, &matches, &visible);
-  const int found = RefineAgainst(frame, &pose, &matches, prior);
+  const int found = RefineAgainst(frame, &pose, &matches, prior, log);
   for (point3D_t pid : visible) ++point_data_[pid].visible;
   std::vector<double> depths;
   for (point3D_t pid : matches) {

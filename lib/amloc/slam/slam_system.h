@@ -163,6 +163,13 @@ struct FrameLog {
   bool keyframe = false;
   bool initialised_here = false;
   bool relocalised = false;
+  // The tracked pose's covariance from the image alone (slam/bundle.h,
+  // PoseRefineResult::covariance: tangent [dtheta world axes (rad), camera
+  // centre (map units)]), from the last refinement; has_covariance false
+  // when it was singular or the frame has no tracked pose.
+  bool has_covariance = false;
+  Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  double variance_factor = 1.0;
   std::string note;       // e.g. the initialisation failure
   double ms_features = 0, ms_track = 0, ms_mapping_inline = 0, ms_total = 0;  // wall clock
   // CPU time of the calling thread for features + tracking (ms): the cost on
@@ -254,9 +261,10 @@ class SlamSystem {
   int SearchLastFrame(const FrameFeatures& frame, const Rigid3d& predicted, double radius,
                       std::vector<point3D_t>* matches) const;
   // Refines the pose against `matches`, dropping outliers; returns inliers.
+  // `log` (optional): receives the image-only covariance of the result.
   int RefineAgainst(const FrameFeatures& frame, Rigid3d* cam_from_world,
-                    std::vector<point3D_t>* matches,
-                    const MotionOnlyPosePrior* prior = nullptr) const;
+                    std::vector<point3D_t>* matches, const MotionOnlyPosePrior* prior = nullptr,
+                    FrameLog* log = nullptr) const;
   bool NeedKeyframe(const Rigid3d& cam_from_world, int tracked) const;
   size_t MapperQueueSize();
   keyframe_t InsertKeyframe(const std::shared_ptr<const FrameFeatures>& frame,
