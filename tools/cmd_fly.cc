@@ -69,6 +69,9 @@ struct FlyCliOptions {
   double fix_sigma_good = online::FlightOptions().fix_sigma_good_m;
   double fix_sigma_poor = online::FlightOptions().fix_sigma_poor_m;
   bool fix_sigma_from_tracker = false;
+  std::string navdata;  // "", velocity, altitude, velocity,altitude
+  double navdata_velocity_sigma = online::FlightOptions().navdata_velocity_sigma_mps;
+  double navdata_altitude_sigma = online::FlightOptions().navdata_altitude_sigma_m;
   double imu_consistency_window = online::FlightOptions().imu_consistency_window_s;
   double imu_consistency_sigmas = online::FlightOptions().imu_consistency_sigmas;
   bool scale_estimation = false;
@@ -196,6 +199,15 @@ void Run(const FlyCliOptions& o) {
                                  {"--fix-sigma-poor", o.fix_sigma_poor}})
     if (!(v > 0) || !std::isfinite(v))
       throw InputError(name, "", name + 2, "must be a standard deviation > 0 (m)");
+  if (!o.navdata.empty() && o.navdata != "velocity" && o.navdata != "altitude" &&
+      o.navdata != "velocity,altitude" && o.navdata != "altitude,velocity")
+    throw InputError("--navdata", "", "navdata",
+                     "'" + o.navdata + "' is not one of velocity, altitude, velocity,altitude");
+  for (const auto& [name, v] :
+       {std::pair<const char*, double>{"--navdata-velocity-sigma", o.navdata_velocity_sigma},
+        {"--navdata-altitude-sigma", o.navdata_altitude_sigma}})
+    if (!(v > 0) || !std::isfinite(v))
+      throw InputError(name, "", name + 2, "must be a standard deviation > 0");
   if (!(o.imu_consistency_window >= 0) || !std::isfinite(o.imu_consistency_window))
     throw InputError("--imu-consistency-window", "", "imu-consistency-window",
                      "must be a time >= 0 (s; 0: off)");
@@ -269,6 +281,10 @@ void Run(const FlyCliOptions& o) {
   fo.fix_sigma_good_m = o.fix_sigma_good;
   fo.fix_sigma_poor_m = o.fix_sigma_poor;
   fo.fix_sigma_from_tracker = o.fix_sigma_from_tracker;
+  fo.navdata_velocity = o.navdata.find("velocity") != std::string::npos;
+  fo.navdata_altitude = o.navdata.find("altitude") != std::string::npos;
+  fo.navdata_velocity_sigma_mps = o.navdata_velocity_sigma;
+  fo.navdata_altitude_sigma_m = o.navdata_altitude_sigma;
   fo.imu_consistency_window_s = o.imu_consistency_window;
   fo.imu_consistency_sigmas = o.imu_consistency_sigmas;
   fo.scale_estimation = o.scale_estimation;
@@ -628,6 +644,16 @@ void Setup(CLI::App& app) {
                 "A fix's sigma adds the tracker's own position covariance (its largest "
                 "eigenvalue, from the image alone) to --fix-sigma-good/--fix-sigma-poor "
                 "(docs/online.md, 'Fix sigmas from the tracker')");
+  sub->add_option("--navdata", o->navdata,
+                  "Fuse the link's own navdata into the dead reckoning: velocity (body x, y; a "
+                  "downward optical flow), altitude (above the start; a barometer), or "
+                  "velocity,altitude (the simulator has both; docs/online.md, 'Navdata')");
+  sub->add_option("--navdata-velocity-sigma", o->navdata_velocity_sigma,
+                  "Standard deviation of a navdata velocity sample (m/s, > 0)")
+      ->capture_default_str();
+  sub->add_option("--navdata-altitude-sigma", o->navdata_altitude_sigma,
+                  "Standard deviation of a navdata altitude sample (m, > 0)")
+      ->capture_default_str();
   sub->add_option("--imu-consistency-window", o->imu_consistency_window,
                   "Compare the visual pose with the IMU alone over windows of this many seconds; "
                   "beyond --imu-consistency-sigmas the tracking is taken as lost and the dead "

@@ -16,20 +16,24 @@ variants:
   orb-paper-q-fa-subn: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow]
   # ... with the IMU consistency monitor (1 s windows, 3 sigma; session 17).
   orb-paper-q-fa-subn-ic: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --imu-consistency-window, 1]
+  # ... with the simulator's navdata (velocity and altitude) in the dead
+  # reckoning (session 18), and with larger visual fix sigmas beside it.
+  orb-paper-q-fa-subn-nav: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude"]
+  orb-paper-q-fa-subn-nav-fs: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15]
 
 experiments:
   lab360_orb:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs]
     args: [--max-duration, 600, --no-plots]
 
   stairs_orb:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   lab360_rich_orb:
@@ -37,7 +41,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs]
     args: [--max-duration, 600, --no-plots]
 
   stairs_rich_orb:
@@ -45,12 +49,12 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 3}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_orb:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]

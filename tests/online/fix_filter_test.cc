@@ -258,3 +258,70 @@ TEST(FixFilter, BadOptionsAndCallsThrow) {
 
 }  // namespace
 }  // namespace amloc::online
+
+namespace amloc::online {
+namespace {
+
+TEST(FixFilter, NavdataVelocityAndAltitudeUpdateTheirAxisAlone) {
+  FixFilterOptions o;
+  o.estimate_accel_bias = false;
+  o.accel_noise_density = 0.0;
+  o.accel_bias_sigma = 0.0;
+  o.initial_velocity_sigma = 0.1;
+  FixFilter f(o);
+  f.Start(0.0, 0.02);
+  // At tau = 1 s every axis has P = [0.0104, 0.01; 0.01, 0.01] (as above).
+  // A velocity of axis 0 with sigma 0.1: S = P11 + 0.01 = 0.02,
+  // K = P(:, 1) / S = (0.5, 0.5).
+  Eigen::Vector3d p(1.0, 2.0, 3.0), v(0.5, 0.0, 0.0);
+  f.UpdateVelocity(1.0, 0, 0.1, 0.7, 0.0, &p, &v);
+  EXPECT_NEAR(p.x(), 1.0 + 0.5 * 0.2, 1e-12);
+  EXPECT_NEAR(v.x(), 0.5 + 0.5 * 0.2, 1e-12);
+  EXPECT_EQ(p.y(), 2.0);
+  EXPECT_EQ(p.z(), 3.0);
+  EXPECT_EQ(v.y(), 0.0);
+  // Posterior of axis 0: (I - K [0 1]) P: P00 = 0.0104 - 0.5 * 0.01,
+  // P11 = 0.01 - 0.5 * 0.01; the other axes keep theirs.
+  EXPECT_NEAR(f.CovarianceAt(1.0, 0)(0, 0), 0.0104 - 0.005, 1e-12);
+  EXPECT_NEAR(f.CovarianceAt(1.0, 0)(1, 1), 0.005, 1e-12);
+  EXPECT_NEAR(f.CovarianceAt(1.0, 1)(0, 0), 0.0104, 1e-12);
+  EXPECT_NEAR(f.CovarianceAt(1.0, 2)(1, 1), 0.01, 1e-12);
+  // The worst axis (-1, PositionSigmaAt) is now y, the first of the equal.
+  EXPECT_NEAR(f.PositionSigmaAt(1.0), std::sqrt(0.0104), 1e-12);
+  EXPECT_NEAR(f.CovarianceAt(1.0)(0, 0), 0.0104, 1e-12);
+  // An altitude of axis 2 with sigma 0.1: S = 0.0104 + 0.01, K = (0.0104,
+  // 0.01) / S, as a position fix of that axis alone.
+  f.UpdatePosition(1.0, 2, 0.1, 2.9, 0.0, &p, &v);
+  const double k0 = 0.0104 / 0.0204, k1 = 0.01 / 0.0204;
+  EXPECT_NEAR(p.z(), 3.0 - k0 * 0.1, 1e-12);
+  EXPECT_NEAR(v.z(), -k1 * 0.1, 1e-12);
+  EXPECT_NEAR(f.CovarianceAt(1.0, 2)(0, 0), 0.0104 * 0.01 / 0.0204, 1e-12);
+  EXPECT_NEAR(f.CovarianceAt(1.0, 1)(0, 0), 0.0104, 1e-12);
+  // A later update propagates every axis to its time first.
+  f.UpdatePosition(2.0, 2, 0.1, 2.9, 0.0, &p, &v);
+  EXPECT_DOUBLE_EQ(f.time(), 2.0);
+  // Axis 1 from t = 1 (P = [0.0104, 0.01; 0.01, 0.01]) to 2: P00 = 0.0104 +
+  // 2 * 0.01 + 0.01.
+  EXPECT_NEAR(f.CovarianceAt(2.0, 1)(0, 0), 0.0404, 1e-12);
+}
+
+TEST(FixFilter, NavdataVelocityCorrectsTheBiasOfItsAxisInTheBody) {
+  // The dead reckoning integrates accel - b, so after propagation the
+  // velocity-bias covariance is negative (v loses tau b) and the bias gain
+  // of a velocity update P21 / S is negative: a measured velocity above the
+  // integrated one along world x lowers the world-x bias. At yaw 90 deg
+  // world x is body -y, so the body-frame estimate rises along y.
+  FixFilter f{FixFilterOptions()};
+  f.Start(0.0, 0.02);
+  EXPECT_LT(f.FullCovarianceAt(2.0, 0)(1, 2), 0.0);
+  Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
+  f.UpdateVelocity(2.0, 0, 0.05, 0.2, M_PI / 2, &p, &v);
+  EXPECT_NEAR(f.accel_bias().x(), 0.0, 1e-12);
+  EXPECT_GT(f.accel_bias().y(), 1e-4);
+  EXPECT_EQ(f.accel_bias().z(), 0.0);
+  EXPECT_GT(v.x(), 0.0);
+  EXPECT_LT(v.x(), 0.2);
+}
+
+}  // namespace
+}  // namespace amloc::online

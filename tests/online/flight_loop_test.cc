@@ -82,6 +82,11 @@ class ScriptedLink : public DroneLink {
     if (Dark()) return {};
     return imu;
   }
+  std::vector<LinkNavdata> PollNavdata() override {
+    auto nd = sim_.PollNavdata();
+    if (Dark()) return {};
+    return nd;
+  }
   LinkState State() const override {
     LinkState s = sim_.State();
     if (Dark()) s.connected = false;
@@ -1300,6 +1305,58 @@ TEST(FlightLoop, ImuConsistencyFindsAFrozenVideo) {
     FlightLoop loop(&link, o, &world);
     const FlightReport clean = loop.Run(BackAndForth(1));
     EXPECT_EQ(clean.imu_inconsistencies, 0);
+    ticks[k] = testing::ReadFile(dir.File("ticks.csv"));
+  }
+  EXPECT_GT(ticks[0].size(), 1000u);
+  EXPECT_EQ(ticks[0], ticks[1]);
+}
+
+// Navdata (FlightOptions::navdata_*): the simulator's velocity and altitude
+// samples as Kalman updates of the dead reckoning. A blank camera for 6 s
+// while the vehicle flies toward a goal 2.5 m ahead in the lab: lost, the
+// loop recovers on the dead reckoning. Measured: 0.37 m off at worst on the
+// IMU alone, 0.07 m with navdata.
+double LostFlightError(bool navdata, FlightReport* report) {
+  const sim::World world = sim::LoadWorld("lab");
+  ScriptedLink link(world, 3);
+  link.blank_from = 4.0;
+  link.blank_to = 10.0;
+  FlightOptions o = Options(world, 40);
+  o.navdata_velocity = o.navdata_altitude = navdata;
+  FlightLoop loop(&link, o, &world);
+  *report = loop.Run(BackAndForth(1));
+  double worst = 0.0;
+  for (const TickRecord& t : loop.ticks())
+    if (t.time >= 4.0 && t.time < 10.0 && t.has_estimate)
+      worst = std::max(worst, (t.est_position - t.true_position).norm());
+  return worst;
+}
+
+TEST(FlightLoop, NavdataKeepsTheDeadReckoningWhileLost) {
+  FlightReport imu, nav;
+  const double imu_error = LostFlightError(false, &imu);
+  const double nav_error = LostFlightError(true, &nav);
+  EXPECT_EQ(imu.navdata_updates, 0);
+  EXPECT_GT(nav.navdata_updates, 400);
+  EXPECT_EQ(nav.navdata_stale, 0);
+  EXPECT_GE(imu.localization_losses, 1);
+  EXPECT_GE(nav.localization_losses, 1);
+  EXPECT_GT(imu_error, 0.2);
+  EXPECT_LT(nav_error, 0.4 * imu_error) << nav_error << " vs " << imu_error;
+  EXPECT_EQ(nav.collisions, 0u);
+  // Off, the simulator's navdata changes nothing: the same flight with the
+  // sensor switched off in the simulator, tick for tick.
+  const sim::World world = sim::LoadWorld("stairs");
+  std::string ticks[2];
+  for (int k = 0; k < 2; ++k) {
+    SimLinkOptions so = DefaultSimLinkOptions(7, true, false);
+    if (k == 1) so.drone.navdata.rate_hz = 0.0;
+    SimDroneLink link(world, so);
+    testing::TempDir dir;
+    FlightOptions o = Options(world, 20);
+    o.output_dir = dir.path();
+    FlightLoop loop(&link, o, &world);
+    loop.Run(NearGoal());
     ticks[k] = testing::ReadFile(dir.File("ticks.csv"));
   }
   EXPECT_GT(ticks[0].size(), 1000u);

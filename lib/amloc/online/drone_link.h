@@ -74,6 +74,18 @@ struct LinkOdometry {
   double yaw_rate = 0.0;                               // rad/s, CCW from above
 };
 
+// The vehicle's own navigation data beside the IMU (session 18): a
+// horizontal velocity in the body frame (a downward optical flow: the
+// AR.Drone 2.0's navdata vx, vy; the Tello's vgx, vgy) and a height above the
+// start (a barometer's relative altitude). Either may be missing.
+struct LinkNavdata {
+  double time = 0.0;  // s, link clock
+  bool has_velocity = false;
+  Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // body x forward, y left (m/s)
+  bool has_altitude = false;
+  double altitude = 0.0;  // m above the start
+};
+
 struct LinkState {
   double time = 0.0;
   bool connected = false;   // replies / state packets arrive
@@ -150,6 +162,8 @@ class DroneLink {
   // dead_reckoning). Default: none.
   virtual bool HasOdometry() const { return false; }
   virtual std::vector<LinkOdometry> PollOdometry() { return {}; }
+  // Navdata samples that arrived since the last poll (none by default).
+  virtual std::vector<LinkNavdata> PollNavdata() { return {}; }
   virtual LinkState State() const = 0;
 
  protected:

@@ -35,12 +35,21 @@
 // K2 (z - p) is rotated into the body by the fix's yaw (the body is level:
 // body z = world z) and added to the body-frame estimate, whose norm is then
 // clamped to max_accel_bias (a relocalisation's jump must not become a
-// large bias). The covariance stays one per-axis 3 x 3 matrix shared by the
-// axes; the horizontal axes' rotation into each other by the yaw is not
-// modelled in it (the p-b cross terms of an isotropic covariance change under
-// a rotation; the diagonal does not). Without the estimate, in session 8's
-// random world 48 the dead-reckoned position of a hovering vehicle drifted
-// 1 m in 5 s after tracking was lost.
+// large bias). Each world axis has its own 3 x 3 covariance (session 18;
+// before, one shared by the axes): position fixes update all three alike,
+// so without other measurements they stay equal, and the navdata's
+// velocity (x, y) and altitude (z) updates below tell them apart. The
+// horizontal axes' rotation into each other by the yaw is not modelled in
+// them (the p-b cross terms change under a rotation; the diagonal does
+// not). Without the estimate, in session 8's random world 48 the
+// dead-reckoned position of a hovering vehicle drifted 1 m in 5 s after
+// tracking was lost.
+//
+// Navdata (session 18; drone_link.h LinkNavdata): a world velocity
+// component v_a of standard deviation r is the update H = [0, 1, 0] of axis
+// a's state (the body-frame flow velocity turned into the world by the yaw;
+// isotropic noise stays isotropic under the turn); an altitude is H = [1, 0,
+// 0] of the z axis alone.
 #pragma once
 
 #include <string>
@@ -84,14 +93,15 @@ class FixFilter {
   bool started() const { return started_; }
   // Time of the last Start or Update (s).
   double time() const { return time_; }
-  // The covariance (per axis; position, velocity) propagated to t (t before
-  // time() is taken as time()).
-  Eigen::Matrix2d CovarianceAt(double t) const;
+  // The covariance (position, velocity) of world axis `axis` (0, 1, 2; -1:
+  // the axis of the largest position variance, the first on a tie)
+  // propagated to t (t before time() is taken as time()).
+  Eigen::Matrix2d CovarianceAt(double t, int axis = -1) const;
   // The same with the bias (position, velocity, bias; the bias row and
   // column are zero without estimate_accel_bias).
-  Eigen::Matrix3d FullCovarianceAt(double t) const;
-  // sqrt(P00) at t (m): the standard deviation of the dead-reckoned
-  // position per axis.
+  Eigen::Matrix3d FullCovarianceAt(double t, int axis = -1) const;
+  // sqrt(P00) at t (m) of the axis of the largest: the standard deviation
+  // of the dead-reckoned position per axis, at its worst.
   double PositionSigmaAt(double t) const;
   // The Kalman update by a fix `fix` (m) of standard deviation fix_sigma (m,
   // > 0) at time t of a body with yaw `yaw` (rad; it turns the bias
@@ -100,6 +110,14 @@ class FixFilter {
   // bias estimate is corrected too. Needs started().
   void Update(double t, double fix_sigma, const Eigen::Vector3d& fix, double yaw,
               Eigen::Vector3d* position, Eigen::Vector3d* velocity);
+  // The update by a measured world velocity component `measured` (m/s) of
+  // axis `axis` (0, 1, 2) with standard deviation sigma (m/s, > 0) at t,
+  // and by a measured position component of one axis (m): the same
+  // in/out state as Update. Need started().
+  void UpdateVelocity(double t, int axis, double sigma, double measured, double yaw,
+                      Eigen::Vector3d* position, Eigen::Vector3d* velocity);
+  void UpdatePosition(double t, int axis, double sigma, double measured, double yaw,
+                      Eigen::Vector3d* position, Eigen::Vector3d* velocity);
   // The accelerometer bias estimate (body frame, m/s^2) to subtract from
   // the samples; zero without estimate_accel_bias.
   const Eigen::Vector3d& accel_bias() const { return accel_bias_; }
@@ -108,7 +126,17 @@ class FixFilter {
   FixFilterOptions options_;
   bool started_ = false;
   double time_ = 0.0;
-  Eigen::Matrix3d covariance_ = Eigen::Matrix3d::Zero();
+  // Propagates every axis to t (t > time_) and sets time_.
+  void PropagateTo(double t);
+  // One axis's update by the component `row` (0: position, 1: velocity).
+  void UpdateAxis(double t, int axis, int row, double sigma, double measured, double yaw,
+                  Eigen::Vector3d* position, Eigen::Vector3d* velocity);
+  // Adds a world-frame correction of the bias (turned into the body by the
+  // yaw) and clamps the estimate.
+  void CorrectBias(const Eigen::Vector3d& world, double yaw);
+  Eigen::Matrix3d Propagated(int axis, double t) const;
+  Eigen::Matrix3d covariance_[3] = {Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero(),
+                                    Eigen::Matrix3d::Zero()};
   Eigen::Vector3d accel_bias_ = Eigen::Vector3d::Zero();
 };
 

@@ -142,6 +142,11 @@ std::string FlightOptions::Check() const {
   if (!(wind_dead_band_m >= 0)) return "wind_dead_band_m must be >= 0";
   if (!(max_command_speed >= max_speed)) return "max_command_speed must be >= max_speed";
   if (!(fix_sigma_good_m > 0 && fix_sigma_poor_m > 0)) return "fix sigmas must be > 0";
+  if (!(navdata_velocity_sigma_mps > 0) || !std::isfinite(navdata_velocity_sigma_mps) ||
+      !(navdata_altitude_sigma_m > 0) || !std::isfinite(navdata_altitude_sigma_m))
+    return "navdata sigmas must be > 0";
+  if (!(navdata_delay_s >= 0) || !std::isfinite(navdata_delay_s))
+    return "navdata_delay_s must be >= 0";
   if (!(brake_margin_m > -collision_margin_m - occupancy.vehicle_radius))
     return "brake_margin_m must leave a positive brake radius";
   if (!(hold_damping >= 0)) return "hold_damping must be >= 0";
@@ -280,6 +285,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["map_wall_rms_unaligned_m"] = Opt(r.map_wall_rms_unaligned_m);
   j["imu_inconsistencies"] = r.imu_inconsistencies;
   j["imu_rejected_fixes"] = r.imu_rejected_fixes;
+  j["navdata_updates"] = r.navdata_updates;
+  j["navdata_stale"] = r.navdata_stale;
   j["map_wall_median_m"] = Opt(r.map_wall_median_m);
   j["map_wall_far_share"] = Opt(r.map_wall_far_share);
   j["position_rmse_m"] = Opt(r.position_rmse_m);
@@ -411,6 +418,8 @@ struct FlightLoop::Impl {
 
   // Estimation.
   std::deque<LinkImu> imu_buffer;
+  std::deque<LinkNavdata> navdata_pending;  // FlightOptions::navdata_*
+  std::deque<LinkNavdata> navdata_recent;   // the last 5 s of it (the monitors')
   std::optional<sim::DeadReckoning> dr;
   // Dead reckoning on the link's odometry instead (FlightOptions::dead_reckoning).
   bool use_odometry = false;
@@ -593,8 +602,43 @@ struct FlightLoop::Impl {
     Monitor m{sim::DeadReckoning(at.pose.position, at.velocity, at.pose.yaw), fix_filter,
               fix_filter.accel_bias(), t, t};
     monitors.push_back(std::move(m));
-    for (const auto& s : imu_buffer)
-      if (s.time > t + 1e-9) MonitorIntegrate(&monitors.back(), s);
+    // The IMU since, with the navdata in time order (if used).
+    auto nd = navdata_recent.begin();
+    while (nd != navdata_recent.end() && nd->time <= t + 1e-9) ++nd;
+    for (const auto& s : imu_buffer) {
+      if (s.time <= t + 1e-9) continue;
+      for (; nd != navdata_recent.end() && nd->time <= s.time - s.dt + 1e-9; ++nd)
+        MonitorNavdata(&monitors.back(), *nd);
+      MonitorIntegrate(&monitors.back(), s);
+    }
+    for (; nd != navdata_recent.end(); ++nd) MonitorNavdata(&monitors.back(), *nd);
+  }
+  // A navdata sample (FlightOptions::navdata_*) as an update of a monitor's
+  // dead reckoning at its last sample: the monitors are then vision-free,
+  // not IMU-only.
+  void MonitorNavdata(Monitor* mon, const LinkNavdata& n) {
+    if (n.time < mon->start - 1e-9) return;
+    const bool vel = o.navdata_velocity && n.has_velocity && n.velocity.allFinite();
+    const bool alt = o.navdata_altitude && n.has_altitude && std::isfinite(n.altitude);
+    if (!vel && !alt) return;
+    Eigen::Vector3d p = mon->dr.position(), v = mon->dr.velocity();
+    const double yaw = mon->dr.yaw();
+    const double t = std::max(mon->time, n.time);
+    if (vel) {
+      const double c = std::cos(yaw), sn = std::sin(yaw);
+      mon->filter.UpdateVelocity(t, 0, o.navdata_velocity_sigma_mps,
+                                 c * n.velocity.x() - sn * n.velocity.y(), yaw, &p, &v);
+      mon->filter.UpdateVelocity(t, 1, o.navdata_velocity_sigma_mps,
+                                 sn * n.velocity.x() + c * n.velocity.y(), yaw, &p, &v);
+    }
+    if (alt)
+      mon->filter.UpdatePosition(t, 2, o.navdata_altitude_sigma_m,
+                                 o.start_position.z() + n.altitude, yaw, &p, &v);
+    mon->dr.Reset(p, v, yaw);
+    mon->bias = mon->filter.accel_bias();
+  }
+  void MonitorsNavdata(const LinkNavdata& n) {
+    for (auto& mon : monitors) MonitorNavdata(&mon, n);
   }
   void MonitorIntegrate(Monitor* mon, const LinkImu& m) {
     sim::ImuSample sample = ToSample(m);
@@ -719,6 +763,47 @@ struct FlightLoop::Impl {
     has_estimate = true;
   }
 
+  // ---- Navdata (FlightOptions::navdata_*).
+  void ApplyNavdataUntil(double t) {
+    while (!navdata_pending.empty() && navdata_pending.front().time <= t + 1e-9) {
+      const LinkNavdata n = navdata_pending.front();
+      navdata_pending.pop_front();
+      NavdataUpdate(n);
+    }
+  }
+  // One sample as a Kalman update of the dead-reckoned state at its time,
+  // then the IMU since integrated again (as Fix).
+  void NavdataUpdate(const LinkNavdata& n) {
+    if (!dr || use_odometry || !fix_filter.started()) return;
+    const bool vel = o.navdata_velocity && n.has_velocity && n.velocity.allFinite();
+    const bool alt = o.navdata_altitude && n.has_altitude && std::isfinite(n.altitude);
+    if (!vel && !alt) return;
+    if (n.time < fix_filter.time() - 1e-9) {
+      ++report.navdata_stale;
+      return;
+    }
+    const DrSample prior = DrSampleAt(n.time);
+    Eigen::Vector3d p = prior.pose.position;
+    Eigen::Vector3d v = prior.velocity;
+    const double yaw = prior.pose.yaw;
+    if (vel) {
+      const double c = std::cos(yaw), sn = std::sin(yaw);
+      const Eigen::Vector2d w(c * n.velocity.x() - sn * n.velocity.y(),
+                              sn * n.velocity.x() + c * n.velocity.y());
+      fix_filter.UpdateVelocity(n.time, 0, o.navdata_velocity_sigma_mps, w.x(), yaw, &p, &v);
+      fix_filter.UpdateVelocity(n.time, 1, o.navdata_velocity_sigma_mps, w.y(), yaw, &p, &v);
+    }
+    if (alt)
+      fix_filter.UpdatePosition(n.time, 2, o.navdata_altitude_sigma_m,
+                                o.start_position.z() + n.altitude, yaw, &p, &v);
+    dr->Reset(p, v, yaw);
+    dr_history.clear();
+    dr_history.push_back(DrSample{n.time, BodyPose{p, yaw}, v});
+    for (const auto& m : imu_buffer)
+      if (m.time > n.time + 1e-9) Integrate(m);
+    ++report.navdata_updates;
+  }
+
   // ---- Map, occupancy, measures.
   void RefreshSnapshot() {
     if (!localizer || !localizer->initialised()) return;
@@ -796,6 +881,7 @@ struct FlightLoop::Impl {
   // ---- Frames.
   void ProcessFrame(const LinkFrame& f) {
     ++report.frames_processed;
+    ApplyNavdataUntil(f.capture_time);
     if (f.has_truth)
       true_centre_of_frame[static_cast<int64_t>(f.index)] =
           f.true_cam_from_world.CentreOfCamFromWorld();
@@ -1646,9 +1732,19 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     link.Advance(o.tick_s);
     const double now = link.Now();
 
-    // IMU.
+    // IMU, and navdata: always polled (a link keeps what is not), used if
+    // asked; the monitors take it in time order with the IMU at once, the
+    // fused state after navdata_delay_s (ApplyNavdataUntil).
     const auto imu = link.PollImu();
+    std::vector<LinkNavdata> navdata = link.PollNavdata();
+    if (!o.navdata_velocity && !o.navdata_altitude) navdata.clear();
+    std::stable_sort(navdata.begin(), navdata.end(),
+                     [](const LinkNavdata& a, const LinkNavdata& b) { return a.time < b.time; });
+    size_t next_navdata = 0;
     for (const auto& m : imu) {
+      for (; next_navdata < navdata.size() && navdata[next_navdata].time <= m.time - m.dt + 1e-9;
+           ++next_navdata)
+        s.MonitorsNavdata(navdata[next_navdata]);
       s.imu_buffer.push_back(m);
       if (!s.dr && !s.use_odometry && o.start_rest_sigmas > 0) s.IntegrateStart(m);
       if (o.scale_estimation && s.dr && !s.use_odometry)
@@ -1656,7 +1752,14 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       s.Integrate(m);
       s.MonitorsIntegrate(m);
     }
+    for (; next_navdata < navdata.size(); ++next_navdata) s.MonitorsNavdata(navdata[next_navdata]);
     while (!s.imu_buffer.empty() && s.imu_buffer.front().time < now - 5.0) s.imu_buffer.pop_front();
+    for (const auto& n : navdata) {
+      s.navdata_pending.push_back(n);
+      s.navdata_recent.push_back(n);
+    }
+    while (!s.navdata_recent.empty() && s.navdata_recent.front().time < now - 5.0)
+      s.navdata_recent.pop_front();
     const auto odometry = link.PollOdometry();
     for (const auto& m : odometry) s.odometry.Add(m);
     // Frames, in capture order; late ones (older than the last processed) dropped.
@@ -1678,6 +1781,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       s.ProcessFrame(f);
       new_frame = true;
     }
+    s.ApplyNavdataUntil(now - o.navdata_delay_s);
     s.RefreshSnapshot();
     if (new_frame) s.ScoreCurrent();
 

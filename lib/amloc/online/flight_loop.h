@@ -399,6 +399,24 @@ struct FlightOptions {
   // and its 0.1-0.3 m jumps entered the filter at 0.02 m (session 17).
   // The IMU consistency monitor uses the same sigma.
   bool fix_sigma_from_tracker = false;
+  // Navdata (session 18, opt-in; `amloc fly --navdata velocity,altitude`):
+  // the link's own velocity (body x, y: a downward optical flow) and
+  // altitude (above the start: a barometer) samples (DroneLink::PollNavdata;
+  // the simulator's sim/navdata.h) are Kalman updates of the fix filter
+  // (fix_filter.h: the velocity of the x and y axes, the position of z)
+  // and of the dead reckoning, as a visual fix is, between and beside the
+  // visual fixes and while lost. Samples wait navdata_delay_s (or until a
+  // frame captured after them is processed), so that a frame's fix, whose
+  // capture is older than its arrival, comes in time order; a sample older
+  // than the filter's last update is dropped (report navdata_stale). Why:
+  // the ORB front end's failures of session 17 are an estimate standing
+  // still at a constant velocity, which the IMU cannot see and a velocity or
+  // an altitude can; the paper's AR.Drone 2.0 sends both.
+  bool navdata_velocity = false;
+  bool navdata_altitude = false;
+  double navdata_velocity_sigma_mps = 0.1;  // > 0; the simulator's noise is 0.05
+  double navdata_altitude_sigma_m = 0.1;    // > 0; the simulator's noise is 0.05
+  double navdata_delay_s = 0.3;             // >= 0
 
   // Recovery and link silence.
   // While lost, the path toward the recovery keyframe is checked against
@@ -520,6 +538,10 @@ struct FlightReport {
   // Poses the localizer gave while so lost that disagreed with the dead
   // reckoning and were not taken.
   int64_t imu_rejected_fixes = 0;
+  // Navdata samples taken into the fix filter, and dropped as older than
+  // its last update (FlightOptions::navdata_*).
+  int64_t navdata_updates = 0;
+  int64_t navdata_stale = 0;
   int64_t recoveries = 0;             // recovery phases entered
   int64_t recoveries_successful = 0;  // relocalised within the recovery
   int64_t relocalisations = 0;

@@ -47,6 +47,7 @@ SimLinkOptions DefaultSimLinkOptions(uint64_t seed, bool feature_frames, bool re
   o.drone.vehicle.seed = Mix(seed, 3);
   o.drone.faults.seed = Mix(seed, 4);
   o.drone.render.seed = Mix(seed, 5);
+  o.drone.navdata.seed = Mix(seed, 6);
   return o;
 }
 
@@ -189,6 +190,13 @@ std::vector<LinkFrame> SimDroneLink::PollFrames() {
 std::vector<LinkImu> SimDroneLink::PollImu() {
   std::vector<LinkImu> out;
   for (const auto& s : drone_->PollImu()) out.push_back(LinkImu{s.time, s.dt, s.accel, s.gyro});
+  return out;
+}
+
+std::vector<LinkNavdata> SimDroneLink::PollNavdata() {
+  std::vector<LinkNavdata> out;
+  for (const auto& s : drone_->PollNavdata())
+    out.push_back(LinkNavdata{s.time, true, s.velocity, true, s.altitude});
   return out;
 }
 

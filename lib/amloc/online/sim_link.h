@@ -81,6 +81,8 @@ class SimDroneLink : public DroneLink {
   double Now() const override;
   std::vector<LinkFrame> PollFrames() override;
   std::vector<LinkImu> PollImu() override;
+  // The simulator's navdata (sim/navdata.h): velocity and altitude.
+  std::vector<LinkNavdata> PollNavdata() override;
   LinkState State() const override;
 
   const sim::SimDrone& drone() const { return *drone_; }

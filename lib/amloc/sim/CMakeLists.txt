@@ -1,5 +1,5 @@
 amloc_add_module(NAME sim
-  SOURCES world.cc texture.cc render.cc features.cc vehicle.cc faults.cc drone.cc
+  SOURCES world.cc texture.cc render.cc features.cc vehicle.cc faults.cc drone.cc navdata.cc
   PUBLIC_DEPS amloc::map
   PRIVATE_DEPS amloc::measures amloc::opencv yaml-cpp TBB::tbb)
 # Built-in worlds live in the source tree (override with $AMLOC_WORLDS).

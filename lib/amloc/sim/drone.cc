@@ -19,6 +19,7 @@ void SimDroneOptions::Check() const {
   };
   if (!(frame_rate > 0 && frame_rate <= 1.0 / vehicle.dt)) bad("frame_rate", "must be in (0, 1/dt]");
   if (!(exposure_s >= 0)) bad("exposure_s", "must be >= 0");
+  if (const std::string p = navdata.Check(); !p.empty()) bad("navdata", p);
   if (!render_images && !feature_frames && !render_depth)
     bad("render_images", "enable images, depth or feature frames");
   if (camera.HasDistortion()) bad("camera", "the simulator renders pinhole cameras only");
@@ -29,6 +30,7 @@ SimDrone::SimDrone(const World& world, const SimDroneOptions& options)
       options_(options),
       vehicle_(options.vehicle, world.start_position, world.start_yaw),
       imu_(options.imu),
+      navdata_(options.navdata, world.start_position.z()),
       faults_(options.faults) {
   options_.Check();
   if (options_.render_images || options_.render_depth) renderer_ = std::make_unique<Renderer>(world);
@@ -114,6 +116,17 @@ void SimDrone::Advance(double duration) {
       ++stats_.imu_samples_lost;
     else
       imu_samples_.push_back(s);
+    // Navdata sample n at n / rate (its own noise stream, measured either way).
+    if (options_.navdata.rate_hz > 0) {
+      while (static_cast<double>(next_navdata_) / options_.navdata.rate_hz <= t + 1e-9) {
+        ++next_navdata_;
+        const NavdataSample nd = navdata_.Measure(vehicle_.state());
+        if (faults_.LinkDown(t))
+          ++stats_.navdata_samples_lost;
+        else
+          navdata_samples_.push_back(nd);
+      }
+    }
     history_.emplace_back(t, vehicle_.CamFromWorld());
     while (history_.size() > history_len) history_.pop_front();
     last_check_ = CheckCollision(world_, vehicle_.state().position, options_.vehicle.radius);
@@ -143,6 +156,12 @@ std::vector<SimFrame> SimDrone::PollFrames() {
 std::vector<ImuSample> SimDrone::PollImu() {
   std::vector<ImuSample> out;
   out.swap(imu_samples_);
+  return out;
+}
+
+std::vector<NavdataSample> SimDrone::PollNavdata() {
+  std::vector<NavdataSample> out;
+  out.swap(navdata_samples_);
   return out;
 }
 

@@ -11,7 +11,8 @@
 //   * a frame is lost if FrameDropped(index), or if the link is down at its
 //     capture or its arrival; an occluded frame (OcclusionAt(capture)) arrives
 //     as a uniform grey image and no features;
-//   * IMU samples arrive at once, except while the link is down (lost);
+//   * IMU samples arrive at once, except while the link is down (lost); so
+//     do the navdata samples (navdata.h), every 1 / navdata.rate_hz s;
 //   * setpoints sent while the link is down are lost (SetSetpoint returns
 //     false); the vehicle keeps its last setpoint;
 //   * wind gusts of the fault schedule add to the vehicle's wind;
@@ -29,6 +30,7 @@
 #include "amloc/geometry/camera.h"
 #include "amloc/sim/faults.h"
 #include "amloc/sim/features.h"
+#include "amloc/sim/navdata.h"
 #include "amloc/sim/render.h"
 #include "amloc/sim/vehicle.h"
 #include "amloc/sim/world.h"
@@ -38,6 +40,7 @@ namespace amloc::sim {
 struct SimDroneOptions {
   VehicleOptions vehicle;
   ImuOptions imu;
+  NavdataOptions navdata;
   FaultOptions faults;
   RenderOptions render;
   FeatureOptions features;
@@ -75,6 +78,7 @@ struct SimDroneStats {
   uint64_t frames_occluded = 0;  // delivered occluded
   uint64_t setpoints_lost = 0;
   uint64_t imu_samples_lost = 0;
+  uint64_t navdata_samples_lost = 0;
   uint64_t collisions = 0;       // contact entries
 };
 
@@ -92,6 +96,7 @@ class SimDrone {
   // step; latency jitter may reorder captures), and the IMU samples.
   std::vector<SimFrame> PollFrames();
   std::vector<ImuSample> PollImu();
+  std::vector<NavdataSample> PollNavdata();
 
   double time() const { return vehicle_.state().time; }
   const VehicleState& truth() const { return vehicle_.state(); }
@@ -111,6 +116,9 @@ class SimDrone {
   SimDroneOptions options_;
   Vehicle vehicle_;
   Imu imu_;
+  NavdataSensor navdata_;
+  uint64_t next_navdata_ = 1;
+  std::vector<NavdataSample> navdata_samples_;
   FaultSchedule faults_;
   std::unique_ptr<Renderer> renderer_;
   std::unique_ptr<FeatureSimulator> features_;
