@@ -102,6 +102,8 @@ variants:
   paper-q-fa-subn-aw: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --wind-antiwindup]
   paper-q-fa-subn-all: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation, --hold-damping, 1, --hold-damping-washout, 2, --hold-damping-from-zero, --hold-damping-sigmas, 2, --wind-antiwindup]
   paper-q-fa-subn-scr: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --scale-estimation, --scale-max-sigma-per-correction, 0.25]
+  # Session 18: the simulator's navdata (velocity, altitude) in the dead reckoning.
+  paper-q-fa-subn-nav: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude"]
 
 experiments:
   stairs_low_24:
@@ -115,7 +117,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
