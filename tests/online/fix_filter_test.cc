@@ -286,9 +286,11 @@ TEST(FixFilter, NavdataVelocityAndAltitudeUpdateTheirAxisAlone) {
   EXPECT_NEAR(f.CovarianceAt(1.0, 0)(1, 1), 0.005, 1e-12);
   EXPECT_NEAR(f.CovarianceAt(1.0, 1)(0, 0), 0.0104, 1e-12);
   EXPECT_NEAR(f.CovarianceAt(1.0, 2)(1, 1), 0.01, 1e-12);
-  // The worst axis (-1, PositionSigmaAt) is now y, the first of the equal.
+  // The worst axis (-1, PositionSigmaAt, VelocitySigmaAt) is now y, the
+  // first of the equal.
   EXPECT_NEAR(f.PositionSigmaAt(1.0), std::sqrt(0.0104), 1e-12);
   EXPECT_NEAR(f.CovarianceAt(1.0)(0, 0), 0.0104, 1e-12);
+  EXPECT_NEAR(f.VelocitySigmaAt(1.0), 0.1, 1e-12);
   // An altitude of axis 2 with sigma 0.1: S = 0.0104 + 0.01, K = (0.0104,
   // 0.01) / S, as a position fix of that axis alone.
   f.UpdatePosition(1.0, 2, 0.1, 2.9, 0.0, &p, &v);

@@ -80,6 +80,12 @@ Eigen::Matrix2d FixFilter::CovarianceAt(double t, int axis) const {
 
 double FixFilter::PositionSigmaAt(double t) const { return std::sqrt(FullCovarianceAt(t)(0, 0)); }
 
+double FixFilter::VelocitySigmaAt(double t) const {
+  double worst = Propagated(0, t)(1, 1);
+  for (int a = 1; a < 3; ++a) worst = std::max(worst, Propagated(a, t)(1, 1));
+  return std::sqrt(std::max(worst, 0.0));
+}
+
 void FixFilter::PropagateTo(double t) {
   if (t <= time_) return;
   for (int a = 0; a < 3; ++a) covariance_[a] = Propagated(a, t);

@@ -103,6 +103,8 @@ class FixFilter {
   // sqrt(P00) at t (m) of the axis of the largest: the standard deviation
   // of the dead-reckoned position per axis, at its worst.
   double PositionSigmaAt(double t) const;
+  // sqrt(P11) at t (m/s) of the axis of the largest velocity variance.
+  double VelocitySigmaAt(double t) const;
   // The Kalman update by a fix `fix` (m) of standard deviation fix_sigma (m,
   // > 0) at time t of a body with yaw `yaw` (rad; it turns the bias
   // correction into the body frame): *position and *velocity hold the

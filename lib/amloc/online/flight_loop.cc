@@ -1607,7 +1607,7 @@ struct FlightLoop::Impl {
     double band = o.hold_damping_dead_band;
     if (o.hold_damping_sigmas > 0 && fix_filter.started())
       band = std::max(band, o.hold_damping_sigmas *
-                                std::sqrt(std::max(fix_filter.CovarianceAt(now)(1, 1), 0.0)));
+                                fix_filter.VelocitySigmaAt(now));
     if (n <= band) return c;
     Eigen::Vector3d u = -o.hold_damping * (1.0 - band / n) * e;
     const double h = std::hypot(u.x(), u.y());
