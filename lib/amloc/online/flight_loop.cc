@@ -618,24 +618,31 @@ struct FlightLoop::Impl {
   // not IMU-only.
   void MonitorNavdata(Monitor* mon, const LinkNavdata& n) {
     if (n.time < mon->start - 1e-9) return;
-    const bool vel = o.navdata_velocity && n.has_velocity && n.velocity.allFinite();
-    const bool alt = o.navdata_altitude && n.has_altitude && std::isfinite(n.altitude);
-    if (!vel && !alt) return;
     Eigen::Vector3d p = mon->dr.position(), v = mon->dr.velocity();
     const double yaw = mon->dr.yaw();
-    const double t = std::max(mon->time, n.time);
-    if (vel) {
-      const double c = std::cos(yaw), sn = std::sin(yaw);
-      mon->filter.UpdateVelocity(t, 0, o.navdata_velocity_sigma_mps,
-                                 c * n.velocity.x() - sn * n.velocity.y(), yaw, &p, &v);
-      mon->filter.UpdateVelocity(t, 1, o.navdata_velocity_sigma_mps,
-                                 sn * n.velocity.x() + c * n.velocity.y(), yaw, &p, &v);
-    }
-    if (alt)
-      mon->filter.UpdatePosition(t, 2, o.navdata_altitude_sigma_m,
-                                 o.start_position.z() + n.altitude, yaw, &p, &v);
+    if (!NavdataInto(&mon->filter, n, std::max(mon->time, n.time), yaw, &p, &v)) return;
     mon->dr.Reset(p, v, yaw);
     mon->bias = mon->filter.accel_bias();
+  }
+  // The Kalman updates of `filter` by sample n at time t of a body with
+  // yaw `yaw` (the velocity turned into the world by it) on the state *p,
+  // *v; false if the sample has nothing the options use.
+  bool NavdataInto(FixFilter* filter, const LinkNavdata& n, double t, double yaw,
+                   Eigen::Vector3d* p, Eigen::Vector3d* v) const {
+    const bool vel = o.navdata_velocity && n.has_velocity && n.velocity.allFinite();
+    const bool alt = o.navdata_altitude && n.has_altitude && std::isfinite(n.altitude);
+    if (!vel && !alt) return false;
+    if (vel) {
+      const double c = std::cos(yaw), sn = std::sin(yaw);
+      filter->UpdateVelocity(t, 0, o.navdata_velocity_sigma_mps,
+                             c * n.velocity.x() - sn * n.velocity.y(), yaw, p, v);
+      filter->UpdateVelocity(t, 1, o.navdata_velocity_sigma_mps,
+                             sn * n.velocity.x() + c * n.velocity.y(), yaw, p, v);
+    }
+    if (alt)
+      filter->UpdatePosition(t, 2, o.navdata_altitude_sigma_m, o.start_position.z() + n.altitude,
+                             yaw, p, v);
+    return true;
   }
   void MonitorsNavdata(const LinkNavdata& n) {
     for (auto& mon : monitors) MonitorNavdata(&mon, n);
@@ -775,9 +782,8 @@ struct FlightLoop::Impl {
   // then the IMU since integrated again (as Fix).
   void NavdataUpdate(const LinkNavdata& n) {
     if (!dr || use_odometry || !fix_filter.started()) return;
-    const bool vel = o.navdata_velocity && n.has_velocity && n.velocity.allFinite();
-    const bool alt = o.navdata_altitude && n.has_altitude && std::isfinite(n.altitude);
-    if (!vel && !alt) return;
+    const bool used = (o.navdata_velocity && n.has_velocity) || (o.navdata_altitude && n.has_altitude);
+    if (!used) return;
     if (n.time < fix_filter.time() - 1e-9) {
       ++report.navdata_stale;
       return;
@@ -786,16 +792,7 @@ struct FlightLoop::Impl {
     Eigen::Vector3d p = prior.pose.position;
     Eigen::Vector3d v = prior.velocity;
     const double yaw = prior.pose.yaw;
-    if (vel) {
-      const double c = std::cos(yaw), sn = std::sin(yaw);
-      const Eigen::Vector2d w(c * n.velocity.x() - sn * n.velocity.y(),
-                              sn * n.velocity.x() + c * n.velocity.y());
-      fix_filter.UpdateVelocity(n.time, 0, o.navdata_velocity_sigma_mps, w.x(), yaw, &p, &v);
-      fix_filter.UpdateVelocity(n.time, 1, o.navdata_velocity_sigma_mps, w.y(), yaw, &p, &v);
-    }
-    if (alt)
-      fix_filter.UpdatePosition(n.time, 2, o.navdata_altitude_sigma_m,
-                                o.start_position.z() + n.altitude, yaw, &p, &v);
+    if (!NavdataInto(&fix_filter, n, n.time, yaw, &p, &v)) return;
     dr->Reset(p, v, yaw);
     dr_history.clear();
     dr_history.push_back(DrSample{n.time, BodyPose{p, yaw}, v});
