@@ -13,12 +13,19 @@
 namespace amloc::online {
 namespace {
 
-TEST(FixFilter, CovarianceGrowsAsTheClosedForm) {
+// No bias state, no acceleration error, a velocity sigma of 0.1 m/s at the
+// start: the covariance grows only by the initial velocity's uncertainty.
+FixFilterOptions NoiseFreeOptions() {
   FixFilterOptions o;
   o.estimate_accel_bias = false;
   o.accel_noise_density = 0.0;
   o.accel_bias_sigma = 0.0;
   o.initial_velocity_sigma = 0.1;
+  return o;
+}
+
+TEST(FixFilter, CovarianceGrowsAsTheClosedForm) {
+  const FixFilterOptions o = NoiseFreeOptions();
   FixFilter f(o);
   f.Start(2.0, 0.02);
   // Without acceleration error: p = p0 + v tau, so
@@ -52,11 +59,7 @@ TEST(FixFilter, CovarianceGrowsAsTheClosedForm) {
 }
 
 TEST(FixFilter, UpdateUsesTheKalmanGain) {
-  FixFilterOptions o;
-  o.estimate_accel_bias = false;
-  o.accel_noise_density = 0.0;
-  o.accel_bias_sigma = 0.0;
-  o.initial_velocity_sigma = 0.1;
+  const FixFilterOptions o = NoiseFreeOptions();
   FixFilter f(o);
   f.Start(0.0, 0.02);
   // At tau = 1 s: P = [0.0004 + 0.01, 0.01; 0.01, 0.01] = [0.0104, 0.01; ...].
@@ -256,18 +259,8 @@ TEST(FixFilter, BadOptionsAndCallsThrow) {
   EXPECT_NE(m.Check().find("max_accel_bias"), std::string::npos);
 }
 
-}  // namespace
-}  // namespace amloc::online
-
-namespace amloc::online {
-namespace {
-
 TEST(FixFilter, NavdataVelocityAndAltitudeUpdateTheirAxisAlone) {
-  FixFilterOptions o;
-  o.estimate_accel_bias = false;
-  o.accel_noise_density = 0.0;
-  o.accel_bias_sigma = 0.0;
-  o.initial_velocity_sigma = 0.1;
+  const FixFilterOptions o = NoiseFreeOptions();
   FixFilter f(o);
   f.Start(0.0, 0.02);
   // At tau = 1 s every axis has P = [0.0104, 0.01; 0.01, 0.01] (as above).
