@@ -72,6 +72,8 @@ struct FlyCliOptions {
   std::string navdata;  // "", velocity, altitude, velocity,altitude
   double navdata_velocity_sigma = online::FlightOptions().navdata_velocity_sigma_mps;
   double navdata_altitude_sigma = online::FlightOptions().navdata_altitude_sigma_m;
+  bool navdata_map = false;
+  double navdata_map_sigma = online::FlightOptions().navdata_map_sigma;
   double imu_consistency_window = online::FlightOptions().imu_consistency_window_s;
   double imu_consistency_sigmas = online::FlightOptions().imu_consistency_sigmas;
   bool scale_estimation = false;
@@ -205,7 +207,8 @@ void Run(const FlyCliOptions& o) {
                      "'" + o.navdata + "' is not one of velocity, altitude, velocity,altitude");
   for (const auto& [name, v] :
        {std::pair<const char*, double>{"--navdata-velocity-sigma", o.navdata_velocity_sigma},
-        {"--navdata-altitude-sigma", o.navdata_altitude_sigma}})
+        {"--navdata-altitude-sigma", o.navdata_altitude_sigma},
+        {"--navdata-map-sigma", o.navdata_map_sigma}})
     if (!(v > 0) || !std::isfinite(v))
       throw InputError(name, "", name + 2, "must be a standard deviation > 0");
   if (!(o.imu_consistency_window >= 0) || !std::isfinite(o.imu_consistency_window))
@@ -285,6 +288,8 @@ void Run(const FlyCliOptions& o) {
   fo.navdata_altitude = o.navdata.find("altitude") != std::string::npos;
   fo.navdata_velocity_sigma_mps = o.navdata_velocity_sigma;
   fo.navdata_altitude_sigma_m = o.navdata_altitude_sigma;
+  fo.navdata_map = o.navdata_map;
+  fo.navdata_map_sigma = o.navdata_map_sigma;
   fo.imu_consistency_window_s = o.imu_consistency_window;
   fo.imu_consistency_sigmas = o.imu_consistency_sigmas;
   fo.scale_estimation = o.scale_estimation;
@@ -653,6 +658,15 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--navdata-altitude-sigma", o->navdata_altitude_sigma,
                   "Standard deviation of a navdata altitude sample (m, > 0)")
+      ->capture_default_str();
+  sub->add_flag("--navdata-map", o->navdata_map,
+                "The navdata also holds the map: each keyframe keeps its camera centre by the "
+                "navdata alone (integrated velocity, altitude) and the local BA adds the "
+                "displacement between consecutive keyframes and each keyframe's height as "
+                "priors (independent of --navdata; docs/online.md, 'Navdata in the map')");
+  sub->add_option("--navdata-map-sigma", o->navdata_map_sigma,
+                  "The integrated navdata velocity's drift per horizontal axis (m/sqrt(s), > 0): "
+                  "a displacement over dt seconds has sigma navdata-map-sigma sqrt(dt)")
       ->capture_default_str();
   sub->add_option("--imu-consistency-window", o->imu_consistency_window,
                   "Compare the visual pose with the IMU alone over windows of this many seconds; "

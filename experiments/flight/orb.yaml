@@ -25,20 +25,25 @@ variants:
   orb-paper-q-fa-subn-nav-ic: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --imu-consistency-window, 1]
   # ... both: navdata, the larger fix sigmas and the monitor.
   orb-paper-q-fa-subn-nav-fs-ic: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1]
+  # Session 19: the navdata also holds the map (keyframe centre priors in the
+  # local BA: displacements between keyframes, heights), alone ...
+  orb-paper-q-fa-subn-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata-map]
+  # ... and with session 18's best.
+  orb-paper-q-fa-subn-nav-fs-ic-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --navdata-map]
 
 experiments:
   lab360_orb:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
     args: [--max-duration, 600, --no-plots]
 
   stairs_orb:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   lab360_rich_orb:
@@ -46,7 +51,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
     args: [--max-duration, 600, --no-plots]
 
   stairs_rich_orb:
@@ -54,12 +59,12 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 3}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_orb:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]

@@ -445,6 +445,110 @@ TEST(BundleAdjustment, RefinesTheFocalLength) {
   EXPECT_EQ(cam.params[2], cy);
 }
 
+// The scene scaled by `scale` about its first keyframe's centre: every
+// reprojection stays as it was, so the images cannot tell the two apart.
+void ScaleAboutFirst(Map* map, double scale) {
+  const Eigen::Vector3d c0 = map->keyframes().begin()->second.Centre();
+  for (auto& [id, kf] : map->mutable_keyframes()) {
+    const Eigen::Vector3d c = c0 + scale * (kf.Centre() - c0);
+    kf.cam_from_world.translation = -(kf.cam_from_world.rotation * c);
+  }
+  for (auto& [id, p] : map->mutable_points()) p.xyz = c0 + scale * (p.xyz - c0);
+}
+
+double MaxCentreError(const Map& map, const Map& truth) {
+  double worst = 0.0;
+  for (const auto& [id, kf] : map.keyframes())
+    worst = std::max(worst, (kf.Centre() - truth.keyframe(id).Centre()).norm());
+  return worst;
+}
+
+// With only the first keyframe held and no gauge, a monocular map's scale
+// is free; displacement priors between consecutive keyframes (an odometry)
+// bring it back to the truth's, and a prior on a held keyframe alone is
+// left out.
+TEST(BundleAdjustment, RelativeCentrePriorsFixTheScale) {
+  SynthScene s = MakeScene(0.0);
+  ScaleAboutFirst(&s.map, 1.25);
+  BundleAdjustmentOptions options;
+  options.gauge = BaGauge::kNone;
+  const keyframe_t first = s.map.keyframes().begin()->first;
+  BundleAdjustmentConfig config = BundleAdjustmentConfig::Global(s.map);
+  config.constant_keyframes = {first};
+
+  Map plain = s.map;
+  ASSERT_TRUE(BundleAdjust(options, config, &plain).success);
+  EXPECT_GT(MaxCentreError(plain, s.truth), 0.1) << "the images alone fixed the scale";
+
+  keyframe_t prev = kInvalidKeyframeId;
+  for (const auto& [id, kf] : s.truth.keyframes()) {
+    if (prev != kInvalidKeyframeId) {
+      CentrePrior p;
+      p.keyframe = id;
+      p.relative_to = prev;
+      p.value = kf.Centre() - s.truth.keyframe(prev).Centre();
+      p.sqrt_information = Eigen::Matrix3d::Identity() / 0.01;
+      config.centre_priors.push_back(p);
+    }
+    prev = id;
+  }
+  CentrePrior held;
+  held.keyframe = first;
+  held.value = s.truth.keyframe(first).Centre() + Eigen::Vector3d(1, 0, 0);
+  config.centre_priors.push_back(held);
+  const auto sum = BundleAdjust(options, config, &s.map);
+  ASSERT_TRUE(sum.success) << sum.message;
+  EXPECT_EQ(sum.num_centre_priors, static_cast<int>(s.truth.keyframes().size()) - 1);
+  EXPECT_LT(MaxCentreError(s.map, s.truth), 1e-4);
+  EXPECT_LT(sum.final_cost, 1e-8);
+}
+
+// One row (an altimeter along u) on one keyframe's centre fixes the one
+// free direction as well, and the held-out keyframes of a prior enter.
+TEST(BundleAdjustment, OneRowCentrePriorFixesOneDirection) {
+  SynthScene s = MakeScene(0.0);
+  ScaleAboutFirst(&s.map, 0.8);
+  BundleAdjustmentOptions options;
+  options.gauge = BaGauge::kNone;
+  const keyframe_t first = s.map.keyframes().begin()->first;
+  const keyframe_t last = s.map.keyframes().rbegin()->first;
+  BundleAdjustmentConfig config = BundleAdjustmentConfig::Global(s.map);
+  config.constant_keyframes = {first};
+  const Eigen::Vector3d d = s.truth.keyframe(last).Centre() - s.truth.keyframe(first).Centre();
+  ASSERT_GT(d.norm(), 0.5);
+  const Eigen::Vector3d u = d.normalized();
+  CentrePrior p;
+  p.keyframe = last;
+  p.value = u.dot(s.truth.keyframe(last).Centre()) * u;
+  p.sqrt_information = Eigen::Matrix3d::Zero();
+  p.sqrt_information.row(0) = u.transpose() / 0.01;
+  config.centre_priors.push_back(p);
+  const auto sum = BundleAdjust(options, config, &s.map);
+  ASSERT_TRUE(sum.success) << sum.message;
+  EXPECT_EQ(sum.num_centre_priors, 1);
+  EXPECT_NEAR(u.dot(s.map.keyframe(last).Centre()), u.dot(s.truth.keyframe(last).Centre()), 1e-5);
+  EXPECT_LT(MaxCentreError(s.map, s.truth), 1e-4);
+}
+
+TEST(BundleAdjustment, CentrePriorsRefuseIntrinsicsRefinementAndBadValues) {
+  SynthScene s = MakeScene(0.0, 500, 4);
+  BundleAdjustmentOptions options;
+  BundleAdjustmentConfig config = BundleAdjustmentConfig::Global(s.map);
+  CentrePrior p;
+  p.keyframe = s.map.keyframes().rbegin()->first;
+  config.centre_priors.push_back(p);
+  options.refine_focal = true;
+  const Map before = s.map;
+  EXPECT_THROW(BundleAdjust(options, config, &s.map), InternalError);
+  options.refine_focal = false;
+  config.centre_priors[0].value.x() = std::nan("");
+  EXPECT_THROW(BundleAdjust(options, config, &s.map), InternalError);
+  config.centre_priors[0].value.x() = 0.0;
+  config.centre_priors[0].relative_to = 999;
+  EXPECT_THROW(BundleAdjust(options, config, &s.map), InternalError);
+  EXPECT_EQ(MaxCentreError(s.map, before), 0.0);
+}
+
 TEST(BundleAdjustment, OptionsCheck) {
   BundleAdjustmentOptions o;
   EXPECT_EQ(o.Check(), "");

@@ -85,8 +85,11 @@ class ScriptedLink : public DroneLink {
   std::vector<LinkNavdata> PollNavdata() override {
     auto nd = sim_.PollNavdata();
     if (Dark()) return {};
+    for (auto& n : nd) n.altitude += altitude_offset;
     return nd;
   }
+  // A biased altimeter (m added to every navdata altitude).
+  double altitude_offset = 0.0;
   LinkState State() const override {
     LinkState s = sim_.State();
     if (Dark()) s.connected = false;
@@ -1361,6 +1364,44 @@ TEST(FlightLoop, NavdataKeepsTheDeadReckoningWhileLost) {
   }
   EXPECT_GT(ticks[0].size(), 1000u);
   EXPECT_EQ(ticks[0], ticks[1]);
+}
+
+// FlightOptions::navdata_map: the keyframes follow the navdata's heights. An
+// altimeter 0.3 m high lifts the map, and with it the visual fixes (the
+// dead reckoning takes no navdata here), over the second half of a flight
+// to 2.5 m and back; a true one leaves them where they were.
+double MeanHeightError(double altitude_offset, bool navdata_map, FlightReport* report) {
+  const sim::World world = sim::LoadWorld("lab");
+  ScriptedLink link(world, 3);
+  link.altitude_offset = altitude_offset;
+  FlightOptions o = Options(world, 40);
+  o.navdata_map = navdata_map;
+  // Sure of itself, so that the images do not outweigh it.
+  o.navdata_altitude_sigma_m = 0.01;
+  FlightLoop loop(&link, o, &world);
+  *report = loop.Run(BackAndForth(2));
+  double sum = 0.0;
+  int n = 0;
+  for (const TickRecord& t : loop.ticks())
+    if (t.time >= 20.0 && t.has_estimate) {
+      sum += t.est_position.z() - t.true_position.z();
+      ++n;
+    }
+  return n > 0 ? sum / n : std::nan("");
+}
+
+TEST(FlightLoop, NavdataMapHoldsTheKeyframesToTheAltimeter) {
+  FlightReport off, true_alt, high;
+  const double e_off = MeanHeightError(0.3, false, &off);
+  const double e_true = MeanHeightError(0.0, true, &true_alt);
+  const double e_high = MeanHeightError(0.3, true, &high);
+  EXPECT_EQ(off.navdata_map_frames, 0);
+  EXPECT_EQ(off.localizer_stats.ba_centre_priors, 0);
+  EXPECT_GT(high.navdata_map_frames, 100);
+  EXPECT_GT(high.localizer_stats.ba_centre_priors, 0);
+  EXPECT_LT(std::abs(e_off), 0.05) << e_off;
+  EXPECT_LT(std::abs(e_true), 0.05) << e_true;
+  EXPECT_GT(e_high, 0.1) << e_high << " (off: " << e_off << ", true altimeter: " << e_true << ")";
 }
 
 // The final approach suspends the periodic replan, so a target the vehicle

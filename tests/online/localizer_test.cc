@@ -53,7 +53,7 @@ TEST(OrbLocalizer, RescaleScalesTheMapAndTrackingFollows) {
   fwd.velocity = Eigen::Vector3d(0.3, 0, 0);
   Eigen::Vector3d tracked = Eigen::Vector3d::Zero(), truth = Eigen::Vector3d::Zero();
   for (const auto& f : fly(fwd, 3.0)) {
-    const auto r = localizer->Track(f, std::nullopt);
+    const auto r = localizer->Track(f, std::nullopt, nullptr);
     if (!r.has_pose) continue;
     tracked = r.world_from_cam.translation;
     truth = f.true_cam_from_world.CentreOfCamFromWorld();
@@ -79,7 +79,7 @@ TEST(OrbLocalizer, RescaleScalesTheMapAndTrackingFollows) {
   double max_err = 0.0;
   int poses = 0;
   for (const auto& f : fly(fwd, 2.0)) {
-    const auto r = localizer->Track(f, std::nullopt);
+    const auto r = localizer->Track(f, std::nullopt, nullptr);
     if (!r.has_pose) continue;
     ++poses;
     max_err = std::max(
@@ -166,7 +166,7 @@ TEST(OrbLocalizer, InitialisesAtTheLeastBaselineAndTracksAPlaneWithThePrior) {
       std::optional<Rigid3d> prior;
       if (with_prior && last_estimate)
         prior = *last_estimate * (world_from_cam(*last_frame).Inverse() * world_from_cam(f));
-      const auto r = localizer->Track(f, prior);
+      const auto r = localizer->Track(f, prior, nullptr);
       if (!r.has_pose) continue;
       ++poses;
       last_estimate = r.world_from_cam;

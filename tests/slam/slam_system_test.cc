@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
+#include <optional>
 
 #include "amloc/slam/evaluation.h"
 #include "amloc/slam/slam_system.h"
@@ -26,13 +28,16 @@ SlamOptions Deterministic() {
   return o;
 }
 
-SlamRun RunVideo(const SyntheticVideo& v, const SlamOptions& o) {
+// `odometry` (optional): frame k's FrameOdometry.
+SlamRun RunVideo(const SyntheticVideo& v, const SlamOptions& o,
+                 const std::function<std::optional<FrameOdometry>(size_t)>& odometry = nullptr) {
   SlamRun r;
   SlamSystem system(v.camera, o);
   for (size_t k = 0; k < v.cams_from_world.size(); ++k) {
     const cv::Mat img = RenderSyntheticFrame(v.options, v.camera, v.cams_from_world[k], k);
     r.logs.push_back(system.ProcessFrame(img, v.timestamps_ns[k], static_cast<int64_t>(k),
-                                         "f" + std::to_string(k)));
+                                         "f" + std::to_string(k), std::nullopt,
+                                         odometry ? odometry(k) : std::nullopt));
   }
   system.Finish();
   r.summary = system.Summary();
@@ -144,6 +149,119 @@ TEST(SlamSystem, MetricInitialisationFixesTheBaseline) {
   const double baseline = (std::next(kfs.begin())->second.Centre() - kfs.begin()->second.Centre()).norm();
   EXPECT_NEAR(baseline, 0.25, 0.025);
   EXPECT_TRUE(r.map.metadata().metric_scale);
+}
+
+// By hand: the displacement prior along the odometry's two axes with the
+// random walk's and both ends' variances, the height prior, and no prior
+// across segments or keyframes without odometry.
+TEST(OdometryCentrePriors, DisplacementsAlongTheAxesAndHeights) {
+  FrameOdometry a, b, c;
+  a.axes << 1, 0, 0, 0, 0, 1;
+  b.axes = a.axes;
+  a.centre = Eigen::Vector3d(0, 0, 0);
+  b.centre = Eigen::Vector3d(1, 2, 3);
+  a.cumulative_variance = 0.1;
+  b.cumulative_variance = 0.3;
+  a.noise_variance = b.noise_variance = 0.01;
+  b.has_height = true;
+  b.up = Eigen::Vector3d(0, -1, 0);
+  b.height = 2.0;
+  b.height_sigma = 0.5;
+  c = b;
+  c.segment = 1;
+  const auto priors = OdometryCentrePriors({{4, &a}, {5, &b}, {7, &c}, {8, nullptr}, {9, &c}});
+  // 5 - 4 and the heights of 5, 7 and 9: none across the segments (7 - 5)
+  // or a keyframe without odometry (8).
+  ASSERT_EQ(priors.size(), 4u);
+  EXPECT_EQ(priors[0].keyframe, 5u);
+  EXPECT_EQ(priors[0].relative_to, 4u);
+  EXPECT_TRUE(priors[0].value.isApprox(Eigen::Vector3d(1, 0, 3)));
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  s << 1, 0, 0, 0, 0, 1, 0, 0, 0;
+  EXPECT_TRUE(priors[0].sqrt_information.isApprox(s / std::sqrt(0.22)));
+  EXPECT_EQ(priors[1].keyframe, 5u);
+  EXPECT_EQ(priors[1].relative_to, kInvalidKeyframeId);
+  EXPECT_TRUE(priors[1].value.isApprox(Eigen::Vector3d(0, -2, 0)));
+  EXPECT_TRUE(priors[1].sqrt_information.row(0).isApprox(Eigen::RowVector3d(0, -2, 0)));
+  EXPECT_TRUE(priors[1].sqrt_information.bottomRows<2>().isZero());
+  EXPECT_EQ(priors[2].keyframe, 7u);
+  EXPECT_EQ(priors[3].keyframe, 9u);
+  EXPECT_EQ(priors[3].relative_to, kInvalidKeyframeId);
+  EXPECT_EQ(a.Check(), "");
+}
+
+TEST(FrameOdometry, CheckNamesWhatIsWrong) {
+  FrameOdometry o;
+  EXPECT_EQ(o.Check(), "");
+  o.axes << 1, 0, 0, 1, 0, 0;
+  EXPECT_NE(o.Check().find("orthonormal"), std::string::npos);
+  o = FrameOdometry();
+  o.centre.x() = std::nan("");
+  EXPECT_NE(o.Check(), "");
+  o = FrameOdometry();
+  o.has_height = true;
+  o.height_sigma = 0.0;
+  EXPECT_NE(o.Check().find("height_sigma"), std::string::npos);
+  o.height_sigma = 0.1;
+  o.up = Eigen::Vector3d(0, 0, 2);
+  EXPECT_NE(o.Check().find("unit"), std::string::npos);
+}
+
+// A biased altimeter (its heights 0.1 map units above the truth, sigma
+// 0.002) lifts the keyframes the local BA frees; without it they stay near
+// the truth. Odometry from the ground truth in the SLAM's frame: the first
+// camera's, at the metric scale of the initialisation.
+TEST(SlamSystem, OdometryHeightsEnterTheLocalBundle) {
+  SyntheticVideoOptions vo = VideoOptions();
+  vo.num_frames = 30;
+  const SyntheticVideo v = MakeSyntheticVideo(vo);
+  SlamOptions o = Deterministic();
+  o.init_baseline_m = 0.25;
+  const SlamRun plain = RunVideo(v, o);
+  ASSERT_TRUE(plain.summary.initialised);
+  EXPECT_EQ(plain.summary.ba_centre_priors, 0);
+  // The SLAM's frame: c_slam = s R0 (c - c0), s = 0.25 / the true baseline.
+  const Rigid3d first = v.cams_from_world[plain.summary.init_reference_frame];
+  const Eigen::Vector3d c0 = first.CentreOfCamFromWorld();
+  const double s =
+      0.25 / (v.cams_from_world[plain.summary.init_frame].CentreOfCamFromWorld() - c0).norm();
+  const Eigen::Matrix3d r0 = first.rotation.toRotationMatrix();
+  auto slam_centre = [&](size_t k) {
+    return Eigen::Vector3d(s * r0 * (v.cams_from_world[k].CentreOfCamFromWorld() - c0));
+  };
+  const Eigen::Vector3d up = r0 * Eigen::Vector3d::UnitZ();
+  const double bias = 0.1;
+  const SlamRun lifted = RunVideo(v, o, [&](size_t k) {
+    FrameOdometry f;
+    f.centre = slam_centre(k);
+    f.axes.row(0) = (r0 * Eigen::Vector3d::UnitX()).transpose();
+    f.axes.row(1) = (r0 * Eigen::Vector3d::UnitY()).transpose();
+    f.cumulative_variance = 1e-4 * static_cast<double>(k);
+    f.noise_variance = 1e-6;
+    f.has_height = true;
+    f.up = up;
+    f.height = up.dot(slam_centre(k)) + bias;
+    f.height_sigma = 0.002;
+    return std::optional<FrameOdometry>(f);
+  });
+  ASSERT_TRUE(lifted.summary.initialised);
+  EXPECT_GT(lifted.summary.ba_centre_priors, 0);
+  // Keyframes after the two of the initialisation: their height above the
+  // truth's, by name (the frame index).
+  auto height_error = [&](const SlamRun& r) {
+    std::vector<double> e;
+    for (const auto& [id, kf] : r.map.keyframes()) {
+      if (id <= 2) continue;
+      const size_t k = std::stoul(kf.name.substr(1));
+      e.push_back(up.dot(kf.Centre()) - up.dot(slam_centre(k)));
+    }
+    return e;
+  };
+  const auto e_plain = height_error(plain);
+  const auto e_lifted = height_error(lifted);
+  ASSERT_GE(e_lifted.size(), 2u);
+  for (double e : e_plain) EXPECT_LT(std::abs(e), 0.3 * bias);
+  for (double e : e_lifted) EXPECT_GT(e, 0.5 * bias);
 }
 
 TEST(SlamSystem, StaticCameraNeverInitialises) {

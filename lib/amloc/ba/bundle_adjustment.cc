@@ -179,6 +179,40 @@ Rigid3d FromPose7(const Pose7& p) {
                  Eigen::Vector3d(p[4], p[5], p[6]));
 }
 
+// The camera centre c = -R^T t of a cam_from_world Pose7 block.
+template <typename T>
+Eigen::Matrix<T, 3, 1> CentreOfPose7(const T* pose) {
+  const Eigen::Map<const Eigen::Quaternion<T>> q(pose);
+  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(pose + 4);
+  return -(q.conjugate() * t);
+}
+
+// CentrePrior's residual S (c_k - value) on one Pose7 block ...
+struct CentrePriorCost {
+  Eigen::Vector3d value;
+  Eigen::Matrix3d sqrt_information;
+  template <typename T>
+  bool operator()(const T* pose, T* residual) const {
+    const Eigen::Matrix<T, 3, 1> e = CentreOfPose7(pose) - value.cast<T>();
+    Eigen::Map<Eigen::Matrix<T, 3, 1>> r(residual);
+    r = sqrt_information.cast<T>() * e;
+    return true;
+  }
+};
+// ... and S (c_k - c_r - value) on two.
+struct RelativeCentrePriorCost {
+  Eigen::Vector3d value;
+  Eigen::Matrix3d sqrt_information;
+  template <typename T>
+  bool operator()(const T* pose_k, const T* pose_r, T* residual) const {
+    const Eigen::Matrix<T, 3, 1> e =
+        CentreOfPose7(pose_k) - CentreOfPose7(pose_r) - value.cast<T>();
+    Eigen::Map<Eigen::Matrix<T, 3, 1>> r(residual);
+    r = sqrt_information.cast<T>() * e;
+    return true;
+  }
+};
+
 struct Observation {
   keyframe_t keyframe_id;
   point3D_t point_id;
@@ -527,6 +561,28 @@ class BaProblem {
       }
     }
 
+    // Keyframes of the centre priors (those with a varying keyframe).
+    THROW_CHECK_MSG(config.centre_priors.empty() ||
+                        !(options_.refine_focal || options_.refine_distortion ||
+                          options_.refine_principal_point),
+                    "centre priors do not work with intrinsics refinement");
+    for (const CentrePrior& prior : config.centre_priors) {
+      THROW_CHECK_MSG(map_.HasKeyframe(prior.keyframe), "centre prior: keyframe " << prior.keyframe);
+      const bool relative = prior.relative_to != kInvalidKeyframeId;
+      THROW_CHECK_MSG(!relative || map_.HasKeyframe(prior.relative_to),
+                      "centre prior: keyframe " << prior.relative_to);
+      THROW_CHECK_MSG(prior.value.allFinite() && prior.sqrt_information.allFinite(),
+                      "centre prior of keyframe " << prior.keyframe << " is not finite");
+      if (!keyframe_varies(prior.keyframe) && !(relative && keyframe_varies(prior.relative_to)))
+        continue;
+      for (keyframe_t id : {prior.keyframe, prior.relative_to}) {
+        if (id == kInvalidKeyframeId || poses_.count(id)) continue;
+        poses_[id] = ToPose7(map_.keyframe(id).cam_from_world);
+        if (keyframe_varies(id)) variable_keyframes_.insert(id);
+      }
+      centre_priors_.push_back(prior);
+    }
+
     // Gauge, on the two lowest-id keyframes of the map.
     keyframe_t first = kInvalidKeyframeId, second = kInvalidKeyframeId;
     {
@@ -659,6 +715,19 @@ class BaProblem {
               o.sigma_px)),
           loss_.get(), poses_[o.keyframe_id].data(), last_point_block, intrinsics_[cid].data());
     }
+    for (const CentrePrior& prior : centre_priors_) {
+      if (prior.relative_to != kInvalidKeyframeId) {
+        problem_->AddResidualBlock(
+            own(new ceres::AutoDiffCostFunction<RelativeCentrePriorCost, 3, 7, 7>(
+                new RelativeCentrePriorCost{prior.value, prior.sqrt_information})),
+            nullptr, poses_[prior.keyframe].data(), poses_[prior.relative_to].data());
+      } else {
+        problem_->AddResidualBlock(
+            own(new ceres::AutoDiffCostFunction<CentrePriorCost, 3, 7>(
+                new CentrePriorCost{prior.value, prior.sqrt_information})),
+            nullptr, poses_[prior.keyframe].data());
+      }
+    }
     for (auto& [id, p] : poses_) {
       if (Merged(id)) continue;
       if (!variable_keyframes_.count(id)) {
@@ -710,6 +779,7 @@ class BaProblem {
     summary->num_variable_points = static_cast<int>(variable_points_.size());
     summary->num_constant_points = static_cast<int>(points_.size() - variable_points_.size());
     summary->num_variable_cameras = static_cast<int>(variable_cameras_.size());
+    summary->num_centre_priors = static_cast<int>(centre_priors_.size());
   }
 
   // Room for every parameter copy, so that they are allocated in one buffer
@@ -735,6 +805,7 @@ class BaProblem {
   std::pmr::map<point3D_t, Eigen::Vector3d> points_{&arena_};
   std::pmr::map<camera_t, std::pmr::vector<double>> intrinsics_{&arena_};
   std::set<keyframe_t> variable_keyframes_, gauge_fixed_;
+  std::vector<CentrePrior> centre_priors_;  // those in the problem
   std::set<point3D_t> variable_points_;
   std::set<camera_t> variable_cameras_;
   std::map<camera_t, std::vector<int>> camera_varying_;
@@ -771,6 +842,7 @@ bool RunPass(const BundleAdjustmentOptions& options, const BundleAdjustmentConfi
     s->num_variable_points = local.num_variable_points;
     s->num_constant_points = local.num_constant_points;
     s->num_variable_cameras = local.num_variable_cameras;
+    s->num_centre_priors = local.num_centre_priors;
     s->observations_skipped = local.observations_skipped;
   }
   if (problem.NumObservations() == 0) {

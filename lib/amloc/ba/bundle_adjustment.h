@@ -122,6 +122,24 @@ struct BundleAdjustmentOptions {
   std::string Check() const;
 };
 
+// A Gaussian prior on keyframe camera centres c = -R^T t (world, map units),
+// from a sensor other than the camera (navdata odometry, an altimeter, GPS):
+// on c_k alone (relative_to invalid) or on the displacement c_k - c_r of an
+// odometry (relative_to = r). Its residual, 3 rows, is
+//   r = sqrt_information (c_k [- c_r] - value)
+// in sigma units like the whitened reprojection residuals, with no robust
+// loss. A zero row leaves a direction free (an altimeter constrains the one
+// along "up": one row u^T / sigma, value = h u). The prior's keyframes enter
+// the problem (as constants unless they vary); a prior whose keyframes are
+// all constant is left out. Not with intrinsics refinement (merged blocks):
+// BundleAdjust throws InternalError.
+struct CentrePrior {
+  keyframe_t keyframe = kInvalidKeyframeId;
+  keyframe_t relative_to = kInvalidKeyframeId;
+  Eigen::Vector3d value = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sqrt_information = Eigen::Matrix3d::Identity();
+};
+
 // What varies. Keyframes not listed are not in the problem unless they
 // observe a variable point, in which case they enter as constants. Points not
 // listed (and not constant) are not in the problem.
@@ -133,6 +151,8 @@ struct BundleAdjustmentConfig {
   std::set<point3D_t> variable_points;
   // Points that enter as constants (their observations by variable keyframes).
   std::set<point3D_t> constant_points;
+  // Priors on keyframe centres (CentrePrior above).
+  std::vector<CentrePrior> centre_priors;
 
   // Every keyframe and point varies (global BA).
   static BundleAdjustmentConfig Global(const Map& map);
@@ -175,6 +195,7 @@ struct BundleAdjustmentSummary {
   int num_variable_points = 0;
   int num_constant_points = 0;
   int num_variable_cameras = 0;
+  int num_centre_priors = 0;     // BundleAdjustmentConfig::centre_priors in the problem
   int observations_skipped = 0;  // behind the camera at the start
 
   // Outlier removal.

@@ -126,6 +126,7 @@ void FeatureSlam::Rescale(double s, const Eigen::Vector3d& centre) {
     if (p.covariance) *p.covariance *= s * s;
   }
   last_pose_ = ScaledPose(last_pose_, s, centre);
+  ++rescales_;
   ++map_version_;
 }
 
@@ -338,9 +339,21 @@ void FeatureSlam::LocalBundle() {
   ba.max_iterations = options_.ba_max_iterations;
   ba.outlier_threshold_px = options_.ba_outlier_px;
   ba.resolve_after_outlier_removal = false;
+  BundleAdjustmentConfig config = BundleAdjustmentConfig::LocalWindow(map_, options_.ba_window);
+  if (!keyframe_odometry_.empty() && !config.variable_keyframes.empty()) {
+    std::vector<std::pair<keyframe_t, const slam::FrameOdometry*>> chain;
+    auto oldest = map_.keyframes().find(*config.variable_keyframes.begin());
+    if (oldest != map_.keyframes().begin()) --oldest;
+    for (auto it = oldest; it != map_.keyframes().end(); ++it) {
+      if (it != oldest && !config.variable_keyframes.count(it->first)) continue;
+      const auto o = keyframe_odometry_.find(it->first);
+      chain.emplace_back(it->first, o != keyframe_odometry_.end() ? &o->second : nullptr);
+    }
+    config.centre_priors = slam::OdometryCentrePriors(chain);
+  }
   const auto t0 = std::chrono::steady_clock::now();
-  const auto summary =
-      BundleAdjust(ba, BundleAdjustmentConfig::LocalWindow(map_, options_.ba_window), &map_);
+  const auto summary = BundleAdjust(ba, config, &map_);
+  stats_.ba_centre_priors += summary.num_centre_priors;
   stats_.ba_ms_total +=
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   ++stats_.ba_runs;
@@ -349,7 +362,8 @@ void FeatureSlam::LocalBundle() {
 }
 
 FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
-                                      const std::optional<Rigid3d>& prior) {
+                                      const std::optional<Rigid3d>& prior,
+                                      const WorldOdometry* odometry) {
   THROW_CHECK(initialised_);
   FeatureTrackResult r;
   ++stats_.frames;
@@ -437,6 +451,20 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   last_pose_ = pose;
   if (!r.relocalised && NeedKeyframe(pose, found)) {
     const keyframe_t id = AddKeyframe(frame, pose, inlier);
+    if (odometry) {
+      slam::FrameOdometry o;
+      o.segment = odometry->segment + rescales_ * (int64_t{1} << 40);
+      o.centre = Eigen::Vector3d(odometry->horizontal.x(), odometry->horizontal.y(), 0.0);
+      o.cumulative_variance = odometry->cumulative_variance;
+      o.noise_variance = odometry->noise_variance;
+      o.has_height = odometry->has_height;
+      o.height = odometry->height;
+      o.height_sigma = odometry->height_sigma;
+      if (!o.Check().empty())
+        throw InputError("navdata odometry", "frame " + std::to_string(frame.index), "odometry",
+                         o.Check());
+      keyframe_odometry_[id] = o;
+    }
     r.points_added = TriangulateNew(id);
     LocalBundle();
     r.keyframe = true;

@@ -66,6 +66,7 @@
 #include "amloc/geometry/camera.h"
 #include "amloc/map/map.h"
 #include "amloc/online/drone_link.h"
+#include "amloc/online/navdata_odometry.h"
 #include "amloc/slam/bundle.h"
 #include "amloc/slam/slam_system.h"
 
@@ -130,6 +131,7 @@ struct FeatureTrackResult {
 struct FeatureSlamStats {
   int64_t frames = 0, good = 0, poor = 0, lost = 0;
   int64_t keyframes = 0, points_triangulated = 0, ba_runs = 0, ba_failures = 0;
+  int64_t ba_centre_priors = 0;  // summed over the local BAs
   int64_t relocalisations = 0, losses = 0;
   double ba_ms_total = 0.0;
 };
@@ -147,8 +149,12 @@ class FeatureSlam {
                      std::string* why);
   bool initialised() const { return initialised_; }
 
-  // One frame after initialisation.
-  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior);
+  // One frame after initialisation. `odometry` (nullptr: none): the frame's
+  // navdata odometry (camera centre), kept if the frame becomes a keyframe;
+  // the local BA adds its centre priors (slam::OdometryCentrePriors on the
+  // window and the keyframe before it).
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior,
+                           const WorldOdometry* odometry = nullptr);
 
   const Map& map() const { return map_; }
   // Scales the map about `centre` by s > 0 (Localizer::Rescale): keyframe
@@ -198,6 +204,10 @@ class FeatureSlam {
   std::unordered_map<point3D_t, std::vector<TrackElement>> sightings_;
   slam::TrackingState state_ = slam::TrackingState::kNotInitialized;
   Rigid3d last_pose_;  // cam_from_world
+  // Keyframes' odometry in slam::FrameOdometry's terms (world frame); a
+  // Rescale starts new segments (the map's units changed, the odometry's not).
+  std::map<keyframe_t, slam::FrameOdometry> keyframe_odometry_;
+  int64_t rescales_ = 0;
   int frames_since_keyframe_ = 0;
   int last_keyframe_found_ = 0;
   FeatureSlamStats stats_;

@@ -147,6 +147,8 @@ std::string FlightOptions::Check() const {
     return "navdata sigmas must be > 0";
   if (!(navdata_delay_s >= 0) || !std::isfinite(navdata_delay_s))
     return "navdata_delay_s must be >= 0";
+  if (!(navdata_map_sigma > 0) || !std::isfinite(navdata_map_sigma))
+    return "navdata_map_sigma must be > 0";
   if (!(brake_margin_m > -collision_margin_m - occupancy.vehicle_radius))
     return "brake_margin_m must leave a positive brake radius";
   if (!(hold_damping >= 0)) return "hold_damping must be >= 0";
@@ -287,6 +289,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["imu_rejected_fixes"] = r.imu_rejected_fixes;
   j["navdata_updates"] = r.navdata_updates;
   j["navdata_stale"] = r.navdata_stale;
+  j["navdata_map_frames"] = r.navdata_map_frames;
   j["map_wall_median_m"] = Opt(r.map_wall_median_m);
   j["map_wall_far_share"] = Opt(r.map_wall_far_share);
   j["position_rmse_m"] = Opt(r.position_rmse_m);
@@ -297,6 +300,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
                           {"keyframes", s.keyframes},   {"points", s.points},
                           {"relocalisations", s.relocalisations},
                           {"losses", s.losses},         {"ba_runs", s.ba_runs},
+                          {"ba_centre_priors", s.ba_centre_priors},
                           {"ms_total", s.ms_total}};
   j["frames_received"] = r.frames_received;
   j["frames_processed"] = r.frames_processed;
@@ -420,6 +424,7 @@ struct FlightLoop::Impl {
   std::deque<LinkImu> imu_buffer;
   std::deque<LinkNavdata> navdata_pending;  // FlightOptions::navdata_*
   std::deque<LinkNavdata> navdata_recent;   // the last 5 s of it (the monitors')
+  std::optional<NavdataOdometry> navdata_odometry;  // FlightOptions::navdata_map
   std::optional<sim::DeadReckoning> dr;
   // Dead reckoning on the link's odometry instead (FlightOptions::dead_reckoning).
   bool use_odometry = false;
@@ -775,6 +780,8 @@ struct FlightLoop::Impl {
     while (!navdata_pending.empty() && navdata_pending.front().time <= t + 1e-9) {
       const LinkNavdata n = navdata_pending.front();
       navdata_pending.pop_front();
+      // The yaw of the state before this sample's update (as NavdataUpdate).
+      if (navdata_odometry) navdata_odometry->Add(n, DrPoseAt(n.time).yaw);
       NavdataUpdate(n);
     }
   }
@@ -942,7 +949,21 @@ struct FlightLoop::Impl {
     if (!localizer->initialised()) return;
     const std::optional<Rigid3d> prior =
         has_estimate ? std::optional<Rigid3d>(CamPose(DrPoseAt(f.capture_time))) : std::nullopt;
-    const auto r = localizer->Track(f, prior);
+    // The frame's camera centre by the navdata alone (FlightOptions::navdata_map).
+    std::optional<WorldOdometry> odometry;
+    if (navdata_odometry) odometry = navdata_odometry->At(f.capture_time);
+    if (odometry) {
+      const double yaw = DrPoseAt(f.capture_time).yaw;
+      const Eigen::Vector3d c =
+          CamPose(BodyPose{Eigen::Vector3d(odometry->horizontal.x(), odometry->horizontal.y(),
+                                           odometry->height),
+                           yaw})
+              .translation;
+      odometry->horizontal = c.head<2>();
+      odometry->height = c.z();
+      ++report.navdata_map_frames;
+    }
+    const auto r = localizer->Track(f, prior, odometry ? &*odometry : nullptr);
     found = r.found;
     attempted = r.attempted;
     const TrackingState before = tracking;
@@ -1680,6 +1701,13 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   std::string error;
   if (!link.Connect(&error)) throw InputError("--link", "", "connect", error);
   s.localizer = MakeLocalizer(link.camera(), o.localizer);
+  if (o.navdata_map) {
+    NavdataOdometryOptions no;
+    no.velocity_sigma = o.navdata_map_sigma;
+    no.altitude_sigma = o.navdata_altitude_sigma_m;
+    no.start_height = o.start_position.z();
+    s.navdata_odometry.emplace(no);
+  }
   s.Event("connected", link.Describe());
   s.Event("dead_reckoning", s.use_odometry ? "on the link's odometry" : "on the IMU");
   s.phase = Phase::kTakeoff;
@@ -1734,7 +1762,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     // fused state after navdata_delay_s (ApplyNavdataUntil).
     const auto imu = link.PollImu();
     std::vector<LinkNavdata> navdata = link.PollNavdata();
-    if (!o.navdata_velocity && !o.navdata_altitude) navdata.clear();
+    if (!o.navdata_velocity && !o.navdata_altitude && !o.navdata_map) navdata.clear();
     std::stable_sort(navdata.begin(), navdata.end(),
                      [](const LinkNavdata& a, const LinkNavdata& b) { return a.time < b.time; });
     size_t next_navdata = 0;

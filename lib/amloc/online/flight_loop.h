@@ -417,6 +417,18 @@ struct FlightOptions {
   double navdata_velocity_sigma_mps = 0.1;  // > 0; the simulator's noise is 0.05
   double navdata_altitude_sigma_m = 0.1;    // > 0; the simulator's noise is 0.05
   double navdata_delay_s = 0.3;             // >= 0
+  // The navdata also holds the map (session 19, opt-in; `amloc fly
+  // --navdata-map`; independent of navdata_velocity / _altitude): the
+  // velocity integrated on the estimated yaw and the altitude
+  // (navdata_odometry.h) give each frame a vision-free camera centre, which a
+  // new keyframe keeps; the back ends' local BAs add the displacement
+  // between consecutive keyframes (random walk navdata_map_sigma m/sqrt(s)
+  // per horizontal axis, 0.01 m at each end) and each keyframe's height
+  // (navdata_altitude_sigma_m) as centre priors. Why: an ORB fix's error is
+  // the map's (session 18), and the map's drift and scale are what the
+  // navdata sees and the images do not.
+  bool navdata_map = false;
+  double navdata_map_sigma = 0.03;  // m/sqrt(s), > 0
 
   // Recovery and link silence.
   // While lost, the path toward the recovery keyframe is checked against
@@ -542,6 +554,8 @@ struct FlightReport {
   // its last update (FlightOptions::navdata_*).
   int64_t navdata_updates = 0;
   int64_t navdata_stale = 0;
+  // Frames tracked with a navdata odometry (FlightOptions::navdata_map).
+  int64_t navdata_map_frames = 0;
   int64_t recoveries = 0;             // recovery phases entered
   int64_t recoveries_successful = 0;  // relocalised within the recovery
   int64_t relocalisations = 0;

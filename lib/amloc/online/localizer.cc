@@ -36,9 +36,10 @@ class FeatureLocalizer : public Localizer {
     return ok;
   }
   bool initialised() const override { return slam_.initialised(); }
-  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior) override {
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior,
+                           const WorldOdometry* odometry) override {
     const auto t0 = std::chrono::steady_clock::now();
-    auto r = slam_.Track(frame, prior);
+    auto r = slam_.Track(frame, prior, odometry);
     ms_ += MsSince(t0);
     return r;
   }
@@ -58,6 +59,7 @@ class FeatureLocalizer : public Localizer {
     o.relocalisations = s.relocalisations;
     o.losses = s.losses;
     o.ba_runs = s.ba_runs;
+    o.ba_centre_priors = s.ba_centre_priors;
     o.ms_total = ms_;
     return o;
   }
@@ -166,7 +168,8 @@ class OrbLocalizer : public Localizer {
   }
   bool initialised() const override { return initialised_; }
 
-  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior) override {
+  FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior,
+                           const WorldOdometry* odometry) override {
     const auto t0 = std::chrono::steady_clock::now();
     // The IMU-propagated pose as a soft prior in the SLAM's frame: the
     // rotation sigma is isotropic there (the SLAM's axes are not the
@@ -179,7 +182,7 @@ class OrbLocalizer : public Localizer {
       p.sigma_centre_m = prior_sigma_centre_m_ / world_from_slam_.scale;
       slam_prior = p;
     }
-    const auto log = Process(frame, slam_prior);
+    const auto log = Process(frame, slam_prior, SlamOdometry(odometry));
     FeatureTrackResult r;
     r.state = log.state;
     r.has_pose = log.has_pose;
@@ -208,6 +211,7 @@ class OrbLocalizer : public Localizer {
   // world_from_slam becomes the scaling about `centre` after it.
   void Rescale(double s, const Eigen::Vector3d& centre) override {
     world_from_slam_.scale *= s;
+    ++rescales_;
     world_from_slam_.translation = centre + s * (world_from_slam_.translation - centre);
     ++version_;
   }
@@ -236,20 +240,45 @@ class OrbLocalizer : public Localizer {
     o.relocalisations = s.relocalisations;
     o.losses = losses_;
     o.ba_runs = s.ba_runs;
+    o.ba_centre_priors = s.ba_centre_priors;
     o.ms_total = ms_;
     return o;
   }
 
  private:
+  // A WorldOdometry in the SLAM's frame and units: world_from_slam maps
+  // c to s R c + t, so a world displacement d along world axis e is
+  // (R^T e) . dc = d / s, and the world height z is (R^T z) . c = (z - t_z) / s.
+  std::optional<slam::FrameOdometry> SlamOdometry(const WorldOdometry* w) const {
+    if (!w) return std::nullopt;
+    const double s = world_from_slam_.scale;
+    const Eigen::Matrix3d rt = world_from_slam_.rotation.conjugate().toRotationMatrix();
+    slam::FrameOdometry o;
+    // A rescaled map's units differ from before: a new segment.
+    o.segment = w->segment + rescales_ * (int64_t{1} << 40);
+    o.axes.row(0) = rt.col(0).transpose();
+    o.axes.row(1) = rt.col(1).transpose();
+    const Eigen::Vector3d t = world_from_slam_.translation;
+    o.centre = rt * (Eigen::Vector3d(w->horizontal.x(), w->horizontal.y(), t.z()) - t) / s;
+    o.cumulative_variance = w->cumulative_variance / (s * s);
+    o.noise_variance = w->noise_variance / (s * s);
+    o.has_height = w->has_height;
+    o.up = rt.col(2);
+    o.height = (w->height - t.z()) / s;
+    o.height_sigma = w->height_sigma / s;
+    return o;
+  }
+
   slam::FrameLog Process(const LinkFrame& frame,
-                         const std::optional<MotionOnlyPosePrior>& prior = std::nullopt) {
+                         const std::optional<MotionOnlyPosePrior>& prior = std::nullopt,
+                         const std::optional<slam::FrameOdometry>& odometry = std::nullopt) {
     if (frame.gray.empty())
       throw InputError("--slam orb", "", "frames", "the link delivers no images");
     const auto t = static_cast<timestamp_t>(std::llround(frame.capture_time * 1e9));
     if (t <= last_t_) return slam::FrameLog{};  // out of order: skipped
     last_t_ = t;
     return slam_->ProcessFrame(frame.gray, t, static_cast<int64_t>(frame.index),
-                               "frame_" + std::to_string(frame.index), prior);
+                               "frame_" + std::to_string(frame.index), prior, odometry);
   }
 
   double init_min_baseline_m_;
@@ -263,6 +292,7 @@ class OrbLocalizer : public Localizer {
   bool initialised_ = false;
   uint64_t version_ = 0;
   int64_t losses_ = 0;
+  int64_t rescales_ = 0;
   slam::TrackingState last_state_ = slam::TrackingState::kGood;
   timestamp_t last_t_ = -1;
   double ms_ = 0.0;

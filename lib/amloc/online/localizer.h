@@ -30,6 +30,7 @@
 #include "amloc/map/map.h"
 #include "amloc/online/drone_link.h"
 #include "amloc/online/feature_slam.h"
+#include "amloc/online/navdata_odometry.h"
 #include "amloc/slam/slam_system.h"
 
 namespace amloc::online {
@@ -39,6 +40,7 @@ struct LocalizerStats {
   int64_t keyframes = 0, points = 0;
   int64_t relocalisations = 0, losses = 0;
   int64_t ba_runs = 0;
+  int64_t ba_centre_priors = 0;  // odometry centre priors summed over the local BAs
   double ms_total = 0.0;  // wall time spent in the back end
 };
 
@@ -52,9 +54,11 @@ class Localizer {
   virtual bool Initialise(const LinkFrame& frame, const Rigid3d& world_from_cam_prior, bool first,
                           std::string* note) = 0;
   virtual bool initialised() const = 0;
-  // A frame after initialisation; `prior` = the IMU-propagated estimate.
-  virtual FeatureTrackResult Track(const LinkFrame& frame,
-                                   const std::optional<Rigid3d>& prior) = 0;
+  // A frame after initialisation; `prior` = the IMU-propagated estimate;
+  // `odometry` (nullptr: none) = the frame's navdata odometry, kept with a
+  // keyframe for the local BA.
+  virtual FeatureTrackResult Track(const LinkFrame& frame, const std::optional<Rigid3d>& prior,
+                                   const WorldOdometry* odometry) = 0;
   // Changes whenever the map changes.
   virtual uint64_t map_version() const = 0;
   // The map in the flight's world frame.

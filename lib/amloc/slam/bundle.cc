@@ -161,6 +161,12 @@ BundleSummary SolveBundle(BundleProblem* bp, const BundleOptions& o) {
     map.AddPoint(std::move(p));
   }
   std::vector<int> used(nc, 0);
+  for (const BundleCentrePrior& prior : bp->centre_priors) {
+    THROW_CHECK(prior.camera >= 0 && static_cast<size_t>(prior.camera) < nc);
+    THROW_CHECK(prior.relative_to >= -1 && prior.relative_to < static_cast<int>(nc));
+    used[prior.camera] = 1;
+    if (prior.relative_to >= 0) used[prior.relative_to] = 1;
+  }
   for (size_t i = 0; i < nc; ++i) {
     for (size_t n = 0; n < obs_of_cam[i].size(); ++n) {
       const BundleObservation& ob = bp->observations[obs_of_cam[i][n]];
@@ -189,6 +195,14 @@ BundleSummary SolveBundle(BundleProblem* bp, const BundleOptions& o) {
       config.variable_points.insert(static_cast<point3D_t>(j + 1));
     }
   }
+  for (const BundleCentrePrior& prior : bp->centre_priors) {
+    CentrePrior c;
+    c.keyframe = static_cast<keyframe_t>(prior.camera + 1);
+    if (prior.relative_to >= 0) c.relative_to = static_cast<keyframe_t>(prior.relative_to + 1);
+    c.value = prior.value;
+    c.sqrt_information = prior.sqrt_information;
+    config.centre_priors.push_back(c);
+  }
   ba.loss = BaLoss::kHuber;
   ba.loss_scale_px = std::sqrt(o.huber_chi2);
   ba.gauge = BaGauge::kNone;  // the constant cameras hold the gauge
@@ -201,6 +215,7 @@ BundleSummary SolveBundle(BundleProblem* bp, const BundleOptions& o) {
   ba.parameter_tolerance = 1e-8;
   const BundleAdjustmentSummary s = BundleAdjust(ba, config, &map);
   out.usable = s.success;
+  out.centre_priors = s.num_centre_priors;
   out.iterations = s.iterations;
   out.initial_cost = s.initial_cost;
   out.final_cost = s.final_cost;

@@ -91,11 +91,25 @@ struct BundleObservation {
   double sigma_px = 1.0;
 };
 
+// A prior on camera `camera`'s centre, or on the displacement
+// c_camera - c_relative_to (relative_to >= 0): ba's CentrePrior
+// (ba/bundle_adjustment.h) in camera indices, residual
+// sqrt_information (c [- c_r] - value).
+struct BundleCentrePrior {
+  int camera = 0;
+  int relative_to = -1;
+  Eigen::Vector3d value = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sqrt_information = Eigen::Matrix3d::Identity();
+};
+
 struct BundleProblem {
   std::vector<Rigid3d> cams_from_world;
   std::vector<char> camera_fixed;  // per camera
   std::vector<Eigen::Vector3d> points;
   std::vector<BundleObservation> observations;
+  // Priors on camera centres (an odometry, an altimeter); a camera with a
+  // prior is in the problem even without observations.
+  std::vector<BundleCentrePrior> centre_priors;
   double focal = 1.0;
 };
 
@@ -109,6 +123,7 @@ struct BundleOptions {
 
 struct BundleSummary {
   bool usable = false;  // Ceres returned a usable solution
+  int centre_priors = 0;  // BundleProblem::centre_priors in the problem
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
   double seconds = 0;

@@ -6,6 +6,7 @@
 #include <ctime>
 #include <cstdlib>
 #include <filesystem>
+#include <iterator>
 #include <numeric>
 #include <unordered_set>
 
@@ -46,6 +47,52 @@ std::string TrackingStateName(TrackingState state) {
     case TrackingState::kLost: return "lost";
   }
   return "unknown";
+}
+
+std::vector<CentrePrior> OdometryCentrePriors(
+    const std::vector<std::pair<keyframe_t, const FrameOdometry*>>& chain) {
+  std::vector<CentrePrior> out;
+  for (size_t n = 1; n < chain.size(); ++n) {
+    const FrameOdometry* a = chain[n - 1].second;
+    const FrameOdometry* b = chain[n].second;
+    if (!a || !b || a->segment != b->segment) continue;
+    const double var =
+        b->cumulative_variance - a->cumulative_variance + a->noise_variance + b->noise_variance;
+    if (!(var > 0) || !std::isfinite(var)) continue;
+    CentrePrior p;
+    p.keyframe = chain[n].first;
+    p.relative_to = chain[n - 1].first;
+    // axes (c_b - c_a - value) = axes (c_b - c_a) - axes (centre_b - centre_a).
+    p.value = b->axes.transpose() * (b->axes * (b->centre - a->centre));
+    p.sqrt_information.setZero();
+    p.sqrt_information.topRows<2>() = b->axes / std::sqrt(var);
+    out.push_back(p);
+  }
+  for (const auto& [k, o] : chain) {
+    if (!o || !o->has_height) continue;
+    CentrePrior p;
+    p.keyframe = k;
+    p.value = o->height * o->up;
+    p.sqrt_information.setZero();
+    p.sqrt_information.row(0) = o->up.transpose() / o->height_sigma;
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::string FrameOdometry::Check() const {
+  if (!centre.allFinite() || !axes.allFinite()) return "centre and axes must be finite";
+  if (!((axes * axes.transpose()) - Eigen::Matrix2d::Identity()).isZero(1e-6))
+    return "the axes must be orthonormal rows";
+  if (!(cumulative_variance >= 0) || !std::isfinite(cumulative_variance) ||
+      !(noise_variance >= 0) || !std::isfinite(noise_variance))
+    return "variances must be finite and >= 0";
+  if (has_height) {
+    if (!up.allFinite() || std::abs(up.norm() - 1.0) > 1e-6) return "up must be a unit vector";
+    if (!std::isfinite(height)) return "height must be finite";
+    if (!(height_sigma > 0) || !std::isfinite(height_sigma)) return "height_sigma must be > 0";
+  }
+  return "";
 }
 
 std::string SlamOptions::Check() const {
@@ -159,7 +206,8 @@ size_t SlamSystem::MapperQueueSize() {
 // ---------------------------------------------------------------------------
 FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns, int64_t index,
                                   const std::string& name,
-                                  const std::optional<MotionOnlyPosePrior>& prior) {
+                                  const std::optional<MotionOnlyPosePrior>& prior,
+                                  const std::optional<FrameOdometry>& odometry) {
   Timer total;
   FrameLog log;
   log.index = index;
@@ -168,6 +216,9 @@ FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns,
   if (gray.type() != CV_8UC1 || gray.cols != camera_.width || gray.rows != camera_.height) {
     throw InputError(name, "frame " + std::to_string(index), "image",
                      "expected an 8-bit grey image of the camera's size");
+  }
+  if (odometry && !odometry->Check().empty()) {
+    throw InputError(name, "frame " + std::to_string(index), "odometry", odometry->Check());
   }
   const double cpu_start = ThreadCpuMs();
   Timer t_feat;
@@ -196,6 +247,7 @@ FrameLog SlamSystem::ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns,
         last_frame_ = frame;
         const bool mapper_free = !options_.mapping_thread || MapperQueueSize() < 3;
         if (mapper_free && NeedKeyframe(log.cam_from_world, log.tracked)) {
+          frame_odometry_ = odometry;
           new_keyframe = InsertKeyframe(frame, log.cam_from_world, last_matches_, timestamp_ns, name);
           log.keyframe = true;
         }
@@ -723,6 +775,8 @@ keyframe_t SlamSystem::InsertKeyframe(const std::shared_ptr<const FrameFeatures>
   const keyframe_t id = kf.id;
   map_.AddKeyframe(std::move(kf));
   keyframe_data_[id].features = frame;
+  keyframe_data_[id].odometry = frame_odometry_;
+  frame_odometry_.reset();
   int tracked = 0;
   for (size_t i = 0; i < matches.size(); ++i) {
     const point3D_t pid = matches[i];
@@ -930,6 +984,25 @@ void SlamSystem::LocalBundle(keyframe_t id) {
       return i;
     };
     for (keyframe_t k : window) add_cam(k, k == first);
+    // FrameOdometry priors on the window and the keyframe before it.
+    {
+      std::vector<std::pair<keyframe_t, const FrameOdometry*>> chain;
+      auto before = map_.keyframes().find(window.back());  // the oldest of the window
+      if (before != map_.keyframes().begin()) chain.emplace_back(std::prev(before)->first, nullptr);
+      for (auto it = window.rbegin(); it != window.rend(); ++it) chain.emplace_back(*it, nullptr);
+      for (auto& [k, o] : chain) {
+        const auto it = keyframe_data_.find(k);
+        if (it != keyframe_data_.end() && it->second.odometry) o = &*it->second.odometry;
+      }
+      for (const CentrePrior& c : OdometryCentrePriors(chain)) {
+        BundleCentrePrior p;
+        p.camera = add_cam(c.keyframe, true);  // a window keyframe is in already
+        if (c.relative_to != kInvalidKeyframeId) p.relative_to = add_cam(c.relative_to, true);
+        p.value = c.value;
+        p.sqrt_information = c.sqrt_information;
+        bp.centre_priors.push_back(p);
+      }
+    }
     std::unordered_set<point3D_t> seen;
     for (keyframe_t k : window) {
       for (const auto& feat : map_.keyframe(k).features) {
@@ -954,6 +1027,7 @@ void SlamSystem::LocalBundle(keyframe_t id) {
   const double cpu_ms = ThreadCpuMs() - cpu_start;
   std::lock_guard<std::mutex> lock(mutex_);
   ++summary_.ba_runs;
+  summary_.ba_centre_priors += bs.centre_priors;
   ba_ms_total_ += 1e3 * bs.seconds;
   ba_cpu_ms_total_ += cpu_ms;
   if (!bs.usable) return;

@@ -74,6 +74,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "amloc/ba/bundle_adjustment.h"
 #include "amloc/map/map.h"
 #include "amloc/slam/bundle.h"
 #include "amloc/slam/features.h"
@@ -149,6 +150,46 @@ struct SlamOptions {
   std::string Check() const;
 };
 
+// A measurement of a frame's camera centre by a sensor other than the camera
+// (ProcessFrame's `odometry`; in the flight loop the drone's navdata:
+// a velocity integrated over time and a barometric height), in the SLAM's
+// frame and units. A keyframe keeps its frame's; the local BA turns them
+// into centre priors (BundleProblem::centre_priors):
+//  - between consecutive keyframes a < b of one `segment` (both in the BA
+//    window, or a the keyframe just before it), the displacement along the
+//    two orthonormal rows of `axes`:
+//      axes (c_b - c_a) = axes (centre_b - centre_a),
+//    each row with variance cumulative_variance_b - cumulative_variance_a +
+//    noise_variance_a + noise_variance_b (a random walk's increment, plus
+//    each end's own noise); a new segment starts where the odometry had a
+//    gap;
+//  - with has_height, on every free keyframe of the window the height along
+//    the unit vector `up`: up . c = height, sigma height_sigma.
+// Invalid values (not finite, axes not orthonormal, sigmas <= 0) throw
+// InputError in ProcessFrame.
+struct FrameOdometry {
+  int64_t segment = 0;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 2, 3> axes = Eigen::Matrix<double, 2, 3>::Identity();
+  double cumulative_variance = 0.0;
+  double noise_variance = 0.0;
+  bool has_height = false;
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  double height = 0.0;
+  double height_sigma = 1.0;
+  // "" if fine, else what is wrong.
+  std::string Check() const;
+};
+
+// FrameOdometry's centre priors (ba/bundle_adjustment.h, CentrePrior) on a
+// chain of keyframes in ascending id order (nullptr: a keyframe without
+// odometry): a displacement prior between each consecutive pair with
+// odometry of one segment and a positive variance, and a height prior on
+// every keyframe with a height. BundleAdjust leaves out those on constant
+// keyframes only.
+std::vector<CentrePrior> OdometryCentrePriors(
+    const std::vector<std::pair<keyframe_t, const FrameOdometry*>>& chain);
+
 // What happened to one frame (the per-frame log).
 struct FrameLog {
   int64_t index = 0;
@@ -191,6 +232,8 @@ struct SlamSummary {
   int64_t points_triangulated = 0;  // by the mapper (after initialisation)
   int64_t points_culled = 0;
   int64_t ba_runs = 0;
+  // Centre priors from FrameOdometry summed over the local BA runs.
+  int64_t ba_centre_priors = 0;
   double ba_ms_mean = 0;
   // CPU time of the thread running the local BA (ms, mean per run; with
   // bundle.num_threads = 1 the whole solve's cost on one core).
@@ -216,9 +259,12 @@ class SlamSystem {
   // only, in any fixed frame of the caller's) the relative motion between
   // the reference frame's prior and this one's is the two-view motion prior
   // (TwoViewOptions::motion_prior). Not used in relocalisation.
+  // `odometry` (optional): the frame's FrameOdometry, kept if the frame
+  // becomes a keyframe.
   FrameLog ProcessFrame(const cv::Mat& gray, timestamp_t timestamp_ns, int64_t index,
                         const std::string& name,
-                        const std::optional<MotionOnlyPosePrior>& prior = std::nullopt);
+                        const std::optional<MotionOnlyPosePrior>& prior = std::nullopt,
+                        const std::optional<FrameOdometry>& odometry = std::nullopt);
   // Tracking is taken as lost: the next frame relocalises (the caller knows
   // the pose is wrong, e.g. an IMU disagreeing). No-op before initialisation.
   void ForceLost();
@@ -234,6 +280,7 @@ class SlamSystem {
  private:
   struct KeyframeData {
     std::shared_ptr<const FrameFeatures> features;
+    std::optional<FrameOdometry> odometry;
   };
   struct PointData {
     cv::Mat descriptor;  // 1 x 32
@@ -297,6 +344,7 @@ class SlamSystem {
   timestamp_t reference_t_ = 0;
   std::string reference_name_;
   std::shared_ptr<const FrameFeatures> last_frame_;
+  std::optional<FrameOdometry> frame_odometry_;  // of the frame being processed
   std::vector<point3D_t> last_matches_;
   Rigid3d last_pose_;
   std::optional<Rigid3d> velocity_;
