@@ -180,5 +180,70 @@ TEST(OrbLocalizer, InitialisesAtTheLeastBaselineAndTracksAPlaneWithThePrior) {
   EXPECT_LT(max_err[1], 0.8 * max_err[0]) << "with the prior";
 }
 
+// The ORB back end's odometry (WorldOdometry into the SLAM's frame and units
+// through world_from_slam): the same map 1.1 times the world's as above, then
+// 4 s forward at 0.3 m/s with the true camera centres as the odometry (a
+// random walk of 0.03 m/sqrt(s)). Without it the tracked distance from the
+// start stays 1.1 times the truth's; with it the local BAs hold the new
+// keyframes' displacements to the world's, and the error of the last
+// tracked pose is less than half. Measured: 0.216 m without, 0.020 m with.
+TEST(OrbLocalizer, OdometryHoldsTheMapToTheWorldsScale) {
+  const sim::World world = sim::LoadWorld("stairs_rich");
+  double error[2] = {0.0, 0.0};
+  int64_t priors[2] = {0, 0};
+  for (const bool with_odometry : {false, true}) {
+    SimDroneLink link(world, DefaultSimLinkOptions(3, false, true));
+    std::string err;
+    ASSERT_TRUE(link.Connect(&err) && link.Takeoff(&err)) << err;
+    LocalizerOptions lo;
+    lo.kind = "orb";
+    auto localizer = MakeLocalizer(link.camera(), lo);
+    auto fly = [&](const VelocityCommand& c, double seconds) {
+      return testing_sim::FlyFor(&link, c, seconds);
+    };
+    link.Advance(0.05);
+    auto frames = link.PollFrames();
+    ASSERT_FALSE(frames.empty());
+    const Eigen::Vector3d c0 = frames.back().true_cam_from_world.CentreOfCamFromWorld();
+    std::string note;
+    localizer->Initialise(frames.back(), frames.back().true_cam_from_world.Inverse(), true, &note);
+    VelocityCommand left;
+    left.velocity = Eigen::Vector3d(0, 0.25, 0);
+    bool initialised = false;
+    for (const auto& f : fly(left, 4.0)) {
+      if (initialised) break;
+      Rigid3d prior = f.true_cam_from_world.Inverse();
+      prior.translation = c0 + 1.1 * (prior.translation - c0);
+      initialised = localizer->Initialise(f, prior, false, &note);
+    }
+    ASSERT_TRUE(initialised) << note;
+    VelocityCommand fwd;
+    fwd.velocity = Eigen::Vector3d(0.3, 0, 0);
+    Eigen::Vector3d tracked = Eigen::Vector3d::Zero(), truth = Eigen::Vector3d::Zero();
+    const double t0 = link.Now();
+    for (const auto& f : fly(fwd, 4.0)) {
+      const Eigen::Vector3d c = f.true_cam_from_world.CentreOfCamFromWorld();
+      WorldOdometry o;
+      o.horizontal = c.head<2>();
+      o.cumulative_variance = 0.03 * 0.03 * (f.capture_time - t0);
+      o.noise_variance = 1e-4;
+      o.has_height = true;
+      o.height = c.z();
+      o.height_sigma = 0.05;
+      const auto r = localizer->Track(f, std::nullopt, with_odometry ? &o : nullptr);
+      if (!r.has_pose) continue;
+      tracked = r.world_from_cam.translation;
+      truth = c;
+    }
+    ASSERT_GT((truth - c0).norm(), 1.0);
+    error[with_odometry] = (tracked - truth).norm();
+    priors[with_odometry] = localizer->Stats().ba_centre_priors;
+  }
+  EXPECT_EQ(priors[0], 0);
+  EXPECT_GT(priors[1], 0);
+  EXPECT_GT(error[0], 0.08) << "the map 1.1 times the world's";
+  EXPECT_LT(error[1], 0.5 * error[0]) << error[1] << " against " << error[0];
+}
+
 }  // namespace
 }  // namespace amloc::online
