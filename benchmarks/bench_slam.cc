@@ -285,6 +285,51 @@ BENCHMARK(BM_LocalBundle)
     ->Args({1000, 0})->Args({1000, 1})->Args({3000, 0})->Args({3000, 1})
     ->Unit(benchmark::kMillisecond);
 
+// The same window with an odometry's centre priors (session 19,
+// `--navdata-map`): a displacement prior between each consecutive pair of
+// cameras 3-9 (the fixed one before the window and the six variable ones;
+// the true displacement, 0.03 m) and a one-row height prior on each
+// variable camera, against the window without them in the same run.
+// Arg 0: points; Arg 1: 0 = without, 1 = with the 12 priors.
+void BM_LocalBundleCentrePriors(benchmark::State& state) {
+  BundleProblem problem = LocalWindowProblem(static_cast<int>(state.range(0)));
+  if (state.range(1) == 1) {
+    // The true centres (LocalWindowProblem's poses).
+    auto centre = [](int i) {
+      return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.02 * i, Eigen::Vector3d::UnitY())),
+                     Eigen::Vector3d(-0.3 * i, 0, 0))
+          .CentreOfCamFromWorld();
+    };
+    for (int i = 4; i < 10; ++i) {
+      BundleCentrePrior rel;
+      rel.camera = i;
+      rel.relative_to = i - 1;
+      rel.value = centre(i) - centre(i - 1);
+      rel.sqrt_information = Eigen::Matrix3d::Identity() / 0.03;
+      problem.centre_priors.push_back(rel);
+      BundleCentrePrior height;
+      height.camera = i;
+      height.value = Eigen::Vector3d(0, centre(i).y(), 0);
+      height.sqrt_information.setZero();
+      height.sqrt_information(0, 1) = 1.0 / 0.05;
+      problem.centre_priors.push_back(height);
+    }
+  }
+  int priors = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    BundleProblem bp = problem;
+    state.ResumeTiming();
+    priors = SolveBundle(&bp, BundleOptions()).centre_priors;
+    benchmark::DoNotOptimize(bp.cams_from_world.back().translation.x());
+  }
+  state.counters["priors"] = priors;
+  state.SetLabel(state.range(1) == 0 ? "without priors" : "with centre priors");
+}
+BENCHMARK(BM_LocalBundleCentrePriors)
+    ->Args({1000, 0})->Args({1000, 1})->Args({3000, 0})->Args({3000, 1})
+    ->Unit(benchmark::kMillisecond);
+
 // Whole frames of the synthetic sequence after initialisation, mapping
 // inline (the cost a single core pays per frame, keyframes included).
 void BM_SlamSyntheticFrame(benchmark::State& state) {

@@ -72,7 +72,7 @@ struct FlyCliOptions {
   std::string navdata;  // "", velocity, altitude, velocity,altitude
   double navdata_velocity_sigma = online::FlightOptions().navdata_velocity_sigma_mps;
   double navdata_altitude_sigma = online::FlightOptions().navdata_altitude_sigma_m;
-  bool navdata_map = false;
+  std::string navdata_map;  // "", velocity, altitude, velocity,altitude
   double navdata_map_sigma = online::FlightOptions().navdata_map_sigma;
   double imu_consistency_window = online::FlightOptions().imu_consistency_window_s;
   double imu_consistency_sigmas = online::FlightOptions().imu_consistency_sigmas;
@@ -201,10 +201,12 @@ void Run(const FlyCliOptions& o) {
                                  {"--fix-sigma-poor", o.fix_sigma_poor}})
     if (!(v > 0) || !std::isfinite(v))
       throw InputError(name, "", name + 2, "must be a standard deviation > 0 (m)");
-  if (!o.navdata.empty() && o.navdata != "velocity" && o.navdata != "altitude" &&
-      o.navdata != "velocity,altitude" && o.navdata != "altitude,velocity")
-    throw InputError("--navdata", "", "navdata",
-                     "'" + o.navdata + "' is not one of velocity, altitude, velocity,altitude");
+  for (const auto& [name, v] : {std::pair<const char*, const std::string&>{"--navdata", o.navdata},
+                                 {"--navdata-map", o.navdata_map}})
+    if (!v.empty() && v != "velocity" && v != "altitude" && v != "velocity,altitude" &&
+        v != "altitude,velocity")
+      throw InputError(name, "", name + 2,
+                       "'" + v + "' is not one of velocity, altitude, velocity,altitude");
   for (const auto& [name, v] :
        {std::pair<const char*, double>{"--navdata-velocity-sigma", o.navdata_velocity_sigma},
         {"--navdata-altitude-sigma", o.navdata_altitude_sigma},
@@ -288,7 +290,8 @@ void Run(const FlyCliOptions& o) {
   fo.navdata_altitude = o.navdata.find("altitude") != std::string::npos;
   fo.navdata_velocity_sigma_mps = o.navdata_velocity_sigma;
   fo.navdata_altitude_sigma_m = o.navdata_altitude_sigma;
-  fo.navdata_map = o.navdata_map;
+  fo.navdata_map_velocity = o.navdata_map.find("velocity") != std::string::npos;
+  fo.navdata_map_altitude = o.navdata_map.find("altitude") != std::string::npos;
   fo.navdata_map_sigma = o.navdata_map_sigma;
   fo.imu_consistency_window_s = o.imu_consistency_window;
   fo.imu_consistency_sigmas = o.imu_consistency_sigmas;
@@ -659,11 +662,12 @@ void Setup(CLI::App& app) {
   sub->add_option("--navdata-altitude-sigma", o->navdata_altitude_sigma,
                   "Standard deviation of a navdata altitude sample (m, > 0)")
       ->capture_default_str();
-  sub->add_flag("--navdata-map", o->navdata_map,
-                "The navdata also holds the map: each keyframe keeps its camera centre by the "
-                "navdata alone (integrated velocity, altitude) and the local BA adds the "
-                "displacement between consecutive keyframes and each keyframe's height as "
-                "priors (independent of --navdata; docs/online.md, 'Navdata in the map')");
+  sub->add_option("--navdata-map", o->navdata_map,
+                  "The navdata also holds the map: each keyframe keeps its camera centre by the "
+                  "navdata alone and the local BA adds each keyframe's height (altitude) and the "
+                  "displacement between consecutive keyframes (velocity, integrated) as priors: "
+                  "altitude, velocity or velocity,altitude "
+                  "(independent of --navdata; docs/online.md, 'Navdata in the map')");
   sub->add_option("--navdata-map-sigma", o->navdata_map_sigma,
                   "The integrated navdata velocity's drift per horizontal axis (m/sqrt(s), > 0): "
                   "a displacement over dt seconds has sigma navdata-map-sigma sqrt(dt)")

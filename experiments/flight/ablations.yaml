@@ -105,8 +105,8 @@ variants:
   # Session 18: the simulator's navdata (velocity, altitude) in the dead reckoning.
   paper-q-fa-subn-nav: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude"]
   # Session 19: the navdata also holds the map (--navdata-map), alone and with the above.
-  paper-q-fa-subn-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata-map]
-  paper-q-fa-subn-nav-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --navdata-map]
+  paper-q-fa-subn-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata-map, "velocity,altitude"]
+  paper-q-fa-subn-nav-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --navdata-map, "velocity,altitude"]
 
 experiments:
   stairs_low_24:

@@ -27,23 +27,24 @@ variants:
   orb-paper-q-fa-subn-nav-fs-ic: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1]
   # Session 19: the navdata also holds the map (keyframe centre priors in the
   # local BA: displacements between keyframes, heights), alone ...
-  orb-paper-q-fa-subn-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata-map]
-  # ... and with session 18's best.
-  orb-paper-q-fa-subn-nav-fs-ic-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --navdata-map]
+  orb-paper-q-fa-subn-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata-map, "velocity,altitude"]
+  # ... with session 18's best, and (-mapa) the altitude alone in the map.
+  orb-paper-q-fa-subn-nav-fs-ic-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --navdata-map, "velocity,altitude"]
+  orb-paper-q-fa-subn-nav-fs-ic-mapa: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --navdata-map, altitude]
 
 experiments:
   lab360_orb:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa]
     args: [--max-duration, 600, --no-plots]
 
   stairs_orb:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   lab360_rich_orb:
@@ -51,7 +52,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa]
     args: [--max-duration, 600, --no-plots]
 
   stairs_rich_orb:
@@ -59,12 +60,12 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 3}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_orb:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]

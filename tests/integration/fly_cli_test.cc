@@ -192,6 +192,15 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--navdata-altitude-sigma"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --navdata-map height -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--navdata-map: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'height'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --navdata-map altitude --navdata-map-sigma 0 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--navdata-map-sigma"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --world lab --imu-consistency-window -1 -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--imu-consistency-window"), std::string::npos) << r.err;

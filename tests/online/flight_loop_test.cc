@@ -1366,7 +1366,7 @@ TEST(FlightLoop, NavdataKeepsTheDeadReckoningWhileLost) {
   EXPECT_EQ(ticks[0], ticks[1]);
 }
 
-// FlightOptions::navdata_map: the keyframes follow the navdata's heights. An
+// FlightOptions::navdata_map_*: the keyframes follow the navdata's heights. An
 // altimeter 0.3 m high lifts the map, and with it the visual fixes (the
 // dead reckoning takes no navdata here), over the second half of a flight
 // to 2.5 m and back; a true one leaves them where they were.
@@ -1375,7 +1375,7 @@ double MeanHeightError(double altitude_offset, bool navdata_map, FlightReport* r
   ScriptedLink link(world, 3);
   link.altitude_offset = altitude_offset;
   FlightOptions o = Options(world, 40);
-  o.navdata_map = navdata_map;
+  o.navdata_map_velocity = o.navdata_map_altitude = navdata_map;
   // Sure of itself, so that the images do not outweigh it.
   o.navdata_altitude_sigma_m = 0.01;
   FlightLoop loop(&link, o, &world);

@@ -80,6 +80,30 @@ TEST(NavdataOdometry, AGapStartsANewSegmentAndTheHeightIsTheAltimeters) {
   EXPECT_EQ(odo.At(2.7)->horizontal, after->horizontal);
 }
 
+// The altitude alone: heights, no horizontal; nothing without an altitude.
+// With the velocity used, a frame without it has no odometry at all.
+TEST(NavdataOdometry, AltitudeAloneGivesHeightsOnly) {
+  NavdataOdometryOptions o;
+  o.use_velocity = false;
+  NavdataOdometry odo(o);
+  LinkNavdata n = Velocity(0.0, 1.0, 0.0);
+  n.has_altitude = true;
+  n.altitude = 0.3;
+  odo.Add(n, 0.0);
+  const auto a = odo.At(0.2);
+  ASSERT_TRUE(a.has_value());
+  EXPECT_FALSE(a->has_horizontal);
+  EXPECT_TRUE(a->has_height);
+  EXPECT_NEAR(a->height, 0.3, 1e-12);
+  EXPECT_FALSE(odo.At(1.0).has_value()) << "the altitude is 1 s old";
+  NavdataOdometry with_velocity{NavdataOdometryOptions()};
+  LinkNavdata alt_only;
+  alt_only.time = 0.0;
+  alt_only.has_altitude = true;
+  with_velocity.Add(alt_only, 0.0);
+  EXPECT_FALSE(with_velocity.At(0.1).has_value());
+}
+
 TEST(NavdataOdometry, BadOptionsThrow) {
   NavdataOdometryOptions o;
   EXPECT_EQ(o.Check(), "");

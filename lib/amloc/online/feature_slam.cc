@@ -454,6 +454,7 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
     if (odometry) {
       slam::FrameOdometry o;
       o.segment = odometry->segment + rescales_ * (int64_t{1} << 40);
+      o.has_displacement = odometry->has_horizontal;
       o.centre = Eigen::Vector3d(odometry->horizontal.x(), odometry->horizontal.y(), 0.0);
       o.cumulative_variance = odometry->cumulative_variance;
       o.noise_variance = odometry->noise_variance;

@@ -953,6 +953,7 @@ struct FlightLoop::Impl {
     std::optional<WorldOdometry> odometry;
     if (navdata_odometry) odometry = navdata_odometry->At(f.capture_time);
     if (odometry) {
+      // (a height-only odometry's horizontal is the body's estimate: unused)
       const double yaw = DrPoseAt(f.capture_time).yaw;
       const Eigen::Vector3d c =
           CamPose(BodyPose{Eigen::Vector3d(odometry->horizontal.x(), odometry->horizontal.y(),
@@ -1701,8 +1702,10 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   std::string error;
   if (!link.Connect(&error)) throw InputError("--link", "", "connect", error);
   s.localizer = MakeLocalizer(link.camera(), o.localizer);
-  if (o.navdata_map) {
+  if (o.navdata_map_velocity || o.navdata_map_altitude) {
     NavdataOdometryOptions no;
+    no.use_velocity = o.navdata_map_velocity;
+    no.use_altitude = o.navdata_map_altitude;
     no.velocity_sigma = o.navdata_map_sigma;
     no.altitude_sigma = o.navdata_altitude_sigma_m;
     no.start_height = o.start_position.z();
@@ -1762,7 +1765,9 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
     // fused state after navdata_delay_s (ApplyNavdataUntil).
     const auto imu = link.PollImu();
     std::vector<LinkNavdata> navdata = link.PollNavdata();
-    if (!o.navdata_velocity && !o.navdata_altitude && !o.navdata_map) navdata.clear();
+    if (!o.navdata_velocity && !o.navdata_altitude && !o.navdata_map_velocity &&
+        !o.navdata_map_altitude)
+      navdata.clear();
     std::stable_sort(navdata.begin(), navdata.end(),
                      [](const LinkNavdata& a, const LinkNavdata& b) { return a.time < b.time; });
     size_t next_navdata = 0;

@@ -418,16 +418,17 @@ struct FlightOptions {
   double navdata_altitude_sigma_m = 0.1;    // > 0; the simulator's noise is 0.05
   double navdata_delay_s = 0.3;             // >= 0
   // The navdata also holds the map (session 19, opt-in; `amloc fly
-  // --navdata-map`; independent of navdata_velocity / _altitude): the
-  // velocity integrated on the estimated yaw and the altitude
-  // (navdata_odometry.h) give each frame a vision-free camera centre, which a
-  // new keyframe keeps; the back ends' local BAs add the displacement
+  // --navdata-map altitude|velocity,altitude`; independent of
+  // navdata_velocity / _altitude): the altitude, and the velocity
+  // integrated on the estimated yaw (navdata_odometry.h), give each frame a vision-free camera centre, which
+  // a new keyframe keeps; the back ends' local BAs add each keyframe's height
+  // (navdata_altitude_sigma_m) and, with the velocity, the displacement
   // between consecutive keyframes (random walk navdata_map_sigma m/sqrt(s)
-  // per horizontal axis, 0.01 m at each end) and each keyframe's height
-  // (navdata_altitude_sigma_m) as centre priors. Why: an ORB fix's error is
-  // the map's (session 18), and the map's drift and scale are what the
-  // navdata sees and the images do not.
-  bool navdata_map = false;
+  // per horizontal axis, 0.01 m at each end) as centre priors. Why: an ORB
+  // fix's error is the map's (session 18), and the map's drift and scale are
+  // what the navdata sees and the images do not.
+  bool navdata_map_velocity = false;
+  bool navdata_map_altitude = false;
   double navdata_map_sigma = 0.03;  // m/sqrt(s), > 0
 
   // Recovery and link silence.

@@ -256,6 +256,7 @@ class OrbLocalizer : public Localizer {
     slam::FrameOdometry o;
     // A rescaled map's units differ from before: a new segment.
     o.segment = w->segment + rescales_ * (int64_t{1} << 40);
+    o.has_displacement = w->has_horizontal;
     o.axes.row(0) = rt.col(0).transpose();
     o.axes.row(1) = rt.col(1).transpose();
     const Eigen::Vector3d t = world_from_slam_.translation;

@@ -1,5 +1,6 @@
 #include "amloc/online/navdata_odometry.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "amloc/core/error.h"
@@ -29,7 +30,8 @@ void NavdataOdometry::Add(const LinkNavdata& n, double yaw) {
     while (altitudes_.size() > 2 && altitudes_.front().first < n.time - options_.history_s)
       altitudes_.pop_front();
   }
-  if (!n.has_velocity || !n.velocity.allFinite() || !std::isfinite(yaw)) return;
+  if (!options_.use_velocity || !n.has_velocity || !n.velocity.allFinite() || !std::isfinite(yaw))
+    return;
   if (has_velocity_ && n.time <= entries_.back().time) return;
   const double c = std::cos(yaw), s = std::sin(yaw);
   const Eigen::Vector2d v(c * n.velocity.x() - s * n.velocity.y(),
@@ -50,18 +52,22 @@ void NavdataOdometry::Add(const LinkNavdata& n, double yaw) {
 }
 
 std::optional<WorldOdometry> NavdataOdometry::At(double t) const {
-  if (entries_.empty() || !std::isfinite(t) || t < entries_.front().time - 1e-9) return std::nullopt;
-  auto it = entries_.rbegin();
-  while (it != entries_.rend() && it->time > t + 1e-9) ++it;
-  if (it == entries_.rend()) return std::nullopt;
-  const double dt = std::max(0.0, t - it->time);
-  if (dt > options_.max_gap_s) return std::nullopt;
+  if (!std::isfinite(t)) return std::nullopt;
   WorldOdometry o;
-  o.segment = it->segment;
-  o.horizontal = it->position + it->velocity * dt;
-  o.cumulative_variance = it->cumulative_variance + options_.velocity_sigma *
-                                                        options_.velocity_sigma * dt;
-  o.noise_variance = options_.noise_sigma * options_.noise_sigma;
+  o.has_horizontal = false;
+  if (options_.use_velocity && !entries_.empty() && t >= entries_.front().time - 1e-9) {
+    auto it = entries_.rbegin();
+    while (it != entries_.rend() && it->time > t + 1e-9) ++it;
+    const double dt = it != entries_.rend() ? std::max(0.0, t - it->time) : 1e300;
+    if (dt <= options_.max_gap_s) {
+      o.has_horizontal = true;
+      o.segment = it->segment;
+      o.horizontal = it->position + it->velocity * dt;
+      o.cumulative_variance = it->cumulative_variance + options_.velocity_sigma *
+                                                            options_.velocity_sigma * dt;
+      o.noise_variance = options_.noise_sigma * options_.noise_sigma;
+    }
+  }
   for (auto a = altitudes_.rbegin(); a != altitudes_.rend(); ++a) {
     if (a->first > t + 1e-9) continue;
     if (t - a->first <= options_.max_gap_s) {
@@ -71,6 +77,9 @@ std::optional<WorldOdometry> NavdataOdometry::At(double t) const {
     }
     break;
   }
+  // With the velocity used, a frame without it has no odometry (a height
+  // alone would be a keyframe the displacements skip).
+  if (options_.use_velocity ? !o.has_horizontal : !o.has_height) return std::nullopt;
   return o;
 }
 

@@ -15,6 +15,17 @@
 // velocity samples (a link lag) ends a segment: displacements are not
 // taken across it. Queries extrapolate the last sample's velocity up to
 // max_gap_s.
+//
+// What the model leaves out: the velocity's bias. An optical flow's bias
+// walks (the simulator's 0.002 m/s/sqrt(s) is 0.02-0.05 m/s after minutes),
+// and a bias is no random walk of the position: it shifts every
+// displacement of a window the same way (at 0.3 m/s, 0.02 m/s is 7 % of the
+// distance). Session 19 measured it: in a stairs_rich flight the
+// integrated velocity ran 2.6 m ahead of the truth in 150 s, and the
+// velocity priors then pulled the ORB map 0.56 m short of the truth along
+// the flight (docs/flight-experiments.md, "Session 19"). A bias state in the
+// BA is what the velocity priors need; the altitude (a drift of
+// 0.002 m/sqrt(s)) has no such problem.
 #pragma once
 
 #include <cstdint>
@@ -32,6 +43,7 @@ namespace amloc::online {
 // metres (see the file comment).
 struct WorldOdometry {
   int64_t segment = 0;
+  bool has_horizontal = true;  // false: only the height is measured
   Eigen::Vector2d horizontal = Eigen::Vector2d::Zero();
   double cumulative_variance = 0.0;  // per horizontal axis, m^2
   double noise_variance = 0.0;       // m^2
@@ -41,6 +53,7 @@ struct WorldOdometry {
 };
 
 struct NavdataOdometryOptions {
+  bool use_velocity = true;           // the horizontal odometry
   double velocity_sigma = 0.03;       // m/sqrt(s), > 0
   double noise_sigma = 0.01;          // m, >= 0, at each end of a displacement
   double max_gap_s = 0.5;             // > 0
@@ -57,10 +70,12 @@ class NavdataOdometry {
   // A sample (in time order; older ones are ignored) with the body's yaw at
   // its time (rad, the estimate's).
   void Add(const LinkNavdata& sample, double yaw);
-  // The body's odometry at time t: from the last velocity sample at or
-  // before t, extrapolated; nullopt before the first, more than max_gap_s
-  // after the last one before t, or older than the history. The height is
-  // the last altitude sample at or before t (if within max_gap_s).
+  // The body's odometry at time t: the horizontal from the last velocity
+  // sample at or before t, extrapolated (has_horizontal false before the
+  // first, more than max_gap_s after the last one before t, older than the
+  // history, or without use_velocity); the height from the last altitude
+  // sample at or before t within max_gap_s. nullopt without a horizontal
+  // (with use_velocity) or without a height (altitude alone).
   std::optional<WorldOdometry> At(double t) const;
   int64_t segments() const { return segment_ + (has_velocity_ ? 1 : 0); }
 

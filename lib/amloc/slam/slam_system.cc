@@ -55,7 +55,8 @@ std::vector<CentrePrior> OdometryCentrePriors(
   for (size_t n = 1; n < chain.size(); ++n) {
     const FrameOdometry* a = chain[n - 1].second;
     const FrameOdometry* b = chain[n].second;
-    if (!a || !b || a->segment != b->segment) continue;
+    if (!a || !b || !a->has_displacement || !b->has_displacement || a->segment != b->segment)
+      continue;
     const double var =
         b->cumulative_variance - a->cumulative_variance + a->noise_variance + b->noise_variance;
     if (!(var > 0) || !std::isfinite(var)) continue;

@@ -169,6 +169,7 @@ struct SlamOptions {
 // InputError in ProcessFrame.
 struct FrameOdometry {
   int64_t segment = 0;
+  bool has_displacement = true;  // false: the height alone (centre, axes unused)
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   Eigen::Matrix<double, 2, 3> axes = Eigen::Matrix<double, 2, 3>::Identity();
   double cumulative_variance = 0.0;
