@@ -780,8 +780,9 @@ struct FlightLoop::Impl {
     while (!navdata_pending.empty() && navdata_pending.front().time <= t + 1e-9) {
       const LinkNavdata n = navdata_pending.front();
       navdata_pending.pop_front();
-      // The yaw of the state before this sample's update (as NavdataUpdate).
-      if (navdata_odometry) navdata_odometry->Add(n, DrPoseAt(n.time).yaw);
+      // The yaw of the state before this sample's update (as NavdataUpdate);
+      // none before the dead reckoning starts (DrPoseAt has no state then).
+      if (navdata_odometry && (dr || use_odometry)) navdata_odometry->Add(n, DrPoseAt(n.time).yaw);
       NavdataUpdate(n);
     }
   }
