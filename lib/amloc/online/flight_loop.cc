@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "amloc/core/atomic_file.h"
+#include "amloc/core/check.h"
 #include "amloc/core/error.h"
 #include "amloc/core/progress.h"
 #include "amloc/map/map_io.h"
@@ -568,6 +569,9 @@ struct FlightLoop::Impl {
 
   BodyPose DrPose() const {
     if (use_odometry) return OdometryPoseAt(odometry.latest_time());
+    // Before the dead reckoning starts there is no state to read (session
+    // 19: the navdata odometry read an empty optional's storage here).
+    THROW_CHECK_MSG(dr.has_value(), "the dead reckoning has not started");
     return BodyPose{dr->position(), dr->yaw()};
   }
   BodyPose OdometryPoseAt(double t) const {
