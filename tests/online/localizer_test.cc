@@ -12,8 +12,36 @@ namespace amloc::online {
 namespace {
 
 // The ORB back end (rendered images of stairs_rich) initialised on the true
-// poses of a sideways manoeuvre with the second one 10 % further from the
-// start, so that its map is 1.1 times the world's. Localizer::Rescale by
+// poses of a sideways manoeuvre (0.25 m/s to the left) with the second one
+// 10 % further from the start, so that its map is 1.1 times the world's.
+// False (with *note) if it does not initialise; *c0: the start's camera
+// centre.
+bool InitialiseLongBaseline(SimDroneLink* link, Localizer* localizer, Eigen::Vector3d* c0,
+                            std::string* note) {
+  std::string err;
+  if (!link->Connect(&err) || !link->Takeoff(&err)) {
+    *note = err;
+    return false;
+  }
+  link->Advance(0.05);
+  auto frames = link->PollFrames();
+  if (frames.empty()) {
+    *note = "no frame";
+    return false;
+  }
+  *c0 = frames.back().true_cam_from_world.CentreOfCamFromWorld();
+  localizer->Initialise(frames.back(), frames.back().true_cam_from_world.Inverse(), true, note);
+  VelocityCommand left;
+  left.velocity = Eigen::Vector3d(0, 0.25, 0);
+  for (const auto& f : testing_sim::FlyFor(link, left, 4.0)) {
+    Rigid3d prior = f.true_cam_from_world.Inverse();
+    prior.translation = *c0 + 1.1 * (prior.translation - *c0);
+    if (localizer->Initialise(f, prior, false, note)) return true;
+  }
+  return false;
+}
+
+// A map 1.1 times the world's (InitialiseLongBaseline). Localizer::Rescale by
 // 1 / 1.1 about the start: the snapshot's keyframe centres and points move
 // to centre + s (X - centre), the rotations stay, and tracking from then on
 // is metric. Measured: 1.086 times the truth's distance from the start
@@ -25,30 +53,15 @@ namespace {
 TEST(OrbLocalizer, RescaleScalesTheMapAndTrackingFollows) {
   const sim::World world = sim::LoadWorld("stairs_rich");
   SimDroneLink link(world, DefaultSimLinkOptions(3, false, true));
-  std::string err;
-  ASSERT_TRUE(link.Connect(&err) && link.Takeoff(&err)) << err;
   LocalizerOptions lo;
   lo.kind = "orb";
   auto localizer = MakeLocalizer(link.camera(), lo);
   auto fly = [&](const VelocityCommand& c, double seconds) {
     return testing_sim::FlyFor(&link, c, seconds);
   };
-  link.Advance(0.05);
-  auto frames = link.PollFrames();
-  ASSERT_FALSE(frames.empty());
-  const Eigen::Vector3d c0 = frames.back().true_cam_from_world.CentreOfCamFromWorld();
+  Eigen::Vector3d c0;
   std::string note;
-  localizer->Initialise(frames.back(), frames.back().true_cam_from_world.Inverse(), true, &note);
-  VelocityCommand left;
-  left.velocity = Eigen::Vector3d(0, 0.25, 0);
-  bool initialised = false;
-  for (const auto& f : fly(left, 4.0)) {
-    if (initialised) break;
-    Rigid3d prior = f.true_cam_from_world.Inverse();
-    prior.translation = c0 + 1.1 * (prior.translation - c0);
-    initialised = localizer->Initialise(f, prior, false, &note);
-  }
-  ASSERT_TRUE(initialised) << note;
+  ASSERT_TRUE(InitialiseLongBaseline(&link, localizer.get(), &c0, &note)) << note;
   VelocityCommand fwd;
   fwd.velocity = Eigen::Vector3d(0.3, 0, 0);
   Eigen::Vector3d tracked = Eigen::Vector3d::Zero(), truth = Eigen::Vector3d::Zero();
@@ -193,35 +206,17 @@ TEST(OrbLocalizer, OdometryHoldsTheMapToTheWorldsScale) {
   int64_t priors[2] = {0, 0};
   for (const bool with_odometry : {false, true}) {
     SimDroneLink link(world, DefaultSimLinkOptions(3, false, true));
-    std::string err;
-    ASSERT_TRUE(link.Connect(&err) && link.Takeoff(&err)) << err;
     LocalizerOptions lo;
     lo.kind = "orb";
     auto localizer = MakeLocalizer(link.camera(), lo);
-    auto fly = [&](const VelocityCommand& c, double seconds) {
-      return testing_sim::FlyFor(&link, c, seconds);
-    };
-    link.Advance(0.05);
-    auto frames = link.PollFrames();
-    ASSERT_FALSE(frames.empty());
-    const Eigen::Vector3d c0 = frames.back().true_cam_from_world.CentreOfCamFromWorld();
+    Eigen::Vector3d c0;
     std::string note;
-    localizer->Initialise(frames.back(), frames.back().true_cam_from_world.Inverse(), true, &note);
-    VelocityCommand left;
-    left.velocity = Eigen::Vector3d(0, 0.25, 0);
-    bool initialised = false;
-    for (const auto& f : fly(left, 4.0)) {
-      if (initialised) break;
-      Rigid3d prior = f.true_cam_from_world.Inverse();
-      prior.translation = c0 + 1.1 * (prior.translation - c0);
-      initialised = localizer->Initialise(f, prior, false, &note);
-    }
-    ASSERT_TRUE(initialised) << note;
+    ASSERT_TRUE(InitialiseLongBaseline(&link, localizer.get(), &c0, &note)) << note;
     VelocityCommand fwd;
     fwd.velocity = Eigen::Vector3d(0.3, 0, 0);
     Eigen::Vector3d tracked = Eigen::Vector3d::Zero(), truth = Eigen::Vector3d::Zero();
     const double t0 = link.Now();
-    for (const auto& f : fly(fwd, 4.0)) {
+    for (const auto& f : testing_sim::FlyFor(&link, fwd, 4.0)) {
       const Eigen::Vector3d c = f.true_cam_from_world.CentreOfCamFromWorld();
       WorldOdometry o;
       o.horizontal = c.head<2>();
