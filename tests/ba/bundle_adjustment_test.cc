@@ -456,6 +456,19 @@ void ScaleAboutFirst(Map* map, double scale) {
   for (auto& [id, p] : map->mutable_points()) p.xyz = c0 + scale * (p.xyz - c0);
 }
 
+// No gauge fixing, every keyframe and point varies but the first keyframe:
+// a monocular map's scale is then free.
+BundleAdjustmentOptions NoGauge() {
+  BundleAdjustmentOptions o;
+  o.gauge = BaGauge::kNone;
+  return o;
+}
+BundleAdjustmentConfig GlobalHoldingFirst(const Map& map) {
+  BundleAdjustmentConfig c = BundleAdjustmentConfig::Global(map);
+  c.constant_keyframes = {map.keyframes().begin()->first};
+  return c;
+}
+
 double MaxCentreError(const Map& map, const Map& truth) {
   double worst = 0.0;
   for (const auto& [id, kf] : map.keyframes())
@@ -470,11 +483,9 @@ double MaxCentreError(const Map& map, const Map& truth) {
 TEST(BundleAdjustment, RelativeCentrePriorsFixTheScale) {
   SynthScene s = MakeScene(0.0);
   ScaleAboutFirst(&s.map, 1.25);
-  BundleAdjustmentOptions options;
-  options.gauge = BaGauge::kNone;
+  const BundleAdjustmentOptions options = NoGauge();
   const keyframe_t first = s.map.keyframes().begin()->first;
-  BundleAdjustmentConfig config = BundleAdjustmentConfig::Global(s.map);
-  config.constant_keyframes = {first};
+  BundleAdjustmentConfig config = GlobalHoldingFirst(s.map);
 
   Map plain = s.map;
   ASSERT_TRUE(BundleAdjust(options, config, &plain).success);
@@ -508,12 +519,10 @@ TEST(BundleAdjustment, RelativeCentrePriorsFixTheScale) {
 TEST(BundleAdjustment, OneRowCentrePriorFixesOneDirection) {
   SynthScene s = MakeScene(0.0);
   ScaleAboutFirst(&s.map, 0.8);
-  BundleAdjustmentOptions options;
-  options.gauge = BaGauge::kNone;
+  const BundleAdjustmentOptions options = NoGauge();
   const keyframe_t first = s.map.keyframes().begin()->first;
   const keyframe_t last = s.map.keyframes().rbegin()->first;
-  BundleAdjustmentConfig config = BundleAdjustmentConfig::Global(s.map);
-  config.constant_keyframes = {first};
+  BundleAdjustmentConfig config = GlobalHoldingFirst(s.map);
   const Eigen::Vector3d d = s.truth.keyframe(last).Centre() - s.truth.keyframe(first).Centre();
   ASSERT_GT(d.norm(), 0.5);
   const Eigen::Vector3d u = d.normalized();
