@@ -425,7 +425,7 @@ struct FlightLoop::Impl {
   std::deque<LinkImu> imu_buffer;
   std::deque<LinkNavdata> navdata_pending;  // FlightOptions::navdata_*
   std::deque<LinkNavdata> navdata_recent;   // the last 5 s of it (the monitors')
-  std::optional<NavdataOdometry> navdata_odometry;  // FlightOptions::navdata_map
+  std::optional<NavdataOdometry> navdata_odometry;  // FlightOptions::navdata_map_*
   std::optional<sim::DeadReckoning> dr;
   // Dead reckoning on the link's odometry instead (FlightOptions::dead_reckoning).
   bool use_odometry = false;
@@ -954,7 +954,7 @@ struct FlightLoop::Impl {
     if (!localizer->initialised()) return;
     const std::optional<Rigid3d> prior =
         has_estimate ? std::optional<Rigid3d>(CamPose(DrPoseAt(f.capture_time))) : std::nullopt;
-    // The frame's camera centre by the navdata alone (FlightOptions::navdata_map).
+    // The frame's camera centre by the navdata alone (FlightOptions::navdata_map_*).
     std::optional<WorldOdometry> odometry;
     if (navdata_odometry) odometry = navdata_odometry->At(f.capture_time);
     if (odometry) {

@@ -555,7 +555,7 @@ struct FlightReport {
   // its last update (FlightOptions::navdata_*).
   int64_t navdata_updates = 0;
   int64_t navdata_stale = 0;
-  // Frames tracked with a navdata odometry (FlightOptions::navdata_map).
+  // Frames tracked with a navdata odometry (FlightOptions::navdata_map_*).
   int64_t navdata_map_frames = 0;
   int64_t recoveries = 0;             // recovery phases entered
   int64_t recoveries_successful = 0;  // relocalised within the recovery

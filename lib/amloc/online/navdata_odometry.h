@@ -1,4 +1,4 @@
-// The navdata as an odometry of its own (FlightOptions::navdata_map): the
+// The navdata as an odometry of its own (FlightOptions::navdata_map_*): the
 // body-frame horizontal velocity turned into the world by the estimated yaw
 // and integrated over time, the altimeter's height beside it. Vision-free,
 // so the back ends can hold their map to it: each keyframe keeps its
