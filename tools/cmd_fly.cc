@@ -51,6 +51,9 @@ struct FlyCliOptions {
   bool exploration_memory = false;
   bool loss_memory = false;
   bool final_approach = false;
+  int final_approach_attempts = online::FlightOptions().final_approach_attempts;
+  int final_approach_min_found = online::FlightOptions().final_approach_min_found;
+  int final_approach_retry_keyframes = online::FlightOptions().final_approach_retry_keyframes;
   bool goal_space_exploration = false;
   bool goal_space_corridor = false;
   double goal_space_distance = 1.0;
@@ -183,6 +186,26 @@ void Run(const FlyCliOptions& o) {
   if (o.paper_rules && o.final_approach)
     throw InputError("--final-approach", "", "final-approach",
                      "contradicts --paper-rules (the paper's rules only)");
+  if (o.final_approach_attempts < 0)
+    throw InputError("--final-approach-attempts", "", "final-approach-attempts",
+                     "must be a count >= 0");
+  if (o.final_approach_retry_keyframes < 0)
+    throw InputError("--final-approach-retry-keyframes", "", "final-approach-retry-keyframes",
+                     "must be a count >= 0");
+  if (o.final_approach_min_found < 0)
+    throw InputError("--final-approach-min-found", "", "final-approach-min-found",
+                     "must be a count >= 0");
+  {
+    const FlightOptions d;
+    for (const auto& [name, changed] :
+         {std::pair<const char*, bool>{"--final-approach-attempts",
+                                       o.final_approach_attempts != d.final_approach_attempts},
+          {"--final-approach-min-found", o.final_approach_min_found != d.final_approach_min_found},
+          {"--final-approach-retry-keyframes",
+           o.final_approach_retry_keyframes != d.final_approach_retry_keyframes}})
+      if (changed && !o.final_approach)
+        throw InputError(name, "", name + 2, "needs --final-approach (the approach it changes is off)");
+  }
   if (o.paper_rules && o.loss_memory)
     throw InputError("--loss-memory", "", "loss-memory",
                      "contradicts --paper-rules (the paper's rules only)");
@@ -317,6 +340,9 @@ void Run(const FlyCliOptions& o) {
   fo.exploration_memory = o.exploration_memory;
   fo.loss_memory = o.loss_memory;
   fo.final_approach_on_tracking = o.final_approach;
+  fo.final_approach_attempts = o.final_approach_attempts;
+  fo.final_approach_min_found = o.final_approach_min_found;
+  fo.final_approach_retry_keyframes = o.final_approach_retry_keyframes;
   fo.planner_options.goal_space_exploration = o.goal_space_exploration;
   fo.planner_options.goal_space_corridor = o.goal_space_corridor;
   fo.planner_options.goal_space_distance = o.goal_space_distance;
@@ -591,6 +617,17 @@ void Setup(CLI::App& app) {
                 "goal's yaw keeps Q >= q_min, or no candidate within the last 0.5 m), fly it on "
                 "the SLAM's tracking while at least 30 points are found, instead of exploring "
                 "(docs/planning.md, 'Flight extensions')");
+  sub->add_option("--final-approach-attempts", o->final_approach_attempts,
+                  "With --final-approach: the most approaches per goal")
+      ->capture_default_str();
+  sub->add_option("--final-approach-retry-keyframes", o->final_approach_retry_keyframes,
+                  "With --final-approach: beyond --final-approach-attempts, one more approach each "
+                  "time the map has grown by this many keyframes since the last (0: never)")
+      ->capture_default_str();
+  sub->add_option("--final-approach-min-found", o->final_approach_min_found,
+                  "With --final-approach: the least map points found that starts an approach and "
+                  "keeps it going")
+      ->capture_default_str();
   sub->add_flag("--goal-space-exploration", o->goal_space_exploration,
                 "Near the goal (--goal-space-distance), when goal striving has no candidate and "
                 "the goal's own collision ball touches unknown cells, exploration aims at the "

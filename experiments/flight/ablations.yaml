@@ -67,6 +67,11 @@
 # paper-q-fa-subn-all (session 16): the three remedies of the contacts'
 # mechanisms together: -sc (the map's scale), -hdzc (gusts in lost holds)
 # and -aw (the wind integral after a gust).
+# paper-q-fa-subn-rk (session 20): paper-q-fa-subn with one more final
+# approach each time the map has grown by 2 keyframes since the last
+# (`--final-approach-retry-keyframes 2`): the three a goal has are spent
+# in the first seconds of the plain lab's turn. Session 20 also fixed the
+# final approach at the goal's position (every --final-approach variant).
 # Flown in session 14 and then removed with their options (no effect on the
 # random worlds 1-100; docs/flight-experiments.md, "Session 14"):
 # paper-q-fa-subn-te (`--turn-exploration`), paper-q-fa-subn-ek
@@ -107,6 +112,8 @@ variants:
   # Session 19: the navdata also holds the map (--navdata-map), alone and with the above.
   paper-q-fa-subn-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata-map, "velocity,altitude"]
   paper-q-fa-subn-nav-map: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --navdata-map, "velocity,altitude"]
+  # Session 20: one more final approach each time the map has grown by 2 keyframes.
+  paper-q-fa-subn-rk: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2]
 
 experiments:
   stairs_low_24:
@@ -120,7 +127,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
@@ -131,12 +138,13 @@ experiments:
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   # The paper's two flights with paper-q-fa-subn-all (session 16), as
-  # experiments.yaml flies them (no faults, 600 s).
+  # experiments.yaml flies them (no faults, 600 s); with paper-q-fa-subn
+  # and -rk too (session 20).
   lab360_all:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper-q-fa-subn-all]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_all:
@@ -144,21 +152,21 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper-q-fa-subn-all]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk]
     args: [--max-duration, 600, --no-plots]
 
   stairs_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_rich_all:
@@ -166,5 +174,5 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]

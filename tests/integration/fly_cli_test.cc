@@ -201,6 +201,14 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--navdata-map-sigma"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --final-approach --final-approach-retry-keyframes -1 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--final-approach-retry-keyframes"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --final-approach-min-found 15 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("needs --final-approach"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --world lab --imu-consistency-window -1 -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--imu-consistency-window"), std::string::npos) << r.err;

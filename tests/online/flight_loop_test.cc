@@ -1408,8 +1408,9 @@ TEST(FlightLoop, NavdataMapHoldsTheKeyframesToTheAltimeter) {
 // does not reach must end it: the 360 degree turn in `lab_rich`, seed 2, as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration
 // --min-quality 0.2 --improve-quality 0.25 --final-approach` flies it (its
-// first goal's yaw is unmapped: a turn on tracking starts at 4.1 s), with a
-// vehicle that stops turning at 4 s. With final_approach_slack_s the loop
+// first goal's yaw is unmapped: a turn on tracking starts at 3.8 s, 4.1 s
+// before session 20's fix of the approach at the goal's position), with a
+// vehicle that stops turning at 3.85 s. With final_approach_slack_s the loop
 // plans again 5 s after the turn's reference ends; with the slack infinite
 // it would wait for the rest of the flight.
 TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
@@ -1418,7 +1419,7 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
   const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + M_PI / 2}};
   auto fly = [&](double slack) {
     ScriptedLink link(world, 2);
-    link.yaw_frozen_from = 4.0;
+    link.yaw_frozen_from = 3.85;
     FlightOptions o = Options(world, 25.0);
     o.camera_offset = DefaultSimLinkOptions(2, true, false).drone.vehicle.camera_offset;
     o.localizer.features.seed = 2;
@@ -1435,13 +1436,13 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
   };
   auto turn_start = [](const std::vector<PlanRecord>& plans) {
     for (const auto& p : plans)
-      if (p.reason.rfind("final approach on tracking: turn by", 0) == 0 && p.time >= 4.0)
+      if (p.reason.rfind("final approach on tracking: turn by", 0) == 0 && p.time >= 3.5)
         return p.time;
     return -1.0;
   };
   const auto [ends, ends_plans] = fly(5.0);
   const double t_turn = turn_start(ends_plans);
-  ASSERT_GT(t_turn, 0.0) << "no turn on tracking after 4 s";
+  ASSERT_GT(t_turn, 0.0) << "no turn on tracking after 3.5 s";
   double t_next = -1.0;
   for (const auto& p : ends_plans)
     if (p.time > t_turn && t_next < 0) {
@@ -1455,6 +1456,79 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
   const auto [waits, waits_plans] = fly(1e9);
   EXPECT_EQ(turn_start(waits_plans), t_turn);
   for (const auto& p : waits_plans) EXPECT_LE(p.time, t_turn) << p.trigger << ": " << p.reason;
+}
+
+// The plain lab's first turn goal (yaw +90 degrees at the start), flown as
+// `amloc fly --slam features --planner paper --new-keyframe-exploration
+// --min-quality 0.2 --improve-quality 0.25 --final-approach` flies it.
+std::pair<FlightReport, std::vector<PlanRecord>> FlyLabTurn(int attempts, int retry_keyframes,
+                                                             double max_duration,
+                                                             std::vector<TickRecord>* ticks) {
+  const sim::World world = sim::LoadWorld("lab");
+  const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + M_PI / 2}};
+  ScriptedLink link(world, 1);
+  FlightOptions o = Options(world, max_duration);
+  o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
+  o.localizer.features.seed = 1;
+  o.planner_options.min_quality = 0.2;
+  o.planner_options.improvement_quality = 0.25;
+  o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
+  o.planner_options.exploration_keyframe_angle =
+      o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
+  o.final_approach_on_tracking = true;
+  o.final_approach_attempts = attempts;
+  o.final_approach_retry_keyframes = retry_keyframes;
+  FlightLoop loop(&link, o, &world);
+  const FlightReport r = loop.Run(goals);
+  if (ticks) *ticks = loop.ticks();
+  return {r, loop.plans()};
+}
+
+// The vehicle at the goal's position with the yaw 90 degrees off: its
+// camera, 0.2 m ahead, is 0.28 m from the goal's camera, beyond the
+// planner's 0.2 m, so the planner does not call the goal reached. The final
+// approach must then turn, not fly "over 0.01 m" to where the vehicle
+// already is (before session 20 the third of the goal's three attempts was
+// such a flight, and no turn followed for the rest of the flight).
+TEST(FlightLoop, FinalApproachAtTheGoalsPositionTurns) {
+  const auto [report, plans] = FlyLabTurn(3, 0, 15.0, nullptr);
+  const std::string reach = "final approach on tracking over ";
+  const std::string turn = "final approach on tracking: turn by";
+  int turns = 0;
+  for (const auto& p : plans) {
+    if (p.reason.rfind(reach, 0) == 0) {
+      const double d = std::stod(p.reason.substr(reach.size()));
+      EXPECT_GT(d, 0.2) << p.time << ": " << p.reason;
+    }
+    if (p.reason.rfind(turn, 0) == 0) ++turns;
+  }
+  EXPECT_GE(turns, 1);
+  EXPECT_GE(report.final_approaches, 2);
+}
+
+// FlightOptions::final_approach_retry_keyframes: beyond the goal's attempts
+// one more approach each time the map has grown by that many keyframes
+// since the last one started; without it, none.
+TEST(FlightLoop, FinalApproachRetriesOnceTheMapHasGrown) {
+  const auto [no_retry, no_retry_plans] = FlyLabTurn(1, 0, 60.0, nullptr);
+  EXPECT_EQ(no_retry.final_approaches, 1);
+  std::vector<TickRecord> ticks;
+  const auto [retry, plans] = FlyLabTurn(1, 3, 60.0, &ticks);
+  EXPECT_GE(retry.final_approaches, 2);
+  auto keyframes_at = [&](double t) {
+    size_t k = 0;
+    for (const TickRecord& tick : ticks)
+      if (tick.time <= t + 1e-9) k = tick.keyframes;
+    return k;
+  };
+  std::vector<size_t> at_start;
+  for (const auto& p : plans)
+    if (p.reason.rfind("final approach on tracking", 0) == 0) at_start.push_back(keyframes_at(p.time));
+  ASSERT_EQ(at_start.size(), static_cast<size_t>(retry.final_approaches));
+  // A retry needs 3 more keyframes than the last start's snapshot had; the
+  // tick of the same time may be recorded a snapshot before, hence 2.
+  for (size_t i = 1; i < at_start.size(); ++i)
+    EXPECT_GE(at_start[i], at_start[i - 1] + 2) << "approach " << i + 1;
 }
 
 }  // namespace

@@ -114,6 +114,7 @@ std::string FlightOptions::Check() const {
   if (!(replan_period_s > 0)) return "replan_period_s must be > 0";
   if (exploration_memory_size < 0) return "exploration_memory_size must be >= 0";
   if (final_approach_attempts < 0) return "final_approach_attempts must be >= 0";
+  if (final_approach_retry_keyframes < 0) return "final_approach_retry_keyframes must be >= 0";
   if (final_approach_min_found < 0) return "final_approach_min_found must be >= 0";
   if (!(final_approach_distance_m >= 0)) return "final_approach_distance_m must be >= 0";
   if (!(final_approach_slack_s >= 0)) return "final_approach_slack_s must be >= 0";
@@ -488,6 +489,9 @@ struct FlightLoop::Impl {
   // final_approach_on_tracking), and how many the current goal has had.
   bool final_approach = false;
   int final_approaches_for_goal = 0;
+  // The snapshot's keyframes when the last approach started
+  // (final_approach_retry_keyframes).
+  size_t final_approach_keyframes = 0;
   // Where the current final approach started, and whether the vehicle is
   // flying back there (the approach ended on bad tracking).
   BodyPose final_approach_from;
@@ -1173,6 +1177,7 @@ struct FlightLoop::Impl {
       ++final_approaches_for_goal;
       ++report.final_approaches;
       final_approach = true;
+      final_approach_keyframes = snapshot ? snapshot->keyframes().size() : 0;
       final_approach_from = cur;
       const std::string reason = "final approach on tracking" + what + " (attempt " +
                                  std::to_string(final_approaches_for_goal) + "): " + why;
@@ -1231,7 +1236,18 @@ struct FlightLoop::Impl {
         } else {
           r = planner.Plan(current_cam, goal_cam, forced);
         }
-        if (r.status == PlanStatus::kGoalReached) {
+        // With the final approach, the body at the goal's position is the
+        // position reached even when the camera, camera_offset ahead of it,
+        // is farther than goal_tolerance from the goal's camera (a yaw error
+        // beyond 60 degrees with 0.2 m and 0.2 m): when goal striving has no
+        // candidate there, the turn below, not a final approach "over 0.01
+        // m" that reaches at once and spends the goal's attempts (the plain
+        // lab's first goal, session 20).
+        const bool body_at_goal =
+            o.final_approach_on_tracking && r.status != PlanStatus::kGoalReached &&
+            r.mode == PlanMode::kExploration && forced != PlanMode::kExploration &&
+            (cur.position - goal.position).norm() <= o.planner_options.goal_tolerance;
+        if (r.status == PlanStatus::kGoalReached || body_at_goal) {
           const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
           if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
             if (was_final_approach) ++report.final_approaches_completed;
@@ -1334,7 +1350,7 @@ struct FlightLoop::Impl {
       // Why not, in the plan's reason.
       if (!allowed)
         r.reason += "; no final approach: " +
-                    (final_approaches_for_goal >= o.final_approach_attempts
+                    (!FinalApproachBudget()
                          ? std::to_string(final_approaches_for_goal) + " made for this goal"
                          : "tracking " + slam::TrackingStateName(tracking) + ", " +
                                std::to_string(found) + " found");
@@ -1644,8 +1660,16 @@ struct FlightLoop::Impl {
   // Whether a final approach on tracking may start now (FlightOptions).
   bool FinalApproachAllowed() const {
     return o.final_approach_on_tracking && tracking == TrackingState::kGood &&
-           found >= o.final_approach_min_found &&
-           final_approaches_for_goal < o.final_approach_attempts;
+           found >= o.final_approach_min_found && FinalApproachBudget();
+  }
+
+  // The goal's attempts are left, or the map has grown by
+  // final_approach_retry_keyframes since the last one started.
+  bool FinalApproachBudget() const {
+    if (final_approaches_for_goal < o.final_approach_attempts) return true;
+    return o.final_approach_retry_keyframes > 0 && snapshot &&
+           snapshot->keyframes().size() >=
+               final_approach_keyframes + static_cast<size_t>(o.final_approach_retry_keyframes);
   }
 
   bool TargetReached() const {

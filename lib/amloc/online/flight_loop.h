@@ -230,6 +230,11 @@ struct FlightOptions {
   // "Flight extensions".
   bool final_approach_on_tracking = false;
   int final_approach_attempts = 3;
+  // Beyond final_approach_attempts, one more each time the map has grown by
+  // this many keyframes since the last approach started (0: never; session
+  // 20): the attempts of the first seconds are spent on a small map, and
+  // exploration goes on building it.
+  int final_approach_retry_keyframes = 0;
   int final_approach_min_found = 30;
   double final_approach_distance_m = 0.5;
   // An approach (or the flight back) not at its target this long after its
