@@ -410,7 +410,8 @@ TEST(FlyCli, GoalSpaceExplorationMapsTheUnknownCellsAroundTheGoal) {
   EXPECT_NE(with_plans.find("potential points behind them"), std::string::npos);
 }
 
-// The 360 degree turn in the textured lab, seed 2: the first goal's yaw
+// The 360 degree turn in the textured lab, seed 1 (seed 2 before session
+// 20's fix of the final approach at the goal's position): the first goal's yaw
 // (+90 deg) is unmapped, and the turn on tracking loses its points (fewer
 // than 30 found) on the way, and no plan finds a safe pose from there. The
 // vehicle then flies back to the yaw where the approach started, where Q was
@@ -422,7 +423,7 @@ TEST(FlyCli, FinalApproachThatLosesItsPointsFliesBackWhereItStarted) {
   const CommandResult r = RunAmloc(
       "fly --world " + std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/lab_rich.yaml" + " --goals " +
       std::string(AMLOC_SOURCE_DIR) + "/datasets/goals/lab_360.csv" +
-      " --seed 2 --slam features --planner paper --new-keyframe-exploration --min-quality 0.2"
+      " --seed 1 --slam features --planner paper --new-keyframe-exploration --min-quality 0.2"
       " --improve-quality 0.25 --final-approach --max-duration 12 --no-plots --json -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
