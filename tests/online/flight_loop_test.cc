@@ -1405,12 +1405,12 @@ TEST(FlightLoop, NavdataMapHoldsTheKeyframesToTheAltimeter) {
 }
 
 // The final approach suspends the periodic replan, so a target the vehicle
-// does not reach must end it: the 360 degree turn in `lab_rich`, seed 2, as
+// does not reach must end it: the 360 degree turn in `lab_rich`, seed 1, as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration
 // --min-quality 0.2 --improve-quality 0.25 --final-approach` flies it (its
-// first goal's yaw is unmapped: a turn on tracking starts at 3.8 s, 4.1 s
-// before session 20's fix of the approach at the goal's position), with a
-// vehicle that stops turning at 3.85 s. With final_approach_slack_s the loop
+// first goal's yaw is unmapped: a turn on tracking starts at 5.1 s), with a
+// vehicle that stops turning at 5 s. (Seed 2 before session 20, whose first
+// turn now starts at 14.3 s and reaches the goal.) With final_approach_slack_s the loop
 // plans again 5 s after the turn's reference ends; with the slack infinite
 // it would wait for the rest of the flight.
 TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
@@ -1418,11 +1418,11 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
       sim::LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/lab_rich.yaml");
   const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + M_PI / 2}};
   auto fly = [&](double slack) {
-    ScriptedLink link(world, 2);
-    link.yaw_frozen_from = 3.85;
+    ScriptedLink link(world, 1);
+    link.yaw_frozen_from = 5.0;
     FlightOptions o = Options(world, 25.0);
-    o.camera_offset = DefaultSimLinkOptions(2, true, false).drone.vehicle.camera_offset;
-    o.localizer.features.seed = 2;
+    o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
+    o.localizer.features.seed = 1;
     o.planner_options.min_quality = 0.2;
     o.planner_options.improvement_quality = 0.25;
     o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
@@ -1436,13 +1436,13 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
   };
   auto turn_start = [](const std::vector<PlanRecord>& plans) {
     for (const auto& p : plans)
-      if (p.reason.rfind("final approach on tracking: turn by", 0) == 0 && p.time >= 3.5)
+      if (p.reason.rfind("final approach on tracking: turn by", 0) == 0 && p.time >= 5.0)
         return p.time;
     return -1.0;
   };
   const auto [ends, ends_plans] = fly(5.0);
   const double t_turn = turn_start(ends_plans);
-  ASSERT_GT(t_turn, 0.0) << "no turn on tracking after 3.5 s";
+  ASSERT_GT(t_turn, 0.0) << "no turn on tracking after 5 s";
   double t_next = -1.0;
   for (const auto& p : ends_plans)
     if (p.time > t_turn && t_next < 0) {
@@ -1486,10 +1486,11 @@ std::pair<FlightReport, std::vector<PlanRecord>> FlyLabTurn(int attempts, int re
 
 // The vehicle at the goal's position with the yaw 90 degrees off: its
 // camera, 0.2 m ahead, is 0.28 m from the goal's camera, beyond the
-// planner's 0.2 m, so the planner does not call the goal reached. The final
-// approach must then turn, not fly "over 0.01 m" to where the vehicle
-// already is (before session 20 the third of the goal's three attempts was
-// such a flight, and no turn followed for the rest of the flight).
+// planner's 0.2 m, so the planner does not call the goal reached. No final
+// approach may then fly "over 0.01 m" to where the vehicle already is: it
+// ends at once and spends an attempt (before session 20 the third of the
+// goal's three attempts was such a flight, and no turn came in the rest of
+// the flight); the turn on tracking comes when the yaw is near enough.
 TEST(FlightLoop, FinalApproachAtTheGoalsPositionTurns) {
   const auto [report, plans] = FlyLabTurn(3, 0, 15.0, nullptr);
   const std::string reach = "final approach on tracking over ";

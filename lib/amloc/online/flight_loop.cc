@@ -1236,18 +1236,7 @@ struct FlightLoop::Impl {
         } else {
           r = planner.Plan(current_cam, goal_cam, forced);
         }
-        // With the final approach, the body at the goal's position is the
-        // position reached even when the camera, camera_offset ahead of it,
-        // is farther than goal_tolerance from the goal's camera (a yaw error
-        // beyond 60 degrees with 0.2 m and 0.2 m): when goal striving has no
-        // candidate there, the turn below, not a final approach "over 0.01
-        // m" that reaches at once and spends the goal's attempts (the plain
-        // lab's first goal, session 20).
-        const bool body_at_goal =
-            o.final_approach_on_tracking && r.status != PlanStatus::kGoalReached &&
-            r.mode == PlanMode::kExploration && forced != PlanMode::kExploration &&
-            (cur.position - goal.position).norm() <= o.planner_options.goal_tolerance;
-        if (r.status == PlanStatus::kGoalReached || body_at_goal) {
+        if (r.status == PlanStatus::kGoalReached) {
           const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
           if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
             if (was_final_approach) ++report.final_approaches_completed;
@@ -1329,8 +1318,15 @@ struct FlightLoop::Impl {
     // Near the goal and goal striving has no candidate: the final approach
     // on tracking, if the straight path is free (FlightOptions).
     const double goal_left = (cur.position - goal.position).norm();
+    // Not when the body is at the goal's position already: the planner's
+    // test is on the camera, camera_offset ahead of the body, which a yaw
+    // error beyond 60 degrees (with 0.2 m and 0.2 m) keeps farther than
+    // goal_tolerance from the goal's camera, and such an approach, "over
+    // 0.01 m", ended at once and spent one of the goal's attempts (the
+    // plain lab's first goal spent its three in 5 s; session 20).
     if (o.final_approach_on_tracking && r.mode == PlanMode::kExploration &&
-        forced != PlanMode::kExploration && goal_left <= o.final_approach_distance_m) {
+        forced != PlanMode::kExploration && goal_left <= o.final_approach_distance_m &&
+        goal_left > o.planner_options.goal_tolerance) {
       const bool allowed = FinalApproachAllowed();
       BodyPose end;
       const double free =
