@@ -54,6 +54,9 @@ struct FlyCliOptions {
   int final_approach_attempts = online::FlightOptions().final_approach_attempts;
   int final_approach_min_found = online::FlightOptions().final_approach_min_found;
   int final_approach_retry_keyframes = online::FlightOptions().final_approach_retry_keyframes;
+  double final_approach_min_ratio = online::FlightOptions().final_approach_min_ratio;
+  bool final_approach_body_position = false;
+  int final_approach_ratio_min_found = online::FlightOptions().final_approach_ratio_min_found;
   bool goal_space_exploration = false;
   bool goal_space_corridor = false;
   double goal_space_distance = 1.0;
@@ -192,6 +195,12 @@ void Run(const FlyCliOptions& o) {
   if (o.final_approach_retry_keyframes < 0)
     throw InputError("--final-approach-retry-keyframes", "", "final-approach-retry-keyframes",
                      "must be a count >= 0");
+  if (!(o.final_approach_min_ratio >= 0 && o.final_approach_min_ratio <= 1))
+    throw InputError("--final-approach-min-ratio", "", "final-approach-min-ratio",
+                     "must be a share in [0, 1]");
+  if (o.final_approach_ratio_min_found < 0)
+    throw InputError("--final-approach-ratio-min-found", "", "final-approach-ratio-min-found",
+                     "must be a count >= 0");
   if (o.final_approach_min_found < 0)
     throw InputError("--final-approach-min-found", "", "final-approach-min-found",
                      "must be a count >= 0");
@@ -202,7 +211,11 @@ void Run(const FlyCliOptions& o) {
                                        o.final_approach_attempts != d.final_approach_attempts},
           {"--final-approach-min-found", o.final_approach_min_found != d.final_approach_min_found},
           {"--final-approach-retry-keyframes",
-           o.final_approach_retry_keyframes != d.final_approach_retry_keyframes}})
+           o.final_approach_retry_keyframes != d.final_approach_retry_keyframes},
+          {"--final-approach-min-ratio", o.final_approach_min_ratio != d.final_approach_min_ratio},
+          {"--final-approach-body-position", o.final_approach_body_position},
+          {"--final-approach-ratio-min-found",
+           o.final_approach_ratio_min_found != d.final_approach_ratio_min_found}})
       if (changed && !o.final_approach)
         throw InputError(name, "", name + 2, "needs --final-approach (the approach it changes is off)");
   }
@@ -343,6 +356,9 @@ void Run(const FlyCliOptions& o) {
   fo.final_approach_attempts = o.final_approach_attempts;
   fo.final_approach_min_found = o.final_approach_min_found;
   fo.final_approach_retry_keyframes = o.final_approach_retry_keyframes;
+  fo.final_approach_min_ratio = o.final_approach_min_ratio;
+  fo.final_approach_body_position = o.final_approach_body_position;
+  fo.final_approach_ratio_min_found = o.final_approach_ratio_min_found;
   fo.planner_options.goal_space_exploration = o.goal_space_exploration;
   fo.planner_options.goal_space_corridor = o.goal_space_corridor;
   fo.planner_options.goal_space_distance = o.goal_space_distance;
@@ -628,6 +644,18 @@ void Setup(CLI::App& app) {
                   "With --final-approach: the least map points found that starts an approach and "
                   "keeps it going")
       ->capture_default_str();
+  sub->add_option("--final-approach-min-ratio", o->final_approach_min_ratio,
+                  "With --final-approach: fewer points than --final-approach-min-found will do if "
+                  "they are at least this share of the points the tracker attempted (a barely "
+                  "textured view, not an occlusion; 0: off)")
+      ->capture_default_str();
+  sub->add_option("--final-approach-ratio-min-found", o->final_approach_ratio_min_found,
+                  "With --final-approach-min-ratio: the least points found even then")
+      ->capture_default_str();
+  sub->add_flag("--final-approach-body-position", o->final_approach_body_position,
+                "With --final-approach: the body within the goal tolerance of the goal's position "
+                "is the position reached (the planner's test is on the camera, 0.2 m ahead), and "
+                "the turn toward the goal's yaw follows");
   sub->add_flag("--goal-space-exploration", o->goal_space_exploration,
                 "Near the goal (--goal-space-distance), when goal striving has no candidate and "
                 "the goal's own collision ball touches unknown cells, exploration aims at the "

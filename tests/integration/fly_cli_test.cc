@@ -205,6 +205,14 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--final-approach-retry-keyframes"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --final-approach --final-approach-min-ratio 1.5 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--final-approach-min-ratio"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --final-approach-body-position -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--final-approach-body-position"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --world lab --final-approach-min-found 15 -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("needs --final-approach"), std::string::npos) << r.err;

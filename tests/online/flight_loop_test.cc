@@ -1461,11 +1461,11 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
 // The plain lab's first turn goal (yaw +90 degrees at the start), flown as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration
 // --min-quality 0.2 --improve-quality 0.25 --final-approach` flies it.
-std::pair<FlightReport, std::vector<PlanRecord>> FlyLabTurn(int attempts, int retry_keyframes,
-                                                             double max_duration,
-                                                             std::vector<TickRecord>* ticks) {
+std::pair<FlightReport, std::vector<PlanRecord>> FlyLabTurn(
+    int attempts, int retry_keyframes, double max_duration, std::vector<TickRecord>* ticks,
+    double goal_yaw = M_PI / 2, const std::function<void(FlightOptions*)>& more = {}) {
   const sim::World world = sim::LoadWorld("lab");
-  const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + M_PI / 2}};
+  const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + goal_yaw}};
   ScriptedLink link(world, 1);
   FlightOptions o = Options(world, max_duration);
   o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
@@ -1478,6 +1478,7 @@ std::pair<FlightReport, std::vector<PlanRecord>> FlyLabTurn(int attempts, int re
   o.final_approach_on_tracking = true;
   o.final_approach_attempts = attempts;
   o.final_approach_retry_keyframes = retry_keyframes;
+  if (more) more(&o);
   FlightLoop loop(&link, o, &world);
   const FlightReport r = loop.Run(goals);
   if (ticks) *ticks = loop.ticks();
@@ -1530,6 +1531,83 @@ TEST(FlightLoop, FinalApproachRetriesOnceTheMapHasGrown) {
   // tick of the same time may be recorded a snapshot before, hence 2.
   for (size_t i = 1; i < at_start.size(); ++i)
     EXPECT_GE(at_start[i], at_start[i - 1] + 2) << "approach " << i + 1;
+}
+
+// FlightOptions::final_approach_body_position: a goal half a turn from the
+// start's yaw. The planner's test is on the camera, so without the option a
+// turn on tracking starts only within 60 degrees of the goal's yaw (the
+// camera within 0.2 m of the goal's); with it, at the goal's position
+// whatever the yaw.
+double LargestTurnOnTracking(const std::vector<PlanRecord>& plans) {
+  const std::string turn = "final approach on tracking: turn by ";
+  double largest = 0.0;
+  for (const auto& p : plans)
+    if (p.reason.rfind(turn, 0) == 0)
+      largest = std::max(largest, std::abs(std::stod(p.reason.substr(turn.size()))));
+  return largest;
+}
+
+TEST(FlightLoop, FinalApproachBodyPositionTurnsFromAnyYaw) {
+  const auto [off, off_plans] = FlyLabTurn(3, 0, 20.0, nullptr, M_PI);
+  EXPECT_LE(LargestTurnOnTracking(off_plans), M_PI / 3 + 1e-6);
+  const auto [on, on_plans] = FlyLabTurn(3, 0, 20.0, nullptr, M_PI, [](FlightOptions* o) {
+    o->final_approach_body_position = true;
+  });
+  EXPECT_GT(LargestTurnOnTracking(on_plans), 1.5);
+}
+
+// FlightOptions::final_approach_min_ratio: in the plain lab's first turn
+// (3 attempts and a retry every 2 keyframes) an approach goes on with fewer
+// than 30 points found while they are 40 % of those attempted (and at least
+// 10), and ends only when they are not; with the ratio off, no approach
+// lives through a frame with fewer than 30.
+int TicksInApproachesBelow(const FlightReport& r, const std::vector<TickRecord>& ticks,
+                           int below, std::vector<double>* ends) {
+  std::vector<std::pair<double, double>> spans;
+  double start = -1.0;
+  // An approach lasts from its start to its "ended" event, or to the loss
+  // of tracking, or to the next approach.
+  for (const auto& e : r.events) {
+    const bool starts = e.kind == "final_approach" &&
+                        e.message.rfind("final approach on tracking", 0) == 0;
+    const bool ended = e.kind == "final_approach" && e.message.rfind("ended: ", 0) == 0;
+    if (start >= 0 && (starts || ended || e.kind == "lost")) {
+      spans.emplace_back(start, e.time);
+      if (ended && ends) ends->push_back(e.time);
+      start = -1.0;
+    }
+    if (starts) start = e.time;
+  }
+  int n = 0;
+  for (const TickRecord& t : ticks)
+    for (const auto& [a, b] : spans)
+      if (t.time > a + 1e-6 && t.time < b - 1e-6 && t.found < below) ++n;
+  return n;
+}
+
+TEST(FlightLoop, FinalApproachMinRatioKeepsABarrenViewsFewPoints) {
+  std::vector<TickRecord> off_ticks, on_ticks;
+  const auto [off, off_plans] = FlyLabTurn(3, 2, 90.0, &off_ticks);
+  EXPECT_EQ(TicksInApproachesBelow(off, off_ticks, 30, nullptr), 0);
+  const auto [on, on_plans] = FlyLabTurn(3, 2, 90.0, &on_ticks, M_PI / 2, [](FlightOptions* o) {
+    o->final_approach_min_ratio = 0.4;
+  });
+  std::vector<double> ends;
+  EXPECT_GT(TicksInApproachesBelow(on, on_ticks, 30, &ends), 0);
+  EXPECT_EQ(TicksInApproachesBelow(on, on_ticks, 10, nullptr), 0);
+  // The few points take the turn to the goal (in 48 s); without the ratio
+  // it is not reached in the 90 s.
+  EXPECT_FALSE(off.success);
+  EXPECT_TRUE(on.success);
+  // Each "ended" is a frame that fails the test: not good, fewer than 10,
+  // or fewer than 40 % of those attempted (here they end in a loss or at
+  // the goal instead).
+  for (double t_end : ends)
+    for (const TickRecord& t : on_ticks)
+      if (std::abs(t.time - t_end) < 1e-6) {
+        EXPECT_TRUE(t.tracking != "good" || t.found < 10 || t.found < 0.4 * t.attempted)
+            << t.time << ": " << t.tracking << ", " << t.found << " of " << t.attempted;
+      }
 }
 
 }  // namespace

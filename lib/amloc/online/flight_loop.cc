@@ -116,6 +116,9 @@ std::string FlightOptions::Check() const {
   if (final_approach_attempts < 0) return "final_approach_attempts must be >= 0";
   if (final_approach_retry_keyframes < 0) return "final_approach_retry_keyframes must be >= 0";
   if (final_approach_min_found < 0) return "final_approach_min_found must be >= 0";
+  if (!(final_approach_min_ratio >= 0 && final_approach_min_ratio <= 1))
+    return "final_approach_min_ratio must be in [0, 1]";
+  if (final_approach_ratio_min_found < 0) return "final_approach_ratio_min_found must be >= 0";
   if (!(final_approach_distance_m >= 0)) return "final_approach_distance_m must be >= 0";
   if (!(final_approach_slack_s >= 0)) return "final_approach_slack_s must be >= 0";
   if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
@@ -1236,7 +1239,15 @@ struct FlightLoop::Impl {
         } else {
           r = planner.Plan(current_cam, goal_cam, forced);
         }
-        if (r.status == PlanStatus::kGoalReached) {
+        // FlightOptions::final_approach_body_position: the body at the
+        // goal's position, when goal striving has no candidate there, is the
+        // position reached, whatever the camera's distance.
+        const bool body_at_goal =
+            o.final_approach_on_tracking && o.final_approach_body_position &&
+            r.status != PlanStatus::kGoalReached && r.mode == PlanMode::kExploration &&
+            forced != PlanMode::kExploration &&
+            (cur.position - goal.position).norm() <= o.planner_options.goal_tolerance;
+        if (r.status == PlanStatus::kGoalReached || body_at_goal) {
           const double yaw_err = WrapAngle(goal.yaw - cur.yaw);
           if (std::abs(yaw_err) <= o.goal_yaw_tolerance_rad) {
             if (was_final_approach) ++report.final_approaches_completed;
@@ -1656,7 +1667,15 @@ struct FlightLoop::Impl {
   // Whether a final approach on tracking may start now (FlightOptions).
   bool FinalApproachAllowed() const {
     return o.final_approach_on_tracking && tracking == TrackingState::kGood &&
-           found >= o.final_approach_min_found && FinalApproachBudget();
+           FinalApproachPointsOk() && FinalApproachBudget();
+  }
+
+  // Enough points found for a final approach (FlightOptions::
+  // final_approach_min_found, final_approach_min_ratio).
+  bool FinalApproachPointsOk() const {
+    if (found >= o.final_approach_min_found) return true;
+    return o.final_approach_min_ratio > 0 && found >= o.final_approach_ratio_min_found &&
+           attempted > 0 && found >= o.final_approach_min_ratio * attempted;
   }
 
   // The goal's attempts are left, or the map has grown by
@@ -1940,7 +1959,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           // A final approach on tracking: only bad tracking, a collision
           // emergency or its end interrupt it.
           if (!s.final_approach_returning &&
-              (s.tracking != TrackingState::kGood || s.found < o.final_approach_min_found)) {
+              (s.tracking != TrackingState::kGood || !s.FinalApproachPointsOk())) {
             // The loop plans as usual from here (the goal may be reached
             // already); if that finds no safe pose, the vehicle flies back
             // to where the approach started, where Q was what the planner

@@ -236,6 +236,23 @@ struct FlightOptions {
   // exploration goes on building it.
   int final_approach_retry_keyframes = 0;
   int final_approach_min_found = 30;
+  // Fewer found than that will do if they are at least this share of the
+  // points the tracker attempted, and at least final_approach_ratio_min_found
+  // (0: off; session 20). A barely textured wall holds few points, and the
+  // tracker finds most of them (the plain lab at yaw 90 degrees: 12-14 of
+  // 17); an occlusion or a fast turn finds few of many (random seed 10: 16
+  // of 97, lost the next frame).
+  double final_approach_min_ratio = 0.0;
+  int final_approach_ratio_min_found = 10;
+  // The goal's position is reached when the body is within goal_tolerance
+  // of it, as the goal file means it (a body pose), and goal striving has
+  // no candidate there: then the turn toward the goal's yaw (yaw steps that
+  // keep Q >= q_min, else a turn on tracking). Off: the planner's test, on
+  // the camera, camera_offset ahead of the body, which a yaw error beyond 60
+  // degrees (0.2 m and 0.2 m) keeps farther than goal_tolerance from the
+  // goal's camera, so a goal 90 degrees from the last one is never reached
+  // by turning in place (session 20).
+  bool final_approach_body_position = false;
   double final_approach_distance_m = 0.5;
   // An approach (or the flight back) not at its target this long after its
   // reference ends is over too, and the loop plans (s).
