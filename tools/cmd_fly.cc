@@ -56,6 +56,8 @@ struct FlyCliOptions {
   int final_approach_retry_keyframes = online::FlightOptions().final_approach_retry_keyframes;
   double final_approach_min_ratio = online::FlightOptions().final_approach_min_ratio;
   bool final_approach_body_position = false;
+  double final_approach_ratio_max_likelihood =
+      online::FlightOptions().final_approach_ratio_max_likelihood;
   int final_approach_ratio_min_found = online::FlightOptions().final_approach_ratio_min_found;
   bool goal_space_exploration = false;
   bool goal_space_corridor = false;
@@ -198,6 +200,10 @@ void Run(const FlyCliOptions& o) {
   if (!(o.final_approach_min_ratio >= 0 && o.final_approach_min_ratio <= 1))
     throw InputError("--final-approach-min-ratio", "", "final-approach-min-ratio",
                      "must be a share in [0, 1]");
+  if (!(o.final_approach_ratio_max_likelihood >= 0) ||
+      !std::isfinite(o.final_approach_ratio_max_likelihood))
+    throw InputError("--final-approach-ratio-max-likelihood", "",
+                     "final-approach-ratio-max-likelihood", "must be a number >= 0");
   if (o.final_approach_ratio_min_found < 0)
     throw InputError("--final-approach-ratio-min-found", "", "final-approach-ratio-min-found",
                      "must be a count >= 0");
@@ -214,6 +220,8 @@ void Run(const FlyCliOptions& o) {
            o.final_approach_retry_keyframes != d.final_approach_retry_keyframes},
           {"--final-approach-min-ratio", o.final_approach_min_ratio != d.final_approach_min_ratio},
           {"--final-approach-body-position", o.final_approach_body_position},
+          {"--final-approach-ratio-max-likelihood",
+           o.final_approach_ratio_max_likelihood != d.final_approach_ratio_max_likelihood},
           {"--final-approach-ratio-min-found",
            o.final_approach_ratio_min_found != d.final_approach_ratio_min_found}})
       if (changed && !o.final_approach)
@@ -358,6 +366,7 @@ void Run(const FlyCliOptions& o) {
   fo.final_approach_retry_keyframes = o.final_approach_retry_keyframes;
   fo.final_approach_min_ratio = o.final_approach_min_ratio;
   fo.final_approach_body_position = o.final_approach_body_position;
+  fo.final_approach_ratio_max_likelihood = o.final_approach_ratio_max_likelihood;
   fo.final_approach_ratio_min_found = o.final_approach_ratio_min_found;
   fo.planner_options.goal_space_exploration = o.goal_space_exploration;
   fo.planner_options.goal_space_corridor = o.goal_space_corridor;
@@ -651,6 +660,10 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--final-approach-ratio-min-found", o->final_approach_ratio_min_found,
                   "With --final-approach-min-ratio: the least points found even then")
+      ->capture_default_str();
+  sub->add_option("--final-approach-ratio-max-likelihood", o->final_approach_ratio_max_likelihood,
+                  "With --final-approach-min-ratio: only when exploration offers fewer new points "
+                  "than this (its target's likelihood L) as the approach starts")
       ->capture_default_str();
   sub->add_flag("--final-approach-body-position", o->final_approach_body_position,
                 "With --final-approach: the body within the goal tolerance of the goal's position "

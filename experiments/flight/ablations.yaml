@@ -72,11 +72,11 @@
 # (`--final-approach-retry-keyframes 2`): the three a goal has are spent
 # in the first seconds of the plain lab's turn. Session 20 also fixed the
 # final approach at the goal's position (every --final-approach variant).
-# paper-q-fa-subn-rkrb (session 20): -rk, and an approach starts and goes on
+# paper-q-fa-subn-rkr (session 20): -rk, and an approach starts and goes on
 # with fewer than 30 points found if they are 40 % of those the tracker
-# attempted and at least 10 (`--final-approach-min-ratio 0.4`), and the
-# body at the goal's position is the position reached
-# (`--final-approach-body-position`).
+# attempted and at least 10, while exploration offers less than one new
+# point (`--final-approach-min-ratio 0.4`); -rkrb: and the body at the
+# goal's position is the position reached (`--final-approach-body-position`).
 # Flown in session 14 and then removed with their options (no effect on the
 # random worlds 1-100; docs/flight-experiments.md, "Session 14"):
 # paper-q-fa-subn-te (`--turn-exploration`), paper-q-fa-subn-ek
@@ -120,7 +120,8 @@ variants:
   # Session 20: one more final approach each time the map has grown by 2 keyframes.
   paper-q-fa-subn-rk: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2]
   # ... and a barely textured view's few points will do if the tracker finds 40 % of what it
-  # attempts, and the body at the goal's position is the position reached.
+  # attempts (-rkr), and the body at the goal's position is the position reached (-rkrb).
+  paper-q-fa-subn-rkr: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4]
   paper-q-fa-subn-rkrb: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position]
 
 experiments:
@@ -135,7 +136,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
@@ -152,7 +153,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--max-duration, 600, --no-plots]
 
   # The plain lab's turn on six seeds (session 20).
@@ -160,7 +161,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_all:
@@ -168,21 +169,21 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--max-duration, 600, --no-plots]
 
   stairs_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_rich_all:
@@ -190,5 +191,5 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkrb]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]

@@ -1556,58 +1556,110 @@ TEST(FlightLoop, FinalApproachBodyPositionTurnsFromAnyYaw) {
   EXPECT_GT(LargestTurnOnTracking(on_plans), 1.5);
 }
 
-// FlightOptions::final_approach_min_ratio: in the plain lab's first turn
-// (3 attempts and a retry every 2 keyframes) an approach goes on with fewer
-// than 30 points found while they are 40 % of those attempted (and at least
-// 10), and ends only when they are not; with the ratio off, no approach
-// lives through a frame with fewer than 30.
-int TicksInApproachesBelow(const FlightReport& r, const std::vector<TickRecord>& ticks,
-                           int below, std::vector<double>* ends) {
-  std::vector<std::pair<double, double>> spans;
-  double start = -1.0;
-  // An approach lasts from its start to its "ended" event, or to the loss
-  // of tracking, or to the next approach.
+// FlightOptions::final_approach_min_ratio. An approach lasts from its start
+// to its "ended" event, or to the loss of tracking, or to the next one; it
+// is relaxed (may go on with fewer than 30 points) when its start says so.
+struct ApproachSpan {
+  double from = 0.0, to = 0.0;
+  bool relaxed = false, ended = false;
+};
+
+std::vector<ApproachSpan> ApproachSpans(const FlightReport& r) {
+  std::vector<ApproachSpan> spans;
+  std::optional<ApproachSpan> open;
   for (const auto& e : r.events) {
     const bool starts = e.kind == "final_approach" &&
                         e.message.rfind("final approach on tracking", 0) == 0;
     const bool ended = e.kind == "final_approach" && e.message.rfind("ended: ", 0) == 0;
-    if (start >= 0 && (starts || ended || e.kind == "lost")) {
-      spans.emplace_back(start, e.time);
-      if (ended && ends) ends->push_back(e.time);
-      start = -1.0;
+    if (open && (starts || ended || e.kind == "lost")) {
+      open->to = e.time;
+      open->ended = ended;
+      spans.push_back(*open);
+      open.reset();
     }
-    if (starts) start = e.time;
+    if (starts)
+      open = ApproachSpan{e.time, 0.0, e.message.find("exploration offers") != std::string::npos};
   }
-  int n = 0;
-  for (const TickRecord& t : ticks)
-    for (const auto& [a, b] : spans)
-      if (t.time > a + 1e-6 && t.time < b - 1e-6 && t.found < below) ++n;
-  return n;
+  return spans;
 }
 
+// The plain lab's first turn (3 attempts and a retry every 2 keyframes,
+// 90 s): with the ratio 0.4, relaxed approaches go on through frames with
+// fewer than 30 points found, never fewer than 10, and end at a frame below
+// 40 % of those attempted; the others, and every approach with the ratio
+// off, live through no frame with fewer than 30. The lab's +y wall offers
+// exploration nothing (no new point), so approaches there are relaxed.
 TEST(FlightLoop, FinalApproachMinRatioKeepsABarrenViewsFewPoints) {
-  std::vector<TickRecord> off_ticks, on_ticks;
-  const auto [off, off_plans] = FlyLabTurn(3, 2, 90.0, &off_ticks);
-  EXPECT_EQ(TicksInApproachesBelow(off, off_ticks, 30, nullptr), 0);
-  const auto [on, on_plans] = FlyLabTurn(3, 2, 90.0, &on_ticks, M_PI / 2, [](FlightOptions* o) {
-    o->final_approach_min_ratio = 0.4;
-  });
-  std::vector<double> ends;
-  EXPECT_GT(TicksInApproachesBelow(on, on_ticks, 30, &ends), 0);
-  EXPECT_EQ(TicksInApproachesBelow(on, on_ticks, 10, nullptr), 0);
-  // The few points take the turn to the goal (in 48 s); without the ratio
-  // it is not reached in the 90 s.
-  EXPECT_FALSE(off.success);
-  EXPECT_TRUE(on.success);
-  // Each "ended" is a frame that fails the test: not good, fewer than 10,
-  // or fewer than 40 % of those attempted (here they end in a loss or at
-  // the goal instead).
-  for (double t_end : ends)
-    for (const TickRecord& t : on_ticks)
-      if (std::abs(t.time - t_end) < 1e-6) {
-        EXPECT_TRUE(t.tracking != "good" || t.found < 10 || t.found < 0.4 * t.attempted)
-            << t.time << ": " << t.tracking << ", " << t.found << " of " << t.attempted;
+  for (const bool ratio : {false, true}) {
+    std::vector<TickRecord> ticks;
+    const auto [r, plans] = FlyLabTurn(3, 2, 90.0, &ticks, M_PI / 2, [&](FlightOptions* o) {
+      if (ratio) o->final_approach_min_ratio = 0.4;
+    });
+    int relaxed = 0, relaxed_below_30 = 0;
+    for (const ApproachSpan& a : ApproachSpans(r)) {
+      relaxed += a.relaxed;
+      for (const TickRecord& t : ticks) {
+        if (a.ended && std::abs(t.time - a.to) < 1e-6) {
+          if (a.relaxed)
+            EXPECT_TRUE(t.tracking != "good" || t.found < 10 || t.found < 0.4 * t.attempted)
+                << t.time << ": " << t.found << " of " << t.attempted;
+          else
+            EXPECT_TRUE(t.tracking != "good" || t.found < 30) << t.time << ": " << t.found;
+        }
+        if (t.time <= a.from + 1e-6 || t.time >= a.to - 1e-6) continue;
+        if (a.relaxed) {
+          EXPECT_GE(t.found, 10) << t.time;
+          relaxed_below_30 += t.found < 30;
+        } else {
+          EXPECT_GE(t.found, 30) << t.time;
+        }
       }
+    }
+    if (ratio) {
+      EXPECT_GT(relaxed, 0);
+      EXPECT_GT(relaxed_below_30, 0);
+    } else {
+      EXPECT_EQ(relaxed, 0);
+    }
+  }
+}
+
+// FlightOptions::final_approach_ratio_max_likelihood: in the rich lab's
+// first 15 s exploration targets are worth new points (or there is no safe
+// one), so none of the five approaches is relaxed (the first that is comes
+// at 17.6 s); with the gate open (any L) they are.
+TEST(FlightLoop, FinalApproachMinRatioWaitsWhileExplorationCanGrowTheMap) {
+  const sim::World world =
+      sim::LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/lab_rich.yaml");
+  auto relaxed_approaches = [&](double max_likelihood) {
+    ScriptedLink link(world, 1);
+    FlightOptions o = Options(world, 15.0);
+    o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
+    o.localizer.features.seed = 1;
+    o.planner_options.min_quality = 0.2;
+    o.planner_options.improvement_quality = 0.25;
+    o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
+    o.planner_options.exploration_keyframe_angle =
+        o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
+    o.final_approach_on_tracking = true;
+    o.final_approach_retry_keyframes = 2;
+    o.final_approach_min_ratio = 0.4;
+    o.final_approach_ratio_max_likelihood = max_likelihood;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run({Goal{1, world.start_position, world.start_yaw + M_PI / 2},
+                                     Goal{2, world.start_position, world.start_yaw + M_PI}});
+    int n = 0, all = 0;
+    for (const ApproachSpan& a : ApproachSpans(r)) {
+      n += a.relaxed;
+      ++all;
+    }
+    return std::make_pair(n, all);
+  };
+  const auto [gated, gated_all] = relaxed_approaches(1.0);
+  const auto [open, open_all] = relaxed_approaches(1e9);
+  EXPECT_GT(gated_all, 0);
+  EXPECT_EQ(gated, 0);
+  EXPECT_GT(open, 0);
 }
 
 }  // namespace

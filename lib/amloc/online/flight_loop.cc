@@ -119,6 +119,8 @@ std::string FlightOptions::Check() const {
   if (!(final_approach_min_ratio >= 0 && final_approach_min_ratio <= 1))
     return "final_approach_min_ratio must be in [0, 1]";
   if (final_approach_ratio_min_found < 0) return "final_approach_ratio_min_found must be >= 0";
+  if (!(final_approach_ratio_max_likelihood >= 0))
+    return "final_approach_ratio_max_likelihood must be >= 0";
   if (!(final_approach_distance_m >= 0)) return "final_approach_distance_m must be >= 0";
   if (!(final_approach_slack_s >= 0)) return "final_approach_slack_s must be >= 0";
   if (loss_memory_size < 0) return "loss_memory_size must be >= 0";
@@ -495,6 +497,10 @@ struct FlightLoop::Impl {
   // The snapshot's keyframes when the last approach started
   // (final_approach_retry_keyframes).
   size_t final_approach_keyframes = 0;
+  // The current approach may go on with FlightOptions::
+  // final_approach_min_ratio's fewer points (exploration offered less than
+  // final_approach_ratio_max_likelihood new points when it started).
+  bool final_approach_relaxed = false;
   // Where the current final approach started, and whether the vehicle is
   // flying back there (the approach ended on bad tracking).
   BodyPose final_approach_from;
@@ -1176,7 +1182,8 @@ struct FlightLoop::Impl {
     // A final approach on tracking to `target` (FlightOptions::
     // final_approach_on_tracking); `why` gets the attempt's number.
     auto start_final_approach = [&](const BodyPose& target, const std::string& what,
-                                    const std::string& why) {
+                                    const std::string& why, bool relaxed) {
+      final_approach_relaxed = relaxed;
       ++final_approaches_for_goal;
       ++report.final_approaches;
       final_approach = true;
@@ -1284,7 +1291,15 @@ struct FlightLoop::Impl {
                        " rad");
             return;
           }
-          if (FinalApproachAllowed()) {
+          // With final_approach_min_ratio: what exploration offers decides
+          // whether the turn may go on with a barren view's few points.
+          std::optional<PlanResult> explore;
+          bool relaxed = false;
+          if (o.final_approach_on_tracking && o.final_approach_min_ratio > 0) {
+            explore = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
+            relaxed = ExplorationOffersLittle(*explore);
+          }
+          if (FinalApproachAllowed(relaxed)) {
             // No yaw step keeps the predicted Q >= q_min: turn on the
             // SLAM's tracking instead.
             VehicleState s1 = s0;
@@ -1293,10 +1308,13 @@ struct FlightLoop::Impl {
             rec.quality = QualityEvaluator().Quality(end.Inverse());
             start_final_approach(BodyOf(end), ": turn by " + Fixed(yaw_err, 2) + " rad",
                                  "no yaw step keeps Q >= " + Fixed(po.min_quality, 2) +
-                                     ", Q at the goal's yaw " + Fixed(rec.quality, 3));
+                                     ", Q at the goal's yaw " + Fixed(rec.quality, 3) +
+                                     (relaxed ? RelaxedReason(*explore) : ""),
+                                 relaxed);
             return;
           }
-          r = planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
+          r = explore ? std::move(*explore)
+                      : planner.Plan(current_cam, goal_cam, PlanMode::kExploration);
           r.reason = "turning toward the goal's yaw needs exploration: " + r.reason;
         }
         if (r.status == PlanStatus::kNoSafePose &&
@@ -1338,7 +1356,8 @@ struct FlightLoop::Impl {
     if (o.final_approach_on_tracking && r.mode == PlanMode::kExploration &&
         forced != PlanMode::kExploration && goal_left <= o.final_approach_distance_m &&
         goal_left > o.planner_options.goal_tolerance) {
-      const bool allowed = FinalApproachAllowed();
+      const bool relaxed = o.final_approach_min_ratio > 0 && ExplorationOffersLittle(r);
+      const bool allowed = FinalApproachAllowed(relaxed);
       BodyPose end;
       const double free =
           allowed ? FreeRetreat(cur, BodyPose{goal.position, cur.yaw}, plan_radius, &end) : 0.0;
@@ -1351,7 +1370,8 @@ struct FlightLoop::Impl {
         start_final_approach(target, " over " + Fixed(goal_left, 2) + " m",
                              "goal striving has no candidate (" + r.reason +
                                  "), the straight path is free, Q there " +
-                                 Fixed(rec.quality, 3));
+                                 Fixed(rec.quality, 3) + (relaxed ? RelaxedReason(r) : ""),
+                             relaxed);
         return;
       }
       // Why not, in the plan's reason.
@@ -1665,17 +1685,36 @@ struct FlightLoop::Impl {
   }
 
   // Whether a final approach on tracking may start now (FlightOptions).
-  bool FinalApproachAllowed() const {
+  bool FinalApproachAllowed(bool relaxed = false) const {
     return o.final_approach_on_tracking && tracking == TrackingState::kGood &&
-           FinalApproachPointsOk() && FinalApproachBudget();
+           FinalApproachPointsOk(relaxed) && FinalApproachBudget();
   }
 
-  // Enough points found for a final approach (FlightOptions::
-  // final_approach_min_found, final_approach_min_ratio).
-  bool FinalApproachPointsOk() const {
+  // Enough points found for a final approach to start or go on
+  // (FlightOptions::final_approach_min_found; relaxed: also
+  // final_approach_min_ratio's fewer).
+  bool FinalApproachPointsOk(bool relaxed) const {
     if (found >= o.final_approach_min_found) return true;
-    return o.final_approach_min_ratio > 0 && found >= o.final_approach_ratio_min_found &&
-           attempted > 0 && found >= o.final_approach_min_ratio * attempted;
+    return relaxed && o.final_approach_min_ratio > 0 &&
+           found >= o.final_approach_ratio_min_found && attempted > 0 &&
+           found >= o.final_approach_min_ratio * attempted;
+  }
+
+  // Exploration's target would triangulate fewer than
+  // final_approach_ratio_max_likelihood new points (the paper's L): the map
+  // cannot grow there, so the tracking's few points are all the approach
+  // will get. No safe exploration target says nothing of that (in the rich
+  // lab's first seconds there is none, and the view ahead is unmapped, not
+  // barren), so it does not count.
+  bool ExplorationOffersLittle(const PlanResult& explore) const {
+    return explore.mode == PlanMode::kExploration && explore.status == PlanStatus::kOk &&
+           explore.likelihood < o.final_approach_ratio_max_likelihood;
+  }
+
+  std::string RelaxedReason(const PlanResult& explore) const {
+    return "; exploration offers L = " + Fixed(explore.likelihood, 2) + " < " +
+           Fixed(o.final_approach_ratio_max_likelihood, 2) + ": on with " +
+           Fixed(100.0 * o.final_approach_min_ratio, 0) + " % of the points attempted";
   }
 
   // The goal's attempts are left, or the map has grown by
@@ -1959,7 +1998,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           // A final approach on tracking: only bad tracking, a collision
           // emergency or its end interrupt it.
           if (!s.final_approach_returning &&
-              (s.tracking != TrackingState::kGood || !s.FinalApproachPointsOk())) {
+              (s.tracking != TrackingState::kGood ||
+               !s.FinalApproachPointsOk(s.final_approach_relaxed))) {
             // The loop plans as usual from here (the goal may be reached
             // already); if that finds no safe pose, the vehicle flies back
             // to where the approach started, where Q was what the planner
