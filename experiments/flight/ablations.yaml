@@ -156,11 +156,19 @@ experiments:
     variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--max-duration, 600, --no-plots]
 
-  # The plain lab's turn on six seeds (session 20).
+  # The turn in the plain and the rich lab on more seeds (session 20).
   lab360_s20:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
-    seeds: {from: 1, to: 6}
+    seeds: {from: 1, to: 20}
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
+    args: [--max-duration, 600, --no-plots]
+
+  lab360_rich_s20:
+    world: lab_rich
+    world_file: ../../datasets/worlds/lab_rich.yaml
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: {from: 1, to: 10}
     variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--max-duration, 600, --no-plots]
 
