@@ -1404,6 +1404,22 @@ TEST(FlightLoop, NavdataMapHoldsTheKeyframesToTheAltimeter) {
   EXPECT_GT(e_high, 0.1) << e_high << " (off: " << e_off << ", true altimeter: " << e_true << ")";
 }
 
+// The options of `amloc fly --slam features --planner paper
+// --new-keyframe-exploration --min-quality 0.2 --improve-quality 0.25
+// --final-approach --seed 1` (the final approach tests below).
+FlightOptions FinalApproachOptions(const sim::World& world, double max_duration) {
+  FlightOptions o = Options(world, max_duration);
+  o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
+  o.localizer.features.seed = 1;
+  o.planner_options.min_quality = 0.2;
+  o.planner_options.improvement_quality = 0.25;
+  o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
+  o.planner_options.exploration_keyframe_angle =
+      o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
+  o.final_approach_on_tracking = true;
+  return o;
+}
+
 // The final approach suspends the periodic replan, so a target the vehicle
 // does not reach must end it: the 360 degree turn in `lab_rich`, seed 1, as
 // `amloc fly --slam features --planner paper --new-keyframe-exploration
@@ -1420,15 +1436,7 @@ TEST(FlightLoop, FinalApproachNotReachedInTimeEnds) {
   auto fly = [&](double slack) {
     ScriptedLink link(world, 1);
     link.yaw_frozen_from = 5.0;
-    FlightOptions o = Options(world, 25.0);
-    o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
-    o.localizer.features.seed = 1;
-    o.planner_options.min_quality = 0.2;
-    o.planner_options.improvement_quality = 0.25;
-    o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
-    o.planner_options.exploration_keyframe_angle =
-        o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
-    o.final_approach_on_tracking = true;
+    FlightOptions o = FinalApproachOptions(world, 25.0);
     o.final_approach_slack_s = slack;
     FlightLoop loop(&link, o, &world);
     const FlightReport r = loop.Run(goals);
@@ -1467,15 +1475,7 @@ std::pair<FlightReport, std::vector<PlanRecord>> FlyLabTurn(
   const sim::World world = sim::LoadWorld("lab");
   const std::vector<Goal> goals = {Goal{1, world.start_position, world.start_yaw + goal_yaw}};
   ScriptedLink link(world, 1);
-  FlightOptions o = Options(world, max_duration);
-  o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
-  o.localizer.features.seed = 1;
-  o.planner_options.min_quality = 0.2;
-  o.planner_options.improvement_quality = 0.25;
-  o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
-  o.planner_options.exploration_keyframe_angle =
-      o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
-  o.final_approach_on_tracking = true;
+  FlightOptions o = FinalApproachOptions(world, max_duration);
   o.final_approach_attempts = attempts;
   o.final_approach_retry_keyframes = retry_keyframes;
   if (more) more(&o);
@@ -1633,15 +1633,7 @@ TEST(FlightLoop, FinalApproachMinRatioWaitsWhileExplorationCanGrowTheMap) {
       sim::LoadWorld(std::string(AMLOC_SOURCE_DIR) + "/datasets/worlds/lab_rich.yaml");
   auto relaxed_approaches = [&](double max_likelihood) {
     ScriptedLink link(world, 1);
-    FlightOptions o = Options(world, 15.0);
-    o.camera_offset = DefaultSimLinkOptions(1, true, false).drone.vehicle.camera_offset;
-    o.localizer.features.seed = 1;
-    o.planner_options.min_quality = 0.2;
-    o.planner_options.improvement_quality = 0.25;
-    o.planner_options.exploration_keyframe_distance = o.localizer.features.keyframe_distance_m;
-    o.planner_options.exploration_keyframe_angle =
-        o.localizer.features.keyframe_angle_deg * M_PI / 180.0;
-    o.final_approach_on_tracking = true;
+    FlightOptions o = FinalApproachOptions(world, 15.0);
     o.final_approach_retry_keyframes = 2;
     o.final_approach_min_ratio = 0.4;
     o.final_approach_ratio_max_likelihood = max_likelihood;
