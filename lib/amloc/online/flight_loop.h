@@ -242,13 +242,12 @@ struct FlightOptions {
   // tracker finds most of them (the plain lab at yaw 90 degrees: 12-14 of
   // 17); an occlusion or a fast turn finds few of many (random seed 10: 16
   // of 97, lost the next frame).
-  // Only while exploration offers fewer new points than this (its target's
-  // masked likelihood L, the paper's expected count of potential points it
-  // would triangulate; no safe target does not count) when the approach
-  // starts:
-  // a view the map has not reached yet (the rich lab's next turn) has few
-  // points attempted too, and there exploration, not the tracking, is the
-  // way on.
+  // Only while exploration offers fewer new points than
+  // final_approach_ratio_max_likelihood (its target's masked likelihood L,
+  // the paper's expected count of potential points it would triangulate; no
+  // safe target does not count) when the approach starts: a view the map
+  // has not reached yet (the rich lab's next turn) has few points attempted
+  // too, and there exploration, not the tracking, is the way on.
   double final_approach_min_ratio = 0.0;
   int final_approach_ratio_min_found = 10;
   double final_approach_ratio_max_likelihood = 1.0;
