@@ -143,7 +143,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-rkr]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   # The paper's two flights with paper-q-fa-subn-all (session 16), as
