@@ -640,7 +640,8 @@ void Setup(CLI::App& app) {
   sub->add_flag("--final-approach", o->final_approach,
                 "Near the goal, when the predicted Q stops the planner (no yaw step toward the "
                 "goal's yaw keeps Q >= q_min, or no candidate within the last 0.5 m), fly it on "
-                "the SLAM's tracking while at least 30 points are found, instead of exploring "
+                "the SLAM's tracking while at least --final-approach-min-found points are found, "
+                "instead of exploring "
                 "(docs/planning.md, 'Flight extensions')");
   sub->add_option("--final-approach-attempts", o->final_approach_attempts,
                   "With --final-approach: the most approaches per goal")
