@@ -65,6 +65,10 @@ struct FlyCliOptions {
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   bool no_recovery_retreat = false;
+  bool recovery_turn = false;
+  int recovery_turn_yaws = online::FlightOptions().recovery_turn_yaws;
+  double recovery_turn_dwell = online::FlightOptions().recovery_turn_dwell_s;
+  double recovery_turn_delay = online::FlightOptions().recovery_turn_delay_s;
   bool no_accel_bias = false;
   // The flight loop's own defaults, so that --help and FlightOptions agree.
   double avoidance_trigger_margin = online::FlightOptions().avoidance_trigger_margin_m;
@@ -227,6 +231,22 @@ void Run(const FlyCliOptions& o) {
       if (changed && !o.final_approach)
         throw InputError(name, "", name + 2, "needs --final-approach (the approach it changes is off)");
   }
+  if (o.recovery_turn_yaws < 2)
+    throw InputError("--recovery-turn-yaws", "", "recovery-turn-yaws", "must be a count >= 2");
+  if (!(o.recovery_turn_dwell > 0) || !std::isfinite(o.recovery_turn_dwell))
+    throw InputError("--recovery-turn-dwell", "", "recovery-turn-dwell", "must be a time > 0 (s)");
+  if (!(o.recovery_turn_delay >= 0) || !std::isfinite(o.recovery_turn_delay))
+    throw InputError("--recovery-turn-delay", "", "recovery-turn-delay", "must be a time >= 0 (s)");
+  {
+    const FlightOptions d;
+    for (const auto& [name, changed] :
+         {std::pair<const char*, bool>{"--recovery-turn-yaws",
+                                       o.recovery_turn_yaws != d.recovery_turn_yaws},
+          {"--recovery-turn-dwell", o.recovery_turn_dwell != d.recovery_turn_dwell_s},
+          {"--recovery-turn-delay", o.recovery_turn_delay != d.recovery_turn_delay_s}})
+      if (changed && !o.recovery_turn)
+        throw InputError(name, "", name + 2, "needs --recovery-turn (the turn it changes is off)");
+  }
   if (o.paper_rules && o.loss_memory)
     throw InputError("--loss-memory", "", "loss-memory",
                      "contradicts --paper-rules (the paper's rules only)");
@@ -321,6 +341,10 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.recovery_retreat = !o.no_recovery_retreat;
+  fo.recovery_turn = o.recovery_turn;
+  fo.recovery_turn_yaws = o.recovery_turn_yaws;
+  fo.recovery_turn_dwell_s = o.recovery_turn_dwell;
+  fo.recovery_turn_delay_s = o.recovery_turn_delay;
   fo.dead_reckoning_filter.estimate_accel_bias = !o.no_accel_bias;
   fo.hold_damping = o.hold_damping;
   fo.hold_damping_washout_s = o.hold_damping_washout;
@@ -693,6 +717,20 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");
+  sub->add_flag("--recovery-turn", o->recovery_turn,
+                "While lost and holding (no free path to a keyframe, at the recovery target, or "
+                "hovering after the recovery's time-out), turn in place through "
+                "--recovery-turn-yaws yaws, best first by the localization quality Q there, the "
+                "yaw held last (docs/online.md, 'Localization recovery')");
+  sub->add_option("--recovery-turn-yaws", o->recovery_turn_yaws,
+                  "With --recovery-turn: yaws per sweep, evenly spaced from the yaw held")
+      ->capture_default_str();
+  sub->add_option("--recovery-turn-dwell", o->recovery_turn_dwell,
+                  "With --recovery-turn: seconds at each yaw before the next")
+      ->capture_default_str();
+  sub->add_option("--recovery-turn-delay", o->recovery_turn_delay,
+                  "With --recovery-turn: seconds of holding before the first turn")
+      ->capture_default_str();
   sub->add_flag("--no-accel-bias", o->no_accel_bias,
                 "IMU dead reckoning without the accelerometer bias estimated from the visual "
                 "fixes (before session 9; docs/online.md, 'The loop', accelerometer bias)");

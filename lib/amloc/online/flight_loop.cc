@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include <Eigen/Eigenvalues>
 #include <glog/logging.h>
@@ -270,6 +271,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["final_approaches"] = r.final_approaches;
   j["final_approaches_completed"] = r.final_approaches_completed;
   j["recovery_retreats"] = r.recovery_retreats;
+  j["recovery_turns"] = r.recovery_turns;
   j["link_silences"] = r.link_silences;
   j["link_silence_s"] = r.link_silence_s;
   j["initialised"] = r.initialised;
@@ -528,6 +530,15 @@ struct FlightLoop::Impl {
   // Recovery: the time of the last path check, and whether the vehicle holds.
   double recovery_checked_at = -1e30;
   bool recovery_holding = false;
+  // The recovery turn (FlightOptions::recovery_turn): since when the loss's
+  // hold lasts (< 0: not holding), the yaws still to turn to (best first)
+  // and the one being turned to, reached since turn_at_since (< 0: not yet).
+  double hold_since = -1.0;
+  std::vector<double> turn_yaws;
+  bool turn_active = false;
+  double turn_yaw = 0.0;
+  double turn_at_since = -1.0;
+  int turn_sweeps = 0;
   // Gust damping of a lost hold (FlightOptions::hold_damping): active since
   // the hold's first tick; the wash-out (low-pass) of the disturbance.
   bool damping = false;
@@ -1646,6 +1657,65 @@ struct FlightLoop::Impl {
     return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
   }
 
+  bool RecoveryTurns() const { return o.recovery_turn && o.collision_at_body; }
+  // The loss's turn state back to "not holding" (a new loss, relocalised).
+  void ResetRecoveryTurn() {
+    hold_since = -1.0;
+    turn_yaws.clear();
+    turn_active = false;
+    turn_at_since = -1.0;
+    turn_sweeps = 0;
+  }
+  // The yaws of one sweep from the dead-reckoned pose: recovery_turn_yaws
+  // evenly spaced from the yaw held, that one last, the others by Q of the
+  // camera there on the current map (higher first; equal Q: the smaller
+  // turn first). Q knows the map's points, their viewing angle and scale,
+  // not what hides them: the yaw held is where they were not found.
+  void PlanRecoveryTurn(const BodyPose& cur) {
+    const int n = o.recovery_turn_yaws;
+    std::vector<std::tuple<double, double, double>> ranked;  // (-Q, |turn|, yaw)
+    for (int k = 1; k < n; ++k) {
+      const double turn = WrapAngle(2.0 * M_PI * k / n);
+      const double yaw = WrapAngle(cur.yaw + turn);
+      double q = 0.0;
+      if (evaluator) q = QualityEvaluator().Quality(CamPose(BodyPose{cur.position, yaw}).Inverse());
+      ranked.emplace_back(-q, std::abs(turn), yaw);
+    }
+    std::stable_sort(ranked.begin(), ranked.end());
+    turn_yaws.clear();
+    for (const auto& [nq, t, yaw] : ranked) turn_yaws.push_back(yaw);
+    turn_yaws.push_back(cur.yaw);
+    ++turn_sweeps;
+  }
+  // While lost and holding, with FlightOptions::recovery_turn: zero velocity
+  // and the yaw toward the sweep's current yaw (HoldCommand before the delay).
+  VelocityCommand RecoveryTurnCommand(double now) {
+    if (hold_since < 0) hold_since = now;
+    if (!has_estimate || now - hold_since < o.recovery_turn_delay_s) return HoldCommand();
+    const BodyPose cur = DrPose();
+    if (turn_active) {
+      if (turn_at_since < 0 &&
+          std::abs(WrapAngle(turn_yaw - cur.yaw)) <= o.recovery_turn_tolerance_rad)
+        turn_at_since = now;
+      if (turn_at_since >= 0 && now - turn_at_since >= o.recovery_turn_dwell_s) turn_active = false;
+    }
+    if (!turn_active) {
+      if (turn_yaws.empty()) PlanRecoveryTurn(cur);
+      turn_yaw = turn_yaws.front();
+      turn_yaws.erase(turn_yaws.begin());
+      turn_active = true;
+      turn_at_since = -1.0;
+      ++report.recovery_turns;
+      const int n = o.recovery_turn_yaws;
+      Event("recovery", "turning in place to yaw " + Fixed(turn_yaw, 2) + " rad (" +
+                            std::to_string(n - int(turn_yaws.size())) + " of " + std::to_string(n) +
+                            " of sweep " + std::to_string(turn_sweeps) + ")");
+    }
+    VelocityCommand c;
+    c.yaw_rate = o.kp_yaw * WrapAngle(turn_yaw - cur.yaw);
+    return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
+  }
+
   // Gust damping while lost and holding (FlightOptions::hold_damping), a
   // disturbance observer on the IMU: what moved the vehicle beyond the last
   // command, d = v_DR - c_prev (world; a gust, the coast into the hold, the
@@ -1980,6 +2050,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
           s.SetPhase(Phase::kRecover, "toward the closest keyframe on dead reckoning");
           s.recovery_holding = false;
           s.recovery_retreating = false;
+          s.ResetRecoveryTurn();
           s.CheckRecoveryPath(true);
           cmd = s.Control();
           break;
@@ -2067,7 +2138,9 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
             s.recovery_retreating = false;
             s.EnterMode("recover_hold");
           }
-          cmd = s.recovery_holding ? s.HoldCommand() : s.Control();
+          cmd = !s.recovery_holding ? s.Control()
+                : s.RecoveryTurns()  ? s.RecoveryTurnCommand(now)
+                                     : s.HoldCommand();
         } else {
           s.EnterMode("hover");
           s.SetPhase(Phase::kHover, "recovery timed out, hovering");
@@ -2083,6 +2156,8 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         } else if (now - s.lost_since > o.lost_land_timeout_s) {
           s.report.end_reason = "localization lost";
           s.SetPhase(Phase::kLand, "no relocalisation within " + Fixed(o.lost_land_timeout_s, 0) + " s");
+        } else if (s.RecoveryTurns()) {
+          cmd = s.RecoveryTurnCommand(now);
         }
         break;
       }

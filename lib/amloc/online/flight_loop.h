@@ -483,6 +483,22 @@ struct FlightOptions {
   bool recovery_retreat = true;
   double recovery_retreat_min_m = 0.15;
   double recovery_check_period_s = 0.5;
+  // recovery_turn (our addition, session 21, off by default): while lost and
+  // holding (recover_hold, a recovery target reached while still lost, the
+  // hover after a timed-out recovery), once recovery_turn_delay_s have
+  // passed, turn in place through recovery_turn_yaws yaws evenly spaced from
+  // the yaw held (that one last), best first by the localization quality Q
+  // of the camera there on the current map; dwell recovery_turn_dwell_s at
+  // each (within recovery_turn_tolerance_rad); after the last, the sweep
+  // starts again. Needs collision_at_body (a turn then does not move the
+  // collision ball). Why: the vehicle used to hold where it lost tracking
+  // until it landed, facing the view that had lost it (a barren wall, a near
+  // obstacle hiding the map).
+  bool recovery_turn = false;
+  int recovery_turn_yaws = 8;              // >= 2
+  double recovery_turn_dwell_s = 1.5;      // > 0
+  double recovery_turn_delay_s = 1.0;      // >= 0
+  double recovery_turn_tolerance_rad = 0.1;
   double recovery_timeout_s = 10.0;
   double lost_land_timeout_s = 30.0;
   double silence_hold_s = 0.5;
@@ -606,6 +622,8 @@ struct FlightReport {
   // Recoveries that retreated along the flown trajectory
   // (FlightOptions::recovery_retreat).
   int64_t recovery_retreats = 0;
+  // Yaws turned to while lost and holding (FlightOptions::recovery_turn).
+  int64_t recovery_turns = 0;
   int64_t link_silences = 0;
   double link_silence_s = 0.0;
   bool initialised = false;
