@@ -217,6 +217,18 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("needs --final-approach"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --recovery-turn --recovery-turn-yaws 1 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--recovery-turn-yaws"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --recovery-turn --recovery-turn-dwell 0 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--recovery-turn-dwell"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --recovery-turn-delay 2 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("needs --recovery-turn"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --world lab --imu-consistency-window -1 -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--imu-consistency-window"), std::string::npos) << r.err;

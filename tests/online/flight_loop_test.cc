@@ -65,11 +65,22 @@ class ScriptedLink : public DroneLink {
   // A frozen video feed: frames captured in [freeze_from, freeze_to) carry
   // the features of the last frame before it (the same image, new times).
   double freeze_from = 1e30, freeze_to = 1e30;
+  // From blank_sector_from on, frames whose camera axis (true heading) lies
+  // within blank_sector_half_width of blank_sector_yaw carry no features: a
+  // view that loses tracking and keeps it lost (a barren wall).
+  double blank_sector_from = 1e30, blank_sector_yaw = 0.0, blank_sector_half_width = 0.0;
   std::vector<LinkFrame> PollFrames() override {
     auto frames = sim_.PollFrames();
     if (Dark()) return {};
     for (auto& f : frames) {
       if (f.capture_time >= blank_from && f.capture_time < blank_to) f.features.clear();
+      if (f.capture_time >= blank_sector_from && f.has_truth) {
+        const Eigen::Vector3d axis =
+            f.true_cam_from_world.rotation.inverse() * Eigen::Vector3d::UnitZ();
+        if (std::abs(sim::WrapAngle(std::atan2(axis.y(), axis.x()) - blank_sector_yaw)) <
+            blank_sector_half_width)
+          f.features.clear();
+      }
       if (f.capture_time >= freeze_from && f.capture_time < freeze_to && frozen_)
         f.features = frozen_->features;
       else if (f.capture_time < freeze_from)
@@ -736,6 +747,49 @@ TEST(FlightLoop, LostForeverHoversThenLands) {
   ASSERT_GE(seq.size(), 3u);
   EXPECT_EQ(std::vector<std::string>(seq.end() - 3, seq.end()), tail);
   EXPECT_TRUE(r.landed);
+}
+
+// Lost in a view that stays blank (the camera within 0.6 rad of the start's
+// heading, from 8 s on): the hold keeps that yaw and lands after
+// lost_land_timeout_s; the recovery turn turns in place to a yaw that sees
+// the map, relocalises there, and the vehicle does not move while it turns.
+TEST(FlightLoop, RecoveryTurnRelocalisesWhereTheHoldCannot) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto fly = [&](bool turn, std::vector<TickRecord>* ticks) {
+    ScriptedLink link(world, 4);
+    link.blank_sector_from = 8.0;
+    link.blank_sector_yaw = world.start_yaw;
+    link.blank_sector_half_width = 0.6;
+    FlightOptions o = Options(world, 60);
+    o.recovery_turn = turn;
+    FlightLoop loop(&link, o, &world);
+    const FlightReport r = loop.Run(NearGoal());
+    if (ticks) *ticks = loop.ticks();
+    return r;
+  };
+  const FlightReport hold = fly(false, nullptr);
+  EXPECT_EQ(hold.end_reason, "localization lost");
+  EXPECT_EQ(hold.recoveries_successful, 0);
+  EXPECT_EQ(hold.recovery_turns, 0);
+  std::vector<TickRecord> ticks;
+  const FlightReport turn = fly(true, &ticks);
+  EXPECT_NE(turn.end_reason, "localization lost");
+  EXPECT_GE(turn.recovery_turns, 1);
+  EXPECT_GE(turn.recoveries_successful, 1);
+  // The first loss: lost from its first tick to the relocalisation; the
+  // vehicle's true position over the turn, and the yaw it relocalised at.
+  size_t i0 = 0;
+  while (i0 < ticks.size() && ticks[i0].tracking != "lost") ++i0;
+  ASSERT_LT(i0, ticks.size());
+  size_t i1 = i0;
+  while (i1 < ticks.size() && ticks[i1].tracking == "lost") ++i1;
+  ASSERT_LT(i1, ticks.size()) << "never relocalised";
+  double moved = 0.0;
+  for (size_t i = i0; i < i1; ++i)
+    moved = std::max(moved, (ticks[i].true_position - ticks[i0].true_position).norm());
+  // The coast into the hold (the vehicle stops from flight speed) is all.
+  EXPECT_LT(moved, 0.25);
+  EXPECT_GE(std::abs(sim::WrapAngle(ticks[i1].true_yaw - world.start_yaw)), 0.6);
 }
 
 TEST(FlightLoop, HooksPauseTakeOverAndStop) {
