@@ -64,6 +64,7 @@ struct FlyCliOptions {
   double goal_space_distance = 1.0;
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
+  bool keyframes_when_good = false;
   bool no_recovery_retreat = false;
   bool recovery_turn = false;
   int recovery_turn_yaws = online::FlightOptions().recovery_turn_yaws;
@@ -340,6 +341,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.kind = o.slam;
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
+  fo.localizer.features.keyframes_when_good_only = o.keyframes_when_good;
   fo.recovery_retreat = !o.no_recovery_retreat;
   fo.recovery_turn = o.recovery_turn;
   fo.recovery_turn_yaws = o.recovery_turn_yaws;
@@ -714,6 +716,10 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "Track without the soft IMU pose prior in the pose refinement (--slam features: "
                 "the tracker before session 6; --slam orb: before session 17; docs/online.md)");
+  sub->add_flag("--keyframes-when-good", o->keyframes_when_good,
+                "--slam features: a keyframe only while tracking is good (PTAM's rule); by "
+                "default a fall of the points found makes one while tracking is poor too "
+                "(docs/online.md, 'SLAM')");
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");

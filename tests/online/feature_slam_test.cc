@@ -125,6 +125,42 @@ TEST(FeatureSlam, LosesTrackingFacingABlankWallAndRelocalisesOnReturn) {
   EXPECT_GE(slam.stats().relocalisations, 1);
 }
 
+// Four in five of the frame's features hidden (an occlusion: the map's
+// points still project into the image) after 1 s of hovering: the found
+// count falls to about a fifth of what is attempted, tracking is poor, and
+// by default that fall makes a keyframe in the poor state; with
+// keyframes_when_good_only (PTAM's rule) none.
+TEST(FeatureSlam, KeyframesWhenGoodOnlyMakesNoneWhileTrackingIsPoor) {
+  const sim::World world = sim::LoadWorld("stairs");
+  auto occluded = [&](bool good_only, int* poor_frames) {
+    Rig rig(world);
+    FeatureSlamOptions o;
+    o.keyframes_when_good_only = good_only;
+    FeatureSlam slam(rig.link.camera(), o);
+    Initialise(&rig, &slam);
+    int poor_keyframes = 0;
+    *poor_frames = 0;
+    for (auto f : rig.Fly(VelocityCommand(), 3.0)) {
+      if (f.capture_time > rig.link.Now() - 2.0) {
+        std::vector<LinkFeature> kept;
+        for (size_t k = 0; k < f.features.size(); k += 5) kept.push_back(f.features[k]);
+        f.features = kept;
+      }
+      const auto r = slam.Track(f, std::nullopt);
+      if (r.state == slam::TrackingState::kPoor) {
+        ++*poor_frames;
+        if (r.keyframe) ++poor_keyframes;
+      }
+    }
+    return poor_keyframes;
+  };
+  int poor_default = 0, poor_good_only = 0;
+  EXPECT_GE(occluded(false, &poor_default), 1);
+  EXPECT_GE(poor_default, 5);
+  EXPECT_EQ(occluded(true, &poor_good_only), 0);
+  EXPECT_GE(poor_good_only, 5);
+}
+
 // A second initialisation keyframe 10 % too far from the first (a dead
 // reckoning that overestimated the baseline) gives a map 1.1 times too
 // large; Rescale(1 / 1.1) about the first camera centre puts every keyframe

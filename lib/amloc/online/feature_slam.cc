@@ -271,6 +271,7 @@ slam::TrackingState FeatureSlam::Classify(int found, int attempted) const {
 bool FeatureSlam::NeedKeyframe(const Rigid3d& cam_from_world, int found) const {
   if (frames_since_keyframe_ < options_.min_frames_between_keyframes) return false;
   if (state_ == slam::TrackingState::kLost) return false;
+  if (options_.keyframes_when_good_only && state_ != slam::TrackingState::kGood) return false;
   if (found < options_.keyframe_tracked_ratio * last_keyframe_found_) return true;
   if (state_ != slam::TrackingState::kGood) return false;
   const Eigen::Vector3d c = cam_from_world.CentreOfCamFromWorld();

@@ -92,6 +92,12 @@ struct FeatureSlamOptions {
   int min_frames_between_keyframes = 3;
   int max_frames_between_keyframes = 40;
   double keyframe_tracked_ratio = 0.75;
+  // PTAM's rule (session 21, off by default): a keyframe only while the
+  // state is good. Without it a fall of the found count below
+  // keyframe_tracked_ratio makes one in the poor state too, where a wrong
+  // pose with few inliers (lab_rich seed 3 of session 20) then grows the map
+  // from that pose.
+  bool keyframes_when_good_only = false;
   double keyframe_distance_m = 0.4;
   double keyframe_angle_deg = 15.0;
   // Triangulation of new points.
