@@ -493,11 +493,14 @@ struct FlightOptions {
   // starts again. Needs collision_at_body (a turn then does not move the
   // collision ball). Why: the vehicle used to hold where it lost tracking
   // until it landed, facing the view that had lost it (a barren wall, a near
-  // obstacle hiding the map).
+  // obstacle hiding the map). The delay outlasts the simulator's occlusions
+  // (0.2-2 s), after which holding relocalises by itself; a first version
+  // turned after 1 s, and that turn's first tenths of a radian changed the
+  // rest of flights that would have relocalised anyway.
   bool recovery_turn = false;
   int recovery_turn_yaws = 8;              // >= 2
   double recovery_turn_dwell_s = 1.5;      // > 0
-  double recovery_turn_delay_s = 1.0;      // >= 0
+  double recovery_turn_delay_s = 2.5;      // >= 0
   double recovery_turn_tolerance_rad = 0.1;
   double recovery_timeout_s = 10.0;
   double lost_land_timeout_s = 30.0;
