@@ -232,6 +232,9 @@ void Run(const FlyCliOptions& o) {
       if (changed && !o.final_approach)
         throw InputError(name, "", name + 2, "needs --final-approach (the approach it changes is off)");
   }
+  if (o.keyframes_when_good && o.slam != "features")
+    throw InputError("--keyframes-when-good", "", "keyframes-when-good",
+                     "is an option of --slam features (the ORB front end keeps its own rule)");
   if (o.recovery_turn_yaws < 2)
     throw InputError("--recovery-turn-yaws", "", "recovery-turn-yaws", "must be a count >= 2");
   if (!(o.recovery_turn_dwell > 0) || !std::isfinite(o.recovery_turn_dwell))
