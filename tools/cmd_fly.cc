@@ -722,7 +722,7 @@ void Setup(CLI::App& app) {
   sub->add_flag("--keyframes-when-good", o->keyframes_when_good,
                 "--slam features: a keyframe only while tracking is good (PTAM's rule); by "
                 "default a fall of the points found makes one while tracking is poor too "
-                "(docs/online.md, 'SLAM')");
+                "(docs/online.md, 'Localization', Keyframes)");
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");
