@@ -1657,7 +1657,7 @@ struct FlightLoop::Impl {
     return ClampVelocity(c, o.max_speed, o.max_vertical_speed, o.max_yaw_rate);
   }
 
-  bool RecoveryTurns() const { return o.recovery_turn && o.collision_at_body; }
+  bool RecoveryTurnOn() const { return o.recovery_turn && o.collision_at_body; }
   // The loss's turn state back to "not holding" (a new loss, relocalised).
   void ResetRecoveryTurn() {
     hold_since = -1.0;
@@ -2139,7 +2139,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
             s.EnterMode("recover_hold");
           }
           cmd = !s.recovery_holding ? s.Control()
-                : s.RecoveryTurns()  ? s.RecoveryTurnCommand(now)
+                : s.RecoveryTurnOn()  ? s.RecoveryTurnCommand(now)
                                      : s.HoldCommand();
         } else {
           s.EnterMode("hover");
@@ -2156,7 +2156,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
         } else if (now - s.lost_since > o.lost_land_timeout_s) {
           s.report.end_reason = "localization lost";
           s.SetPhase(Phase::kLand, "no relocalisation within " + Fixed(o.lost_land_timeout_s, 0) + " s");
-        } else if (s.RecoveryTurns()) {
+        } else if (s.RecoveryTurnOn()) {
           cmd = s.RecoveryTurnCommand(now);
         }
         break;
