@@ -132,7 +132,6 @@ variants:
   # Session 21: PTAM's keyframe rule in the feature SLAM (`amloc fly
   # --keyframes-when-good`): no keyframe while tracking is poor.
   paper-q-fa-subn-kg: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --keyframes-when-good]
-  paper-q-fa-subn-rkr-kg: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --keyframes-when-good]
   paper-q-fa-subn-rkrb-rt-kg: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position, --recovery-turn, --keyframes-when-good]
 
 experiments:
@@ -147,14 +146,14 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   # The paper's two flights with paper-q-fa-subn-all (session 16), as
@@ -164,7 +163,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--max-duration, 600, --no-plots]
 
   # The turn in the plain and the rich lab on more seeds (session 20).
@@ -172,7 +171,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 20}
-    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_s20:
@@ -180,7 +179,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 10}
-    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_all:
@@ -188,21 +187,21 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--max-duration, 600, --no-plots]
 
   stairs_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_rich_all:
@@ -210,5 +209,5 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkr-kg, paper-q-fa-subn-rkrb-rt-kg]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
