@@ -777,7 +777,7 @@ TEST(FlightLoop, RecoveryTurnRelocalisesWhereTheHoldCannot) {
   EXPECT_GE(turn.recovery_turns, 1);
   EXPECT_GE(turn.recoveries_successful, 1);
   // The first loss: lost from its first tick to the relocalisation; the
-  // vehicle's true position over the turn, and the yaw it relocalised at.
+  // vehicle's true position over the turn.
   size_t i0 = 0;
   while (i0 < ticks.size() && ticks[i0].tracking != "lost") ++i0;
   ASSERT_LT(i0, ticks.size());
@@ -789,7 +789,18 @@ TEST(FlightLoop, RecoveryTurnRelocalisesWhereTheHoldCannot) {
     moved = std::max(moved, (ticks[i].true_position - ticks[i0].true_position).norm());
   // The coast into the hold (the vehicle stops from flight speed) is all.
   EXPECT_LT(moved, 0.25);
-  EXPECT_GE(std::abs(sim::WrapAngle(ticks[i1].true_yaw - world.start_yaw)), 0.6);
+  // The first turn waits recovery_turn_delay_s into the hold and comes
+  // before the relocalisation (the sector stays blank: holding alone never
+  // relocalises, above).
+  double first_turn = -1.0;
+  for (const auto& e : turn.events)
+    if (e.kind == "recovery" && e.message.rfind("turning in place", 0) == 0) {
+      first_turn = e.time;
+      break;
+    }
+  ASSERT_GE(first_turn, 0.0);
+  EXPECT_GE(first_turn, ticks[i0].time + FlightOptions().recovery_turn_delay_s - 0.15);
+  EXPECT_LT(first_turn, ticks[i1].time);
 }
 
 TEST(FlightLoop, HooksPauseTakeOverAndStop) {
