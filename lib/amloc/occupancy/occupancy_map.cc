@@ -176,6 +176,10 @@ std::string OccupancyOptions::Check() const {
     s << "initial_free_probability must be in (0, 0.5); ";
   if (!(keyframe_free_radius >= 0.0)) s << "keyframe_free_radius must be >= 0; ";
   if (!keyframe_free_centre_in_cam.allFinite()) s << "keyframe_free_centre_in_cam must be finite; ";
+  if (view_carving) {
+    const std::string v = view_carving_params.Check();
+    if (!v.empty()) s << "view_carving_params: " << v;
+  }
   return s.str();
 }
 
@@ -390,6 +394,7 @@ void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
     rays[i] = f.point3D_id;
   }
   if (!ends.empty()) InsertScan(kf.Centre(), ends);
+  if (options_.view_carving) CarveView(map, kf, {});
   if (options_.keyframe_free_radius > 0.0)
     CarveFreeBall(options_.keyframe_free_centre_in_cam.isZero()
                       ? kf.Centre()
@@ -436,6 +441,36 @@ size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius)
   return n;
 }
 
+void OccupancyMap::CarveView(const Map& map, const Keyframe& kf, const std::vector<char>& is_new) {
+  const auto cam = map.cameras().find(kf.camera_id);
+  if (cam == map.cameras().end()) return;
+  std::vector<ViewVertex> vertices;
+  for (size_t i = 0; i < kf.features.size(); ++i) {
+    const Feature& f = kf.features[i];
+    if (!f.IsMapped() || !map.HasPoint(f.point3D_id)) continue;
+    vertices.push_back({f.xy, map.point(f.point3D_id).xyz, is_new.empty() || is_new[i] != 0});
+  }
+  ViewCarvingParams params = options_.view_carving_params;
+  params.max_range = options_.max_range;
+  const ViewCarvingResult carved =
+      ViewCarvingCells(cam->second, kf.cam_from_world, vertices, params, options_.resolution);
+  num_view_triangles_ += carved.triangles_kept;
+  if (carved.cells.empty()) return;
+  auto& tree = impl_->tree;
+  const float delta = static_cast<float>(Logit(options_.prob_miss));
+  for (const Eigen::Vector3i& idx : carved.cells) {
+    const Eigen::Vector3i k = idx.array() + kKeyOffset;
+    if ((k.array() < 0).any() || (k.array() >= 2 * kKeyOffset).any()) continue;
+    const octomap::OcTreeKey key(k.x(), k.y(), k.z());
+    const octomap::OcTreeNode* node = tree.search(key);
+    if (node && node->getOccupancy() > options_.occupancy_threshold) continue;
+    tree.updateNode(key, delta, /*lazy_eval=*/true);
+    if (options_.free_subcells) impl_->OrMask(idx, kAllSubcells);
+    ++num_view_cells_;
+  }
+  tree.updateInnerOccupancy();
+}
+
 size_t OccupancyMap::InsertKeyframes(const Map& map) {
   size_t n = 0, late = 0;
   std::vector<Eigen::Vector3d> ends;
@@ -450,14 +485,18 @@ size_t OccupancyMap::InsertKeyframes(const Map& map) {
     ends.clear();
     std::vector<point3D_t>& rays = it->second;
     if (rays.size() < kf.features.size()) rays.resize(kf.features.size(), kInvalidPoint3DId);
+    std::vector<char> is_new;
+    if (options_.view_carving) is_new.assign(kf.features.size(), 0);
     for (size_t i = 0; i < kf.features.size(); ++i) {
       const Feature& f = kf.features[i];
       if (!f.IsMapped() || rays[i] == f.point3D_id || !map.HasPoint(f.point3D_id)) continue;
       rays[i] = f.point3D_id;
       ends.push_back(map.point(f.point3D_id).xyz);
+      if (options_.view_carving) is_new[i] = 1;
     }
     if (ends.empty()) continue;
     InsertScan(kf.Centre(), ends);
+    if (options_.view_carving) CarveView(map, kf, is_new);
     late += ends.size();
   }
   num_late_rays_ += late;
@@ -557,6 +596,8 @@ OccupancyStats OccupancyMap::Stats() const {
   s.num_rays_inserted = num_rays_;
   s.num_late_rays_inserted = num_late_rays_;
   s.num_subcell_masks = impl_->masks.size();
+  s.num_view_triangles = num_view_triangles_;
+  s.num_view_carved_cells = num_view_cells_;
   return s;
 }
 

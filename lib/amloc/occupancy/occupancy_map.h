@@ -76,6 +76,7 @@
 #include "amloc/geometry/rigid3.h"
 #include "amloc/map/map.h"
 #include "amloc/occupancy/gravity_frame.h"
+#include "amloc/occupancy/view_carving.h"
 
 namespace amloc {
 
@@ -118,6 +119,15 @@ struct OccupancyOptions {
   // free cells in collision queries (see the header; off: the paper's cell
   // test).
   bool free_subcells = false;
+  // View carving (view_carving.h; our addition, session 22; off by default):
+  // each inserted keyframe also carves the viewing cones of the Delaunay
+  // triangles between its mapped observations, up to their planes minus a
+  // margin (cells wholly inside, once per keyframe: logit(prob_miss), every
+  // sub-cell; occupied cells keep their value). Points a keyframe observes
+  // later carve the triangles they are a vertex of. view_carving.max_range
+  // is replaced by max_range.
+  bool view_carving = false;
+  ViewCarvingParams view_carving_params;
 
   // Human-readable problems ("" if fine).
   std::string Check() const;
@@ -141,6 +151,10 @@ struct OccupancyStats {
   size_t num_late_rays_inserted = 0;
   // Cells with a sub-cell mask (options.free_subcells; 0 when off).
   size_t num_subcell_masks = 0;
+  // View carving (options.view_carving; 0 when off): triangles kept as seen
+  // surface, and cell updates they made.
+  size_t num_view_triangles = 0;
+  size_t num_view_carved_cells = 0;
 };
 
 // The unverified part of a free cell (see the header): the sub-cells, bit
@@ -244,6 +258,10 @@ class OccupancyMap {
   // The ray's origin and end (clipped to max_range) lie inside the tree's
   // key range (+-2^15 cells), where OctoMap takes a ray.
   bool InTree(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) const;
+  // options.view_carving: carves keyframe `kf`'s view (see view_carving.h);
+  // is_new (per feature index, empty: all) marks the observations not
+  // carved from before.
+  void CarveView(const Map& map, const Keyframe& kf, const std::vector<char>& is_new);
   std::unique_ptr<Impl> impl_;
   OccupancyOptions options_;
   // Keyframe id -> per feature index, the point its ray was inserted to
@@ -251,6 +269,8 @@ class OccupancyMap {
   std::map<keyframe_t, std::vector<point3D_t>> inserted_keyframes_;
   size_t num_rays_ = 0;
   size_t num_late_rays_ = 0;
+  size_t num_view_triangles_ = 0;
+  size_t num_view_cells_ = 0;
 };
 
 // A dense copy of the cell probabilities inside an axis-aligned box of cells,

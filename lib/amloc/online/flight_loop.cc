@@ -315,6 +315,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["frames_processed"] = r.frames_processed;
   j["frames_late"] = r.frames_late;
   j["snapshots_written"] = r.snapshots_written;
+  j["view_carved_cells"] = r.view_carved_cells;
   nlohmann::json ev = nlohmann::json::array();
   for (const auto& e : r.events) ev.push_back({{"time", e.time}, {"kind", e.kind}, {"message", e.message}});
   j["events"] = ev;
@@ -2285,6 +2286,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   Map final_map = s.localizer->initialised() ? s.localizer->MapSnapshot() : Map();
   r.map_keyframes = final_map.keyframes().size();
   r.map_points = final_map.points().size();
+  r.view_carved_cells = int64_t(s.occupancy.Stats().num_view_carved_cells);
   std::map<keyframe_t, Eigen::Vector3d> true_centres;
   for (const auto& [id, kf] : final_map.keyframes()) {
     if (kf.name.rfind("frame_", 0) != 0) continue;

@@ -669,6 +669,9 @@ struct FlightReport {
   LocalizerStats localizer_stats;
   int64_t frames_received = 0, frames_processed = 0, frames_late = 0;
   int64_t snapshots_written = 0;
+  // OccupancyOptions::view_carving: cell updates the keyframes' views made
+  // (0 when off).
+  int64_t view_carved_cells = 0;
   std::vector<FlightEvent> events;
 };
 
