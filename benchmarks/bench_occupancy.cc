@@ -19,12 +19,17 @@
 // around the first keyframe and 10,000 ball queries in it, each with the
 // option off (the cell test, argument 0) and on (argument 1).
 //
+// View carving (session 22, OccupancyOptions::view_carving): the one-shot
+// build of the 100-keyframe snapshot with it off (argument 0) and on (1),
+// in that room (64,000 landmarks) and in one with 4,000.
+//
 //   build/bin/bench_occupancy --benchmark_counters_tabular=true
 #include <map>
 #include <memory>
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 
 #include <octomap/OcTree.h>
 
@@ -43,13 +48,13 @@ struct Growth {
   size_t shared = 0;  // observations of the older keyframes of those points
 };
 
-const Growth& GetGrowth(int keyframes) {
-  static std::map<int, std::unique_ptr<Growth>> cache;
-  auto& slot = cache[keyframes];
+const Growth& GetGrowth(int keyframes, int landmarks = 64000) {
+  static std::map<std::pair<int, int>, std::unique_ptr<Growth>> cache;
+  auto& slot = cache[{keyframes, landmarks}];
   if (!slot) {
     slot = std::make_unique<Growth>();
     SynthOptions so;
-    so.num_landmarks = 64000;
+    so.num_landmarks = landmarks;
     so.num_keyframes = keyframes;
     so.full_turn = true;
     so.keep_truth = false;
@@ -178,6 +183,25 @@ void BM_BuildFromMap(benchmark::State& state) {
   state.counters["subcell_masks"] = double(masks);
 }
 BENCHMARK(BM_BuildFromMap)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_BuildFromMapViewCarving(benchmark::State& state) {
+  const Growth& g = GetGrowth(100, int(state.range(1)));
+  OccupancyOptions oo;
+  oo.view_carving = state.range(0) != 0;
+  OccupancyStats st;
+  for (auto _ : state) {
+    OccupancyMap occ = OccupancyMap::FromMap(g.full, oo);
+    st = occ.Stats();
+    benchmark::DoNotOptimize(st);
+  }
+  state.counters["observations"] = double(Observations(g.full));
+  state.counters["view_triangles"] = double(st.num_view_triangles);
+  state.counters["view_cells"] = double(st.num_view_carved_cells);
+  state.counters["free_m3"] = st.free_volume;
+}
+BENCHMARK(BM_BuildFromMapViewCarving)
+    ->Args({0, 64000})->Args({1, 64000})->Args({0, 4000})->Args({1, 4000})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_FieldQueries(benchmark::State& state) {
   const Growth& g = GetGrowth(100);

@@ -27,6 +27,7 @@ struct PlanCliOptions {
   std::string quality_source = "paper";
   double resolution = 0.1;
   bool free_subcells = false;
+  bool view_carving = false;
   double radius = 0.3;
   int top = 5;
   int threads = 0;
@@ -96,6 +97,7 @@ void Run(const PlanCliOptions& o) {
   OccupancyOptions oo;
   oo.resolution = o.resolution;
   oo.free_subcells = o.free_subcells;
+  oo.view_carving = o.view_carving;
   oo.vehicle_radius = o.radius;
   oo.keyframe_free_radius = o.radius;
   if (!oo.Check().empty()) throw InputError("amloc plan", "", "", oo.Check());
@@ -103,6 +105,10 @@ void Run(const PlanCliOptions& o) {
     throw InputError("--free-subcells", "", "",
                      "needs the OctoMap built from the map: a .bt file (--octomap) keeps no "
                      "sub-cell masks");
+  if (o.view_carving && !o.octomap.empty())
+    throw InputError("--view-carving", "", "",
+                     "carves while building the OctoMap from MAP: not with --octomap (a .bt "
+                     "file is read as it is)");
   Timer t;
   OccupancyMap occ = o.octomap.empty() ? OccupancyMap::FromMap(map, oo)
                                        : OccupancyMap::ReadBinary(o.octomap, oo);
@@ -234,6 +240,10 @@ void Setup(CLI::App& app) {
   sub->add_flag("--free-subcells", o->free_subcells,
                 "Check the sub-cells of free cells that no ray reached (docs/planning.md, "
                 "'Occupancy'); builds the OctoMap from MAP, so not with --octomap");
+  sub->add_flag("--view-carving", o->view_carving,
+                "Also carve the viewing cones of the Delaunay triangles between each keyframe's "
+                "observations (docs/planning.md, 'View carving'); builds the OctoMap from MAP, "
+                "so not with --octomap");
   sub->add_option("--radius", o->radius, "Vehicle radius for collision (m)")
       ->capture_default_str();
   sub->add_option("--top", o->top, "Candidates listed in 'top'")->capture_default_str();

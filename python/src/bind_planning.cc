@@ -76,7 +76,7 @@ py::dict ResultDict(const PlanResult& r) {
 class PyPlanner {
  public:
   PyPlanner(const py::object& map_obj, const py::object& octomap, double resolution,
-            double radius, uint64_t seed, bool free_subcells) {
+            double radius, uint64_t seed, bool free_subcells, bool view_carving) {
     Map holder;
     std::string name = "map";
     if (!py::isinstance<Map>(map_obj)) {
@@ -94,7 +94,12 @@ class PyPlanner {
     oo.vehicle_radius = radius;
     oo.keyframe_free_radius = radius;
     oo.free_subcells = free_subcells;
+    oo.view_carving = view_carving;
     if (!oo.Check().empty()) throw InputError("amloc plan", "", "", oo.Check());
+    if (view_carving && !octomap.is_none())
+      throw InputError("--view-carving", "", "",
+                       "carves while building the OctoMap from MAP: not with --octomap (a .bt "
+                       "file is read as it is)");
     if (free_subcells && !octomap.is_none())
       throw InputError("--free-subcells", "", "",
                        "needs the OctoMap built from the map: a .bt file (--octomap) keeps no "
@@ -191,10 +196,10 @@ void BindPlanning(py::module_& m) {
       m, "Planner",
       "`amloc plan`'s per-map state (free space from the keyframe rays or a .bt file, the "
       "measures), built once; plan() runs one planning cycle (paper Sec. V, Fig. 6).")
-      .def(py::init<const py::object&, const py::object&, double, double, uint64_t, bool>(),
+      .def(py::init<const py::object&, const py::object&, double, double, uint64_t, bool, bool>(),
            py::arg("map"), py::kw_only(), py::arg("octomap") = py::none(),
            py::arg("resolution") = 0.1, py::arg("radius") = 0.3, py::arg("seed") = 1,
-           py::arg("free_subcells") = false)
+           py::arg("free_subcells") = false, py::arg("view_carving") = false)
       .def("plan", &PyPlanner::Plan, py::arg("pose"), py::arg("goal"), py::kw_only(),
            py::arg("mode") = "auto", py::arg("refine") = "none", py::arg("top") = 5,
            py::arg("step") = 0.3, py::arg("range") = 1.2, py::arg("yaw_step") = 0.2,
@@ -235,7 +240,8 @@ void BindPlanning(py::module_& m) {
          double yaw_range, double min_quality, double max_collision, double avoid_collision,
          double improve_quality, double goal_tolerance, int refine_evaluations, int threads,
          uint64_t seed, bool explain, const std::string& quality_source,
-         bool goal_space_exploration, double goal_space_distance, bool free_subcells) {
+         bool goal_space_exploration, double goal_space_distance, bool free_subcells,
+         bool view_carving) {
         // The CLI parses the poses and names before building anything.
         PoseFromObject(pose, "--pose");
         PoseFromObject(goal, "--goal");
@@ -249,7 +255,8 @@ void BindPlanning(py::module_& m) {
           throw InputError("--quality-source", "", "quality-source",
                            "expected paper, d-opt, e-opt or t-opt, got '" + quality_source + "'");
         }
-        const PyPlanner planner(map, octomap, resolution, radius, seed, free_subcells);
+        const PyPlanner planner(map, octomap, resolution, radius, seed, free_subcells,
+                                view_carving);
         return planner.Plan(pose, goal, mode, refine, top, step, range, yaw_step, yaw_range,
                             min_quality, max_collision, avoid_collision, improve_quality,
                             goal_tolerance, refine_evaluations, threads, explain,
@@ -264,7 +271,7 @@ void BindPlanning(py::module_& m) {
       py::arg("refine_evaluations") = 100, py::arg("threads") = 0, py::arg("seed") = 1,
       py::arg("explain") = false, py::arg("quality_source") = "paper",
       py::arg("goal_space_exploration") = false, py::arg("goal_space_distance") = 1.0,
-      py::arg("free_subcells") = false,
+      py::arg("free_subcells") = false, py::arg("view_carving") = false,
       "`amloc plan` from Python: one planning cycle on a map (see Planner.plan for the "
       "result). Keywords and defaults are the CLI's long options.");
 }

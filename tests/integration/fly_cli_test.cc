@@ -229,6 +229,18 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("needs --recovery-turn"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --view-carving --view-carving-max-edge 0 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--view-carving-max-edge"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --view-carving --view-carving-depth-ratio 0.5 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--view-carving-depth-ratio"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  r = RunAmloc("fly --world lab --view-carving-margin 0.5 -o " + out);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("needs --view-carving"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
   r = RunAmloc("fly --world lab --slam orb --keyframes-when-good -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--keyframes-when-good"), std::string::npos) << r.err;
@@ -432,6 +444,32 @@ TEST(FlyCli, GoalSpaceExplorationMapsTheUnknownCellsAroundTheGoal) {
   EXPECT_EQ(with["collisions"], 0);
   EXPECT_NE(with_plans.find("unknown cells in the goal's ball"), std::string::npos);
   EXPECT_NE(with_plans.find("potential points behind them"), std::string::npos);
+}
+
+// The plain stairs (Sec. VI-E), seed 1, the goal 1.2 m above the upper level:
+// the forward camera's rays leave the goal's ball unknown, so no planner
+// that checks collisions reaches it (sessions 4-21); view carving frees the
+// cones in front of the end wall's marks, and the goal is reached.
+TEST(FlyCli, ViewCarvingReachesThePlainStairsGoal) {
+  TempDir dir;
+  auto fly = [&](const std::string& name, const std::string& extra) {
+    const std::string out = dir.File(name);
+    const CommandResult r = RunAmloc(
+        "fly --world stairs --goals " + std::string(AMLOC_SOURCE_DIR) +
+        "/datasets/goals/stairs_upper.csv --seed 1 --slam features --planner paper"
+        " --new-keyframe-exploration --min-quality 0.2 --improve-quality 0.25 --final-approach"
+        " --free-subcells-narrow --free-size 1.2,1.6,2 --max-duration 120 --no-plots --json " +
+        extra + " -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out);
+  };
+  const auto without = fly("without", "");
+  EXPECT_FALSE(without["success"].get<bool>());
+  EXPECT_EQ(without["view_carved_cells"], 0);
+  const auto with = fly("with", "--view-carving");
+  EXPECT_TRUE(with["success"].get<bool>()) << with["end_reason"];
+  EXPECT_EQ(with["collisions"], 0);
+  EXPECT_GT(with["view_carved_cells"].get<int64_t>(), 10000);
 }
 
 // The 360 degree turn in the textured lab, seed 1 (seed 2 before session

@@ -255,6 +255,33 @@ def test_plan_free_subcells_equals_cli(room_path, room, cli_json, workdir):
         amloc.Planner(room, octomap=workdir / "no_such.bt", free_subcells=True)
 
 
+def test_plan_view_carving_equals_cli(room_path, room, cli_json, workdir):
+    pose = room.keyframe_poses()[room.num_keyframes // 2]
+    goal = pose.copy()
+    goal[0] += 2.0
+    pose_s, goal_s = amloc.format_pose(pose), amloc.format_pose(goal)
+    expected = cli_json("plan", room_path, "--pose", pose_s, "--goal", goal_s, "--threads", 1,
+                        "--view-carving")
+    got = amloc.plan(room_path, pose_s, goal_s, threads=1, view_carving=True)
+    assert got.mode == expected["mode"]
+    np.testing.assert_array_equal(got.pose, expected["pose"])
+    for key in ["quality", "collision", "goal_distance", "candidates_evaluated"]:
+        assert got[key] == expected[key], key
+    # Carving only adds free evidence: never more likely to collide at the
+    # same positions, and less somewhere between the keyframes.
+    rays = amloc.Planner(room)
+    carved = amloc.Planner(room, view_carving=True)
+    # A lattice over the room's points, 0.25 m apart.
+    xyz = room.to_arrays()["point_xyz"]
+    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    axes = [np.arange(a, b, 0.25) for a, b in zip(lo, hi)]
+    positions = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    assert np.all(carved.collision(positions) <= rays.collision(positions))
+    assert np.any(carved.collision(positions) < rays.collision(positions))
+    with pytest.raises(amloc.InputError, match="view-carving"):
+        amloc.Planner(room, octomap=workdir / "no_such.bt", view_carving=True)
+
+
 def test_plan_quality_source_equals_cli(room_path, room, cli):
     pose = room.keyframe_poses()[room.num_keyframes // 2]
     goal = pose.copy()
