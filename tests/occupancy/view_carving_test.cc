@@ -166,6 +166,35 @@ TEST(ViewCarving, TrianglesAcrossADepthStepAreDropped) {
   EXPECT_GT(into, 0);
 }
 
+TEST(ViewCarving, AMapPointInFrontOfATriangleDropsIt) {
+  // The wall at 4 m, and one map point this keyframe does not observe (an
+  // obstacle's edge another keyframe mapped) at (0.06, 0.04, 2): the
+  // triangle it projects into is dropped, so the ray through it is not
+  // carved anywhere (before or behind the point); a point on the wall's
+  // plane, or behind it, drops nothing.
+  const std::vector<ViewVertex> wall = Wall(4.0, 0.25);
+  const ViewCarvingParams p;
+  const ViewCarvingResult open = ViewCarvingCells(TestCamera(), Rigid3d(), wall, p, 0.1);
+  const Eigen::Vector3d blocker(0.06, 0.04, 2.0);
+  const std::vector<Eigen::Vector3d> blockers = {blocker, Eigen::Vector3d(0.5, 0.3, 4.05),
+                                                 Eigen::Vector3d(-0.5, 0.2, 3.8)};
+  const ViewCarvingResult guarded = ViewCarvingCells(TestCamera(), Rigid3d(), wall, p, 0.1, &blockers);
+  EXPECT_EQ(guarded.triangles_occluded, 1u);
+  EXPECT_EQ(guarded.triangles_kept, open.triangles_kept);
+  const CellSet a = Cells(open), b = Cells(guarded);
+  EXPECT_LT(b.size(), a.size());
+  for (const auto& c : b) EXPECT_GT(a.count(c), 0u);  // only ever fewer cells
+  // The cells holding the blocker's ray at 1.5, 2 and 3 m: carved without
+  // the check, not with it.
+  for (double t : {0.75, 1.0, 1.5}) {
+    const Eigen::Vector3d q = t * blocker;
+    const std::tuple<int, int, int> c(int(std::floor(q.x() * 10)), int(std::floor(q.y() * 10)),
+                                      int(std::floor(q.z() * 10)));
+    EXPECT_GT(a.count(c), 0u) << t;
+    EXPECT_EQ(b.count(c), 0u) << t;
+  }
+}
+
 TEST(ViewCarving, RefreshCarvesOnlyTrianglesWithANewVertex) {
   std::vector<ViewVertex> v = Wall(4.0, 0.25);
   for (auto& x : v) x.is_new = x.world.x() > 0.9;  // the right part is new

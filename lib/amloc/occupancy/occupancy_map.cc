@@ -452,9 +452,14 @@ void OccupancyMap::CarveView(const Map& map, const Keyframe& kf, const std::vect
   }
   ViewCarvingParams params = options_.view_carving_params;
   params.max_range = options_.max_range;
-  const ViewCarvingResult carved =
-      ViewCarvingCells(cam->second, kf.cam_from_world, vertices, params, options_.resolution);
-  num_view_triangles_ += carved.triangles_kept;
+  // Every map point for the occlusion check (view_carving.h).
+  std::vector<Eigen::Vector3d> blockers;
+  blockers.reserve(map.points().size());
+  for (const auto& [pid, pt] : map.points()) blockers.push_back(pt.xyz);
+  const ViewCarvingResult carved = ViewCarvingCells(cam->second, kf.cam_from_world, vertices,
+                                                    params, options_.resolution, &blockers);
+  num_view_triangles_ += carved.triangles_kept - carved.triangles_occluded;
+  num_view_occluded_ += carved.triangles_occluded;
   if (carved.cells.empty()) return;
   auto& tree = impl_->tree;
   const float delta = static_cast<float>(Logit(options_.prob_miss));
@@ -597,6 +602,7 @@ OccupancyStats OccupancyMap::Stats() const {
   s.num_late_rays_inserted = num_late_rays_;
   s.num_subcell_masks = impl_->masks.size();
   s.num_view_triangles = num_view_triangles_;
+  s.num_view_occluded_triangles = num_view_occluded_;
   s.num_view_carved_cells = num_view_cells_;
   return s;
 }

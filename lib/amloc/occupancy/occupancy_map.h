@@ -123,7 +123,8 @@ struct OccupancyOptions {
   // each inserted keyframe also carves the viewing cones of the Delaunay
   // triangles between its mapped observations, up to their planes minus a
   // margin (cells wholly inside, once per keyframe: logit(prob_miss), every
-  // sub-cell; occupied cells keep their value). Points a keyframe observes
+  // sub-cell; occupied cells keep their value; a triangle with a map point
+  // more than the margin in front of its plane is dropped). Points a keyframe observes
   // later carve the triangles they are a vertex of. view_carving.max_range
   // is replaced by max_range.
   bool view_carving = false;
@@ -154,6 +155,7 @@ struct OccupancyStats {
   // View carving (options.view_carving; 0 when off): triangles kept as seen
   // surface, and cell updates they made.
   size_t num_view_triangles = 0;
+  size_t num_view_occluded_triangles = 0;  // dropped by the occlusion check
   size_t num_view_carved_cells = 0;
 };
 
@@ -270,6 +272,7 @@ class OccupancyMap {
   size_t num_rays_ = 0;
   size_t num_late_rays_ = 0;
   size_t num_view_triangles_ = 0;
+  size_t num_view_occluded_ = 0;
   size_t num_view_cells_ = 0;
 };
 

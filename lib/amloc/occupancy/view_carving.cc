@@ -54,7 +54,8 @@ bool InTriangle(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen:
 
 ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from_world,
                                    const std::vector<ViewVertex>& vertices,
-                                   const ViewCarvingParams& params, double resolution) {
+                                   const ViewCarvingParams& params, double resolution,
+                                   const std::vector<Eigen::Vector3d>* blockers) {
   ViewCarvingResult result;
   if (vertices.size() < 3 || camera.width <= 0 || camera.height <= 0) return result;
 
@@ -119,10 +120,62 @@ ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from
   result.triangles_kept = kept.size();
   if (kept.empty()) return result;
 
-  // Free depth at the block corners (u, v) = (i B, j B).
   const int B = params.buffer_px;
   const int nu = (camera.width + B - 1) / B, nv = (camera.height + B - 1) / B;
   const int cu = nu + 1, cv_ = nv + 1;
+  const auto plane_depth = [&](const Kept& k, const Eigen::Vector2d& px, double* z) {
+    const Eigen::Vector2d nc = camera.CamFromImg(px);
+    const double nd = k.normal.dot(Eigen::Vector3d(nc.x(), nc.y(), 1.0));
+    if (std::abs(nd) < 1e-12) return false;
+    *z = k.offset / nd;
+    if (!(*z > 0.0) || !std::isfinite(*z)) return false;
+    // On the triangle's plane z lies between the vertices' depths; a
+    // distortion model bends rays slightly, so clamp.
+    *z = std::clamp(*z, k.zmin, k.zmax);
+    return true;
+  };
+
+  // Occlusion check: the kept triangles per block they overlap (bounding
+  // boxes), then each blocker against the triangles of its block.
+  if (blockers != nullptr && !blockers->empty()) {
+    std::vector<std::vector<uint32_t>> in_block(size_t(nu) * nv);
+    for (size_t t = 0; t < kept.size(); ++t) {
+      const Eigen::Vector2d& a = vertices[kept[t].v[0]].xy;
+      const Eigen::Vector2d& b = vertices[kept[t].v[1]].xy;
+      const Eigen::Vector2d& c = vertices[kept[t].v[2]].xy;
+      const int i0 = std::max(0, int(std::floor(std::min({a.x(), b.x(), c.x()}) / B)));
+      const int i1 = std::min(nu - 1, int(std::floor(std::max({a.x(), b.x(), c.x()}) / B)));
+      const int j0 = std::max(0, int(std::floor(std::min({a.y(), b.y(), c.y()}) / B)));
+      const int j1 = std::min(nv - 1, int(std::floor(std::max({a.y(), b.y(), c.y()}) / B)));
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) in_block[size_t(j) * nu + i].push_back(uint32_t(t));
+    }
+    std::vector<char> occluded(kept.size(), 0);
+    for (const Eigen::Vector3d& X : *blockers) {
+      const Eigen::Vector3d Xc = cam_from_world * X;
+      if (!(Xc.z() > 1e-6) || !Xc.allFinite()) continue;
+      const Eigen::Vector2d px = camera.ImgFromCam(Eigen::Vector2d(Xc.x() / Xc.z(), Xc.y() / Xc.z()));
+      if (!(px.x() >= 0.0 && px.y() >= 0.0 && px.x() < camera.width && px.y() < camera.height))
+        continue;
+      for (const uint32_t t : in_block[size_t(int(px.y()) / B) * nu + int(px.x()) / B]) {
+        if (occluded[t] || Xc.z() >= kept[t].zmax - params.margin) continue;
+        const Kept& k = kept[t];
+        if (!InTriangle(px, vertices[k.v[0]].xy, vertices[k.v[1]].xy, vertices[k.v[2]].xy))
+          continue;
+        double z;
+        if (plane_depth(k, px, &z) && Xc.z() < z - params.margin) occluded[t] = 1;
+      }
+    }
+    std::vector<Kept> open;
+    for (size_t t = 0; t < kept.size(); ++t) {
+      if (occluded[t]) ++result.triangles_occluded;
+      else open.push_back(kept[t]);
+    }
+    kept.swap(open);
+    if (kept.empty()) return result;
+  }
+
+  // Free depth at the block corners (u, v) = (i B, j B).
   const double kNone = -std::numeric_limits<double>::infinity();
   std::vector<double> corner(size_t(cu) * cv_, kNone);
   for (const Kept& k : kept) {
@@ -137,15 +190,8 @@ ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from
       for (int i = i0; i <= i1; ++i) {
         const Eigen::Vector2d p(double(i * B), double(j * B));
         if (!InTriangle(p, a, b, c)) continue;
-        const Eigen::Vector2d nc = camera.CamFromImg(p);
-        const Eigen::Vector3d d(nc.x(), nc.y(), 1.0);
-        const double nd = k.normal.dot(d);
-        if (std::abs(nd) < 1e-12) continue;
-        double z = k.offset / nd;
-        if (!(z > 0.0) || !std::isfinite(z)) continue;
-        // On the triangle's plane z lies between the vertices' depths; a
-        // distortion model bends rays slightly, so clamp.
-        z = std::clamp(z, k.zmin, k.zmax);
+        double z;
+        if (!plane_depth(k, p, &z)) continue;
         double& f = corner[size_t(j) * cu + i];
         f = std::max(f, z - params.margin);
       }

@@ -19,6 +19,12 @@
 // neighbouring triangle. Free space is the cone up to the plane minus
 // `margin` (in depth, camera z).
 //
+// Occlusion check: a map point (of any keyframe; `blockers`) that projects
+// into a kept triangle more than `margin` in front of its plane lies in the
+// space the triangle would carve: something stands there (an obstacle's side
+// that this keyframe sees edge-on or without marks, but another keyframe
+// mapped), so the triangle is dropped.
+//
 // Rasterisation: a buffer of `buffer_px` x `buffer_px` pixel blocks over the
 // image; a block is covered if its four corners lie in kept triangles, and
 // its free depth is the least of the four corners' (plane depth - margin)
@@ -72,10 +78,13 @@ struct ViewCarvingResult {
   std::vector<Eigen::Vector3i> cells;
   size_t triangles = 0;       // Delaunay triangles between observed points
   size_t triangles_kept = 0;  // kept as seen surface (and with a new vertex)
+  size_t triangles_occluded = 0;  // of those, dropped by the occlusion check
 };
 
+// blockers: map points (world) for the occlusion check; null or empty: none.
 ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from_world,
                                    const std::vector<ViewVertex>& vertices,
-                                   const ViewCarvingParams& params, double resolution);
+                                   const ViewCarvingParams& params, double resolution,
+                                   const std::vector<Eigen::Vector3d>* blockers = nullptr);
 
 }  // namespace amloc
