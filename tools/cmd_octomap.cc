@@ -87,6 +87,7 @@ void Run(const OctomapCliOptions& o) {
   j["keyframes"] = s.num_keyframes_inserted;
   j["rays"] = s.num_rays_inserted;
   j["view_triangles"] = s.num_view_triangles;
+  j["view_occluded_triangles"] = s.num_view_occluded_triangles;
   j["view_carved_cells"] = s.num_view_carved_cells;
   j["build_ms"] = build_ms;
   if (o.json) {
@@ -98,8 +99,8 @@ void Run(const OctomapCliOptions& o) {
   std::printf("  resolution      %.3f m\n", s.resolution);
   std::printf("  keyframes/rays  %zu / %zu\n", s.num_keyframes_inserted, s.num_rays_inserted);
   if (o.view_carving)
-    std::printf("  view carving    %zu triangles, %zu cell updates\n", s.num_view_triangles,
-                s.num_view_carved_cells);
+    std::printf("  view carving    %zu triangles (%zu more dropped: a point in front), %zu cells\n",
+                s.num_view_triangles, s.num_view_occluded_triangles, s.num_view_carved_cells);
   std::printf("  nodes / leaves  %zu / %zu (%zu occupied, %zu free)\n", s.num_nodes,
               s.num_leaves, s.num_occupied_leaves, s.num_free_leaves);
   std::printf("  volume          %.3f m^3 occupied, %.3f m^3 free\n", s.occupied_volume,

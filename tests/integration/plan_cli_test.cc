@@ -63,6 +63,23 @@ TEST_F(PlanCli, OctomapWritesTheTreeAndPrintsStatistics) {
   EXPECT_NE(text.out.find("occupied"), std::string::npos);
 }
 
+TEST_F(PlanCli, OctomapViewCarvingFreesMoreSpaceAndCountsIt) {
+  const auto rays = RunAmloc("octomap " + map_path_ + " --json");
+  ASSERT_EQ(rays.exit_code, 0) << rays.err;
+  const auto a = nlohmann::json::parse(rays.out);
+  EXPECT_EQ(a["view_carved_cells"], 0);
+  const auto carved = RunAmloc("octomap " + map_path_ + " --view-carving --json");
+  ASSERT_EQ(carved.exit_code, 0) << carved.err;
+  const auto b = nlohmann::json::parse(carved.out);
+  EXPECT_GT(b["view_triangles"].get<size_t>(), 0u);
+  EXPECT_GT(b["view_carved_cells"].get<size_t>(), 0u);
+  EXPECT_GT(b["free_volume_m3"].get<double>(), a["free_volume_m3"].get<double>());
+  EXPECT_EQ(b["rays"], a["rays"]);
+  const auto bad = RunAmloc("octomap " + map_path_ + " --view-carving --view-carving-depth-ratio 0.5");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("max_depth_ratio"), std::string::npos) << bad.err;
+}
+
 TEST_F(PlanCli, PlanPrintsExactlyTheIssuesKeysAndASafePose) {
   const Rigid3d goal = Shifted({2.0, 0.0, 0.0});
   const auto r = RunAmloc("plan " + map_path_ + " --pose " + PoseArg(current_) + " --goal " +
