@@ -219,10 +219,15 @@ TEST(ViewCarving, TooFewPointsOrPointsBehindCarveNothing) {
   const ViewCarvingResult r = ViewCarvingCells(TestCamera(), Rigid3d(), behind, ViewCarvingParams(), 0.1);
   EXPECT_EQ(r.triangles_kept, 0u);
   EXPECT_TRUE(r.cells.empty());
-  // Points beyond max_range.
+  // Points beyond max_range, or deeper than max_depth.
   ViewCarvingParams p;
   p.max_range = 3.0;
   EXPECT_TRUE(ViewCarvingCells(TestCamera(), Rigid3d(), Wall(4.0, 0.25), p, 0.1).cells.empty());
+  p = ViewCarvingParams();
+  p.max_depth = 3.9;
+  EXPECT_TRUE(ViewCarvingCells(TestCamera(), Rigid3d(), Wall(4.0, 0.25), p, 0.1).cells.empty());
+  p.max_depth = 4.1;
+  EXPECT_FALSE(ViewCarvingCells(TestCamera(), Rigid3d(), Wall(4.0, 0.25), p, 0.1).cells.empty());
 }
 
 TEST(ViewCarvingParams, CheckNamesBadValues) {
@@ -236,6 +241,9 @@ TEST(ViewCarvingParams, CheckNamesBadValues) {
   p = ViewCarvingParams();
   p.margin = -1;
   EXPECT_NE(p.Check().find("margin"), std::string::npos);
+  p = ViewCarvingParams();
+  p.max_depth = 0;
+  EXPECT_NE(p.Check().find("max_depth"), std::string::npos);
   OccupancyOptions o;
   o.view_carving = true;
   o.view_carving_params.buffer_px = 0;

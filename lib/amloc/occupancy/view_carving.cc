@@ -23,6 +23,7 @@ std::string ViewCarvingParams::Check() const {
   if (!(margin >= 0.0)) s << "margin must be >= 0; ";
   if (std::isnan(max_range)) s << "max_range must not be NaN; ";
   if (!(buffer_px >= 1)) s << "buffer_px must be >= 1; ";
+  if (!(max_depth > 0.0)) s << "max_depth must be > 0; ";
   return s.str();
 }
 
@@ -107,7 +108,7 @@ ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from
     double zmin = std::numeric_limits<double>::infinity(), zmax = 0.0;
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d& X = in_cam[v[k]];
-      if (!(X.z() > 0.0) || !X.allFinite()) ok = false;
+      if (!(X.z() > 0.0) || !X.allFinite() || X.z() > params.max_depth) ok = false;
       if (params.max_range > 0.0 && X.norm() > params.max_range) ok = false;
       zmin = std::min(zmin, X.z());
       zmax = std::max(zmax, X.z());
@@ -225,7 +226,9 @@ ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from
   }
   const Eigen::Vector3i n = chi - clo + Eigen::Vector3i::Ones();  // cells per axis
   const Eigen::Vector3i nc = n + Eigen::Vector3i::Ones();          // corners per axis
-  if (int64_t(nc.x()) * nc.y() * nc.z() > int64_t(50'000'000)) return result;  // a runaway point
+  // A guard against a huge box (max_depth raised, fine cells): such a view is
+  // skipped (8M corners = 128 MB; 20 m deep views at 0.1 m need at most 6M).
+  if (int64_t(nc.x()) * nc.y() * nc.z() > int64_t(8'000'000)) return result;
   struct Corner {
     float u, v, z;
     bool ok;

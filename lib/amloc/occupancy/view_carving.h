@@ -10,8 +10,9 @@
 //   - each image edge is at most `max_edge_px` long (an object without marks
 //     that hides the wall behind it leaves a hole wider than that between
 //     the points around it: the triangles over it are dropped),
-//   - its three points lie in front of the camera, within max_range (if > 0),
-//     and max depth / min depth <= `max_depth_ratio` (a triangle joining a
+//   - its three points lie in front of the camera, within max_range (if > 0)
+//     and `max_depth` (20 m), and their largest depth / smallest depth <=
+//     `max_depth_ratio` (a triangle joining a
 //     near object's edge to the wall behind spans an occlusion boundary).
 // The plane through the triangle's three points is what the camera saw
 // through it: nothing opaque lies between the camera and that plane inside
@@ -59,6 +60,9 @@ struct ViewCarvingParams {
   double max_depth_ratio = 1.25;
   double margin = 0.3;     // m, in camera depth
   double max_range = -1.0; // m; <= 0: none
+  // Triangles with a point deeper than this (m, camera depth) are not kept:
+  // the carving is for rooms, and it bounds the cells a view tests.
+  double max_depth = 20.0;
   int buffer_px = 4;
 
   // Human-readable problems ("" if fine).
