@@ -219,6 +219,15 @@ TEST(ViewCarving, TooFewPointsOrPointsBehindCarveNothing) {
   const ViewCarvingResult r = ViewCarvingCells(TestCamera(), Rigid3d(), behind, ViewCarvingParams(), 0.1);
   EXPECT_EQ(r.triangles_kept, 0u);
   EXPECT_TRUE(r.cells.empty());
+  // A corrupt observation (NaN, or far off the image) takes no part: the
+  // others carve as without it.
+  std::vector<ViewVertex> corrupt = Wall(4.0, 0.25);
+  const size_t clean = ViewCarvingCells(TestCamera(), Rigid3d(), corrupt, ViewCarvingParams(), 0.1).cells.size();
+  corrupt.push_back({Eigen::Vector2d(std::nan(""), 10.0), Eigen::Vector3d(0, 0, 4), true});
+  corrupt.push_back({Eigen::Vector2d(1e12, 10.0), Eigen::Vector3d(0, 0, 4), true});
+  corrupt.push_back({Eigen::Vector2d(100.0, 10.0), Eigen::Vector3d(std::nan(""), 0, 4), true});
+  EXPECT_EQ(ViewCarvingCells(TestCamera(), Rigid3d(), corrupt, ViewCarvingParams(), 0.1).cells.size(),
+            clean);
   // Points beyond max_range, or deeper than max_depth.
   ViewCarvingParams p;
   p.max_range = 3.0;

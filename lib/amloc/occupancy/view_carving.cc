@@ -60,21 +60,30 @@ ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from
   ViewCarvingResult result;
   if (vertices.size() < 3 || camera.width <= 0 || camera.height <= 0) return result;
 
-  // Camera-frame points; Subdiv2D needs a rectangle holding every vertex.
+  // Camera-frame points. Only observations with finite values near the
+  // image take part (a corrupt feature must not reach Subdiv2D, which needs
+  // a rectangle holding every vertex).
   std::vector<Eigen::Vector3d> in_cam(vertices.size());
-  double x0 = 0.0, y0 = 0.0, x1 = camera.width, y1 = camera.height;
+  std::vector<char> usable(vertices.size(), 0);
+  const double W = camera.width, H = camera.height;
+  double x0 = 0.0, y0 = 0.0, x1 = W, y1 = H;
   for (size_t i = 0; i < vertices.size(); ++i) {
+    const Eigen::Vector2d& xy = vertices[i].xy;
+    if (!xy.allFinite() || !vertices[i].world.allFinite() || xy.x() < -W || xy.x() > 2 * W ||
+        xy.y() < -H || xy.y() > 2 * H)
+      continue;
+    usable[i] = 1;
     in_cam[i] = cam_from_world * vertices[i].world;
-    x0 = std::min(x0, vertices[i].xy.x());
-    y0 = std::min(y0, vertices[i].xy.y());
-    x1 = std::max(x1, vertices[i].xy.x());
-    y1 = std::max(y1, vertices[i].xy.y());
+    x0 = std::min(x0, xy.x());
+    y0 = std::min(y0, xy.y());
+    x1 = std::max(x1, xy.x());
+    y1 = std::max(y1, xy.y());
   }
-  if (!std::isfinite(x0 + y0 + x1 + y1)) return result;
   cv::Subdiv2D subdiv(cv::Rect(int(std::floor(x0)) - 2, int(std::floor(y0)) - 2,
                                int(std::ceil(x1 - x0)) + 5, int(std::ceil(y1 - y0)) + 5));
   std::unordered_map<uint64_t, size_t> index_of;
   for (size_t i = 0; i < vertices.size(); ++i) {
+    if (!usable[i]) continue;
     const cv::Point2f p(float(vertices[i].xy.x()), float(vertices[i].xy.y()));
     if (!index_of.emplace(PixelKey(p.x, p.y), i).second) continue;  // same pixel
     subdiv.insert(p);
