@@ -925,8 +925,8 @@ void Setup(CLI::App& app) {
                 "Each keyframe also carves free the viewing cones of the Delaunay triangles "
                 "between its mapped observations (in its image), up to their planes minus "
                 "--view-carving-margin, where the triangle's image edges are at most "
-                "--view-carving-max-edge and its depths within --view-carving-depth-ratio "
-                "(our addition; docs/planning.md, 'View carving')");
+                "--view-carving-max-edge and its depths within --view-carving-depth-ratio, and no "
+                "map point lies in front of it (our addition; docs/planning.md, 'View carving')");
   sub->add_option("--view-carving-max-edge", o->view_carving_max_edge,
                   "--view-carving: longest image edge of a triangle kept as seen surface (px)")
       ->capture_default_str();

@@ -144,8 +144,8 @@ void Setup(CLI::App& app) {
                   "Start pose world_from_cam tx,ty,tz,qw,qx,qy,qz (default: first keyframe)");
   sub->add_flag("--view-carving", o->view_carving,
                 "Also carve free the viewing cones of the Delaunay triangles between each "
-                "keyframe's observations, up to their planes minus a margin (docs/planning.md, "
-                "'View carving')");
+                "keyframe's observations, up to their planes minus a margin, unless a map point lies "
+                "in front (docs/planning.md, 'View carving')");
   sub->add_option("--view-carving-max-edge", o->view_carving_max_edge,
                   "Longest image edge of a triangle kept as seen surface (px)")
       ->capture_default_str();
