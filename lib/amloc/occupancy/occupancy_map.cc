@@ -383,6 +383,12 @@ void OccupancyMap::MarkRaySubcells(const Eigen::Vector3d& origin, const Eigen::V
 }
 
 void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
+  std::vector<Eigen::Vector3d> blockers;
+  InsertKeyframe(map, keyframe_id, &blockers);
+}
+
+void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id,
+                                  std::vector<Eigen::Vector3d>* blockers) {
   const Keyframe& kf = map.keyframe(keyframe_id);
   std::vector<point3D_t>& rays = inserted_keyframes_[keyframe_id];
   rays.assign(kf.features.size(), kInvalidPoint3DId);
@@ -394,7 +400,7 @@ void OccupancyMap::InsertKeyframe(const Map& map, keyframe_t keyframe_id) {
     rays[i] = f.point3D_id;
   }
   if (!ends.empty()) InsertScan(kf.Centre(), ends);
-  if (options_.view_carving) CarveView(map, kf, {});
+  if (options_.view_carving) CarveView(map, kf, {}, blockers);
   if (options_.keyframe_free_radius > 0.0)
     CarveFreeBall(options_.keyframe_free_centre_in_cam.isZero()
                       ? kf.Centre()
@@ -441,7 +447,8 @@ size_t OccupancyMap::CarveFreeBall(const Eigen::Vector3d& centre, double radius)
   return n;
 }
 
-void OccupancyMap::CarveView(const Map& map, const Keyframe& kf, const std::vector<char>& is_new) {
+void OccupancyMap::CarveView(const Map& map, const Keyframe& kf, const std::vector<char>& is_new,
+                             std::vector<Eigen::Vector3d>* blockers) {
   const auto cam = map.cameras().find(kf.camera_id);
   if (cam == map.cameras().end()) return;
   std::vector<ViewVertex> vertices;
@@ -452,12 +459,14 @@ void OccupancyMap::CarveView(const Map& map, const Keyframe& kf, const std::vect
   }
   ViewCarvingParams params = options_.view_carving_params;
   params.max_range = options_.max_range;
-  // Every map point for the occlusion check (view_carving.h).
-  std::vector<Eigen::Vector3d> blockers;
-  blockers.reserve(map.points().size());
-  for (const auto& [pid, pt] : map.points()) blockers.push_back(pt.xyz);
+  // Every map point for the occlusion check (view_carving.h), collected once
+  // per insertion call.
+  if (blockers->empty()) {
+    blockers->reserve(map.points().size());
+    for (const auto& [pid, pt] : map.points()) blockers->push_back(pt.xyz);
+  }
   const ViewCarvingResult carved = ViewCarvingCells(cam->second, kf.cam_from_world, vertices,
-                                                    params, options_.resolution, &blockers);
+                                                    params, options_.resolution, blockers);
   num_view_triangles_ += carved.triangles_kept - carved.triangles_occluded;
   num_view_occluded_ += carved.triangles_occluded;
   if (carved.cells.empty()) return;
@@ -478,11 +487,11 @@ void OccupancyMap::CarveView(const Map& map, const Keyframe& kf, const std::vect
 
 size_t OccupancyMap::InsertKeyframes(const Map& map) {
   size_t n = 0, late = 0;
-  std::vector<Eigen::Vector3d> ends;
+  std::vector<Eigen::Vector3d> ends, blockers;
   for (const auto& [id, kf] : map.keyframes()) {
     const auto it = inserted_keyframes_.find(id);
     if (it == inserted_keyframes_.end()) {
-      InsertKeyframe(map, id);
+      InsertKeyframe(map, id, &blockers);
       ++n;
       continue;
     }
@@ -501,7 +510,7 @@ size_t OccupancyMap::InsertKeyframes(const Map& map) {
     }
     if (ends.empty()) continue;
     InsertScan(kf.Centre(), ends);
-    if (options_.view_carving) CarveView(map, kf, is_new);
+    if (options_.view_carving) CarveView(map, kf, is_new, &blockers);
     late += ends.size();
   }
   num_late_rays_ += late;

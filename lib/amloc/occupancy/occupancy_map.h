@@ -262,8 +262,13 @@ class OccupancyMap {
   bool InTree(const Eigen::Vector3d& origin, const Eigen::Vector3d& end) const;
   // options.view_carving: carves keyframe `kf`'s view (see view_carving.h);
   // is_new (per feature index, empty: all) marks the observations not
-  // carved from before.
-  void CarveView(const Map& map, const Keyframe& kf, const std::vector<char>& is_new);
+  // carved from before. `blockers`: the map's points for the occlusion
+  // check, filled on first use (empty: not yet collected).
+  void CarveView(const Map& map, const Keyframe& kf, const std::vector<char>& is_new,
+                 std::vector<Eigen::Vector3d>* blockers);
+  // InsertKeyframe with the map points collected for CarveView.
+  void InsertKeyframe(const Map& map, keyframe_t keyframe_id,
+                      std::vector<Eigen::Vector3d>* blockers);
   std::unique_ptr<Impl> impl_;
   OccupancyOptions options_;
   // Keyframe id -> per feature index, the point its ray was inserted to
