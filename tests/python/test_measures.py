@@ -233,18 +233,23 @@ def test_plan_equals_cli(room_path, room, cli_json):
         assert got[key] == expected[key], key
 
 
-def test_plan_free_subcells_equals_cli(room_path, room, cli_json, workdir):
+def _plan_with_flag_equals_cli(room_path, room, cli_json, flag, **keywords):
+    """amloc.plan with `keywords` gives what `amloc plan FLAG` prints."""
     pose = room.keyframe_poses()[room.num_keyframes // 2]
     goal = pose.copy()
     goal[0] += 2.0
     pose_s, goal_s = amloc.format_pose(pose), amloc.format_pose(goal)
     expected = cli_json("plan", room_path, "--pose", pose_s, "--goal", goal_s, "--threads", 1,
-                        "--free-subcells")
-    got = amloc.plan(room_path, pose_s, goal_s, threads=1, free_subcells=True)
+                        flag)
+    got = amloc.plan(room_path, pose_s, goal_s, threads=1, **keywords)
     assert got.mode == expected["mode"]
     np.testing.assert_array_equal(got.pose, expected["pose"])
     for key in ["quality", "collision", "goal_distance", "candidates_evaluated"]:
         assert got[key] == expected[key], key
+
+
+def test_plan_free_subcells_equals_cli(room_path, room, cli_json, workdir):
+    _plan_with_flag_equals_cli(room_path, room, cli_json, "--free-subcells", free_subcells=True)
     # Never less likely to collide than the cell test, at the same positions.
     cells = amloc.Planner(room)
     masked = amloc.Planner(room, free_subcells=True)
@@ -256,17 +261,7 @@ def test_plan_free_subcells_equals_cli(room_path, room, cli_json, workdir):
 
 
 def test_plan_view_carving_equals_cli(room_path, room, cli_json, workdir):
-    pose = room.keyframe_poses()[room.num_keyframes // 2]
-    goal = pose.copy()
-    goal[0] += 2.0
-    pose_s, goal_s = amloc.format_pose(pose), amloc.format_pose(goal)
-    expected = cli_json("plan", room_path, "--pose", pose_s, "--goal", goal_s, "--threads", 1,
-                        "--view-carving")
-    got = amloc.plan(room_path, pose_s, goal_s, threads=1, view_carving=True)
-    assert got.mode == expected["mode"]
-    np.testing.assert_array_equal(got.pose, expected["pose"])
-    for key in ["quality", "collision", "goal_distance", "candidates_evaluated"]:
-        assert got[key] == expected[key], key
+    _plan_with_flag_equals_cli(room_path, room, cli_json, "--view-carving", view_carving=True)
     # Carving only adds free evidence: never more likely to collide at the
     # same positions, and less somewhere between the keyframes.
     rays = amloc.Planner(room)
