@@ -2,6 +2,7 @@
 #include "slam_output.h"
 
 #include <algorithm>
+#include <cmath>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -159,6 +160,49 @@ void WriteFramesCsv(const std::vector<slam::FrameLog>& logs,
     csv << note << "\n";
   }
   WriteFileAtomically(path, csv.str());
+}
+
+void AddViewCarvingOptions(CLI::App* sub, ViewCarvingCli* o) {
+  sub->add_flag("--view-carving", o->on,
+                "Each keyframe also carves free the viewing cones of the Delaunay triangles "
+                "between its mapped observations (in its image), up to their planes minus "
+                "--view-carving-margin, where the triangle's image edges are at most "
+                "--view-carving-max-edge and its depths within --view-carving-depth-ratio, and no "
+                "map point lies in front of it (our addition; docs/planning.md, 'View carving')");
+  sub->add_option("--view-carving-max-edge", o->max_edge,
+                  "--view-carving: longest image edge of a triangle kept as seen surface (px)")
+      ->capture_default_str();
+  sub->add_option("--view-carving-depth-ratio", o->depth_ratio,
+                  "--view-carving: largest ratio of a kept triangle's deepest to its nearest "
+                  "point (camera depth)")
+      ->capture_default_str();
+  sub->add_option("--view-carving-margin", o->margin,
+                  "--view-carving: free space ends this far before the triangle's plane (m, "
+                  "camera depth)")
+      ->capture_default_str();
+}
+
+void ApplyViewCarvingOptions(const ViewCarvingCli& o, OccupancyOptions* oo) {
+  if (!(o.max_edge > 0) || !std::isfinite(o.max_edge))
+    throw InputError("--view-carving-max-edge", "", "view-carving-max-edge",
+                     "must be a length > 0 (pixels)");
+  if (!(o.depth_ratio >= 1) || !std::isfinite(o.depth_ratio))
+    throw InputError("--view-carving-depth-ratio", "", "view-carving-depth-ratio",
+                     "must be a ratio >= 1");
+  if (!(o.margin >= 0) || !std::isfinite(o.margin))
+    throw InputError("--view-carving-margin", "", "view-carving-margin",
+                     "must be a length >= 0 (m)");
+  const ViewCarvingCli d;
+  for (const auto& [name, changed] :
+       {std::pair<const char*, bool>{"--view-carving-max-edge", o.max_edge != d.max_edge},
+        {"--view-carving-depth-ratio", o.depth_ratio != d.depth_ratio},
+        {"--view-carving-margin", o.margin != d.margin}})
+    if (changed && !o.on)
+      throw InputError(name, "", name + 2, "needs --view-carving (the carving it changes is off)");
+  oo->view_carving = o.on;
+  oo->view_carving_params.max_edge_px = o.max_edge;
+  oo->view_carving_params.max_depth_ratio = o.depth_ratio;
+  oo->view_carving_params.margin = o.margin;
 }
 
 }  // namespace amloc::cli

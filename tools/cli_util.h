@@ -11,6 +11,7 @@
 #include "amloc/map/map.h"
 #include "amloc/map/map_io.h"
 #include "amloc/map/pose_io.h"
+#include "amloc/occupancy/occupancy_map.h"
 
 namespace amloc::cli {
 
@@ -37,5 +38,18 @@ nlohmann::json PoseToJson(const Rigid3d& world_from_cam);
 
 // Adds the standard `--pose` / `--poses` options to a subcommand.
 void AddPoseOptions(CLI::App* sub, std::string* pose_text, std::string* poses_file);
+
+// `--view-carving` and its parameters (docs/planning.md, "View carving"),
+// shared by `amloc fly` and `amloc octomap`.
+struct ViewCarvingCli {
+  bool on = false;
+  double max_edge = ViewCarvingParams().max_edge_px;
+  double depth_ratio = ViewCarvingParams().max_depth_ratio;
+  double margin = ViewCarvingParams().margin;
+};
+void AddViewCarvingOptions(CLI::App* sub, ViewCarvingCli* o);
+// Checks the values (an InputError naming the option) and that a changed
+// parameter comes with --view-carving, then sets them in `oo`.
+void ApplyViewCarvingOptions(const ViewCarvingCli& o, OccupancyOptions* oo);
 
 }  // namespace amloc::cli

@@ -111,10 +111,7 @@ struct FlyCliOptions {
   bool free_subcells = false;
   bool free_subcells_targets = false;
   bool free_subcells_narrow = false;
-  bool view_carving = false;
-  double view_carving_max_edge = ViewCarvingParams().max_edge_px;
-  double view_carving_depth_ratio = ViewCarvingParams().max_depth_ratio;
-  double view_carving_margin = ViewCarvingParams().margin;
+  ViewCarvingCli view_carving;
   bool no_plots = false;
   bool json = false;
   // Real links.
@@ -254,25 +251,6 @@ void Run(const FlyCliOptions& o) {
           {"--recovery-turn-delay", o.recovery_turn_delay != d.recovery_turn_delay_s}})
       if (changed && !o.recovery_turn)
         throw InputError(name, "", name + 2, "needs --recovery-turn (the turn it changes is off)");
-  }
-  if (!(o.view_carving_max_edge > 0) || !std::isfinite(o.view_carving_max_edge))
-    throw InputError("--view-carving-max-edge", "", "view-carving-max-edge",
-                     "must be a length > 0 (pixels)");
-  if (!(o.view_carving_depth_ratio >= 1) || !std::isfinite(o.view_carving_depth_ratio))
-    throw InputError("--view-carving-depth-ratio", "", "view-carving-depth-ratio",
-                     "must be a ratio >= 1");
-  if (!(o.view_carving_margin >= 0) || !std::isfinite(o.view_carving_margin))
-    throw InputError("--view-carving-margin", "", "view-carving-margin",
-                     "must be a length >= 0 (m)");
-  {
-    const ViewCarvingParams d;
-    for (const auto& [name, changed] :
-         {std::pair<const char*, bool>{"--view-carving-max-edge",
-                                       o.view_carving_max_edge != d.max_edge_px},
-          {"--view-carving-depth-ratio", o.view_carving_depth_ratio != d.max_depth_ratio},
-          {"--view-carving-margin", o.view_carving_margin != d.margin}})
-      if (changed && !o.view_carving)
-        throw InputError(name, "", name + 2, "needs --view-carving (the carving it changes is off)");
   }
   if (o.paper_rules && o.loss_memory)
     throw InputError("--loss-memory", "", "loss-memory",
@@ -433,10 +411,7 @@ void Run(const FlyCliOptions& o) {
   fo.occupancy.resolution = o.resolution;
   fo.occupancy.free_subcells = o.free_subcells || o.free_subcells_targets || o.free_subcells_narrow;
   fo.subcells_narrow_only = o.free_subcells_narrow;
-  fo.occupancy.view_carving = o.view_carving;
-  fo.occupancy.view_carving_params.max_edge_px = o.view_carving_max_edge;
-  fo.occupancy.view_carving_params.max_depth_ratio = o.view_carving_depth_ratio;
-  fo.occupancy.view_carving_params.margin = o.view_carving_margin;
+  ApplyViewCarvingOptions(o.view_carving, &fo.occupancy);
   fo.planner_options.trajectory_cell_test = o.free_subcells_targets;
   fo.max_duration_s = o.max_duration;
   fo.replan_period_s = o.replan_period;
@@ -921,23 +896,7 @@ void Setup(CLI::App& app) {
       "docs/online.md, 'Collisions')");
   subcells_all->excludes(subcells_targets)->excludes(subcells_narrow);
   subcells_targets->excludes(subcells_narrow);
-  sub->add_flag("--view-carving", o->view_carving,
-                "Each keyframe also carves free the viewing cones of the Delaunay triangles "
-                "between its mapped observations (in its image), up to their planes minus "
-                "--view-carving-margin, where the triangle's image edges are at most "
-                "--view-carving-max-edge and its depths within --view-carving-depth-ratio, and no "
-                "map point lies in front of it (our addition; docs/planning.md, 'View carving')");
-  sub->add_option("--view-carving-max-edge", o->view_carving_max_edge,
-                  "--view-carving: longest image edge of a triangle kept as seen surface (px)")
-      ->capture_default_str();
-  sub->add_option("--view-carving-depth-ratio", o->view_carving_depth_ratio,
-                  "--view-carving: largest ratio of a kept triangle's deepest to its nearest "
-                  "point (camera depth)")
-      ->capture_default_str();
-  sub->add_option("--view-carving-margin", o->view_carving_margin,
-                  "--view-carving: free space ends this far before the triangle's plane (m, "
-                  "camera depth)")
-      ->capture_default_str();
+  AddViewCarvingOptions(sub, &o->view_carving);
   sub->add_flag("--no-plots", o->no_plots, "Do not run tools/plot_flight.py");
   sub->add_flag("--json", o->json, "Print the flight report as one JSON document on stdout");
   sub->add_option("--drone-host", o->drone_host, "Real links: drone address (default: the link's)");

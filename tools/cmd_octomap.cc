@@ -27,10 +27,7 @@ struct OctomapCliOptions {
   bool no_initial_free = false;
   double keyframe_free_radius = 0.3;
   std::string start_pose;
-  bool view_carving = false;
-  double view_carving_max_edge = ViewCarvingParams().max_edge_px;
-  double view_carving_depth_ratio = ViewCarvingParams().max_depth_ratio;
-  double view_carving_margin = ViewCarvingParams().margin;
+  ViewCarvingCli view_carving;
   bool json = false;
 };
 
@@ -59,10 +56,7 @@ void Run(const OctomapCliOptions& o) {
   oo.initial_free_space = !o.no_initial_free;
   oo.initial_free_size = ParseSize(o.free_size);
   oo.keyframe_free_radius = o.keyframe_free_radius;
-  oo.view_carving = o.view_carving;
-  oo.view_carving_params.max_edge_px = o.view_carving_max_edge;
-  oo.view_carving_params.max_depth_ratio = o.view_carving_depth_ratio;
-  oo.view_carving_params.margin = o.view_carving_margin;
+  ApplyViewCarvingOptions(o.view_carving, &oo);
   const std::string problems = oo.Check();
   if (!problems.empty()) throw InputError("amloc octomap", "", "", problems);
   std::optional<Rigid3d> start;
@@ -98,7 +92,7 @@ void Run(const OctomapCliOptions& o) {
               o.out.c_str());
   std::printf("  resolution      %.3f m\n", s.resolution);
   std::printf("  keyframes/rays  %zu / %zu\n", s.num_keyframes_inserted, s.num_rays_inserted);
-  if (o.view_carving)
+  if (o.view_carving.on)
     std::printf("  view carving    %zu triangles (%zu more dropped: a point in front), %zu cells\n",
                 s.num_view_triangles, s.num_view_occluded_triangles, s.num_view_carved_cells);
   std::printf("  nodes / leaves  %zu / %zu (%zu occupied, %zu free)\n", s.num_nodes,
@@ -142,19 +136,7 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--start-pose", o->start_pose,
                   "Start pose world_from_cam tx,ty,tz,qw,qx,qy,qz (default: first keyframe)");
-  sub->add_flag("--view-carving", o->view_carving,
-                "Also carve free the viewing cones of the Delaunay triangles between each "
-                "keyframe's observations, up to their planes minus a margin, unless a map point lies "
-                "in front (docs/planning.md, 'View carving')");
-  sub->add_option("--view-carving-max-edge", o->view_carving_max_edge,
-                  "Longest image edge of a triangle kept as seen surface (px)")
-      ->capture_default_str();
-  sub->add_option("--view-carving-depth-ratio", o->view_carving_depth_ratio,
-                  "Largest ratio of a kept triangle's deepest to its nearest point")
-      ->capture_default_str();
-  sub->add_option("--view-carving-margin", o->view_carving_margin,
-                  "Free space ends this far before the triangle's plane (m, camera depth)")
-      ->capture_default_str();
+  AddViewCarvingOptions(sub, &o->view_carving);
   sub->add_flag("--json", o->json, "Print one JSON document on stdout");
   sub->callback([o] { Run(*o); });
 }

@@ -77,7 +77,10 @@ TEST_F(PlanCli, OctomapViewCarvingFreesMoreSpaceAndCountsIt) {
   EXPECT_EQ(b["rays"], a["rays"]);
   const auto bad = RunAmloc("octomap " + map_path_ + " --view-carving --view-carving-depth-ratio 0.5");
   EXPECT_EQ(bad.exit_code, 2);
-  EXPECT_NE(bad.err.find("max_depth_ratio"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("--view-carving-depth-ratio"), std::string::npos) << bad.err;
+  const auto orphan = RunAmloc("octomap " + map_path_ + " --view-carving-margin 0.5");
+  EXPECT_EQ(orphan.exit_code, 2);
+  EXPECT_NE(orphan.err.find("needs --view-carving"), std::string::npos) << orphan.err;
 }
 
 TEST_F(PlanCli, PlanPrintsExactlyTheIssuesKeysAndASafePose) {

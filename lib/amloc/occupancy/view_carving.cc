@@ -267,10 +267,13 @@ ViewCarvingResult ViewCarvingCells(const Camera& camera, const Rigid3d& cam_from
       for (int k = 0; k < n.z(); ++k) {
         double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300, zmax = 0.0;
         bool ok = true;
-        for (int c = 0; c < 8 && ok; ++c) {
+        for (int c = 0; c < 8; ++c) {
           const Corner& q =
               corners[(size_t(i + (c >> 2)) * nc.y() + j + ((c >> 1) & 1)) * nc.z() + k + (c & 1)];
-          if (!q.ok) ok = false;
+          if (!q.ok) {
+            ok = false;
+            break;
+          }
           umin = std::min(umin, double(q.u));
           umax = std::max(umax, double(q.u));
           vmin = std::min(vmin, double(q.v));
