@@ -205,4 +205,37 @@ void ApplyViewCarvingOptions(const ViewCarvingCli& o, OccupancyOptions* oo) {
   oo->view_carving_params.margin = o.margin;
 }
 
+std::vector<std::string> ApplyPreset(CLI::App* sub, const std::vector<PresetEntry>& entries) {
+  std::vector<std::string> overridden;
+  for (const PresetEntry& e : entries) {
+    CLI::Option* opt = sub->get_option_no_throw(e.option);
+    if (opt == nullptr)
+      throw std::logic_error("preset names an option '" + e.option + "' that '" +
+                             sub->get_name() + "' does not have");
+    bool set = opt->count() > 0;
+    for (const CLI::Option* ex : opt->get_excludes()) set = set || ex->count() > 0;
+    if (set) {
+      overridden.push_back(e.option);
+      continue;
+    }
+    const bool flag = opt->get_expected_min() == 0;
+    if (flag != e.value.empty())
+      throw std::logic_error("preset entry '" + e.option + "': " +
+                             (flag ? "a flag takes no value" : "the option needs a value"));
+    opt->add_result(flag ? opt->get_flag_value(e.option, "") : e.value);
+    opt->run_callback();
+  }
+  return overridden;
+}
+
+std::string PresetCommandLine(const std::vector<PresetEntry>& entries) {
+  std::string line;
+  for (const PresetEntry& e : entries) {
+    if (!line.empty()) line += ' ';
+    line += e.option;
+    if (!e.value.empty()) line += ' ' + e.value;
+  }
+  return line;
+}
+
 }  // namespace amloc::cli

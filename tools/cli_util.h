@@ -52,4 +52,20 @@ void AddViewCarvingOptions(CLI::App* sub, ViewCarvingCli* o);
 // parameter comes with --view-carving, then sets them in `oo`.
 void ApplyViewCarvingOptions(const ViewCarvingCli& o, OccupancyOptions* oo);
 
+// A named set of a subcommand's options (`amloc fly --preset NAME`): each
+// entry an option's long name and its value ("" for a flag).
+struct PresetEntry {
+  std::string option;
+  std::string value;
+};
+// Gives every option an entry names that the command line left unset (and
+// none of whose excluded options it set) the entry's value, as if it had been
+// typed there, and runs its callback (its checks included). Returns the
+// entries the command line overrode (their option names). Call it from the
+// subcommand's callback, before the values are read. An entry naming no
+// option of `sub` is a programming error (std::logic_error).
+std::vector<std::string> ApplyPreset(CLI::App* sub, const std::vector<PresetEntry>& entries);
+// The entries as a command line: "--a --b 2 ...".
+std::string PresetCommandLine(const std::vector<PresetEntry>& entries);
+
 }  // namespace amloc::cli

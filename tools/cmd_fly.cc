@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "amloc/core/error.h"
+#include "amloc/core/logging.h"
 #include "amloc/core/parse.h"
 #include "amloc/map/pose_io.h"
 #include "amloc/online/control.h"
@@ -38,6 +39,7 @@ namespace fs = std::filesystem;
 using namespace amloc::online;
 
 struct FlyCliOptions {
+  std::string preset;
   std::string world = "lab";
   std::string goals;
   std::string link = "sim";
@@ -168,6 +170,56 @@ std::string PlotScript() {
   if (const char* env = std::getenv("AMLOC_PLOT_FLIGHT")) return env;
   const fs::path p = fs::path(sim::BuiltinWorldsDir()) / ".." / ".." / "tools" / "plot_flight.py";
   return fs::exists(p) ? fs::weakly_canonical(p).string() : std::string();
+}
+
+// `amloc fly --preset NAME` (docs/online.md, "Presets"): the option sets the
+// flight experiments found best, so that a flight needs no dozen flags. Each
+// is the variant of experiments/flight/ named in its comment; an option
+// given on the command line wins over the preset's.
+struct FlyPreset {
+  const char* name;
+  const char* summary;
+  std::vector<PresetEntry> common, features, orb;  // features / orb: by --slam
+};
+
+const std::vector<PresetEntry>& CalibratedEntries() {
+  // Variant paper-q-fa-subn (experiments.yaml, the main batch): the paper's
+  // planner with thresholds calibrated on our simulator, the final approach
+  // on tracking, sub-cell free evidence in the narrow-margin cycle.
+  static const std::vector<PresetEntry> e = {
+      {"--planner", "paper"},        {"--new-keyframe-exploration", ""},
+      {"--min-quality", "0.20"},     {"--improve-quality", "0.25"},
+      {"--final-approach", ""},      {"--free-subcells-narrow", ""}};
+  return e;
+}
+
+const std::vector<FlyPreset>& FlyPresets() {
+  static const std::vector<FlyPreset> presets = {
+      {"calibrated", "the main batch's variant paper-q-fa-subn", CalibratedEntries(), {}, {}},
+      {"recommended",
+       "the best variants of sessions 18-23: features paper-q-fa-subn-rkrb-rt-kg-vc, "
+       "orb orb-paper-q-fa-subn-nav-fs-ic-vc",
+       CalibratedEntries(),
+       {{"--final-approach-retry-keyframes", "2"},
+        {"--final-approach-min-ratio", "0.4"},
+        {"--final-approach-body-position", ""},
+        {"--recovery-turn", ""},
+        {"--keyframes-when-good", ""},
+        {"--view-carving", ""}},
+       {{"--navdata", "velocity,altitude"},
+        {"--fix-sigma-good", "0.05"},
+        {"--fix-sigma-poor", "0.15"},
+        {"--imu-consistency-window", "1"},
+        {"--view-carving", ""}}},
+  };
+  return presets;
+}
+
+std::vector<PresetEntry> PresetEntries(const FlyPreset& p, const std::string& slam) {
+  std::vector<PresetEntry> e = p.common;
+  const auto& extra = slam == "orb" ? p.orb : p.features;
+  e.insert(e.end(), extra.begin(), extra.end());
+  return e;
 }
 
 void Run(const FlyCliOptions& o) {
@@ -630,6 +682,19 @@ void Setup(CLI::App& app) {
       "to w x h. A mavlink flight without --video stops after connecting: no camera. Real\n"
       "video wants --slam orb (the features localizer takes the simulator's feature frames).");
   auto o = std::make_shared<FlyCliOptions>();
+  std::vector<std::string> preset_names;
+  std::string preset_help =
+      "A named option set; an option given here as well wins over the preset's "
+      "(docs/online.md, 'Presets'):";
+  for (const FlyPreset& p : FlyPresets()) {
+    preset_names.push_back(p.name);
+    const std::string features = PresetCommandLine(PresetEntries(p, "features"));
+    const std::string orb = PresetCommandLine(PresetEntries(p, "orb"));
+    preset_help += std::string("\n  ") + p.name + " (" + p.summary + "):\n    " + features;
+    if (orb != features) preset_help += "\n    with --slam orb: " + orb;
+  }
+  CLI::Option* preset_option =
+      sub->add_option("--preset", o->preset, preset_help)->check(CLI::IsMember(preset_names));
   sub->add_option("--world", o->world, "Built-in world (lab, stairs, random) or a world YAML file")
       ->capture_default_str();
   sub->add_option("--goals", o->goals, "Goal poses CSV (id,tx,ty,tz,qw,qx,qy,qz; body poses)");
@@ -918,7 +983,21 @@ void Setup(CLI::App& app) {
                   "--video; Tello: replaces the spec-sheet 960x720 f=683");
   sub->add_flag("--dry-run", o->dry_run,
                 "Real links: talk to the drone but never arm, take off or move");
-  sub->callback([o] { Run(*o); });
+  preset_option->excludes("--paper-rules");  // every preset has the extensions it turns off
+  sub->callback([o, sub] {
+    if (!o->preset.empty()) {
+      for (const FlyPreset& p : FlyPresets()) {
+        if (o->preset != p.name) continue;
+        const std::vector<PresetEntry> entries = PresetEntries(p, o->slam);
+        const std::vector<std::string> overridden = ApplyPreset(sub, entries);
+        std::string kept;
+        for (const std::string& name : overridden) kept += (kept.empty() ? "" : " ") + name;
+        LOG(INFO) << "preset " << p.name << ": " << PresetCommandLine(entries)
+                  << (kept.empty() ? "" : " (from the command line instead: " + kept + ")");
+      }
+    }
+    Run(*o);
+  });
 }
 
 }  // namespace

@@ -472,6 +472,49 @@ TEST(FlyCli, ViewCarvingReachesThePlainStairsGoal) {
   EXPECT_GT(with["view_carved_cells"].get<int64_t>(), 10000);
 }
 
+// `--preset NAME` is its options (docs/online.md, "Presets"; spelled out
+// here as the docs give them): the same flight tick for tick; an option on
+// the command line wins over the preset's, and an option that excludes one
+// of the preset's (--free-subcells against --free-subcells-narrow) drops it.
+TEST(FlyCli, PresetIsItsOptionsAndTheCommandLineWins) {
+  TempDir dir;
+  int n = 0;
+  auto ticks = [&](const std::string& args) {
+    const std::string out = dir.File("flight" + std::to_string(n++));
+    const CommandResult r = RunAmloc(
+        "fly --world stairs --goals " + std::string(AMLOC_SOURCE_DIR) +
+        "/datasets/goals/stairs_upper_low.csv --seed 2 --free-size 1.2,1.6,2 --max-duration 30"
+        " --no-plots " + args + " -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << args << ": " << r.err;
+    return ReadFile(out + "/ticks.csv");
+  };
+  const std::string calibrated =
+      "--planner paper --new-keyframe-exploration --min-quality 0.20 --improve-quality 0.25"
+      " --final-approach";
+  const std::string recommended = ticks("--preset recommended");
+  EXPECT_EQ(recommended,
+            ticks(calibrated + " --free-subcells-narrow --final-approach-retry-keyframes 2"
+                  " --final-approach-min-ratio 0.4 --final-approach-body-position"
+                  " --recovery-turn --keyframes-when-good --view-carving"));
+  const std::string preset = ticks("--preset calibrated");
+  EXPECT_NE(preset, recommended);
+  const std::string stricter = ticks("--preset calibrated --min-quality 0.3");
+  EXPECT_NE(stricter, preset);
+  EXPECT_EQ(stricter,
+            ticks("--planner paper --new-keyframe-exploration --min-quality 0.3"
+                  " --improve-quality 0.25 --final-approach --free-subcells-narrow"));
+  EXPECT_EQ(ticks("--preset calibrated --free-subcells"),
+            ticks(calibrated + " --free-subcells"));
+  // A name that is no preset, and the rules a preset's extensions contradict.
+  for (const char* bad : {"--preset fastest", "--preset recommended --paper-rules"}) {
+    const std::string out = dir.File("bad");
+    const CommandResult r = RunAmloc(std::string("fly --world lab ") + bad + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.err.find("--preset"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
+}
+
 // The 360 degree turn in the textured lab, seed 1 (seed 2 before session
 // 20's fix of the final approach at the goal's position): the first goal's yaw
 // (+90 deg) is unmapped, and the turn on tracking loses its points (fewer
