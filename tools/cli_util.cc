@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -226,6 +227,31 @@ std::vector<std::string> ApplyPreset(CLI::App* sub, const std::vector<PresetEntr
     opt->run_callback();
   }
   return overridden;
+}
+
+namespace {
+std::string ShellWord(const std::string& w) {
+  const bool plain = !w.empty() && std::all_of(w.begin(), w.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || std::strchr("-_./,:=+@%", c) != nullptr;
+  });
+  if (plain) return w;
+  std::string q = "'";
+  for (char c : w) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+}  // namespace
+
+std::string CommandLineOf(const CLI::App& sub) {
+  std::string line = "amloc " + sub.get_name();
+  for (const CLI::Option* opt : sub.get_options()) {
+    if (opt->count() == 0 || opt->get_name() == "--help") continue;
+    if (opt->get_expected_min() == 0) {
+      line += ' ' + opt->get_name();
+      continue;
+    }
+    for (const std::string& v : opt->results()) line += ' ' + opt->get_name() + ' ' + ShellWord(v);
+  }
+  return line;
 }
 
 std::string PresetCommandLine(const std::vector<PresetEntry>& entries) {

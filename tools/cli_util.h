@@ -65,6 +65,11 @@ struct PresetEntry {
 // subcommand's callback, before the values are read. An entry naming no
 // option of `sub` is a programming error (std::logic_error).
 std::vector<std::string> ApplyPreset(CLI::App* sub, const std::vector<PresetEntry>& entries);
+// What a parsed subcommand was given, as one command line in declaration
+// order ("amloc fly --world stairs --seed 2 ..."; a preset's options
+// included once ApplyPreset has run; values with characters a shell would
+// read are single-quoted). For reports: how to run it again.
+std::string CommandLineOf(const CLI::App& sub);
 // The entries as a command line: "--a --b 2 ...".
 std::string PresetCommandLine(const std::vector<PresetEntry>& entries);
 

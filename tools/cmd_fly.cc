@@ -40,6 +40,7 @@ using namespace amloc::online;
 
 struct FlyCliOptions {
   std::string preset;
+  std::string command_line;  // CommandLineOf, for report.json
   std::string world = "lab";
   std::string goals;
   std::string link = "sim";
@@ -473,6 +474,7 @@ void Run(const FlyCliOptions& o) {
   fo.realtime = o.realtime;
   fo.progress = true;
   fo.output_dir = o.output;
+  fo.command_line = o.command_line;
 
   std::unique_ptr<DroneLink> link;
   if (sim_link) {
@@ -996,6 +998,7 @@ void Setup(CLI::App& app) {
                   << (kept.empty() ? "" : " (from the command line instead: " + kept + ")");
       }
     }
+    o->command_line = CommandLineOf(*sub);
     Run(*o);
   });
 }

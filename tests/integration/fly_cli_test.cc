@@ -492,6 +492,18 @@ TEST(FlyCli, PresetIsItsOptionsAndTheCommandLineWins) {
       "--planner paper --new-keyframe-exploration --min-quality 0.20 --improve-quality 0.25"
       " --final-approach";
   const std::string recommended = ticks("--preset recommended");
+  // report.json's command line flies it again.
+  {
+    const auto report = nlohmann::json::parse(ReadFile(dir.File("flight0") + "/report.json"));
+    std::string line = report["command_line"].get<std::string>();
+    ASSERT_EQ(line.rfind("amloc fly --preset recommended ", 0), 0u) << line;
+    EXPECT_NE(line.find(" --view-carving"), std::string::npos) << line;
+    const std::string out = " --output " + dir.File("flight0");
+    ASSERT_NE(line.find(out), std::string::npos) << line;
+    line.replace(line.find(out), out.size(), " --output " + dir.File("again"));
+    EXPECT_EQ(RunAmloc(line.substr(6)).exit_code, 0);
+    EXPECT_EQ(ReadFile(dir.File("again") + "/ticks.csv"), recommended);
+  }
   EXPECT_EQ(recommended,
             ticks(calibrated + " --free-subcells-narrow --final-approach-retry-keyframes 2"
                   " --final-approach-min-ratio 0.4 --final-approach-body-position"

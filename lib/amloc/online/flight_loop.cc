@@ -246,6 +246,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   nlohmann::json j;
   j["success"] = r.success;
   j["end_reason"] = r.end_reason;
+  j["command_line"] = r.command_line;
   j["link"] = r.link;
   j["localizer"] = r.localizer;
   j["planner"] = r.planner;
@@ -1838,6 +1839,7 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
   s.goals = goals;
   s.report.goals_total = goals.size();
   s.report.link = link.Describe();
+  s.report.command_line = o.command_line;
   s.report.planner = o.planner;
   s.report.localizer = o.localizer.kind;
   s.report.goal_tolerance_m = o.planner_options.goal_tolerance;

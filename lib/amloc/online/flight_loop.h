@@ -509,6 +509,9 @@ struct FlightOptions {
 
   // Output (empty: nothing written). Snapshots every this many keyframes.
   std::string output_dir;
+  // Provenance, copied to report.json's `command_line` (the CLI's options as
+  // given, a preset's included; "" for a program that sets none).
+  std::string command_line;
   int snapshot_every = 5;
   // Sleep so that link time follows the wall clock (simulated links).
   bool realtime = false;
@@ -572,6 +575,7 @@ struct FlightEvent {
 struct FlightReport {
   bool success = false;
   std::string end_reason;
+  std::string command_line;  // FlightOptions::command_line
   std::string link;
   std::string localizer;
   std::string planner;
