@@ -81,6 +81,8 @@ struct FlyCliOptions {
   double hold_damping_washout = online::FlightOptions().hold_damping_washout_s;
   bool hold_damping_from_zero = false;
   bool wind_antiwindup = false;
+  double approach_gain = 0.0;
+  double flight_damping = 0.0;
   double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
   double fix_sigma_good = online::FlightOptions().fix_sigma_good_m;
   double fix_sigma_poor = online::FlightOptions().fix_sigma_poor_m;
@@ -409,6 +411,8 @@ void Run(const FlyCliOptions& o) {
   fo.hold_damping_washout_s = o.hold_damping_washout;
   fo.hold_damping_from_zero = o.hold_damping_from_zero;
   fo.wind_antiwindup = o.wind_antiwindup;
+  fo.approach_gain = o.approach_gain;
+  fo.flight_damping = o.flight_damping;
   fo.hold_damping_sigmas = o.hold_damping_sigmas;
   fo.fix_sigma_good_m = o.fix_sigma_good;
   fo.fix_sigma_poor_m = o.fix_sigma_poor;
@@ -827,6 +831,17 @@ void Setup(CLI::App& app) {
                 "--hold-damping's wash-out starts at zero, so that what moves the vehicle when "
                 "the hold starts (a gust already blowing) is cancelled too (docs/online.md, "
                 "'Localization recovery')");
+  sub->add_option("--flight-damping", o->flight_damping,
+                  "Gust damping in flight (0: off): while flying and recovering, the command "
+                  "cancels this fraction of the velocity the IMU dead reckoning made beyond the "
+                  "last command (our addition; docs/online.md, 'Wind')")
+      ->capture_default_str();
+  sub->add_option("--approach-gain", o->approach_gain,
+                  "Approach limit (1/s; 0: off): toward the trajectory's target the command is at "
+                  "most K times the distance left, and a dead-reckoned velocity beyond that is "
+                  "braked, so the vehicle does not overshoot the target the planner checked "
+                  "(our addition; docs/online.md, 'Approach limit')")
+      ->capture_default_str();
   sub->add_flag("--wind-antiwindup", o->wind_antiwindup,
                 "The controller's wind integral loses its component along the error when the "
                 "error turns against it (the vehicle past its reference after a gust dropped), "

@@ -130,6 +130,13 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("min_quality"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+  // The controller's additions of session 23.
+  for (const char* bad : {"--flight-damping -1", "--approach-gain nan"}) {
+    r = RunAmloc(std::string("fly --world lab ") + bad + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.err.find(std::string(bad).substr(2, 6)), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
   r = RunAmloc("fly --world lab --paper-rules --new-keyframe-exploration -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--paper-rules"), std::string::npos) << r.err;

@@ -530,6 +530,54 @@ TEST(FlightLoop, LostHoldDampsAGust) {
   EXPECT_LT(damped, 0.5 * free) << damped << " vs " << free;
 }
 
+// Gust damping in flight (FlightOptions::flight_damping): a gust of 0.8 m/s
+// across the stairs' frame (+y) for 2 s while the vehicle flies toward the
+// near goal. The simulated vehicle's own hold lets the wind push it off by
+// up to w tau (sim_link.h) before the position loop answers; the damping
+// cancels the dead-reckoned disturbance at once. The measure: the largest
+// horizontal distance of the true position from the straight segment the
+// loop flies (from where the vehicle was when the tick's target was set to
+// that target), from the gust's start until 3 s after its end.
+double FlightGustDeviation(double damping, FlightReport* report) {
+  const sim::World world = sim::LoadWorld("stairs");
+  sim::FaultEvent gust;
+  gust.kind = sim::FaultKind::kGust;
+  gust.start = 9.0;
+  gust.end = 11.0;
+  gust.wind_peak = Eigen::Vector3d(0.0, 0.8, 0.0);
+  ScriptedLink link(world, 4, {gust});
+  FlightOptions o = Options(world, 40);
+  o.flight_damping = damping;
+  FlightLoop loop(&link, o, &world);
+  *report = loop.Run(NearGoal());
+  double worst = 0.0;
+  Eigen::Vector2d from = Eigen::Vector2d::Zero(), target(1e9, 1e9);
+  for (const auto& t : loop.ticks()) {
+    const Eigen::Vector2d p = t.true_position.head<2>();
+    if ((t.target_position.head<2>() - target).norm() > 1e-9) {
+      from = p;
+      target = t.target_position.head<2>();
+    }
+    if (t.time < gust.start || t.time > gust.end + 3.0) continue;
+    EXPECT_EQ(t.phase, "fly") << t.time;  // flying, not lost, all along
+    const Eigen::Vector2d seg = target - from;
+    const double a = seg.squaredNorm() > 0 ? std::clamp((p - from).dot(seg) / seg.squaredNorm(), 0.0, 1.0) : 0.0;
+    worst = std::max(worst, (p - (from + a * seg)).norm());
+  }
+  return worst;
+}
+
+TEST(FlightLoop, FlightDampingKeepsTheVehicleOnItsPathInAGust) {
+  FlightReport damped_report, free_report;
+  const double damped = FlightGustDeviation(1.0, &damped_report);
+  const double free = FlightGustDeviation(0.0, &free_report);
+  // Measured: 0.024 m against 0.110 m.
+  EXPECT_GT(free, 0.08);
+  EXPECT_LT(damped, 0.5 * free) << damped << " vs " << free;
+  EXPECT_EQ(damped_report.collisions, 0u);
+  EXPECT_EQ(free_report.collisions, 0u);
+}
+
 // A gust already blowing when tracking is lost (from 7.5 s for 3 s; lost
 // 8-11 s), with a wash-out of 2 s: the damping's default wash-out starts at
 // the disturbance of the hold's first tick, so the gust's push at that time
@@ -1283,7 +1331,8 @@ TEST(FlightLoop, RestTestStartsTheDeadReckoningWithAGustsVelocity) {
 // the error as soon as the vehicle is past its reference. Measured: 0.26 m
 // past the goal without, 0.07 m with (0.15 / 0.04 m at a peak of 0.8 m/s,
 // 0.32 / 0.14 m at 1.2 m/s).
-double OvershootAfterAHeadwind(bool antiwindup) {
+double OvershootAfterAHeadwind(bool antiwindup, double approach_gain = 0.0,
+                               double flight_damping = 0.0) {
   const sim::World world = sim::LoadWorld("lab_rich");
   sim::FaultEvent gust;
   gust.kind = sim::FaultKind::kGust;
@@ -1294,6 +1343,8 @@ double OvershootAfterAHeadwind(bool antiwindup) {
   FlightOptions o = Options(world, 30.0);
   o.planner = "naive";
   o.wind_antiwindup = antiwindup;
+  o.approach_gain = approach_gain;
+  o.flight_damping = flight_damping;
   FlightLoop loop(&link, o, &world);
   const FlightReport r = loop.Run({Goal{1, Eigen::Vector3d(2.5, 0.0, 1.2), 0.0}});
   EXPECT_TRUE(r.success) << r.end_reason;
@@ -1309,6 +1360,23 @@ TEST(FlightLoop, WindAntiwindupBrakesAfterAGust) {
   const double braked = OvershootAfterAHeadwind(true);
   EXPECT_GT(plain, 0.15);
   EXPECT_LT(braked, 0.5 * plain) << braked << " vs " << plain;
+}
+
+// The same flight with the gust damping in flight (flight_damping 1) and with
+// the approach limit (approach_gain 1/s) as well: the damping keeps the gust
+// from holding the vehicle back (the onboard hold point then leads it less,
+// and the wind integral winds up less), the limit stops what is left of the
+// wound-up command at the target. Measured: 0.262 m past the goal plainly,
+// 0.110 m damped, 0.07 m short of it with both (the goal reached either
+// way); the limit alone 0.237 m (the onboard hold point's lead, which no
+// command limit removes).
+TEST(FlightLoop, FlightDampingAndTheApproachLimitStopAtTheTargetAfterAGust) {
+  const double plain = OvershootAfterAHeadwind(false);
+  const double damped = OvershootAfterAHeadwind(false, 0.0, 1.0);
+  const double both = OvershootAfterAHeadwind(false, 1.0, 1.0);
+  EXPECT_LT(damped, 0.5 * plain) << damped << " vs " << plain;
+  EXPECT_LT(both, 0.5 * damped) << both << " vs " << damped;
+  EXPECT_LT(both, 0.0) << both;
 }
 
 // The IMU consistency monitor (imu_consistency_window_s, 1 s, 3 sigma): the

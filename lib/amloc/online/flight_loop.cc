@@ -147,6 +147,14 @@ std::string FlightOptions::Check() const {
   if (!(avoidance_trigger_margin_m >= 0 && avoidance_trigger_margin_m <= collision_margin_m))
     return "avoidance_trigger_margin_m must be in [0, collision_margin_m]";
   if (!(ki >= 0)) return "ki must be >= 0";
+  if (!(flight_damping >= 0) || !std::isfinite(flight_damping))
+    return "flight_damping must be >= 0 (0: off)";
+  if (!(flight_damping_dead_band >= 0) || !std::isfinite(flight_damping_dead_band))
+    return "flight_damping_dead_band must be >= 0 (m/s)";
+  if (!(flight_damping_sigmas >= 0) || !std::isfinite(flight_damping_sigmas))
+    return "flight_damping_sigmas must be >= 0";
+  if (!(approach_gain >= 0) || !std::isfinite(approach_gain))
+    return "approach_gain must be >= 0 (1/s; 0: off)";
   if (!(wind_dead_band_m >= 0)) return "wind_dead_band_m must be >= 0";
   if (!(max_command_speed >= max_speed)) return "max_command_speed must be >= max_speed";
   if (!(fix_sigma_good_m > 0 && fix_sigma_poor_m > 0)) return "fix sigmas must be > 0";
@@ -1430,6 +1438,18 @@ struct FlightLoop::Impl {
       c.velocity += R.transpose() * integral;
       c = ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
     }
+    if (o.approach_gain > 0) {
+      const Eigen::Vector3d to_target = ref.to.position - e.position;
+      const double d = to_target.norm();
+      if (d > 1e-6) {
+        const Eigen::Vector3d n = to_target / d;
+        const double allowed = o.approach_gain * d;
+        Eigen::Vector3d v = R * c.velocity;
+        v -= std::max(0.0, v.dot(n) - allowed) * n;
+        c.velocity = R.transpose() * v;
+        c = ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
+      }
+    }
     if (o.brake && (o.planner != "naive" || o.brake_naive)) c.velocity = R.transpose() * Brake(e, R * c.velocity);
     return c;
   }
@@ -1754,6 +1774,22 @@ struct FlightLoop::Impl {
     u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
     c.velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
     return c;
+  }
+
+  // Gust damping in flight (FlightOptions::flight_damping).
+  VelocityCommand DampFlightGusts(VelocityCommand c, double now) const {
+    const Eigen::Vector3d d = dr->velocity() - last_command_world;
+    double band = o.flight_damping_dead_band;
+    if (o.flight_damping_sigmas > 0 && fix_filter.started())
+      band = std::max(band, o.flight_damping_sigmas * fix_filter.VelocitySigmaAt(now));
+    const double n = d.norm();
+    if (n <= band) return c;
+    Eigen::Vector3d u = -o.flight_damping * (1.0 - band / n) * d;
+    const double h = std::hypot(u.x(), u.y());
+    if (h > o.max_speed) u.head<2>() *= o.max_speed / h;
+    u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
+    c.velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
+    return ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
   }
 
   // Whether a final approach on tracking may start now (FlightOptions).
@@ -2199,6 +2235,9 @@ FlightReport FlightLoop::Run(const std::vector<Goal>& goals) {
       cmd = s.DampGusts(cmd, now, now - now0);
     else
       s.damping = false;
+    if (!lost_hold && (s.phase == Phase::kFly || s.phase == Phase::kRecover) &&
+        o.flight_damping > 0 && s.dr && !s.use_odometry && !s.silent && !takeover_ && !paused_)
+      cmd = s.DampFlightGusts(cmd, now);
     if (s.phase != Phase::kLand && s.phase != Phase::kDone && s.phase != Phase::kTakeoff) {
       if (s.silent) cmd = VelocityCommand();
       link.SendVelocity(cmd);

@@ -324,6 +324,21 @@ struct FlightOptions {
   // 100 held for 2 s with the dead reckoning 0.9 m from its target, u wound
   // up to 0.6 m/s, and the relocalisation flew the vehicle at 0.94 m/s.
   bool wind_antiwindup = false;
+  // Approach limit (session 23, opt-in: `amloc fly --approach-gain K`; 0:
+  // off). The planner checks the straight trajectory up to its target, not
+  // beyond, so the vehicle must not overshoot it: the command's component
+  // toward the target (along n, the unit vector from the estimate to the
+  // reference trajectory's end, distance d) is at most K d (m/s),
+  //   v <- v - max(0, v.n - K d) n,
+  // then clamped to max_command_speed. Why: a gust that holds the vehicle
+  // back winds up the integral term; when the gust drops the vehicle comes
+  // at its target at up to 0.9 m/s and goes on past it (random seed 100 of
+  // session 22: 0.21 m past, into an obstacle). A command limit does not
+  // remove the lead of a drone's onboard hold point (sim_link.h), which
+  // moves the vehicle whatever is commanded: that is flight_damping's; with
+  // both the test flight stops short of its target
+  // (FlightLoop.FlightDampingAndTheApproachLimitStopAtTheTargetAfterAGust).
+  double approach_gain = 0.0;
   // IMU consistency monitor (session 17, opt-in; 0 = off). From a visual fix
   // on, a second dead reckoning integrates the IMU alone (from the fused
   // state there, with its covariance: FixFilter's model without fixes). At
@@ -395,6 +410,23 @@ struct FlightOptions {
   // uncertainty), so that a velocity the dead reckoning cannot tell from
   // its own error is not flown against. 0: the fixed dead band alone.
   double hold_damping_sigmas = 0.0;
+  // Gust damping in flight (session 23, opt-in: `amloc fly --flight-damping
+  // F`; 0: off): while flying and recovering toward a target (not in the
+  // lost holds above), on the IMU dead reckoning, the command cancels the
+  // fraction F of the disturbance d = v_DR - c_prev (world: the velocity
+  // the vehicle made beyond the last command) beyond a dead band of
+  // max(flight_damping_dead_band, flight_damping_sigmas x the fix filter's
+  // velocity standard deviation), within max_speed (max_vertical_speed
+  // vertically), the total within max_command_speed. No wash-out: with
+  // tracking the fixes keep the dead reckoning's velocity, and a drone's
+  // own hold makes d of a steady wind fade by itself (sim_link.h: d = w +
+  // (p_h - p) / tau, and p_h - p -> -w tau). Why: the position loop (P and
+  // the wind integral) answers a gust only once it has moved the vehicle;
+  // a 1 m/s gust moved it 0.4-0.5 m off its straight path near obstacles
+  // (random seeds 100, 172 of session 22), more than any margin.
+  double flight_damping = 0.0;
+  double flight_damping_dead_band = 0.05;  // m/s, >= 0
+  double flight_damping_sigmas = 2.0;      // >= 0
   double brake_margin_m = -0.05;
 
   // Fusion of the visual fixes with the IMU dead reckoning (fix_filter.h):
