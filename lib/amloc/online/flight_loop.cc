@@ -281,6 +281,8 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["final_approaches_completed"] = r.final_approaches_completed;
   j["recovery_retreats"] = r.recovery_retreats;
   j["recovery_turns"] = r.recovery_turns;
+  j["flight_damping_ticks"] = r.flight_damping_ticks;
+  j["flight_damping_mean_mps"] = r.flight_damping_mean_mps;
   j["link_silences"] = r.link_silences;
   j["link_silence_s"] = r.link_silence_s;
   j["initialised"] = r.initialised;
@@ -1777,7 +1779,7 @@ struct FlightLoop::Impl {
   }
 
   // Gust damping in flight (FlightOptions::flight_damping).
-  VelocityCommand DampFlightGusts(VelocityCommand c, double now) const {
+  VelocityCommand DampFlightGusts(VelocityCommand c, double now) {
     const Eigen::Vector3d d = dr->velocity() - last_command_world;
     double band = o.flight_damping_dead_band;
     if (o.flight_damping_sigmas > 0 && fix_filter.started())
@@ -1788,6 +1790,8 @@ struct FlightLoop::Impl {
     const double h = std::hypot(u.x(), u.y());
     if (h > o.max_speed) u.head<2>() *= o.max_speed / h;
     u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
+    const int64_t k = ++report.flight_damping_ticks;
+    report.flight_damping_mean_mps += (u.norm() - report.flight_damping_mean_mps) / double(k);
     c.velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
     return ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
   }

@@ -663,6 +663,10 @@ struct FlightReport {
   int64_t recovery_retreats = 0;
   // Yaws turned to while lost and holding (FlightOptions::recovery_turn).
   int64_t recovery_turns = 0;
+  // Ticks whose command the gust damping in flight changed (flight_damping),
+  // and the mean size of its change then (m/s).
+  int64_t flight_damping_ticks = 0;
+  double flight_damping_mean_mps = 0.0;
   int64_t link_silences = 0;
   double link_silence_s = 0.0;
   bool initialised = false;
