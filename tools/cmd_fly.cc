@@ -200,7 +200,7 @@ const std::vector<FlyPreset>& FlyPresets() {
   static const std::vector<FlyPreset> presets = {
       {"calibrated", "the main batch's variant paper-q-fa-subn", CalibratedEntries(), {}, {}},
       {"recommended",
-       "the best variants of sessions 18-23: features paper-q-fa-subn-rkrb-rt-kg-vc, "
+       "the best variants of sessions 18-23: features paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, "
        "orb orb-paper-q-fa-subn-nav-fs-ic-vc",
        CalibratedEntries(),
        {{"--final-approach-retry-keyframes", "2"},
@@ -208,7 +208,9 @@ const std::vector<FlyPreset>& FlyPresets() {
         {"--final-approach-body-position", ""},
         {"--recovery-turn", ""},
         {"--keyframes-when-good", ""},
-        {"--view-carving", ""}},
+        {"--view-carving", ""},
+        {"--flight-damping", "1"},
+        {"--scale-estimation", ""}},
        {{"--navdata", "velocity,altitude"},
         {"--fix-sigma-good", "0.05"},
         {"--fix-sigma-poor", "0.15"},

@@ -514,7 +514,8 @@ TEST(FlyCli, PresetIsItsOptionsAndTheCommandLineWins) {
   EXPECT_EQ(recommended,
             ticks(calibrated + " --free-subcells-narrow --final-approach-retry-keyframes 2"
                   " --final-approach-min-ratio 0.4 --final-approach-body-position"
-                  " --recovery-turn --keyframes-when-good --view-carving"));
+                  " --recovery-turn --keyframes-when-good --view-carving --flight-damping 1"
+                  " --scale-estimation"));
   const std::string preset = ticks("--preset calibrated");
   EXPECT_NE(preset, recommended);
   const std::string stricter = ticks("--preset calibrated --min-quality 0.3");
