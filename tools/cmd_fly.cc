@@ -674,6 +674,8 @@ void Setup(CLI::App& app) {
       "Examples:\n"
       "  amloc fly --world lab -o out/fly\n"
       "  amloc fly --world lab --goals datasets/goals/lab_360.csv --seed 3 -o out/lab360\n"
+      "  amloc fly --preset recommended --world stairs --goals datasets/goals/stairs_upper.csv \\\n"
+      "      --free-size 1.2,1.6,2 -o out/stairs\n"
       "  amloc fly --world stairs --goals datasets/goals/stairs_upper.csv --planner naive -o out/s\n"
       "  amloc fly --world random --seed 17 --faults all-on --max-duration 300 -o out/r17\n"
       "  amloc fly --world lab --slam orb --max-duration 120 -o out/orb\n"
