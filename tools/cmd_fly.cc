@@ -81,8 +81,8 @@ struct FlyCliOptions {
   double hold_damping_washout = online::FlightOptions().hold_damping_washout_s;
   bool hold_damping_from_zero = false;
   bool wind_antiwindup = false;
-  double approach_gain = 0.0;
-  double flight_damping = 0.0;
+  double approach_gain = online::FlightOptions().approach_gain;
+  double flight_damping = online::FlightOptions().flight_damping;
   double hold_damping_sigmas = online::FlightOptions().hold_damping_sigmas;
   double fix_sigma_good = online::FlightOptions().fix_sigma_good_m;
   double fix_sigma_poor = online::FlightOptions().fix_sigma_poor_m;

@@ -1763,36 +1763,41 @@ struct FlightLoop::Impl {
     } else if (dt > 0) {
       damping_ref += (1.0 - std::exp(-dt / o.hold_damping_washout_s)) * (d - damping_ref);
     }
-    const Eigen::Vector3d e = d - damping_ref;
-    const double n = e.norm();
-    double band = o.hold_damping_dead_band;
-    if (o.hold_damping_sigmas > 0 && fix_filter.started())
-      band = std::max(band, o.hold_damping_sigmas *
-                                fix_filter.VelocitySigmaAt(now));
-    if (n <= band) return c;
-    Eigen::Vector3d u = -o.hold_damping * (1.0 - band / n) * e;
+    CancelDisturbance(d - damping_ref, o.hold_damping,
+                      DampingBand(o.hold_damping_dead_band, o.hold_damping_sigmas, now), &c);
+    return c;
+  }
+
+  // The dead band of a damping: `base`, at least `sigmas` times the fix
+  // filter's velocity standard deviation at `now`.
+  double DampingBand(double base, double sigmas, double now) const {
+    if (sigmas > 0 && fix_filter.started())
+      return std::max(base, sigmas * fix_filter.VelocitySigmaAt(now));
+    return base;
+  }
+  // Adds -gain (1 - band / |d|) d to the command (d in the world frame;
+  // horizontally within max_speed, vertically within max_vertical_speed)
+  // when |d| > band; returns the size of what was added (0: nothing).
+  double CancelDisturbance(const Eigen::Vector3d& d, double gain, double band,
+                           VelocityCommand* c) const {
+    const double n = d.norm();
+    if (n <= band) return 0.0;
+    Eigen::Vector3d u = -gain * (1.0 - band / n) * d;
     const double h = std::hypot(u.x(), u.y());
     if (h > o.max_speed) u.head<2>() *= o.max_speed / h;
     u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
-    c.velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
-    return c;
+    c->velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
+    return u.norm();
   }
 
   // Gust damping in flight (FlightOptions::flight_damping).
   VelocityCommand DampFlightGusts(VelocityCommand c, double now) {
-    const Eigen::Vector3d d = dr->velocity() - last_command_world;
-    double band = o.flight_damping_dead_band;
-    if (o.flight_damping_sigmas > 0 && fix_filter.started())
-      band = std::max(band, o.flight_damping_sigmas * fix_filter.VelocitySigmaAt(now));
-    const double n = d.norm();
-    if (n <= band) return c;
-    Eigen::Vector3d u = -o.flight_damping * (1.0 - band / n) * d;
-    const double h = std::hypot(u.x(), u.y());
-    if (h > o.max_speed) u.head<2>() *= o.max_speed / h;
-    u.z() = std::clamp(u.z(), -o.max_vertical_speed, o.max_vertical_speed);
+    const double added = CancelDisturbance(
+        dr->velocity() - last_command_world, o.flight_damping,
+        DampingBand(o.flight_damping_dead_band, o.flight_damping_sigmas, now), &c);
+    if (added == 0.0) return c;
     const int64_t k = ++report.flight_damping_ticks;
-    report.flight_damping_mean_mps += (u.norm() - report.flight_damping_mean_mps) / double(k);
-    c.velocity += Eigen::AngleAxisd(dr->yaw(), Eigen::Vector3d::UnitZ()).inverse() * u;
+    report.flight_damping_mean_mps += (added - report.flight_damping_mean_mps) / double(k);
     return ClampVelocity(c, o.max_command_speed, o.max_vertical_speed, o.max_yaw_rate);
   }
 
