@@ -85,7 +85,7 @@ def main():
     import matplotlib.pyplot as plt
 
     width = 0.8 / len(variants)
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(groups) * max(1, len(variants) / 2)), 4.2))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.5 + len(groups) * (0.3 * len(variants) + 0.4)), 4.5))
     for j, v in enumerate(variants):
         xs, ys, texts = [], [], []
         for i, g in enumerate(groups):
@@ -97,7 +97,7 @@ def main():
             texts.append("%d/%d" % (c[1], c[0]) + ("\nc=%d" % c[2] if c[2] else ""))
         bars = ax.bar(xs, ys, width * 0.95, label=labels[j])
         for x, y, t in zip(xs, ys, texts):
-            ax.text(x, y + 0.01, t, ha="center", va="bottom", fontsize=7)
+            ax.text(x, y + 0.01, t, ha="center", va="bottom", fontsize=6)
     ax.set_xticks(range(len(groups)))
     ax.set_xticklabels(glabels, fontsize=8)
     ax.set_ylim(0, 1.18)
