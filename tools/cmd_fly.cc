@@ -842,8 +842,8 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--approach-gain", o->approach_gain,
                   "Approach limit (1/s; 0: off): toward the trajectory's target the command is at "
-                  "most K times the distance left, and a dead-reckoned velocity beyond that is "
-                  "braked, so the vehicle does not overshoot the target the planner checked "
+                  "most K times the distance left, so a wound-up wind term does not fly the "
+                  "vehicle past the target the planner checked; goes with --flight-damping "
                   "(our addition; docs/online.md, 'Approach limit')")
       ->capture_default_str();
   sub->add_flag("--wind-antiwindup", o->wind_antiwindup,
@@ -1004,7 +1004,7 @@ void Setup(CLI::App& app) {
                   "--video; Tello: replaces the spec-sheet 960x720 f=683");
   sub->add_flag("--dry-run", o->dry_run,
                 "Real links: talk to the drone but never arm, take off or move");
-  preset_option->excludes("--paper-rules");  // every preset has the extensions it turns off
+  preset_option->excludes("--paper-rules");  // which turns off extensions every preset has
   sub->callback([o, sub] {
     if (!o->preset.empty()) {
       for (const FlyPreset& p : FlyPresets()) {
