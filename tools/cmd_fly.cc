@@ -68,6 +68,7 @@ struct FlyCliOptions {
   bool new_keyframe_exploration = false;
   bool no_motion_prior = false;
   bool keyframes_when_good = false;
+  double reloc_max_rotation = 0.0;
   bool no_recovery_retreat = false;
   bool recovery_turn = false;
   int recovery_turn_yaws = online::FlightOptions().recovery_turn_yaws;
@@ -293,6 +294,12 @@ void Run(const FlyCliOptions& o) {
   if (o.keyframes_when_good && o.slam != "features")
     throw InputError("--keyframes-when-good", "", "keyframes-when-good",
                      "is an option of --slam features (the ORB front end keeps its own rule)");
+  if (!(o.reloc_max_rotation >= 0) || !(o.reloc_max_rotation < 180))
+    throw InputError("--reloc-max-rotation", "", "reloc-max-rotation",
+                     "must be an angle in [0, 180) degrees (0: off)");
+  if (o.reloc_max_rotation > 0 && o.slam != "features")
+    throw InputError("--reloc-max-rotation", "", "reloc-max-rotation",
+                     "is an option of --slam features (the ORB front end relocalises its own way)");
   if (o.recovery_turn_yaws < 2)
     throw InputError("--recovery-turn-yaws", "", "recovery-turn-yaws", "must be a count >= 2");
   if (!(o.recovery_turn_dwell > 0) || !std::isfinite(o.recovery_turn_dwell))
@@ -403,6 +410,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.localizer.features.keyframes_when_good_only = o.keyframes_when_good;
+  fo.localizer.features.reloc_max_rotation_deg = o.reloc_max_rotation;
   fo.recovery_retreat = !o.no_recovery_retreat;
   fo.recovery_turn = o.recovery_turn;
   fo.recovery_turn_yaws = o.recovery_turn_yaws;
@@ -800,6 +808,13 @@ void Setup(CLI::App& app) {
                 "--slam features: a keyframe only while tracking is good (PTAM's rule); by "
                 "default a fall of the points found makes one while tracking is poor too "
                 "(docs/online.md, 'Localization', Keyframes)");
+  sub->add_option("--reloc-max-rotation", o->reloc_max_rotation,
+                  "--slam features: while lost, take no relocalised pose whose rotation is more "
+                  "than DEG degrees from the dead reckoning's (level body, the gyro's yaw); a few "
+                  "points on one wall also fit a second, wrong pose (0: off; docs/online.md, "
+                  "'Localization', Relocalisation)")
+      ->default_val(o->reloc_max_rotation)
+      ->type_name("DEG");
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");

@@ -33,6 +33,9 @@ variants:
   orb-paper-q-fa-subn-nav-fs-ic-mapa: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --navdata-map, altitude]
   # Session 22: session 18's best with view carving (`--view-carving`).
   orb-paper-q-fa-subn-nav-fs-ic-vc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --view-carving]
+  # Session 24: the ORB preset with the feature preset's gust damping and
+  # scale estimation (`--flight-damping 1 --scale-estimation`).
+  orb-paper-q-fa-subn-nav-fs-ic-vc-fd-sc: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --navdata, "velocity,altitude", --fix-sigma-good, 0.05, --fix-sigma-poor, 0.15, --imu-consistency-window, 1, --view-carving, --flight-damping, 1, --scale-estimation]
 
 experiments:
   lab360_orb:
@@ -46,7 +49,7 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa, orb-paper-q-fa-subn-nav-fs-ic-vc]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa, orb-paper-q-fa-subn-nav-fs-ic-vc, orb-paper-q-fa-subn-nav-fs-ic-vc-fd-sc]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   lab360_rich_orb:
@@ -54,7 +57,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: [1, 2, 3]
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa, orb-paper-q-fa-subn-nav-fs-ic-vc, orb-paper-q-fa-subn-nav-fs-ic-vc-fd-sc]
     args: [--max-duration, 600, --no-plots]
 
   stairs_rich_orb:
@@ -69,5 +72,5 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa, orb-paper-q-fa-subn-nav-fs-ic-vc]
+    variants: [orb-paper-q-fa-subn, orb-paper-q-fa-subn-ic, orb-paper-q-fa-subn-nav, orb-paper-q-fa-subn-nav-fs, orb-paper-q-fa-subn-nav-ic, orb-paper-q-fa-subn-nav-fs-ic, orb-paper-q-fa-subn-map, orb-paper-q-fa-subn-nav-fs-ic-map, orb-paper-q-fa-subn-nav-fs-ic-mapa, orb-paper-q-fa-subn-nav-fs-ic-vc, orb-paper-q-fa-subn-nav-fs-ic-vc-fd-sc]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]

@@ -137,6 +137,16 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
     EXPECT_NE(r.err.find(std::string(bad).substr(2, 6)), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(out)) << bad;
   }
+  // The relocalisation's attitude gate of session 24: an angle, of the
+  // feature front end.
+  for (const char* bad : {"--reloc-max-rotation -1", "--reloc-max-rotation 180",
+                          "--reloc-max-rotation 5 --slam orb"}) {
+    r = RunAmloc(std::string("fly --world lab ") + bad + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.err.find("reloc-max-rotation"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
   r = RunAmloc("fly --world lab --paper-rules --new-keyframe-exploration -o " + out);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("--paper-rules"), std::string::npos) << r.err;

@@ -161,6 +161,61 @@ TEST(FeatureSlam, KeyframesWhenGoodOnlyMakesNoneWhileTrackingIsPoor) {
   EXPECT_GE(poor_good_only, 5);
 }
 
+// The attitude gate of a relocalisation (reloc_max_rotation_deg): tracking
+// is lost for 1 s (no features), then the frames come back with a prior, as
+// the flight loop's dead reckoning gives one: 0.3 m off, and turned by
+// `yaw_error` from the true camera. Without the gate, or with the prior's
+// rotation within it, tracking relocalises at the true pose; with the
+// prior 10 degrees off and a 5 degree gate, the true pose is 10 degrees
+// from the prior and is not taken: tracking stays lost, the rejections
+// counted.
+TEST(FeatureSlam, RelocalisationAttitudeGateRejectsAPoseTurnedFromThePrior) {
+  const sim::World world = sim::LoadWorld("stairs");
+  struct Outcome {
+    bool relocalised = false;
+    double error_m = 1e9;
+    int64_t rejected = 0;
+  };
+  auto run = [&](double gate_deg, double yaw_error_deg) {
+    Rig rig(world);
+    FeatureSlamOptions o;
+    o.reloc_max_rotation_deg = gate_deg;
+    FeatureSlam slam(rig.link.camera(), o);
+    Initialise(&rig, &slam);
+    for (auto f : rig.Fly(VelocityCommand(), 1.0)) {
+      f.features.clear();
+      slam.Track(f, std::nullopt);
+    }
+    EXPECT_EQ(slam.state(), slam::TrackingState::kLost);
+    Outcome out;
+    for (const auto& f : rig.Fly(VelocityCommand(), 1.0)) {
+      Rigid3d prior = f.true_cam_from_world.Inverse();
+      prior.translation += Eigen::Vector3d(0.3, -0.2, 0.1);
+      prior.rotation =
+          Eigen::AngleAxisd(yaw_error_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()) *
+          prior.rotation;
+      const auto r = slam.Track(f, prior);
+      out.relocalised = out.relocalised || r.relocalised;
+      if (r.has_pose)
+        out.error_m =
+            (r.world_from_cam.translation - f.true_cam_from_world.CentreOfCamFromWorld()).norm();
+    }
+    out.rejected = slam.stats().reloc_rotation_rejected;
+    return out;
+  };
+  const Outcome off = run(0.0, 10.0);
+  EXPECT_TRUE(off.relocalised);
+  EXPECT_LT(off.error_m, 0.05);
+  EXPECT_EQ(off.rejected, 0);
+  const Outcome within = run(5.0, 2.0);
+  EXPECT_TRUE(within.relocalised);
+  EXPECT_LT(within.error_m, 0.05);
+  EXPECT_EQ(within.rejected, 0);
+  const Outcome beyond = run(5.0, 10.0);
+  EXPECT_FALSE(beyond.relocalised);
+  EXPECT_GE(beyond.rejected, 5);
+}
+
 // A second initialisation keyframe 10 % too far from the first (a dead
 // reckoning that overestimated the baseline) gives a map 1.1 times too
 // large; Rescale(1 / 1.1) about the first camera centre puts every keyframe

@@ -35,6 +35,8 @@ std::string FeatureSlamOptions::Check() const {
     return "prior sigmas must be > 0";
   if (ba_window < 2) return "ba_window must be >= 2";
   if (reloc_min_matches < 4 || reloc_min_inliers < 3) return "relocalisation minima too small";
+  if (!(reloc_max_rotation_deg >= 0 && reloc_max_rotation_deg < 180))
+    return "reloc_max_rotation_deg must be in [0, 180) (0: off)";
   return pose.Check();
 }
 
@@ -377,6 +379,16 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   int found = Refine(frame, &pose, &attempted, &inlier,
                      prior && !was_lost ? std::optional<Rigid3d>(pose) : std::nullopt, &covariance);
   slam::TrackingState state = Classify(found, attempted);
+  // The attitude gate while lost (FeatureSlamOptions::reloc_max_rotation_deg).
+  const auto attitude_agrees = [&](const Rigid3d& cam_from_world) {
+    if (!was_lost || !prior || !(options_.reloc_max_rotation_deg > 0)) return true;
+    const double angle = cam_from_world.rotation.angularDistance(prior->Inverse().rotation);
+    if (angle <= options_.reloc_max_rotation_deg * kDeg) return true;
+    ++stats_.reloc_rotation_rejected;
+    return false;
+  };
+  if (state != slam::TrackingState::kLost && !attitude_agrees(pose))
+    state = slam::TrackingState::kLost;
   if (state == slam::TrackingState::kLost || (was_lost && found < options_.reloc_min_inliers)) {
     // Relocalisation: EPnP RANSAC on the frame's mapped features.
     std::vector<cv::Point3f> obj;
@@ -413,7 +425,7 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
                                       std::nullopt, &cand_covariance);
         const auto cand_state = Classify(cand_found, cand_attempted);
         if (cand_state != slam::TrackingState::kLost &&
-            cand_found >= options_.reloc_min_inliers) {
+            cand_found >= options_.reloc_min_inliers && attitude_agrees(candidate)) {
           pose = candidate;
           found = cand_found;
           attempted = cand_attempted;

@@ -51,7 +51,8 @@
 //   Relocalisation (lost): first the prior, then EPnP RANSAC (OpenCV,
 //     seeded) on the frame's mapped features, each refined as in tracking and
 //     accepted when the state would be good or poor and found >=
-//     reloc_min_inliers.
+//     reloc_min_inliers and, with reloc_max_rotation_deg, when its rotation
+//     is within that of the prior's.
 // The map (amloc::Map) is in the flight's world frame (z up, metres,
 // metric_scale = true); point ids are the landmark ids.
 #pragma once
@@ -112,6 +113,19 @@ struct FeatureSlamOptions {
   int reloc_min_matches = 12;
   int reloc_min_inliers = 10;
   double reloc_ransac_px = 3.0;
+  // Attitude gate of a relocalisation (session 24; 0: off, the default):
+  // while lost, a pose (the prior's refinement or RANSAC's) whose rotation
+  // is more than this many degrees from the prior's is not taken. The prior
+  // is the flight loop's dead reckoning: the body level (tilt known from
+  // gravity) and the gyro's yaw since the last fix, which the simulator's
+  // gyro keeps within a degree over a 30 s loss, while its position can be
+  // 1 m off. A view of a few points on one wall has a second pose that fits
+  // nearly as well (the planar PnP ambiguity): random world 217 of session
+  // 23 relocalised 1 m from the true pose with 20 of 20 matches inliers,
+  // tilted 3.2 degrees and turned 9.8 from the gyro's yaw, then flew an
+  // avoidance on that pose into an obstacle. Its 42 other relocalisations
+  // were within 1.2 degrees.
+  double reloc_max_rotation_deg = 0.0;
   uint64_t seed = 1;
 
   std::string Check() const;
@@ -139,6 +153,9 @@ struct FeatureSlamStats {
   int64_t keyframes = 0, points_triangulated = 0, ba_runs = 0, ba_failures = 0;
   int64_t ba_centre_priors = 0;  // summed over the local BAs
   int64_t relocalisations = 0, losses = 0;
+  // Poses not taken while lost because their rotation was too far from the
+  // prior's (FeatureSlamOptions::reloc_max_rotation_deg).
+  int64_t reloc_rotation_rejected = 0;
   double ba_ms_total = 0.0;
 };
 

@@ -57,6 +57,7 @@ class FeatureLocalizer : public Localizer {
     o.keyframes = static_cast<int64_t>(slam_.map().keyframes().size());
     o.points = static_cast<int64_t>(slam_.map().points().size());
     o.relocalisations = s.relocalisations;
+    o.reloc_rotation_rejected = s.reloc_rotation_rejected;
     o.losses = s.losses;
     o.ba_runs = s.ba_runs;
     o.ba_centre_priors = s.ba_centre_priors;
