@@ -21,6 +21,7 @@
 #include "amloc/core/parse.h"
 #include "amloc/map/pose_io.h"
 #include "amloc/online/control.h"
+#include "amloc/online/feature_slam.h"
 #include "amloc/online/flight_loop.h"
 #include "amloc/online/real_links.h"
 #include "amloc/online/sim_link.h"
@@ -69,6 +70,7 @@ struct FlyCliOptions {
   bool no_motion_prior = false;
   bool keyframes_when_good = false;
   double reloc_max_rotation = 0.0;
+  int reloc_gate_frames = online::FeatureSlamOptions().reloc_gate_frames;
   bool no_recovery_retreat = false;
   bool recovery_turn = false;
   int recovery_turn_yaws = online::FlightOptions().recovery_turn_yaws;
@@ -297,6 +299,8 @@ void Run(const FlyCliOptions& o) {
   if (!(o.reloc_max_rotation >= 0) || !(o.reloc_max_rotation < 180))
     throw InputError("--reloc-max-rotation", "", "reloc-max-rotation",
                      "must be an angle in [0, 180) degrees (0: off)");
+  if (o.reloc_gate_frames < 2)
+    throw InputError("--reloc-gate-frames", "", "reloc-gate-frames", "must be a count >= 2");
   if (o.reloc_max_rotation > 0 && o.slam != "features")
     throw InputError("--reloc-max-rotation", "", "reloc-max-rotation",
                      "is an option of --slam features (the ORB front end relocalises its own way)");
@@ -411,6 +415,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.localizer.features.keyframes_when_good_only = o.keyframes_when_good;
   fo.localizer.features.reloc_max_rotation_deg = o.reloc_max_rotation;
+  fo.localizer.features.reloc_gate_frames = o.reloc_gate_frames;
   fo.recovery_retreat = !o.no_recovery_retreat;
   fo.recovery_turn = o.recovery_turn;
   fo.recovery_turn_yaws = o.recovery_turn_yaws;
@@ -815,6 +820,10 @@ void Setup(CLI::App& app) {
                   "'Localization', Relocalisation)")
       ->default_val(o->reloc_max_rotation)
       ->type_name("DEG");
+  sub->add_option("--reloc-gate-frames", o->reloc_gate_frames,
+                  "With --reloc-max-rotation: take the pose the gate refused on N frames in a "
+                  "row (the dead reckoning's attitude may be the wrong one)")
+      ->default_val(o->reloc_gate_frames);
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "
                 "along the flown trajectory (the recovery before session 8; docs/online.md)");

@@ -160,6 +160,10 @@ variants:
   # (`--reloc-max-rotation 5`): random world 217 had relocalised 1 m off on
   # one wall's points, 9.8 degrees from the gyro's yaw.
   paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position, --recovery-turn, --keyframes-when-good, --view-carving, --flight-damping, 1, --scale-estimation, --reloc-max-rotation, 5]
+  # Session 24: the lost-hold damping with the drone's navdata velocity in
+  # the fix filter, so that the velocity it damps is measured while lost (on
+  # the IMU alone -hd0 flew the dead reckoning's velocity error: world 217).
+  paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position, --recovery-turn, --keyframes-when-good, --view-carving, --flight-damping, 1, --scale-estimation, --navdata, "velocity,altitude", --hold-damping, 1, --hold-damping-washout, 2, --hold-damping-from-zero, --hold-damping-sigmas, 2]
 
 experiments:
   stairs_low_24:
@@ -173,14 +177,14 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-fa, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   # The paper's two flights with paper-q-fa-subn-all (session 16), as
@@ -198,7 +202,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 20}
-    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_s20:
@@ -206,7 +210,7 @@ experiments:
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 10}
-    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_all:
@@ -221,14 +225,14 @@ experiments:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_low_all:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   stairs_rich_all:
@@ -236,7 +240,7 @@ experiments:
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr]
+    variants: [paper-q-fa-subn-all, paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
 
   # Session 22: the plain stairs' 1.2 m goal on 24 seeds, with and without

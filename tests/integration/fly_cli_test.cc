@@ -140,10 +140,10 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
   // The relocalisation's attitude gate of session 24: an angle, of the
   // feature front end.
   for (const char* bad : {"--reloc-max-rotation -1", "--reloc-max-rotation 180",
-                          "--reloc-max-rotation 5 --slam orb"}) {
+                          "--reloc-max-rotation 5 --slam orb", "--reloc-gate-frames 1"}) {
     r = RunAmloc(std::string("fly --world lab ") + bad + " -o " + out);
     EXPECT_EQ(r.exit_code, 2) << bad;
-    EXPECT_NE(r.err.find("reloc-max-rotation"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("reloc-"), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(fs::exists(out)) << bad;
   }

@@ -165,21 +165,22 @@ TEST(FeatureSlam, KeyframesWhenGoodOnlyMakesNoneWhileTrackingIsPoor) {
 // is lost for 1 s (no features), then the frames come back with a prior, as
 // the flight loop's dead reckoning gives one: 0.3 m off, and turned by
 // `yaw_error` from the true camera. Without the gate, or with the prior's
-// rotation within it, tracking relocalises at the true pose; with the
-// prior 10 degrees off and a 5 degree gate, the true pose is 10 degrees
-// from the prior and is not taken: tracking stays lost, the rejections
-// counted.
-TEST(FeatureSlam, RelocalisationAttitudeGateRejectsAPoseTurnedFromThePrior) {
+// rotation within it, tracking relocalises at the true pose on the first
+// frame back; with the prior 10 degrees off and a 5 degree gate the true
+// pose is refused, until it has been refused on reloc_gate_frames frames in
+// a row (the prior may be the wrong one): then it is taken.
+TEST(FeatureSlam, RelocalisationAttitudeGateRefusesAPoseTurnedFromThePrior) {
   const sim::World world = sim::LoadWorld("stairs");
   struct Outcome {
-    bool relocalised = false;
+    int first_relocalised = -1;  // frame count since tracking came back
     double error_m = 1e9;
-    int64_t rejected = 0;
+    int64_t rejected = 0, overridden = 0;
   };
-  auto run = [&](double gate_deg, double yaw_error_deg) {
+  auto run = [&](double gate_deg, double yaw_error_deg, int gate_frames) {
     Rig rig(world);
     FeatureSlamOptions o;
     o.reloc_max_rotation_deg = gate_deg;
+    o.reloc_gate_frames = gate_frames;
     FeatureSlam slam(rig.link.camera(), o);
     Initialise(&rig, &slam);
     for (auto f : rig.Fly(VelocityCommand(), 1.0)) {
@@ -188,32 +189,44 @@ TEST(FeatureSlam, RelocalisationAttitudeGateRejectsAPoseTurnedFromThePrior) {
     }
     EXPECT_EQ(slam.state(), slam::TrackingState::kLost);
     Outcome out;
+    int n = 0;
     for (const auto& f : rig.Fly(VelocityCommand(), 1.0)) {
+      ++n;
       Rigid3d prior = f.true_cam_from_world.Inverse();
       prior.translation += Eigen::Vector3d(0.3, -0.2, 0.1);
       prior.rotation =
           Eigen::AngleAxisd(yaw_error_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()) *
           prior.rotation;
       const auto r = slam.Track(f, prior);
-      out.relocalised = out.relocalised || r.relocalised;
+      if (r.relocalised && out.first_relocalised < 0) out.first_relocalised = n;
       if (r.has_pose)
         out.error_m =
             (r.world_from_cam.translation - f.true_cam_from_world.CentreOfCamFromWorld()).norm();
     }
+    EXPECT_GE(n, 8);
     out.rejected = slam.stats().reloc_rotation_rejected;
+    out.overridden = slam.stats().reloc_rotation_overridden;
     return out;
   };
-  const Outcome off = run(0.0, 10.0);
-  EXPECT_TRUE(off.relocalised);
+  const Outcome off = run(0.0, 10.0, 5);
+  EXPECT_EQ(off.first_relocalised, 1);
   EXPECT_LT(off.error_m, 0.05);
   EXPECT_EQ(off.rejected, 0);
-  const Outcome within = run(5.0, 2.0);
-  EXPECT_TRUE(within.relocalised);
+  const Outcome within = run(5.0, 2.0, 5);
+  EXPECT_EQ(within.first_relocalised, 1);
   EXPECT_LT(within.error_m, 0.05);
   EXPECT_EQ(within.rejected, 0);
-  const Outcome beyond = run(5.0, 10.0);
-  EXPECT_FALSE(beyond.relocalised);
-  EXPECT_GE(beyond.rejected, 5);
+  // Refused on frames 1-4 (the prior's refinement and RANSAC's pose each),
+  // taken on the fifth.
+  const Outcome yields = run(5.0, 10.0, 5);
+  EXPECT_EQ(yields.first_relocalised, 5);
+  EXPECT_LT(yields.error_m, 0.05);
+  EXPECT_GE(yields.rejected, 4);
+  EXPECT_EQ(yields.overridden, 1);
+  const Outcome holds = run(5.0, 10.0, 1000);
+  EXPECT_EQ(holds.first_relocalised, -1);
+  EXPECT_GE(holds.rejected, 8);
+  EXPECT_EQ(holds.overridden, 0);
 }
 
 // A second initialisation keyframe 10 % too far from the first (a dead

@@ -37,6 +37,7 @@ std::string FeatureSlamOptions::Check() const {
   if (reloc_min_matches < 4 || reloc_min_inliers < 3) return "relocalisation minima too small";
   if (!(reloc_max_rotation_deg >= 0 && reloc_max_rotation_deg < 180))
     return "reloc_max_rotation_deg must be in [0, 180) (0: off)";
+  if (reloc_gate_frames < 2) return "reloc_gate_frames must be >= 2";
   return pose.Check();
 }
 
@@ -380,11 +381,29 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
                      prior && !was_lost ? std::optional<Rigid3d>(pose) : std::nullopt, &covariance);
   slam::TrackingState state = Classify(found, attempted);
   // The attitude gate while lost (FeatureSlamOptions::reloc_max_rotation_deg).
+  // A pose refused this frame; the same pose refused on reloc_gate_frames
+  // consecutive frames is taken (the prior itself may be the wrong one).
+  std::optional<Rigid3d> refused;
+  int refused_streak = 0;
   const auto attitude_agrees = [&](const Rigid3d& cam_from_world) {
     if (!was_lost || !prior || !(options_.reloc_max_rotation_deg > 0)) return true;
     const double angle = cam_from_world.rotation.angularDistance(prior->Inverse().rotation);
     if (angle <= options_.reloc_max_rotation_deg * kDeg) return true;
+    const bool same =
+        gate_streak_ > 0 &&
+        (cam_from_world.CentreOfCamFromWorld() - gate_pose_.CentreOfCamFromWorld()).norm() <
+            0.1 &&
+        cam_from_world.rotation.angularDistance(gate_pose_.rotation) < 1.0 * kDeg;
+    const int streak = same ? gate_streak_ + 1 : 1;
+    if (streak >= options_.reloc_gate_frames) {
+      ++stats_.reloc_rotation_overridden;
+      return true;
+    }
     ++stats_.reloc_rotation_rejected;
+    if (streak > refused_streak) {
+      refused = cam_from_world;
+      refused_streak = streak;
+    }
     return false;
   };
   if (state != slam::TrackingState::kLost && !attitude_agrees(pose))
@@ -444,6 +463,12 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
     ++stats_.relocalisations;
   }
   if (state == slam::TrackingState::kLost && !was_lost) ++stats_.losses;
+  if (refused && state == slam::TrackingState::kLost) {
+    gate_streak_ = refused_streak;
+    gate_pose_ = *refused;
+  } else {
+    gate_streak_ = 0;
+  }
   state_ = state;
   r.state = state;
   r.attempted = attempted;

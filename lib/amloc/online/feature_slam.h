@@ -125,7 +125,14 @@ struct FeatureSlamOptions {
   // tilted 3.2 degrees and turned 9.8 from the gyro's yaw, then flew an
   // avoidance on that pose into an obstacle. Its 42 other relocalisations
   // were within 1.2 degrees.
+  // The gate yields to the same pose (within 0.1 m and 1 degree) refused on
+  // reloc_gate_frames consecutive frames: the prior can be the wrong one. In
+  // random world 100 the map's part tracked before the loss had drifted 10
+  // degrees in yaw; the relocalisation on another part was the true pose,
+  // 10 degrees from the prior, and a gate without this way out refused it
+  // on 96 frames while the flight's losses went from 5 to 78.
   double reloc_max_rotation_deg = 0.0;
+  int reloc_gate_frames = 5;
   uint64_t seed = 1;
 
   std::string Check() const;
@@ -156,6 +163,8 @@ struct FeatureSlamStats {
   // Poses not taken while lost because their rotation was too far from the
   // prior's (FeatureSlamOptions::reloc_max_rotation_deg).
   int64_t reloc_rotation_rejected = 0;
+  // Poses the gate took after reloc_gate_frames refusals.
+  int64_t reloc_rotation_overridden = 0;
   double ba_ms_total = 0.0;
 };
 
@@ -231,6 +240,9 @@ class FeatureSlam {
   // Rescale starts new segments (the map's units changed, the odometry's not).
   std::map<keyframe_t, slam::FrameOdometry> keyframe_odometry_;
   int64_t rescales_ = 0;
+  // The attitude gate's run of refusals of one pose (reloc_gate_frames).
+  int gate_streak_ = 0;
+  Rigid3d gate_pose_;
   int frames_since_keyframe_ = 0;
   int last_keyframe_found_ = 0;
   FeatureSlamStats stats_;

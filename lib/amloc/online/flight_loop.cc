@@ -320,6 +320,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
                           {"keyframes", s.keyframes},   {"points", s.points},
                           {"relocalisations", s.relocalisations},
                           {"reloc_rotation_rejected", s.reloc_rotation_rejected},
+                          {"reloc_rotation_overridden", s.reloc_rotation_overridden},
                           {"losses", s.losses},         {"ba_runs", s.ba_runs},
                           {"ba_centre_priors", s.ba_centre_priors},
                           {"ms_total", s.ms_total}};

@@ -58,6 +58,7 @@ class FeatureLocalizer : public Localizer {
     o.points = static_cast<int64_t>(slam_.map().points().size());
     o.relocalisations = s.relocalisations;
     o.reloc_rotation_rejected = s.reloc_rotation_rejected;
+    o.reloc_rotation_overridden = s.reloc_rotation_overridden;
     o.losses = s.losses;
     o.ba_runs = s.ba_runs;
     o.ba_centre_priors = s.ba_centre_priors;

@@ -40,6 +40,7 @@ struct LocalizerStats {
   int64_t keyframes = 0, points = 0;
   int64_t relocalisations = 0, losses = 0;
   int64_t reloc_rotation_rejected = 0;  // --slam features: FeatureSlamStats
+  int64_t reloc_rotation_overridden = 0;
   int64_t ba_runs = 0;
   int64_t ba_centre_priors = 0;  // odometry centre priors summed over the local BAs
   double ms_total = 0.0;  // wall time spent in the back end
