@@ -815,8 +815,8 @@ void Setup(CLI::App& app) {
                 "(docs/online.md, 'Localization', Keyframes)");
   sub->add_option("--reloc-max-rotation", o->reloc_max_rotation,
                   "--slam features: while lost, take no relocalised pose whose rotation is more "
-                  "than DEG degrees from the dead reckoning's (level body, the gyro's yaw); a few "
-                  "points on one wall also fit a second, wrong pose (0: off; docs/online.md, "
+                  "than DEG degrees from the dead reckoning's (level body, the gyro's yaw); a view "
+                  "of few points can also fit a second, wrong pose (0: off; docs/online.md, "
                   "'Localization', Relocalisation)")
       ->default_val(o->reloc_max_rotation)
       ->type_name("DEG");

@@ -119,8 +119,8 @@ struct FeatureSlamOptions {
   // is the flight loop's dead reckoning: the body level (tilt known from
   // gravity) and the gyro's yaw since the last fix, which the simulator's
   // gyro keeps within a degree over a 30 s loss, while its position can be
-  // 1 m off. A view of a few points on one wall has a second pose that fits
-  // nearly as well (the planar PnP ambiguity): random world 217 of session
+  // 1 m off. A view of few points, or of a nearly flat set, can have a
+  // second pose that fits nearly as well (the PnP ambiguity): world 217 of session
   // 23 relocalised 1 m from the true pose with 20 of 20 matches inliers,
   // tilted 3.2 degrees and turned 9.8 from the gyro's yaw, then flew an
   // avoidance on that pose into an obstacle. Its 42 other relocalisations
