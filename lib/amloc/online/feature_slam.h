@@ -123,8 +123,8 @@ struct FeatureSlamOptions {
   // second pose that fits nearly as well (the PnP ambiguity): world 217 of session
   // 23 relocalised 1 m from the true pose with 20 of 20 matches inliers,
   // tilted 3.2 degrees and turned 9.8 from the gyro's yaw, then flew an
-  // avoidance on that pose into an obstacle. Its 42 other relocalisations
-  // were within 1.2 degrees.
+  // avoidance on that pose into an obstacle. The 42 other poses refined
+  // while lost in that flight were within 1.2 degrees of the prior.
   // The gate yields to the same pose (within 0.1 m and 1 degree) refused on
   // reloc_gate_frames consecutive frames: the prior can be the wrong one. In
   // random world 100 the map's part tracked before the loss had drifted 10
