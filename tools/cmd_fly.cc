@@ -821,8 +821,9 @@ void Setup(CLI::App& app) {
       ->default_val(o->reloc_max_rotation)
       ->type_name("DEG");
   sub->add_option("--reloc-gate-frames", o->reloc_gate_frames,
-                  "With --reloc-max-rotation: take the pose the gate refused on N frames in a "
-                  "row (the dead reckoning's attitude may be the wrong one)")
+                  "With --reloc-max-rotation: take a pose once the gate has refused, on N frames "
+                  "in a row, poses that differ alike from the dead reckoning's (which may be "
+                  "the wrong one)")
       ->default_val(o->reloc_gate_frames);
   sub->add_flag("--no-recovery-retreat", o->no_recovery_retreat,
                 "When lost and no keyframe's path is free, hold at once instead of retreating "

@@ -168,7 +168,9 @@ TEST(FeatureSlam, KeyframesWhenGoodOnlyMakesNoneWhileTrackingIsPoor) {
 // rotation within it, tracking relocalises at the true pose on the first
 // frame back; with the prior 10 degrees off and a 5 degree gate the true
 // pose is refused, until it has been refused on reloc_gate_frames frames in
-// a row (the prior may be the wrong one): then it is taken.
+// a row (the prior may be the wrong one): then it is taken, also while the
+// vehicle turns at 0.3 rad/s (the refused poses then differ from frame to
+// frame by 1.7 degrees, their difference from the prior does not).
 TEST(FeatureSlam, RelocalisationAttitudeGateRefusesAPoseTurnedFromThePrior) {
   const sim::World world = sim::LoadWorld("stairs");
   struct Outcome {
@@ -176,7 +178,8 @@ TEST(FeatureSlam, RelocalisationAttitudeGateRefusesAPoseTurnedFromThePrior) {
     double error_m = 1e9;
     int64_t rejected = 0, overridden = 0;
   };
-  auto run = [&](double gate_deg, double yaw_error_deg, int gate_frames) {
+  auto run = [&](double gate_deg, double yaw_error_deg, int gate_frames,
+                 double yaw_rate = 0.0) {
     Rig rig(world);
     FeatureSlamOptions o;
     o.reloc_max_rotation_deg = gate_deg;
@@ -190,7 +193,9 @@ TEST(FeatureSlam, RelocalisationAttitudeGateRefusesAPoseTurnedFromThePrior) {
     EXPECT_EQ(slam.state(), slam::TrackingState::kLost);
     Outcome out;
     int n = 0;
-    for (const auto& f : rig.Fly(VelocityCommand(), 1.0)) {
+    VelocityCommand back;
+    back.yaw_rate = yaw_rate;
+    for (const auto& f : rig.Fly(back, 1.0)) {
       ++n;
       Rigid3d prior = f.true_cam_from_world.Inverse();
       prior.translation += Eigen::Vector3d(0.3, -0.2, 0.1);
@@ -223,6 +228,10 @@ TEST(FeatureSlam, RelocalisationAttitudeGateRefusesAPoseTurnedFromThePrior) {
   EXPECT_LT(yields.error_m, 0.05);
   EXPECT_GE(yields.rejected, 4);
   EXPECT_EQ(yields.overridden, 1);
+  const Outcome turning = run(5.0, 10.0, 5, 0.3);
+  EXPECT_EQ(turning.first_relocalised, 5);
+  EXPECT_LT(turning.error_m, 0.05);
+  EXPECT_EQ(turning.overridden, 1);
   const Outcome holds = run(5.0, 10.0, 1000);
   EXPECT_EQ(holds.first_relocalised, -1);
   EXPECT_GE(holds.rejected, 8);

@@ -381,19 +381,20 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
                      prior && !was_lost ? std::optional<Rigid3d>(pose) : std::nullopt, &covariance);
   slam::TrackingState state = Classify(found, attempted);
   // The attitude gate while lost (FeatureSlamOptions::reloc_max_rotation_deg).
-  // A pose refused this frame; the same pose refused on reloc_gate_frames
+  // A pose refused this frame, by how it differs from the prior (world
+  // frame: rotation, centre); the same difference on reloc_gate_frames
   // consecutive frames is taken (the prior itself may be the wrong one).
-  std::optional<Rigid3d> refused;
+  std::optional<GateOffset> refused;
   int refused_streak = 0;
   const auto attitude_agrees = [&](const Rigid3d& cam_from_world) {
     if (!was_lost || !prior || !(options_.reloc_max_rotation_deg > 0)) return true;
-    const double angle = cam_from_world.rotation.angularDistance(prior->Inverse().rotation);
-    if (angle <= options_.reloc_max_rotation_deg * kDeg) return true;
-    const bool same =
-        gate_streak_ > 0 &&
-        (cam_from_world.CentreOfCamFromWorld() - gate_pose_.CentreOfCamFromWorld()).norm() <
-            0.1 &&
-        cam_from_world.rotation.angularDistance(gate_pose_.rotation) < 1.0 * kDeg;
+    const GateOffset d{cam_from_world.rotation.inverse() * prior->rotation.inverse(),
+                       cam_from_world.CentreOfCamFromWorld() - prior->translation};
+    if (d.rotation.angularDistance(Eigen::Quaterniond::Identity()) <=
+        options_.reloc_max_rotation_deg * kDeg)
+      return true;
+    const bool same = gate_streak_ > 0 && (d.centre - gate_offset_.centre).norm() < 0.1 &&
+                      d.rotation.angularDistance(gate_offset_.rotation) < 1.0 * kDeg;
     const int streak = same ? gate_streak_ + 1 : 1;
     if (streak >= options_.reloc_gate_frames) {
       ++stats_.reloc_rotation_overridden;
@@ -401,7 +402,7 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
     }
     ++stats_.reloc_rotation_rejected;
     if (streak > refused_streak) {
-      refused = cam_from_world;
+      refused = d;
       refused_streak = streak;
     }
     return false;
@@ -465,7 +466,7 @@ FeatureTrackResult FeatureSlam::Track(const LinkFrame& frame,
   if (state == slam::TrackingState::kLost && !was_lost) ++stats_.losses;
   if (refused && state == slam::TrackingState::kLost) {
     gate_streak_ = refused_streak;
-    gate_pose_ = *refused;
+    gate_offset_ = *refused;
   } else {
     gate_streak_ = 0;
   }

@@ -125,8 +125,11 @@ struct FeatureSlamOptions {
   // tilted 3.2 degrees and turned 9.8 from the gyro's yaw, then flew an
   // avoidance on that pose into an obstacle. The 42 other poses refined
   // while lost in that flight were within 1.2 degrees of the prior.
-  // The gate yields to the same pose (within 0.1 m and 1 degree) refused on
-  // reloc_gate_frames consecutive frames: the prior can be the wrong one. In
+  // The gate yields when its refusals on reloc_gate_frames consecutive
+  // frames differ from the prior alike (the pose's rotation times the
+  // prior's inverse within 1 degree, its centre minus the prior's within
+  // 0.1 m, both in the world frame, so that a vehicle turning or flying on a
+  // consistently wrong prior builds the run too): the prior can be the wrong one. In
   // random world 100 the map's part tracked before the loss had drifted 10
   // degrees in yaw; the relocalisation on another part was the true pose,
   // 10 degrees from the prior, and a gate without this way out refused it
@@ -240,9 +243,15 @@ class FeatureSlam {
   // Rescale starts new segments (the map's units changed, the odometry's not).
   std::map<keyframe_t, slam::FrameOdometry> keyframe_odometry_;
   int64_t rescales_ = 0;
-  // The attitude gate's run of refusals of one pose (reloc_gate_frames).
+  // The attitude gate's run of refusals of one difference from the prior
+  // (reloc_gate_frames): world_from_cam rotation times the prior's inverse,
+  // and centre minus the prior's.
+  struct GateOffset {
+    Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  };
   int gate_streak_ = 0;
-  Rigid3d gate_pose_;
+  GateOffset gate_offset_;
   int frames_since_keyframe_ = 0;
   int last_keyframe_found_ = 0;
   FeatureSlamStats stats_;
