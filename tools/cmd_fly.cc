@@ -67,8 +67,11 @@ struct FlyCliOptions {
   bool goal_space_corridor = false;
   double goal_space_distance = 1.0;
   bool new_keyframe_exploration = false;
+  double exploration_reach = 0.0;
   bool no_motion_prior = false;
   bool keyframes_when_good = false;
+  double keyframe_distance = 0.4;
+  double keyframe_angle = 15.0;
   double reloc_max_rotation = 0.0;
   int reloc_gate_frames = online::FeatureSlamOptions().reloc_gate_frames;
   bool no_recovery_retreat = false;
@@ -251,6 +254,11 @@ void Run(const FlyCliOptions& o) {
   if (o.paper_rules && o.new_keyframe_exploration)
     throw InputError("--new-keyframe-exploration", "", "new-keyframe-exploration",
                      "contradicts --paper-rules (which turns it off)");
+  if (!(o.exploration_reach == 0.0 || o.exploration_reach > 1.0))
+    throw InputError("--exploration-reach", "", "exploration-reach", "must be 0 (off) or > 1");
+  if (o.exploration_reach > 0.0 && !o.new_keyframe_exploration)
+    throw InputError("--exploration-reach", "", "exploration-reach",
+                     "needs --new-keyframe-exploration (it searches for a new keyframe)");
   if (o.paper_rules && o.exploration_memory)
     throw InputError("--exploration-memory", "", "exploration-memory",
                      "contradicts --paper-rules (which turns it off)");
@@ -293,6 +301,14 @@ void Run(const FlyCliOptions& o) {
       if (changed && !o.final_approach)
         throw InputError(name, "", name + 2, "needs --final-approach (the approach it changes is off)");
   }
+  if (!(o.keyframe_distance > 0.0))
+    throw InputError("--keyframe-distance", "", "keyframe-distance", "must be > 0");
+  if (!(o.keyframe_angle > 0.0 && o.keyframe_angle < 180.0))
+    throw InputError("--keyframe-angle", "", "keyframe-angle", "must be in (0, 180)");
+  if ((o.keyframe_distance != 0.4 || o.keyframe_angle != 15.0) && o.slam != "features")
+    throw InputError(o.keyframe_distance != 0.4 ? "--keyframe-distance" : "--keyframe-angle", "",
+                     o.keyframe_distance != 0.4 ? "keyframe-distance" : "keyframe-angle",
+                     "applies to --slam features only");
   if (o.keyframes_when_good && o.slam != "features")
     throw InputError("--keyframes-when-good", "", "keyframes-when-good",
                      "is an option of --slam features (the ORB front end keeps its own rule)");
@@ -414,6 +430,8 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.features.seed = static_cast<uint64_t>(o.seed);
   fo.localizer.features.motion_prior = !o.no_motion_prior;
   fo.localizer.features.keyframes_when_good_only = o.keyframes_when_good;
+  fo.localizer.features.keyframe_distance_m = o.keyframe_distance;
+  fo.localizer.features.keyframe_angle_deg = o.keyframe_angle;
   fo.localizer.features.reloc_max_rotation_deg = o.reloc_max_rotation;
   fo.localizer.features.reloc_gate_frames = o.reloc_gate_frames;
   fo.recovery_retreat = !o.no_recovery_retreat;
@@ -460,6 +478,7 @@ void Run(const FlyCliOptions& o) {
     fo.planner_options.exploration_keyframe_angle =
         fo.localizer.features.keyframe_angle_deg * M_PI / 180.0;
   }
+  fo.planner_options.exploration_reach = o.exploration_reach;
   fo.exploration_memory = o.exploration_memory;
   fo.loss_memory = o.loss_memory;
   fo.final_approach_on_tracking = o.final_approach;
@@ -750,6 +769,11 @@ void Setup(CLI::App& app) {
                 "Strategic exploration ranks first the poses where the SLAM takes a new "
                 "keyframe (0.4 m / 15 deg from every keyframe; docs/planning.md, 'Flight "
                 "extensions')");
+  sub->add_option("--exploration-reach", o->exploration_reach,
+                  "With --new-keyframe-exploration: when no feasible grid candidate gives a new "
+                  "keyframe, search a grid this many times wider (position step and range) for "
+                  "one before dropping the rule; 0: off (docs/planning.md, 'Flight extensions')")
+      ->capture_default_str();
   sub->add_flag("--exploration-memory", o->exploration_memory,
                 "Exploration does not go back to the destinations it already reached for the "
                 "current goal (docs/planning.md, 'Flight extensions')");
@@ -809,6 +833,15 @@ void Setup(CLI::App& app) {
   sub->add_flag("--no-motion-prior", o->no_motion_prior,
                 "Track without the soft IMU pose prior in the pose refinement (--slam features: "
                 "the tracker before session 6; --slam orb: before session 17; docs/online.md)");
+  sub->add_option("--keyframe-distance", o->keyframe_distance,
+                  "--slam features: a keyframe where the camera centre is more than this (m) "
+                  "from every keyframe (with --new-keyframe-exploration also the planner's "
+                  "rule; docs/online.md, 'Localization', Keyframes)")
+      ->capture_default_str();
+  sub->add_option("--keyframe-angle", o->keyframe_angle,
+                  "--slam features: ... or where the view axis is more than this (deg) from "
+                  "every keyframe's")
+      ->capture_default_str();
   sub->add_flag("--keyframes-when-good", o->keyframes_when_good,
                 "--slam features: a keyframe only while tracking is good (PTAM's rule); by "
                 "default a fall of the points found makes one while tracking is poor too "

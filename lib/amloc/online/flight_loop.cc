@@ -277,6 +277,7 @@ nlohmann::json ReportToJson(const FlightReport& r) {
   j["planner_cycles"] = r.planner_cycles;
   j["narrow_margin_plans"] = r.narrow_margin_plans;
   j["goal_space_plans"] = r.goal_space_plans;
+  j["wide_exploration_plans"] = r.wide_exploration_plans;
   j["final_approaches"] = r.final_approaches;
   j["final_approaches_completed"] = r.final_approaches_completed;
   j["recovery_retreats"] = r.recovery_retreats;
@@ -1421,6 +1422,7 @@ struct FlightLoop::Impl {
       return;
     }
     if (r.mode == PlanMode::kExploration && r.goal_space_cells > 0) ++report.goal_space_plans;
+    if (r.mode == PlanMode::kExploration && r.wide_exploration) ++report.wide_exploration_plans;
     finish(BodyOf(r.world_from_cam), PlanModeName(r.mode), PlanStatusName(r.status), r.reason);
   }
 

@@ -654,6 +654,9 @@ struct FlightReport {
   // Planning cycles whose exploration was goal-space exploration
   // (PlannerOptions::goal_space_exploration).
   int64_t goal_space_plans = 0;
+  // Exploration plans whose destination is the wider grid's
+  // (PlannerOptions::exploration_reach).
+  int64_t wide_exploration_plans = 0;
   // Final approaches on tracking started (FlightOptions::
   // final_approach_on_tracking) and those that ended with the goal reached.
   int64_t final_approaches = 0;

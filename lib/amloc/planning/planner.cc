@@ -98,6 +98,9 @@ std::string PlannerOptions::Check() const {
   if (!(exploration_path_spacing > 0.0)) s << "exploration_path_spacing must be > 0; ";
   if (!(exploration_keyframe_distance >= 0.0)) s << "exploration_keyframe_distance must be >= 0; ";
   if (!(exploration_keyframe_angle >= 0.0)) s << "exploration_keyframe_angle must be >= 0; ";
+  if (!(exploration_reach == 0.0 || exploration_reach > 1.0)) {
+    s << "exploration_reach must be 0 (off) or > 1; ";
+  }
   if (refine_max_evaluations < 1) s << "refine_max_evaluations must be >= 1; ";
   if (!(refine_xtol > 0.0)) s << "refine_xtol must be > 0; ";
   if (!(refine_penalty > 0.0)) s << "refine_penalty must be > 0; ";
@@ -531,6 +534,97 @@ bool Planner::GivesNewKeyframe(const Rigid3d& world_from_cam) const {
          smallest_angle > options_.exploration_keyframe_angle;
 }
 
+std::optional<PlanCandidate> Planner::WideExploration(Cycle& c, std::string* why) const {
+  PlanResult& r = c.result;
+  size_t outside = 0, unsafe = 0, known = 0, low = 0, failed = 0;
+  auto none = [&]() -> std::optional<PlanCandidate> {
+    *why = "reach (grid x" + Fmt(options_.exploration_reach) + "): none of " +
+           std::to_string(outside) + " candidates (" + std::to_string(unsafe) +
+           " unsafe or visited, " + std::to_string(known) + " without a new keyframe, " +
+           std::to_string(low) + " below q_min, " + std::to_string(failed) +
+           " trajectories failed)";
+    return std::nullopt;
+  };
+  CandidateGridOptions g = options_.grid;
+  g.step_xyz *= options_.exploration_reach;
+  g.range_xyz *= options_.exploration_reach;
+  const std::vector<VehicleState> all = CandidateGrid(c.s0, g);
+  const double c_max = options_.max_collision + kSafetySlack;
+  const double inner = options_.grid.range_xyz + 1e-9;
+  std::vector<VehicleState> grid;
+  std::vector<double> collision, distance;
+  std::vector<Rigid3d> cams;
+  {
+    Timer t;
+    for (const VehicleState& s : all) {
+      // The grid's own range was searched already.
+      if ((s.head<3>() - c.s0.head<3>()).cwiseAbs().maxCoeff() <= inner) continue;
+      ++outside;
+      const double p = c.field->CollisionProbability(CollisionCentre(s));
+      if (p > c_max || AlreadyExplored(s) || NearLoss(s)) {
+        ++unsafe;
+        continue;
+      }
+      const Rigid3d world_from_cam = PoseOf(gravity_, s);
+      if (!GivesNewKeyframe(world_from_cam)) {
+        ++known;
+        continue;
+      }
+      grid.push_back(s);
+      collision.push_back(p);
+      distance.push_back(c.GoalDistance(gravity_.ToWorld(s.head<3>())));
+      cams.push_back(world_from_cam.Inverse());
+    }
+    r.candidates_evaluated += all.size();
+    r.timings.collision_ms += t.ElapsedMs();
+  }
+  if (grid.empty()) return none();
+  std::vector<double> likelihood;
+  {
+    Timer t;
+    likelihood = evaluator_->LikelihoodMany(cams, &c.mask, options_.num_threads);
+    r.timings.likelihood_ms += t.ElapsedMs();
+  }
+  std::vector<size_t> order(grid.size());
+  std::iota(order.begin(), order.end(), size_t(0));
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    if (likelihood[a] != likelihood[b]) return likelihood[a] > likelihood[b];
+    return distance[a] < distance[b];
+  });
+  std::vector<double> quality(grid.size(), -1.0);
+  constexpr size_t kChunk = 32;
+  size_t checks = 0;
+  for (size_t k0 = 0; k0 < order.size(); k0 += kChunk) {
+    const size_t k1 = std::min(order.size(), k0 + kChunk);
+    {
+      Timer t;
+      std::vector<Rigid3d> chunk;
+      for (size_t k = k0; k < k1; ++k) chunk.push_back(cams[order[k]]);
+      const std::vector<double> q = evaluator_->QualityMany(chunk, options_.num_threads);
+      for (size_t k = k0; k < k1; ++k) quality[order[k]] = q[k - k0];
+      r.quality_evaluations += chunk.size();
+      r.timings.quality_ms += t.ElapsedMs();
+    }
+    for (size_t k = k0; k < k1; ++k) {
+      const size_t i = order[k];
+      if (quality[i] < options_.min_quality) {
+        ++low;
+        continue;
+      }
+      if (checks >= size_t(options_.max_trajectory_checks)) return none();
+      ++checks;
+      if (!CheckTrajectory(c, grid[i]).empty()) {
+        ++failed;
+        continue;
+      }
+      PlanCandidate p = GridCandidate(gravity_, grid, collision, quality, distance, i);
+      p.likelihood = likelihood[i];
+      return p;
+    }
+  }
+  return none();
+}
+
 bool Planner::Exploration(Cycle& c) const {
   ScoreGrid(c);
   PlanResult& r = c.result;
@@ -681,10 +775,30 @@ bool Planner::Exploration(Cycle& c) const {
       if (!p.rejection.empty() && options_.record_rejections) r.rejected.push_back(p);
     }
   }
+  // Exploration reach: nothing new in the grid; a wider grid's candidate
+  // that gives a new keyframe, if one is feasible.
+  std::string reach_why;
+  if (options_.exploration_reach > 0.0 && options_.exploration_keyframe_distance > 0.0 &&
+      !goal_space && (!chosen || !novel[*chosen])) {
+    if (auto w = WideExploration(c, &reach_why)) {
+      Adopt(r, *w, PlanMode::kExploration);
+      r.wide_exploration = true;
+      const double away = (w->state.head<3>() - c.s0.head<3>()).norm();
+      r.reason = std::string("exploration: ") +
+                 (chosen ? "no feasible grid candidate gives a new keyframe"
+                         : (feasible == 0 ? "no grid candidate is safe"
+                                          : "every safe grid candidate's trajectory failed")) +
+                 "; reach (grid x" + Fmt(options_.exploration_reach) + "): masked likelihood " +
+                 Fmt(w->likelihood) + " over " + std::to_string(r.mask_size) +
+                 " potential points, " + Fmt(away) + " m away";
+      return true;
+    }
+  }
   if (!chosen) {
     r.status = PlanStatus::kNoSafePose;
     r.reason = feasible == 0 ? "exploration: no candidate is safe (quality and collision)"
                              : "exploration: every safe candidate's trajectory failed";
+    if (!reach_why.empty()) r.reason += "; " + reach_why;
     return false;
   }
   auto p = GridCandidate(gravity_, c.grid, c.collision, c.quality, c.distance, *chosen);
@@ -707,6 +821,7 @@ bool Planner::Exploration(Cycle& c) const {
                std::to_string(r.mask_size) + " potential points";
   }
   if (!novel[*chosen]) r.reason += " (no new keyframe there: no novel candidate was feasible)";
+  if (!reach_why.empty()) r.reason += "; " + reach_why;
   // The refinement maximises the likelihood the candidate was chosen by; a
   // candidate chosen for its view of U is not refined (the count is not a
   // smooth objective).

@@ -170,6 +170,20 @@ struct PlannerOptions {
   // that cycle. 0: off (the paper's rule).
   double exploration_keyframe_distance = 0.0;
   double exploration_keyframe_angle = 0.0;
+  // Exploration reach (our extension, session 25; needs
+  // exploration_keyframe_distance > 0). When no feasible candidate of the
+  // grid gives a new keyframe (or none is feasible at all), a wider grid is
+  // searched before the keyframe rule is dropped: the position step and
+  // range times this factor, the same yaws, only its candidates outside the
+  // grid's range, only those that give a new keyframe. The first of them in
+  // the order (masked likelihood, then goal distance, then grid order) with
+  // quality >= min_quality, collision <= max_collision and a trajectory that
+  // passes is the destination (not refined). Around the start the flights
+  // that timed out alternated between an exploration pose and a goal-striving
+  // pose for minutes, both beside keyframes, the map unchanged (70 % of the
+  // exploration cycles of the random flights that timed out had no new
+  // keyframe to offer). 0: off; otherwise > 1.
+  double exploration_reach = 0.0;
   // Exploration memory (our extension; the flight loop fills it): camera
   // poses (world_from_cam) of the exploration destinations already reached
   // on the way to the current goal. A candidate (or refined state) that does
@@ -315,6 +329,9 @@ struct PlanResult {
   // behind them.
   size_t goal_space_cells = 0;
   size_t goal_space_points = 0;
+  // Exploration reach (exploration_reach): the destination is a candidate of
+  // the wider grid.
+  bool wide_exploration = false;
   PlanTimings timings;
   // The best candidates in rank order (at most top_k), passing or not.
   std::vector<PlanCandidate> top;
@@ -342,6 +359,10 @@ class Planner {
   struct Cycle;
   bool GoalStriving(Cycle& c) const;
   bool Exploration(Cycle& c) const;
+  // Exploration reach: the destination among the wider grid's candidates
+  // that give a new keyframe (exploration_reach), or nullopt.
+  // `why`: the counts of the rejected candidates when there is none.
+  std::optional<PlanCandidate> WideExploration(Cycle& c, std::string* why) const;
   // Whether s differs from s0 by at least half a grid step (position or yaw).
   // Whether the SLAM would take a new keyframe at this camera pose
   // (exploration_keyframe_distance / _angle; true when the rule is off).

@@ -1,0 +1,72 @@
+# The issue's baselines flown with the recommended flight loop (session 25).
+#
+# experiments.yaml compares the D/E/T-optimal criteria with the paper's Q
+# inside the paper's planner at q_min 0.35, where most flights of every
+# quality source hover or time out (notebooks-data/flight/baselines.md), so
+# the comparison says little about the criteria. Here every planner but the
+# naive one is `amloc fly --preset recommended` (docs/online.md, "Presets")
+# and only the quality source differs: the paper's Q (rec) or the calibrated
+# score of the pose's Fisher information (rec-d-opt, rec-e-opt, rec-t-opt;
+# docs/planning.md, "Baseline quality sources"). The score maps each
+# criterion onto Q's scale with the same fitted log-odds per unit, so the
+# preset's q_min 0.20 and q_improve 0.25 mean the same for every source.
+# naive flies straight to the goal (no perception awareness).
+#
+#   /usr/bin/python3 experiments/flight/run.py --definition experiments/flight/criteria.yaml -o OUT -j 2
+#   /usr/bin/python3 experiments/flight/collect.py -o OUT
+#
+# Results: notebooks-data/flight/recommended/ (docs/flight-experiments.md,
+# "Session 25").
+common_args: [--slam, features]
+variants:
+  rec: [--preset, recommended]
+  rec-d-opt: [--preset, recommended, --quality-source, d-opt]
+  rec-e-opt: [--preset, recommended, --quality-source, e-opt]
+  rec-t-opt: [--preset, recommended, --quality-source, t-opt]
+  naive: [--planner, naive]
+experiments:
+  # Sec. VI-D, the 360 degree turn in the barely textured lab (20 seeds).
+  lab360:
+    world: lab
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: {from: 1, to: 20}
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    args: [--max-duration, 600, --no-plots]
+  lab360_rich:
+    world: lab_rich
+    world_file: ../../datasets/worlds/lab_rich.yaml
+    goals: ../../datasets/goals/lab_360.csv
+    seeds: {from: 1, to: 10}
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    args: [--max-duration, 600, --no-plots]
+  # Sec. VI-E, the multi-level flight (initial free cuboid 1.2 x 1.6 x 2 m).
+  stairs:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 6}
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+  stairs_low:
+    world: stairs
+    goals: ../../datasets/goals/stairs_upper_low.csv
+    seeds: {from: 1, to: 6}
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+  stairs_rich:
+    world: stairs_rich
+    world_file: ../../datasets/worlds/stairs_rich.yaml
+    goals: ../../datasets/goals/stairs_upper.csv
+    seeds: {from: 1, to: 6}
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
+  # 100 seeded random rooms with every fault on; every snapshot re-read.
+  robustness:
+    world: random
+    goals: auto
+    seeds: {from: 1, to: 100}
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    args: [--faults, all-on, --max-duration, 300, --no-plots]
+    check_snapshots: true
+quick:
+  stairs: {seeds: [1], variants: [rec, naive], args: [--free-size, "1.2,1.6,2", --max-duration, 300, --no-plots]}
+  robustness: {seeds: [1, 2], variants: [rec, rec-d-opt], args: [--faults, all-on, --max-duration, 120, --no-plots]}
