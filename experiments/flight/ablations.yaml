@@ -160,6 +160,16 @@ variants:
   # (`--reloc-max-rotation 5`): random world 217 had relocalised 1 m off on
   # one wall's points, 9.8 degrees from the gyro's yaw.
   paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position, --recovery-turn, --keyframes-when-good, --view-carving, --flight-damping, 1, --scale-estimation, --reloc-max-rotation, 5]
+  # Session 25: the preset with the exploration reach (`--exploration-reach
+  # 2`): 70 % of the exploration cycles of the random flights that timed out
+  # offered no candidate with a new keyframe, and the vehicle alternated
+  # between two poses beside keyframes for minutes.
+  paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-xr: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position, --recovery-turn, --keyframes-when-good, --view-carving, --flight-damping, 1, --scale-estimation, --exploration-reach, 2]
+  # Session 25: the preset with the feature SLAM's keyframe rule at half the
+  # distance and angle (`--keyframe-distance 0.2 --keyframe-angle 8`; the
+  # planner's new-keyframe rule follows): more keyframes, so more candidates
+  # that give one.
+  paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-kd: [--planner, paper, --new-keyframe-exploration, --min-quality, 0.20, --improve-quality, 0.25, --final-approach, --free-subcells-narrow, --final-approach-retry-keyframes, 2, --final-approach-min-ratio, 0.4, --final-approach-body-position, --recovery-turn, --keyframes-when-good, --view-carving, --flight-damping, 1, --scale-estimation, --keyframe-distance, 0.2, --keyframe-angle, 8]
   # Session 24: the lost-hold damping with the drone's navdata velocity in
   # the fix filter, so that the velocity it damps is measured while lost (on
   # the IMU alone -hd0 flew the dead reckoning's velocity error: world 217).
@@ -177,7 +187,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
+    variants: [paper-q-lm, paper-q-em, paper-q-fa-lm, paper-q-fa-em, paper-q-fa-gsc, paper-q-fa-gs25, paper-q-fa-gsc10, paper-q-fa-res05, paper-q-fa-m15, paper-q-fa-sub, paper-q-fa-subt, paper-q-fa-subn, paper-q-fa-subn-hdz, paper-q-fa-subn-sc, paper-q-fa-subn-scf, paper-q-fa-subn-scr, paper-q-fa-subn-hdzc, paper-q-fa-subn-aw, paper-q-fa-subn-all, paper-q-fa-subn-nav, paper-q-fa-subn-map, paper-q-fa-subn-nav-map, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-xr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-kd]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 
   robustness_more:
@@ -202,7 +212,7 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 20}
-    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd]
+    variants: [paper-q-fa-subn, paper-q-fa-subn-rk, paper-q-fa-subn-rkr, paper-q-fa-subn-rkrb, paper-q-fa-subn-rt, paper-q-fa-subn-rkr-rt, paper-q-fa-subn-rkrb-rt, paper-q-fa-subn-kg, paper-q-fa-subn-rkrb-rt-kg, paper-q-fa-subn-vc, paper-q-fa-subn-rkrb-rt-vc, paper-q-fa-subn-rkrb-rt-kg-vc, paper-q-fa-subn-rkrb-rt-kg-vc-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-ag, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-hd0, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-em, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-rr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-nav-hd, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-xr, paper-q-fa-subn-rkrb-rt-kg-vc-fd-sc-kd]
     args: [--max-duration, 600, --no-plots]
 
   lab360_rich_s20:

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -144,6 +146,22 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
     r = RunAmloc(std::string("fly --world lab ") + bad + " -o " + out);
     EXPECT_EQ(r.exit_code, 2) << bad;
     EXPECT_NE(r.err.find("reloc-"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
+  // Session 25: the exploration reach (a factor > 1, with the keyframe rule
+  // it widens) and the feature SLAM's keyframe rule.
+  for (const auto& [bad, name] : std::vector<std::pair<std::string, std::string>>{
+           {"--exploration-reach 1 --new-keyframe-exploration", "exploration-reach"},
+           {"--exploration-reach -2 --new-keyframe-exploration", "exploration-reach"},
+           {"--exploration-reach 2", "exploration-reach"},
+           {"--keyframe-distance 0", "keyframe-distance"},
+           {"--keyframe-distance nan", "keyframe-distance"},
+           {"--keyframe-angle 180", "keyframe-angle"},
+           {"--keyframe-angle 10 --slam orb", "keyframe-angle"}}) {
+    r = RunAmloc("fly --world lab " + bad + " -o " + out);
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.err.find(name), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(fs::exists(out)) << bad;
   }

@@ -632,6 +632,71 @@ TEST(Planner, ExplorationGoesWhereTheSlamTakesANewKeyframe) {
   EXPECT_NE(f.reason.find("no new keyframe"), std::string::npos) << f.reason;
 }
 
+// Exploration reach: keyframes at every position of the grid (+-1.2 m) and
+// an angle rule that never passes, so no grid candidate gives a new
+// keyframe; a potential point at (1.5, 0, 1).
+TEST(Planner, ExplorationReachSearchesAWiderGridForANewKeyframe) {
+  const OccupancyMap& occ = SharedOpenSpace();
+  FakeEvaluator ev;
+  ev.half_fov = 0.5;
+  ev.points = {{{1.5, 0, 1}, 1.0}};
+  std::vector<Eigen::Vector3d> everywhere;
+  for (int i = -4; i <= 4; ++i)
+    for (int j = -4; j <= 4; ++j)
+      for (int k = -4; k <= 4; ++k) everywhere.emplace_back(0.3 * i, 0.3 * j, 1 + 0.3 * k);
+  const Map full = MapWithKeyframes(everywhere);
+  const Rigid3d current = kG.HorizontalPose({0, 0, 1}, 0.0);
+  const Rigid3d goal = kG.HorizontalPose({0, 0, 5}, 0.0);
+  PlannerOptions o;
+  o.exploration_keyframe_distance = 0.4;
+  o.exploration_keyframe_angle = M_PI;
+  const PlanResult off = Planner(full, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(off.status, PlanStatus::kOk);
+  EXPECT_FALSE(off.wide_exploration);
+  EXPECT_NE(off.reason.find("no new keyframe"), std::string::npos) << off.reason;
+  EXPECT_EQ(off.reason.find("reach"), std::string::npos) << off.reason;
+
+  // Grid x2 (0.6 m steps to 2.4 m): the point is seen head on (L = 1, the
+  // most one point of weight 1 gives) from (-1.8, 0, 1) and (-2.4, 0, 1) at
+  // yaw 0, 0.6 m and 1.2 m beyond the last keyframe; the nearer to the goal
+  // (4.39 m against 4.67 m) wins the tie.
+  o.exploration_reach = 2.0;
+  const PlanResult r = Planner(full, ev, occ, o).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.reason;
+  EXPECT_EQ(r.mode, PlanMode::kExploration);
+  EXPECT_TRUE(r.wide_exploration);
+  EXPECT_MATRIX_NEAR(r.world_from_cam.translation, Eigen::Vector3d(-1.8, 0, 1), 1e-9);
+  EXPECT_NEAR(r.state[3], 0.0, 1e-9);
+  EXPECT_NEAR(r.likelihood, 1.0, 1e-12);
+  EXPECT_NE(r.reason.find("no feasible grid candidate gives a new keyframe; reach (grid x2)"),
+            std::string::npos)
+      << r.reason;
+
+  // Free space only to 1.5 m from the vehicle: every candidate of the wider
+  // grid beyond the grid's range, (9^3 - 5^3) positions x 7 yaws = 4228, is
+  // in unknown space; the choice is the one without the reach.
+  OccupancyMap small;
+  small.CarveFreeCuboid(kG.HorizontalPose({0, 0, 1}, 0.0), kG, Eigen::Vector3d(3, 3, 3));
+  PlannerOptions no_reach = o;
+  no_reach.exploration_reach = 0.0;
+  const PlanResult n = Planner(full, ev, small, o).Plan(current, goal, PlanMode::kExploration);
+  const PlanResult nr =
+      Planner(full, ev, small, no_reach).Plan(current, goal, PlanMode::kExploration);
+  ASSERT_EQ(n.status, PlanStatus::kOk);
+  ASSERT_EQ(nr.status, PlanStatus::kOk);
+  EXPECT_FALSE(n.wide_exploration);
+  EXPECT_MATRIX_NEAR(n.world_from_cam.translation, nr.world_from_cam.translation, 1e-12);
+  EXPECT_NE(n.reason.find("reach (grid x2): none of 4228 candidates (4228 unsafe or visited"),
+            std::string::npos)
+      << n.reason;
+
+  PlannerOptions bad;
+  bad.exploration_reach = 1.0;
+  EXPECT_NE(bad.Check().find("exploration_reach"), std::string::npos);
+  bad.exploration_reach = -2.0;
+  EXPECT_NE(bad.Check().find("exploration_reach"), std::string::npos);
+}
+
 // Goal-space exploration: the goal's ball lies in unknown space (free
 // space ends at x = 0.4), so goal striving has no candidate, and the
 // potential points behind the goal's unknown cells, then the views of those
