@@ -49,6 +49,7 @@ struct FlyCliOptions {
   std::string slam = "features";
   std::string planner = "paper";
   std::string quality_source = "paper";
+  std::optional<double> criterion_threshold;
   double min_quality = 0.35;
   double improvement_quality = 0.4;
   bool paper_rules = false;
@@ -245,6 +246,11 @@ void Run(const FlyCliOptions& o) {
   if (!quality_source)
     throw InputError("--quality-source", "", "quality-source",
                      "must be paper, d-opt, e-opt or t-opt");
+  if (o.criterion_threshold && !std::isfinite(*o.criterion_threshold))
+    throw InputError("--criterion-threshold", "", "criterion-threshold", "must be finite");
+  if (o.criterion_threshold && *quality_source == QualitySource::kPaper)
+    throw InputError("--criterion-threshold", "", "criterion-threshold",
+                     "needs --quality-source d-opt, e-opt or t-opt");
   if (o.faults != "none" && o.faults != "all-on")
     throw InputError("--faults", "", "faults", "must be none or all-on");
   if (o.init_direction != "left" && o.init_direction != "right")
@@ -470,6 +476,7 @@ void Run(const FlyCliOptions& o) {
   fo.localizer.orb.seed = static_cast<uint64_t>(o.seed);
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
+  fo.planner_options.criterion_threshold = o.criterion_threshold;
   fo.planner_options.min_quality = o.min_quality;
   fo.planner_options.improvement_quality = o.improvement_quality;
   if (o.new_keyframe_exploration) {
@@ -757,6 +764,10 @@ void Setup(CLI::App& app) {
                   "d-opt, e-opt, t-opt score of the pose's Fisher information (baselines, "
                   "docs/planning.md)")
       ->capture_default_str();
+  sub->add_option("--criterion-threshold", o->criterion_threshold,
+                  "With --quality-source d-opt|e-opt|t-opt: the criterion value h_0 that scores "
+                  "q_min (default: its ROC-optimal threshold on the ablation rooms; the "
+                  "simulator's: docs/flight-experiments.md, 'Session 25')");
   sub->add_option("--min-quality", o->min_quality,
                   "q_min: least localization quality of goal-striving and exploration poses and "
                   "their trajectories; below it at the current pose, localization improvement "

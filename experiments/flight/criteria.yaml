@@ -24,40 +24,47 @@ variants:
   rec-e-opt: [--preset, recommended, --quality-source, e-opt]
   rec-t-opt: [--preset, recommended, --quality-source, t-opt]
   naive: [--planner, naive]
+  # The naive planner logging a criterion's score per tick instead of Q (the
+  # same flight, tick for tick: the naive planner uses neither): the samples
+  # of the criteria's calibration to the simulator (calibrate_qmin.py
+  # --variant naive-d-opt ...).
+  naive-d-opt: [--planner, naive, --quality-source, d-opt]
+  naive-e-opt: [--planner, naive, --quality-source, e-opt]
+  naive-t-opt: [--planner, naive, --quality-source, t-opt]
 experiments:
   # Sec. VI-D, the 360 degree turn in the barely textured lab (20 seeds).
   lab360:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 20}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--max-duration, 600, --no-plots]
   lab360_rich:
     world: lab_rich
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 10}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--max-duration, 600, --no-plots]
   # Sec. VI-E, the multi-level flight (initial free cuboid 1.2 x 1.6 x 2 m).
   stairs:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   stairs_low:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   stairs_rich:
     world: stairs_rich
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   # 100 seeded random rooms with every fault on; every snapshot re-read.
   robustness:

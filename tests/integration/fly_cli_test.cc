@@ -158,7 +158,9 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
            {"--keyframe-distance 0", "keyframe-distance"},
            {"--keyframe-distance nan", "keyframe-distance"},
            {"--keyframe-angle 180", "keyframe-angle"},
-           {"--keyframe-angle 10 --slam orb", "keyframe-angle"}}) {
+           {"--keyframe-angle 10 --slam orb", "keyframe-angle"},
+           {"--criterion-threshold 80", "criterion-threshold"},
+           {"--criterion-threshold inf --quality-source d-opt", "criterion-threshold"}}) {
     r = RunAmloc("fly --world lab " + bad + " -o " + out);
     EXPECT_EQ(r.exit_code, 2) << bad;
     EXPECT_NE(r.err.find(name), std::string::npos) << r.err;

@@ -288,6 +288,30 @@ TEST(Planner, DOptSourceImprovesLocalizationAtTheKeyframeThatSeesSpreadPoints) {
                         .sum();
   EXPECT_NEAR(dopt.quality, DocumentedScore(d2, kD0, kBetaD), 1e-5);
   EXPECT_GT(dopt.quality, 0.4);
+
+  // Another q_min and h_0 (session 25): the score of h_0 is q_min, the slope
+  // is kept; the flight loop's checks take the same calibration.
+  o.min_quality = 0.2;
+  o.improvement_quality = 0.25;
+  o.criterion_threshold = kD0 + 2.0;
+  const CriterionCalibration cal = PlannerCriterionCalibration(o);
+  EXPECT_EQ(cal.threshold, kD0 + 2.0);
+  EXPECT_EQ(cal.reference_quality, 0.2);
+  EXPECT_NEAR(cal.slope, kBetaD / kBetaQ, 1e-6);
+  const PlanResult shifted = Planner(map, base, occ, o).Plan(current, goal);
+  EXPECT_EQ(shifted.mode, PlanMode::kImprovement);
+  EXPECT_MATRIX_NEAR(shifted.world_from_cam.translation, Eigen::Vector3d(0.3, 0, 1), 1e-9);
+  EXPECT_NEAR(shifted.quality,
+              std::clamp(0.2 + kBetaD / kBetaQ * (d2 - (kD0 + 2.0)), 0.0, 1.0), 1e-5);
+  EXPECT_LT(shifted.quality, dopt.quality);
+  o.criterion_threshold.reset();
+  EXPECT_EQ(PlannerCriterionCalibration(o).threshold,
+            DefaultCriterionCalibration(QualitySource::kDOptimal).threshold);
+  o.criterion_threshold = std::nan("");
+  EXPECT_NE(o.Check().find("criterion_threshold"), std::string::npos);
+  PlannerOptions paper_source;
+  paper_source.criterion_threshold = 80.0;
+  EXPECT_NE(paper_source.Check().find("criterion_threshold"), std::string::npos);
 }
 
 }  // namespace

@@ -866,6 +866,7 @@ struct FlightLoop::Impl {
       if (o.planner_options.quality_source != QualitySource::kPaper) {
         CriterionQualityOptions co;
         co.source = o.planner_options.quality_source;
+        co.calibration = PlannerCriterionCalibration(o.planner_options);
         criterion = std::make_unique<CriterionQualityEvaluator>(*m, *evaluator, co);
       }
     } catch (const InputError& e) {

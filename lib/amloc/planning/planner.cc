@@ -98,6 +98,12 @@ std::string PlannerOptions::Check() const {
   if (!(exploration_path_spacing > 0.0)) s << "exploration_path_spacing must be > 0; ";
   if (!(exploration_keyframe_distance >= 0.0)) s << "exploration_keyframe_distance must be >= 0; ";
   if (!(exploration_keyframe_angle >= 0.0)) s << "exploration_keyframe_angle must be >= 0; ";
+  if (criterion_threshold && !std::isfinite(*criterion_threshold)) {
+    s << "criterion_threshold must be finite; ";
+  }
+  if (criterion_threshold && quality_source == QualitySource::kPaper) {
+    s << "criterion_threshold needs a criterion quality source (not paper); ";
+  }
   if (!(exploration_reach == 0.0 || exploration_reach > 1.0)) {
     s << "exploration_reach must be 0 (off) or > 1; ";
   }
@@ -147,6 +153,13 @@ struct Planner::Cycle {
   }
 };
 
+CriterionCalibration PlannerCriterionCalibration(const PlannerOptions& options) {
+  CriterionCalibration calibration = DefaultCriterionCalibration(options.quality_source);
+  calibration.reference_quality = options.min_quality;
+  if (options.criterion_threshold) calibration.threshold = *options.criterion_threshold;
+  return calibration;
+}
+
 Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
                  const OccupancyMap& occupancy, const PlannerOptions& options)
     : options_(options),
@@ -167,9 +180,7 @@ Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
   if (options.quality_source != QualitySource::kPaper) {
     CriterionQualityOptions q;
     q.source = options.quality_source;
-    CriterionCalibration calibration = DefaultCriterionCalibration(options.quality_source);
-    calibration.reference_quality = options.min_quality;
-    q.calibration = calibration;
+    q.calibration = PlannerCriterionCalibration(options);
     owned_evaluator_ = std::make_shared<CriterionQualityEvaluator>(map, evaluator, q);
     evaluator_ = owned_evaluator_.get();
   }

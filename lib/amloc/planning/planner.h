@@ -256,6 +256,11 @@ struct PlannerOptions {
   // score, calibrated so that the criterion's ROC-optimal threshold maps to
   // min_quality.
   QualitySource quality_source = QualitySource::kPaper;
+  // h_0 of the criterion's score (quality_source != kPaper): the value of h
+  // that scores min_quality. Unset: DefaultCriterionCalibration's, the
+  // criterion's ROC-optimal threshold on the ablation rooms. Its simulator
+  // calibration: docs/flight-experiments.md, "Session 25".
+  std::optional<double> criterion_threshold;
   // Centre of the collision ball in the camera frame (m): every C of a pose
   // (current, candidates, keyframes, trajectory samples, refinement) is
   // P_coll(world_from_cam * collision_centre_in_cam). Zero (default): the
@@ -338,6 +343,13 @@ struct PlanResult {
   // Every rejected candidate (only with record_rejections).
   std::vector<PlanCandidate> rejected;
 };
+
+// The score of a criterion quality source as the planner uses it
+// (quality_source != kPaper): DefaultCriterionCalibration(source) with its
+// reference quality at min_quality and h_0 = criterion_threshold when set.
+// The flight loop's own checks use the same, so that a pose's Q is one
+// number whatever asks.
+CriterionCalibration PlannerCriterionCalibration(const PlannerOptions& options);
 
 class Planner {
  public:
