@@ -23,6 +23,13 @@ variants:
   rec-d-opt: [--preset, recommended, --quality-source, d-opt]
   rec-e-opt: [--preset, recommended, --quality-source, e-opt]
   rec-t-opt: [--preset, recommended, --quality-source, t-opt]
+  # The same with each criterion calibrated to the simulator's SLAM
+  # (calibrate_criteria.py on the naive flights below: the h_0 at which the
+  # criterion's score lines up with Q at both ROC-optimal thresholds;
+  # notebooks-data/flight/recommended/criteria_calibration.json).
+  rec-d-opt-sim: [--preset, recommended, --quality-source, d-opt, --criterion-threshold, 78.1238]
+  rec-e-opt-sim: [--preset, recommended, --quality-source, e-opt, --criterion-threshold, 10.0177]
+  rec-t-opt-sim: [--preset, recommended, --quality-source, t-opt, --criterion-threshold, 9.4460]
   naive: [--planner, naive]
   # The naive planner logging a criterion's score per tick instead of Q (the
   # same flight, tick for tick: the naive planner uses neither): the samples
@@ -37,41 +44,41 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 20}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--max-duration, 600, --no-plots]
   lab360_rich:
     world: lab_rich
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 10}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--max-duration, 600, --no-plots]
   # Sec. VI-E, the multi-level flight (initial free cuboid 1.2 x 1.6 x 2 m).
   stairs:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   stairs_low:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   stairs_rich:
     world: stairs_rich
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   # 100 seeded random rooms with every fault on; every snapshot re-read.
   robustness:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
 quick:
