@@ -81,6 +81,15 @@ experiments:
     variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
+  # Random worlds 101-500 for the simulator-calibrated D-opt (session 25);
+  # rec's flights there are session 23's `-fd-sc` (the same options; its
+  # 1-100 flights here are those flights, tick for tick).
+  robustness_more:
+    world: random
+    goals: auto
+    seeds: {from: 101, to: 500}
+    variants: [rec-d-opt-sim]
+    args: [--faults, all-on, --max-duration, 300, --no-plots]
 quick:
   stairs: {seeds: [1], variants: [rec, naive], args: [--free-size, "1.2,1.6,2", --max-duration, 300, --no-plots]}
   robustness: {seeds: [1, 2], variants: [rec, rec-d-opt], args: [--faults, all-on, --max-duration, 120, --no-plots]}
