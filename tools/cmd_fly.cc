@@ -50,6 +50,7 @@ struct FlyCliOptions {
   std::string planner = "paper";
   std::string quality_source = "paper";
   std::optional<double> criterion_threshold;
+  bool or_paper_quality = false;
   double min_quality = 0.35;
   double improvement_quality = 0.4;
   bool paper_rules = false;
@@ -250,6 +251,9 @@ void Run(const FlyCliOptions& o) {
     throw InputError("--criterion-threshold", "", "criterion-threshold", "must be finite");
   if (o.criterion_threshold && *quality_source == QualitySource::kPaper)
     throw InputError("--criterion-threshold", "", "criterion-threshold",
+                     "needs --quality-source d-opt, e-opt or t-opt");
+  if (o.or_paper_quality && *quality_source == QualitySource::kPaper)
+    throw InputError("--or-paper-quality", "", "or-paper-quality",
                      "needs --quality-source d-opt, e-opt or t-opt");
   if (o.faults != "none" && o.faults != "all-on")
     throw InputError("--faults", "", "faults", "must be none or all-on");
@@ -477,6 +481,7 @@ void Run(const FlyCliOptions& o) {
   fo.planner = o.planner;
   fo.planner_options.quality_source = *quality_source;
   fo.planner_options.criterion_threshold = o.criterion_threshold;
+  fo.planner_options.quality_max_with_paper = o.or_paper_quality;
   fo.planner_options.min_quality = o.min_quality;
   fo.planner_options.improvement_quality = o.improvement_quality;
   if (o.new_keyframe_exploration) {
@@ -768,6 +773,10 @@ void Setup(CLI::App& app) {
                   "With --quality-source d-opt|e-opt|t-opt: the criterion value h_0 that scores "
                   "q_min (default: its ROC-optimal threshold on the ablation rooms; the "
                   "simulator's: docs/flight-experiments.md, 'Session 25')");
+  sub->add_flag("--or-paper-quality", o->or_paper_quality,
+                "With --quality-source d-opt|e-opt|t-opt: a pose's quality is the larger of the "
+                "criterion's score and the paper's Q (docs/planning.md, 'Baseline quality "
+                "sources')");
   sub->add_option("--min-quality", o->min_quality,
                   "q_min: least localization quality of goal-striving and exploration poses and "
                   "their trajectories; below it at the current pose, localization improvement "

@@ -30,6 +30,10 @@ variants:
   rec-d-opt-sim: [--preset, recommended, --quality-source, d-opt, --criterion-threshold, 78.1238]
   rec-e-opt-sim: [--preset, recommended, --quality-source, e-opt, --criterion-threshold, 10.0177]
   rec-t-opt-sim: [--preset, recommended, --quality-source, t-opt, --criterion-threshold, 9.4460]
+  # The simulator-calibrated D-opt or the paper's Q, whichever scores a pose
+  # higher (`--or-paper-quality`): Q's partial credit for the sparse views
+  # of the plain lab, where D-opt scores 0, and D-opt's scores elsewhere.
+  rec-d-opt-sim-or: [--preset, recommended, --quality-source, d-opt, --criterion-threshold, 78.1238, --or-paper-quality]
   naive: [--planner, naive]
   # The naive planner logging a criterion's score per tick instead of Q (the
   # same flight, tick for tick: the naive planner uses neither): the samples
@@ -44,41 +48,41 @@ experiments:
     world: lab
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 20}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, rec-d-opt-sim-or, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--max-duration, 600, --no-plots]
   lab360_rich:
     world: lab_rich
     world_file: ../../datasets/worlds/lab_rich.yaml
     goals: ../../datasets/goals/lab_360.csv
     seeds: {from: 1, to: 10}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, rec-d-opt-sim-or, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--max-duration, 600, --no-plots]
   # Sec. VI-E, the multi-level flight (initial free cuboid 1.2 x 1.6 x 2 m).
   stairs:
     world: stairs
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, rec-d-opt-sim-or, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   stairs_low:
     world: stairs
     goals: ../../datasets/goals/stairs_upper_low.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, rec-d-opt-sim-or, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   stairs_rich:
     world: stairs_rich
     world_file: ../../datasets/worlds/stairs_rich.yaml
     goals: ../../datasets/goals/stairs_upper.csv
     seeds: {from: 1, to: 6}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive, naive-d-opt, naive-e-opt, naive-t-opt]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, rec-d-opt-sim-or, naive, naive-d-opt, naive-e-opt, naive-t-opt]
     args: [--free-size, "1.2,1.6,2", --max-duration, 600, --no-plots]
   # 100 seeded random rooms with every fault on; every snapshot re-read.
   robustness:
     world: random
     goals: auto
     seeds: {from: 1, to: 100}
-    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, naive]
+    variants: [rec, rec-d-opt, rec-e-opt, rec-t-opt, rec-d-opt-sim, rec-e-opt-sim, rec-t-opt-sim, rec-d-opt-sim-or, naive]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
     check_snapshots: true
   # Random worlds 101-500 for the simulator-calibrated D-opt (session 25);
@@ -88,7 +92,7 @@ experiments:
     world: random
     goals: auto
     seeds: {from: 101, to: 500}
-    variants: [rec-d-opt-sim]
+    variants: [rec-d-opt-sim, rec-d-opt-sim-or]
     args: [--faults, all-on, --max-duration, 300, --no-plots]
 quick:
   stairs: {seeds: [1], variants: [rec, naive], args: [--free-size, "1.2,1.6,2", --max-duration, 300, --no-plots]}

@@ -160,6 +160,7 @@ TEST(FlyCli, BadInputIsOneLineAndNoOutput) {
            {"--keyframe-angle 180", "keyframe-angle"},
            {"--keyframe-angle 10 --slam orb", "keyframe-angle"},
            {"--criterion-threshold 80", "criterion-threshold"},
+           {"--or-paper-quality", "or-paper-quality"},
            {"--criterion-threshold inf --quality-source d-opt", "criterion-threshold"}}) {
     r = RunAmloc("fly --world lab " + bad + " -o " + out);
     EXPECT_EQ(r.exit_code, 2) << bad;

@@ -177,6 +177,20 @@ TEST(CriterionQualityEvaluator, ScoresEqualAnIndependentFisherSum) {
   CriterionQualityOptions o;
   const CriterionQualityEvaluator ev(map, base, o);
   EXPECT_EQ(ev.Quality(kG.HorizontalPose({0, 0, 1}, -M_PI / 2).Inverse()), 0.0);
+
+  // max_with_base (session 25): the larger of the score and the base's
+  // quality, here 0.9 for the view of nothing and 0.01 for the wall's.
+  FakeBase graded;
+  o.max_with_base = true;
+  const Rigid3d nothing = kG.HorizontalPose({0, 0.5, 1}, -M_PI / 2);
+  graded.quality = [&](const Eigen::Vector3d& c) {
+    return (c - nothing.translation).norm() < 1e-9 ? 0.9 : 0.01;
+  };
+  const CriterionQualityEvaluator either(map, graded, o);
+  EXPECT_EQ(either.Quality(nothing.Inverse()), 0.9);
+  const double wall = DocumentedScore(d, kD0, kBetaD);
+  ASSERT_GT(wall, 0.01);
+  EXPECT_NEAR(either.Quality(world_from_cam.Inverse()), wall, 1e-5);
 }
 
 TEST(CriterionQualityEvaluator, DOptPrefersViewsThatSeeMoreAndBetterSpreadPoints) {
@@ -309,6 +323,9 @@ TEST(Planner, DOptSourceImprovesLocalizationAtTheKeyframeThatSeesSpreadPoints) {
             DefaultCriterionCalibration(QualitySource::kDOptimal).threshold);
   o.criterion_threshold = std::nan("");
   EXPECT_NE(o.Check().find("criterion_threshold"), std::string::npos);
+  PlannerOptions paper_max;
+  paper_max.quality_max_with_paper = true;
+  EXPECT_NE(paper_max.Check().find("quality_max_with_paper"), std::string::npos);
   PlannerOptions paper_source;
   paper_source.criterion_threshold = 80.0;
   EXPECT_NE(paper_source.Check().find("criterion_threshold"), std::string::npos);

@@ -867,6 +867,7 @@ struct FlightLoop::Impl {
         CriterionQualityOptions co;
         co.source = o.planner_options.quality_source;
         co.calibration = PlannerCriterionCalibration(o.planner_options);
+        co.max_with_base = o.planner_options.quality_max_with_paper;
         criterion = std::make_unique<CriterionQualityEvaluator>(*m, *evaluator, co);
       }
     } catch (const InputError& e) {

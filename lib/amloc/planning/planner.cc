@@ -101,6 +101,9 @@ std::string PlannerOptions::Check() const {
   if (criterion_threshold && !std::isfinite(*criterion_threshold)) {
     s << "criterion_threshold must be finite; ";
   }
+  if (quality_max_with_paper && quality_source == QualitySource::kPaper) {
+    s << "quality_max_with_paper needs a criterion quality source (not paper); ";
+  }
   if (criterion_threshold && quality_source == QualitySource::kPaper) {
     s << "criterion_threshold needs a criterion quality source (not paper); ";
   }
@@ -181,6 +184,7 @@ Planner::Planner(const Map& map, const PlanningEvaluator& evaluator,
     CriterionQualityOptions q;
     q.source = options.quality_source;
     q.calibration = PlannerCriterionCalibration(options);
+    q.max_with_base = options.quality_max_with_paper;
     owned_evaluator_ = std::make_shared<CriterionQualityEvaluator>(map, evaluator, q);
     evaluator_ = owned_evaluator_.get();
   }

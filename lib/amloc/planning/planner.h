@@ -261,6 +261,9 @@ struct PlannerOptions {
   // criterion's ROC-optimal threshold on the ablation rooms. Its simulator
   // calibration: docs/flight-experiments.md, "Session 25".
   std::optional<double> criterion_threshold;
+  // Q(s) = the larger of the criterion's score and the paper's Q
+  // (quality_source != kPaper; CriterionQualityOptions::max_with_base).
+  bool quality_max_with_paper = false;
   // Centre of the collision ball in the camera frame (m): every C of a pose
   // (current, candidates, keyframes, trajectory samples, refinement) is
   // P_coll(world_from_cam * collision_centre_in_cam). Zero (default): the

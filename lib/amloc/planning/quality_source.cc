@@ -114,8 +114,9 @@ FisherCriteria CriterionQualityEvaluator::Criteria(const Rigid3d& cam_from_world
 }
 
 double CriterionQualityEvaluator::Quality(const Rigid3d& cam_from_world) const {
-  return CriterionScore(CriterionTransform(options_.source, Criteria(cam_from_world)),
-                        calibration_);
+  const double score =
+      CriterionScore(CriterionTransform(options_.source, Criteria(cam_from_world)), calibration_);
+  return options_.max_with_base ? std::max(score, base_->Quality(cam_from_world)) : score;
 }
 
 std::vector<double> CriterionQualityEvaluator::QualityMany(

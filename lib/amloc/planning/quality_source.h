@@ -90,6 +90,10 @@ struct CriterionQualityOptions {
   }();
   // Default: DefaultCriterionCalibration(source).
   std::optional<CriterionCalibration> calibration;
+  // Quality = the larger of the criterion's score and `base`'s quality
+  // (session 25): the paper's Q gives a sparse view partial credit where the
+  // criterion scores it 0, the criterion scores cluttered views higher.
+  bool max_with_base = false;
   // The camera whose image bounds and intrinsics count (kInvalidCameraId:
   // the map's camera with the smallest id, as the measures).
   camera_t camera_id = kInvalidCameraId;
