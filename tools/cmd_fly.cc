@@ -72,8 +72,8 @@ struct FlyCliOptions {
   double exploration_reach = 0.0;
   bool no_motion_prior = false;
   bool keyframes_when_good = false;
-  double keyframe_distance = 0.4;
-  double keyframe_angle = 15.0;
+  double keyframe_distance = online::FeatureSlamOptions().keyframe_distance_m;
+  double keyframe_angle = online::FeatureSlamOptions().keyframe_angle_deg;
   double reloc_max_rotation = 0.0;
   int reloc_gate_frames = online::FeatureSlamOptions().reloc_gate_frames;
   bool no_recovery_retreat = false;
@@ -315,10 +315,15 @@ void Run(const FlyCliOptions& o) {
     throw InputError("--keyframe-distance", "", "keyframe-distance", "must be > 0");
   if (!(o.keyframe_angle > 0.0 && o.keyframe_angle < 180.0))
     throw InputError("--keyframe-angle", "", "keyframe-angle", "must be in (0, 180)");
-  if ((o.keyframe_distance != 0.4 || o.keyframe_angle != 15.0) && o.slam != "features")
-    throw InputError(o.keyframe_distance != 0.4 ? "--keyframe-distance" : "--keyframe-angle", "",
-                     o.keyframe_distance != 0.4 ? "keyframe-distance" : "keyframe-angle",
-                     "applies to --slam features only");
+  if (o.slam != "features") {
+    const online::FeatureSlamOptions defaults;
+    if (o.keyframe_distance != defaults.keyframe_distance_m)
+      throw InputError("--keyframe-distance", "", "keyframe-distance",
+                       "applies to --slam features only");
+    if (o.keyframe_angle != defaults.keyframe_angle_deg)
+      throw InputError("--keyframe-angle", "", "keyframe-angle",
+                       "applies to --slam features only");
+  }
   if (o.keyframes_when_good && o.slam != "features")
     throw InputError("--keyframes-when-good", "", "keyframes-when-good",
                      "is an option of --slam features (the ORB front end keeps its own rule)");
@@ -787,8 +792,8 @@ void Setup(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--new-keyframe-exploration", o->new_keyframe_exploration,
                 "Strategic exploration ranks first the poses where the SLAM takes a new "
-                "keyframe (0.4 m / 15 deg from every keyframe; docs/planning.md, 'Flight "
-                "extensions')");
+                "keyframe (--keyframe-distance / --keyframe-angle from every keyframe; "
+                "docs/planning.md, 'Flight extensions')");
   sub->add_option("--exploration-reach", o->exploration_reach,
                   "With --new-keyframe-exploration: when no feasible grid candidate gives a new "
                   "keyframe, search a grid this many times wider (position step and range) for "

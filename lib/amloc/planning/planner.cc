@@ -590,7 +590,7 @@ std::optional<PlanCandidate> Planner::WideExploration(Cycle& c, std::string* why
       distance.push_back(c.GoalDistance(gravity_.ToWorld(s.head<3>())));
       cams.push_back(world_from_cam.Inverse());
     }
-    r.candidates_evaluated += all.size();
+    r.candidates_evaluated += outside;
     r.timings.collision_ms += t.ElapsedMs();
   }
   if (grid.empty()) return none();

@@ -325,7 +325,8 @@ struct PlanResult {
   int refine_evaluations = 0;
   // Scores of the current pose.
   double current_quality = 0.0, current_collision = 0.0, current_goal_distance = 0.0;
-  // Grid and keyframe candidates scored for collision (all of the grid).
+  // Grid and keyframe candidates scored for collision (all of the grid; with
+  // exploration_reach also the wider grid's beyond the grid's range).
   size_t candidates_evaluated = 0;
   // Grid candidates whose quality was evaluated (lazily, in rank order; all
   // of them with record_rejections).
